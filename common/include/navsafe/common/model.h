@@ -1,0 +1,46 @@
+// Model: the immutable description of an env (MuJoCo's mjModel): the
+// validated EnvConfig plus the derived tables the hot path reads. Shared
+// read-only between envs; thread-safe.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "navsafe/common/lidar.h"
+#include "navsafe/common/status.h"
+#include "navsafe/config.pb.h"
+
+namespace navsafe {
+
+struct PedClass {
+  std::string name;
+  int32_t id = 0;                 // one-hot index (< class_capacity)
+  double desired_speed_mps = 0.6;
+  double radius_m = 0.3;
+  double static_zone_m = 1.0;     // d_sz, also the dynamic zone's r_static
+};
+
+struct Model {
+  config::EnvConfig cfg;
+  std::vector<PedClass> classes;  // in config order; Human::class_index indexes this
+  LidarParams lidar;
+
+  // Index into `classes` by name, or -1.
+  int ClassIndex(const std::string& name) const;
+};
+
+// Fills SPEC defaults where the config leaves them open (the class table when
+// empty, the curriculum stages when empty), validates every field and builds
+// the Model. `source` names the file in error messages.
+Status BuildModel(const config::EnvConfig& cfg, const std::string& source, Model* out);
+
+// Loads a text-format (.pbtxt/.txt) or JSON (.json) EnvConfig. Errors name the
+// file, the field and the bad value.
+Status LoadEnvConfig(const std::string& path, config::EnvConfig* out);
+// LoadEnvConfig + BuildModel.
+Status LoadModel(const std::string& path, Model* out);
+
+// The SPEC's default class table (adult 0, child 1, elder 2).
+std::vector<config::PedestrianClass> DefaultClasses();
+
+}  // namespace navsafe

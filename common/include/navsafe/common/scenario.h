@@ -1,0 +1,70 @@
+// Scenarios: the fixed part of one episode (start, goal, humans and their
+// waypoints, static geometry). Generated from a seed (random episodes, the
+// benchmark set) or loaded from JSON/text files (configs/scenarios/).
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "navsafe/common/model.h"
+#include "navsafe/common/static_world.h"
+#include "navsafe/common/status.h"
+#include "navsafe/common/types.h"
+
+namespace navsafe {
+
+class Rng;
+
+struct HumanSpec {
+  int32_t class_index = 0;
+  Vec2 start;
+  std::vector<Vec2> waypoints;
+  WaypointMode mode = WaypointMode::kLoop;
+};
+
+// Immutable once built; shared between the env and observers (thread-safe
+// const access).
+struct Scenario {
+  std::string name;
+  Vec2 robot_start;
+  double robot_heading_rad = 0.0;
+  Vec2 goal;
+  std::vector<HumanSpec> humans;
+  int32_t max_steps = 0;  // 0 = the config's
+  std::shared_ptr<const StaticWorld> world;
+};
+
+// Seed streams: training and evaluation seeds come from disjoint sets (the top
+// bit tells them apart), so an evaluation episode is never trained on.
+enum class SeedStream : uint64_t { kTraining = 0, kEvaluation = 1 };
+uint64_t EpisodeSeed(SeedStream stream, uint64_t base_seed, uint64_t index);
+SeedStream StreamOfSeed(uint64_t seed);
+
+// The empty arena / config map world, built once and shared.
+Status BuildConfigWorld(const Model& m, std::shared_ptr<const StaticWorld>* out);
+
+// A random episode: `num_humans` humans (class round-robin or uniform per
+// config), random waypoints, start–goal ≥ min distance, spawn clearance,
+// random static obstacles when configured (then a fresh world; otherwise
+// `base_world` is shared). Deterministic in the seed.
+Status GenerateRandomScenario(const Model& m, const std::shared_ptr<const StaticWorld>& base_world,
+                              int num_humans, uint64_t seed, Scenario* out);
+
+// SPEC §8 benchmark generators. `hard` = 15 humans, classes uniform.
+struct BenchmarkSet {
+  int num_humans = 7;
+  bool classes_round_robin = true;
+};
+BenchmarkSet PaperBenchmarkSet();
+BenchmarkSet HardBenchmarkSet();
+Status GenerateBenchmarkScenario(const Model& m,
+                                 const std::shared_ptr<const StaticWorld>& base_world,
+                                 const BenchmarkSet& set, uint64_t seed, Scenario* out);
+
+// Loads a scenario file (.json or text-format). Errors name the file, the
+// field and the bad value (unknown class, NaN coordinate, missing field).
+Status LoadScenarioFile(const Model& m, const std::string& path, Scenario* out);
+
+}  // namespace navsafe

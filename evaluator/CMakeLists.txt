@@ -1,0 +1,1 @@
+# evaluator: being written

@@ -1,0 +1,47 @@
+#!/usr/bin/env bash
+# Installs every build and runtime dependency of navsafe from Debian 12's
+# archive. Non-interactive, idempotent, --no-install-recommends, starts no
+# system service. Run as root (or with sudo available).
+set -euo pipefail
+
+PKGS=(
+  build-essential cmake ninja-build pkg-config git
+  libfastrtps-dev libfastcdr-dev fastddsgen fastdds-tools
+  libeigen3-dev libbox2d-dev
+  libprotobuf-dev protobuf-compiler
+  libspdlog-dev libfmt-dev
+  libgtest-dev libgmock-dev libbenchmark-dev
+  libcpp-httplib-dev
+  clang-format
+)
+# Optional extras for the evaluator's tests (real Prometheus scrape, headless
+# report rendering, compose validation). Skipped with NAVSAFE_SETUP_MINIMAL=1.
+EXTRA_PKGS=(prometheus chromium docker-compose)
+
+SUDO=""
+if [ "$(id -u)" -ne 0 ]; then SUDO="sudo"; fi
+
+want=("${PKGS[@]}")
+if [ "${NAVSAFE_SETUP_MINIMAL:-0}" != "1" ]; then want+=("${EXTRA_PKGS[@]}"); fi
+
+missing=()
+for p in "${want[@]}"; do
+  if ! dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed"; then
+    missing+=("$p")
+  fi
+done
+
+if [ ${#missing[@]} -gt 0 ]; then
+  echo "[setup] installing: ${missing[*]}"
+  export DEBIAN_FRONTEND=noninteractive
+  # Never start services from maintainer scripts (prometheus ships one).
+  if [ ! -e /usr/sbin/policy-rc.d ]; then
+    printf '#!/bin/sh\nexit 101\n' | $SUDO tee /usr/sbin/policy-rc.d >/dev/null
+    $SUDO chmod +x /usr/sbin/policy-rc.d
+    trap '$SUDO rm -f /usr/sbin/policy-rc.d' EXIT
+  fi
+  $SUDO apt-get update -qq
+  $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"
+else
+  echo "[setup] all packages present"
+fi
