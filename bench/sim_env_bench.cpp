@@ -1,0 +1,1 @@
+// placeholder: BM_EnvStep is being written
