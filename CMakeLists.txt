@@ -11,6 +11,7 @@ endif()
 option(NAVSAFE_SANITIZE "Build with address+undefined sanitizers" OFF)
 option(NAVSAFE_BUILD_TESTS "Build tests" ON)
 option(NAVSAFE_BUILD_BENCH "Build benchmarks" ON)
+option(NAVSAFE_BUILD_AGENT "Build the learner (agent/)" ON)
 option(NAVSAFE_BUILD_DDS "Build the DDS service (idl, server, client, evaluator)" ON)
 # The ISA level is fixed (never -march=native) so that the determinism golden
 # hash holds on every machine of this kind; -ffp-contract=off for common/.
@@ -30,7 +31,9 @@ find_package(spdlog REQUIRED)
 find_package(Threads REQUIRED)
 
 add_subdirectory(common)
-add_subdirectory(agent)
+if(NAVSAFE_BUILD_AGENT)
+  add_subdirectory(agent)
+endif()
 if(NAVSAFE_BUILD_DDS)
   find_package(fastcdr REQUIRED)
   find_package(fastrtps REQUIRED)

@@ -1,1 +1,283 @@
-// placeholder: being written
+#include "navsafe/common/model.h"
+
+#include <google/protobuf/descriptor.h>
+#include <google/protobuf/io/tokenizer.h>
+#include <google/protobuf/text_format.h>
+#include <google/protobuf/util/json_util.h>
+
+#include <cmath>
+#include <fstream>
+#include <set>
+#include <sstream>
+
+namespace navsafe {
+namespace {
+
+using google::protobuf::FieldDescriptor;
+using google::protobuf::Message;
+using google::protobuf::Reflection;
+
+// Collects text-format parse errors with their position.
+class ErrorCollector : public google::protobuf::io::ErrorCollector {
+ public:
+  void AddError(int line, int column, const std::string& message) override {
+    if (first.empty()) {
+      first = "line " + std::to_string(line + 1) + ", column " + std::to_string(column + 1) + ": " +
+              message;
+    }
+  }
+  void AddWarning(int, int, const std::string&) override {}
+  std::string first;
+};
+
+std::string FormatValue(double v) {
+  std::ostringstream os;
+  os << v;
+  return os.str();
+}
+
+// Every double/float field anywhere in the message must be finite.
+Status CheckFinite(const Message& msg, const std::string& prefix, const std::string& source) {
+  const Reflection* refl = msg.GetReflection();
+  std::vector<const FieldDescriptor*> fields;
+  refl->ListFields(msg, &fields);
+  for (const FieldDescriptor* f : fields) {
+    const std::string name = prefix.empty() ? f->name() : prefix + "." + f->name();
+    if (f->cpp_type() == FieldDescriptor::CPPTYPE_MESSAGE) {
+      if (f->is_repeated()) {
+        for (int i = 0; i < refl->FieldSize(msg, f); ++i) {
+          NAVSAFE_RETURN_IF_ERROR(CheckFinite(refl->GetRepeatedMessage(msg, f, i),
+                                              name + "[" + std::to_string(i) + "]", source));
+        }
+      } else {
+        NAVSAFE_RETURN_IF_ERROR(CheckFinite(refl->GetMessage(msg, f), name, source));
+      }
+    } else if (f->cpp_type() == FieldDescriptor::CPPTYPE_DOUBLE && !f->is_repeated()) {
+      const double v = refl->GetDouble(msg, f);
+      if (!std::isfinite(v)) {
+        return Status::InvalidArgument(source + ": field '" + name + "' = " + FormatValue(v) +
+                                       ": must be finite");
+      }
+    }
+  }
+  return Status::Ok();
+}
+
+class Validator {
+ public:
+  explicit Validator(const std::string& source) : source_(source) {}
+  // Records the first violated condition.
+  void Require(bool cond, const std::string& field, double value, const std::string& rule) {
+    if (!cond && st_.ok()) {
+      st_ = Status::InvalidArgument(source_ + ": field '" + field + "' = " + FormatValue(value) +
+                                    ": " + rule);
+    }
+  }
+  void RequireStr(bool cond, const std::string& field, const std::string& value,
+                  const std::string& rule) {
+    if (!cond && st_.ok()) {
+      st_ =
+          Status::InvalidArgument(source_ + ": field '" + field + "' = \"" + value + "\": " + rule);
+    }
+  }
+  Status status() const { return st_; }
+
+ private:
+  std::string source_;
+  Status st_;
+};
+
+Status Validate(const config::EnvConfig& c, const std::string& source) {
+  NAVSAFE_RETURN_IF_ERROR(CheckFinite(c, "", source));
+  Validator v(source);
+  const auto& w = c.world();
+  v.Require(w.dt_s() > 0 && w.dt_s() <= 1.0, "world.dt_s", w.dt_s(), "must be in (0, 1] s");
+  v.Require(w.max_steps() > 0, "world.max_steps", w.max_steps(), "must be > 0");
+  v.Require(w.arena_width_m() > 2, "world.arena_width_m", w.arena_width_m(), "must be > 2 m");
+  v.Require(w.arena_height_m() > 2, "world.arena_height_m", w.arena_height_m(), "must be > 2 m");
+  v.Require(w.num_static_obstacles() >= 0 && w.num_static_obstacles() <= 1000,
+            "world.num_static_obstacles", w.num_static_obstacles(), "must be in [0, 1000]");
+  v.Require(w.obstacle_min_size_m() > 0, "world.obstacle_min_size_m", w.obstacle_min_size_m(),
+            "must be > 0");
+  v.Require(w.obstacle_max_size_m() >= w.obstacle_min_size_m(), "world.obstacle_max_size_m",
+            w.obstacle_max_size_m(), "must be >= obstacle_min_size_m");
+  const auto& r = c.robot();
+  v.Require(r.radius_m() > 0, "robot.radius_m", r.radius_m(), "must be > 0");
+  v.Require(r.v_max_mps() >= r.v_min_mps(), "robot.v_max_mps", r.v_max_mps(),
+            "must be >= v_min_mps");
+  v.Require(r.w_max_radps() >= r.w_min_radps(), "robot.w_max_radps", r.w_max_radps(),
+            "must be >= w_min_radps");
+  v.Require(r.collision_distance_m() > 0, "robot.collision_distance_m", r.collision_distance_m(),
+            "must be > 0");
+  const auto& l = c.lidar();
+  v.Require(l.num_beams() >= 1 && l.num_beams() <= 4096, "lidar.num_beams", l.num_beams(),
+            "must be in [1, 4096]");
+  v.Require(l.range_max_m() > 0, "lidar.range_max_m", l.range_max_m(), "must be > 0");
+  v.Require(l.noise_std_m() >= 0, "lidar.noise_std_m", l.noise_std_m(), "must be >= 0");
+  v.Require(l.dropout_prob() >= 0 && l.dropout_prob() <= 1, "lidar.dropout_prob", l.dropout_prob(),
+            "must be in [0, 1]");
+  const auto& p = c.pedestrians();
+  v.Require(p.class_capacity() >= 1 && p.class_capacity() <= 32, "pedestrians.class_capacity",
+            p.class_capacity(), "must be in [1, 32]");
+  v.Require(p.classes_size() >= 1, "pedestrians.classes", p.classes_size(),
+            "at least one class is required");
+  std::set<std::string> names;
+  std::set<int> ids;
+  for (int i = 0; i < p.classes_size(); ++i) {
+    const auto& k = p.classes(i);
+    const std::string f = "pedestrians.classes[" + std::to_string(i) + "]";
+    v.RequireStr(!k.name().empty(), f + ".name", k.name(), "must not be empty");
+    v.RequireStr(names.insert(k.name()).second, f + ".name", k.name(), "duplicate class name");
+    v.Require(k.id() >= 0 && k.id() < p.class_capacity(), f + ".id", k.id(),
+              "must be in [0, class_capacity)");
+    v.Require(ids.insert(k.id()).second, f + ".id", k.id(), "duplicate class id");
+    v.Require(k.has_desired_speed_mps() && k.desired_speed_mps() >= 0, f + ".desired_speed_mps",
+              k.desired_speed_mps(), "required, must be >= 0");
+    v.Require(k.has_radius_m() && k.radius_m() > 0, f + ".radius_m", k.radius_m(),
+              "required, must be > 0");
+    v.Require(k.has_static_zone_m() && k.static_zone_m() > 0, f + ".static_zone_m",
+              k.static_zone_m(), "required, must be > 0");
+  }
+  const auto& sf = p.social_force();
+  v.Require(sf.relaxation_time_s() > 0, "pedestrians.social_force.relaxation_time_s",
+            sf.relaxation_time_s(), "must be > 0");
+  v.Require(sf.gamma() > 0, "pedestrians.social_force.gamma", sf.gamma(), "must be > 0");
+  v.Require(sf.obstacle_sigma_m() > 0, "pedestrians.social_force.obstacle_sigma_m",
+            sf.obstacle_sigma_m(), "must be > 0");
+  v.Require(sf.max_speed_factor() > 0, "pedestrians.social_force.max_speed_factor",
+            sf.max_speed_factor(), "must be > 0");
+  v.Require(sf.waypoint_radius_m() > 0, "pedestrians.social_force.waypoint_radius_m",
+            sf.waypoint_radius_m(), "must be > 0");
+  v.Require(sf.speed_jitter_std_mps() >= 0, "pedestrians.social_force.speed_jitter_std_mps",
+            sf.speed_jitter_std_mps(), "must be >= 0");
+  v.Require(p.random_waypoint_count() >= 1, "pedestrians.random_waypoint_count",
+            p.random_waypoint_count(), "must be >= 1");
+  v.Require(p.random_waypoint_min_sep_m() >= 0, "pedestrians.random_waypoint_min_sep_m",
+            p.random_waypoint_min_sep_m(), "must be >= 0");
+  v.Require(c.zones().k_v() >= 0, "zones.k_v", c.zones().k_v(), "must be >= 0");
+  v.Require(c.zones().a_v() >= 0, "zones.a_v", c.zones().a_v(), "must be >= 0");
+  const auto& o = c.observation();
+  v.Require(o.max_humans() >= 0 && o.max_humans() <= 64, "observation.max_humans", o.max_humans(),
+            "must be in [0, 64]");
+  v.Require(o.human_range_m() > 0, "observation.human_range_m", o.human_range_m(), "must be > 0");
+  const auto& s = c.scenario();
+  v.Require(s.num_humans() >= 0 && s.num_humans() <= 200, "scenario.num_humans", s.num_humans(),
+            "must be in [0, 200]");
+  v.Require(s.min_start_goal_m() >= 0, "scenario.min_start_goal_m", s.min_start_goal_m(),
+            "must be >= 0");
+  v.Require(s.goal_radius_m() > 0, "scenario.goal_radius_m", s.goal_radius_m(), "must be > 0");
+  v.Require(s.spawn_clearance_factor() >= 0, "scenario.spawn_clearance_factor",
+            s.spawn_clearance_factor(), "must be >= 0");
+  v.Require(c.eval_goal_radius_m() >= 0, "eval_goal_radius_m", c.eval_goal_radius_m(),
+            "must be >= 0");
+  const auto& cu = c.curriculum();
+  for (int i = 0; i < cu.stage_humans_size(); ++i) {
+    v.Require(cu.stage_humans(i) >= 0 && cu.stage_humans(i) <= 200,
+              "curriculum.stage_humans[" + std::to_string(i) + "]", cu.stage_humans(i),
+              "must be in [0, 200]");
+  }
+  v.Require(cu.window_episodes() >= 1, "curriculum.window_episodes", cu.window_episodes(),
+            "must be >= 1");
+  v.Require(cu.demote_threshold() <= cu.promote_threshold(), "curriculum.demote_threshold",
+            cu.demote_threshold(), "must be <= promote_threshold");
+  return v.status();
+}
+
+bool EndsWith(const std::string& s, const std::string& suffix) {
+  return s.size() >= suffix.size() &&
+         s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
+}
+
+}  // namespace
+
+int Model::ClassIndex(const std::string& name) const {
+  for (size_t i = 0; i < classes.size(); ++i) {
+    if (classes[i].name == name) return static_cast<int>(i);
+  }
+  return -1;
+}
+
+std::vector<config::PedestrianClass> DefaultClasses() {
+  std::vector<config::PedestrianClass> out(3);
+  const char* names[] = {"adult", "child", "elder"};
+  const double speed[] = {0.6, 0.4, 0.1};
+  const double radius[] = {0.32, 0.25, 0.30};
+  const double zone[] = {1.0, 1.2, 1.5};
+  for (int i = 0; i < 3; ++i) {
+    out[i].set_name(names[i]);
+    out[i].set_id(i);
+    out[i].set_desired_speed_mps(speed[i]);
+    out[i].set_radius_m(radius[i]);
+    out[i].set_static_zone_m(zone[i]);
+  }
+  return out;
+}
+
+Status BuildModel(const config::EnvConfig& cfg_in, const std::string& source, Model* out) {
+  config::EnvConfig cfg = cfg_in;
+  if (cfg.pedestrians().classes_size() == 0) {
+    for (const auto& k : DefaultClasses()) *cfg.mutable_pedestrians()->add_classes() = k;
+  }
+  if (cfg.curriculum().stage_humans_size() == 0) {
+    for (int n : {7, 10, 11, 12, 13, 14, 15}) cfg.mutable_curriculum()->add_stage_humans(n);
+  }
+  NAVSAFE_RETURN_IF_ERROR(Validate(cfg, source));
+  Model m;
+  m.cfg = cfg;
+  for (const auto& k : cfg.pedestrians().classes()) {
+    PedClass pc;
+    pc.name = k.name();
+    pc.id = k.id();
+    pc.desired_speed_mps = k.desired_speed_mps();
+    pc.radius_m = k.radius_m();
+    pc.static_zone_m = k.static_zone_m();
+    m.classes.push_back(pc);
+  }
+  m.lidar.num_beams = cfg.lidar().num_beams();
+  m.lidar.range_max_m = cfg.lidar().range_max_m();
+  m.lidar.first_beam_rad = cfg.lidar().first_beam_rad();
+  m.lidar.noise_std_m = cfg.lidar().noise_std_m();
+  m.lidar.dropout_prob = cfg.lidar().dropout_prob();
+  *out = std::move(m);
+  return Status::Ok();
+}
+
+Status LoadEnvConfig(const std::string& path, config::EnvConfig* out) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return Status::NotFound(path + ": cannot open config file");
+  std::stringstream ss;
+  ss << in.rdbuf();
+  const std::string text = ss.str();
+  config::EnvConfig cfg;
+  if (EndsWith(path, ".json")) {
+    google::protobuf::util::JsonParseOptions opt;
+    opt.ignore_unknown_fields = false;
+    auto st = google::protobuf::util::JsonStringToMessage(text, &cfg, opt);
+    if (!st.ok()) {
+      return Status::InvalidArgument(path + ": JSON: " + std::string(st.message()));
+    }
+  } else {
+    google::protobuf::TextFormat::Parser parser;
+    ErrorCollector errors;
+    parser.RecordErrorsTo(&errors);
+    if (!parser.ParseFromString(text, &cfg)) {
+      return Status::InvalidArgument(path + ": " + errors.first);
+    }
+  }
+  *out = std::move(cfg);
+  return Status::Ok();
+}
+
+Status LoadModel(const std::string& path, Model* out) {
+  config::EnvConfig cfg;
+  NAVSAFE_RETURN_IF_ERROR(LoadEnvConfig(path, &cfg));
+  // A relative map path is resolved against the config file's folder.
+  if (!cfg.world().map_yaml().empty() && cfg.world().map_yaml()[0] != '/') {
+    const auto slash = path.find_last_of('/');
+    const std::string dir = slash == std::string::npos ? "." : path.substr(0, slash);
+    cfg.mutable_world()->set_map_yaml(dir + "/" + cfg.world().map_yaml());
+  }
+  return BuildModel(cfg, path, out);
+}
+
+}  // namespace navsafe

@@ -1,1 +1,291 @@
-// placeholder: being written
+#include "navsafe/common/scenario.h"
+
+#include <google/protobuf/text_format.h>
+#include <google/protobuf/util/json_util.h>
+
+#include <cmath>
+#include <fstream>
+#include <sstream>
+
+#include "navsafe/common/pedestrians.h"
+#include "navsafe/common/rng.h"
+#include "navsafe/scenario.pb.h"
+
+namespace navsafe {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+constexpr int kMaxTries = 500;
+
+// Builds the config's static world (arena or map), plus `extra` random
+// obstacles drawn from `rng` when asked.
+Status BuildWorld(const Model& m, int random_obstacles, Rng* rng,
+                  std::shared_ptr<StaticWorld>* out) {
+  auto world = std::make_shared<StaticWorld>();
+  const auto& w = m.cfg.world();
+  if (w.map_yaml().empty()) {
+    world->AddArena(w.arena_width_m(), w.arena_height_m());
+  } else {
+    NAVSAFE_RETURN_IF_ERROR(LoadRosMap(w.map_yaml(), world.get()));
+  }
+  if (random_obstacles > 0) {
+    // Bounds come from the geometry added so far.
+    StaticWorld probe;
+    if (w.map_yaml().empty()) {
+      probe.AddArena(w.arena_width_m(), w.arena_height_m());
+    } else {
+      NAVSAFE_RETURN_IF_ERROR(LoadRosMap(w.map_yaml(), &probe));
+    }
+    probe.Build();
+    const Vec2 lo = probe.min_corner(), hi = probe.max_corner();
+    for (int i = 0; i < random_obstacles; ++i) {
+      const double size = rng->Uniform(w.obstacle_min_size_m(), w.obstacle_max_size_m());
+      const Vec2 c(rng->Uniform(lo.x + size, hi.x - size), rng->Uniform(lo.y + size, hi.y - size));
+      if (rng->Uniform() < 0.5) {
+        world->AddCircle(Circle{c, 0.5 * size});
+      } else {
+        BoxShape b;
+        b.center = c;
+        b.half_x = 0.5 * size;
+        b.half_y = 0.5 * rng->Uniform(w.obstacle_min_size_m(), size);
+        b.angle_rad = rng->Uniform(-kPi, kPi);
+        world->AddBox(b);
+      }
+    }
+  }
+  world->Build();
+  *out = std::move(world);
+  return Status::Ok();
+}
+
+Status GenerateImpl(const Model& m, const std::shared_ptr<const StaticWorld>& base_world,
+                    int num_humans, bool round_robin, uint64_t seed, Scenario* out) {
+  Rng rng(MixSeed(seed, 0x5ce7a210ULL));
+  const auto& gen = m.cfg.scenario();
+  const auto& ped = m.cfg.pedestrians();
+  Scenario s;
+  s.name = "random";
+  if (m.cfg.world().num_static_obstacles() > 0 || !base_world) {
+    std::shared_ptr<StaticWorld> w;
+    NAVSAFE_RETURN_IF_ERROR(BuildWorld(m, m.cfg.world().num_static_obstacles(), &rng, &w));
+    s.world = w;
+  } else {
+    s.world = base_world;
+  }
+  const StaticWorld& world = *s.world;
+  const double margin = gen.wall_margin_m() + m.cfg.robot().radius_m();
+
+  // Robot start and a goal at least min_start_goal_m away.
+  bool ok = false;
+  for (int t = 0; t < kMaxTries && !ok; ++t) {
+    if (!SampleFreePoint(world, margin, &rng, &s.robot_start)) break;
+    for (int u = 0; u < 50 && !ok; ++u) {
+      if (!SampleFreePoint(world, margin, &rng, &s.goal)) break;
+      ok = (s.goal - s.robot_start).Norm() >= gen.min_start_goal_m();
+    }
+  }
+  if (!ok) return Status::InvalidArgument("scenario generation: no start/goal pair found");
+  s.robot_heading_rad = rng.Uniform(-kPi, kPi);
+
+  // Humans: clear of the robot by spawn_clearance_factor × their class zone,
+  // of the goal by their zone, and of each other by their radii.
+  std::vector<Vec2> placed;
+  std::vector<double> radii;
+  const int ncls = static_cast<int>(m.classes.size());
+  for (int i = 0; i < num_humans; ++i) {
+    HumanSpec h;
+    h.class_index = round_robin ? i % ncls : static_cast<int>(rng.UniformInt(ncls));
+    const PedClass& cls = m.classes[h.class_index];
+    const double hmargin = gen.wall_margin_m() * 0.5 + cls.radius_m;
+    bool placed_ok = false;
+    for (int t = 0; t < kMaxTries && !placed_ok; ++t) {
+      Vec2 p;
+      if (!SampleFreePoint(world, hmargin, &rng, &p)) break;
+      if ((p - s.robot_start).Norm() <
+          gen.spawn_clearance_factor() * cls.static_zone_m + m.cfg.robot().radius_m()) {
+        continue;
+      }
+      if ((p - s.goal).Norm() < cls.static_zone_m) continue;
+      bool clear = true;
+      for (size_t j = 0; j < placed.size() && clear; ++j) {
+        clear = (p - placed[j]).Norm() > cls.radius_m + radii[j] + 0.1;
+      }
+      if (!clear) continue;
+      h.start = p;
+      placed_ok = true;
+    }
+    if (!placed_ok) {
+      return Status::InvalidArgument("scenario generation: no free spawn for human " +
+                                     std::to_string(i));
+    }
+    placed.push_back(h.start);
+    radii.push_back(cls.radius_m);
+    // Random waypoints, each ≥ min_sep from the previous one, cycled.
+    Vec2 prev = h.start;
+    for (int k = 0; k < ped.random_waypoint_count(); ++k) {
+      Vec2 wp = prev;
+      for (int t = 0; t < kMaxTries; ++t) {
+        if (!SampleFreePoint(world, hmargin, &rng, &wp)) break;
+        if ((wp - prev).Norm() >= ped.random_waypoint_min_sep_m()) break;
+      }
+      h.waypoints.push_back(wp);
+      prev = wp;
+    }
+    h.mode = WaypointMode::kLoop;
+    s.humans.push_back(std::move(h));
+  }
+  *out = std::move(s);
+  return Status::Ok();
+}
+
+Status ReadText(const std::string& path, std::string* text) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return Status::NotFound(path + ": cannot open file");
+  std::stringstream ss;
+  ss << in.rdbuf();
+  *text = ss.str();
+  return Status::Ok();
+}
+
+Status CheckPoint(const std::string& path, const std::string& field, bool present,
+                  const scenario::Point& p) {
+  if (!present || !p.has_x() || !p.has_y()) {
+    return Status::InvalidArgument(path + ": field '" + field + "' is missing (needs x and y)");
+  }
+  if (!std::isfinite(p.x()) || !std::isfinite(p.y())) {
+    std::ostringstream os;
+    os << path << ": field '" << field << "' = (" << p.x() << ", " << p.y()
+       << "): coordinates must be finite";
+    return Status::InvalidArgument(os.str());
+  }
+  return Status::Ok();
+}
+
+}  // namespace
+
+uint64_t EpisodeSeed(SeedStream stream, uint64_t base_seed, uint64_t index) {
+  const uint64_t h = MixSeed(base_seed, index) >> 1;
+  return (static_cast<uint64_t>(stream) << 63) | h;
+}
+
+SeedStream StreamOfSeed(uint64_t seed) { return static_cast<SeedStream>(seed >> 63); }
+
+Status BuildConfigWorld(const Model& m, std::shared_ptr<const StaticWorld>* out) {
+  std::shared_ptr<StaticWorld> w;
+  NAVSAFE_RETURN_IF_ERROR(BuildWorld(m, 0, nullptr, &w));
+  *out = std::move(w);
+  return Status::Ok();
+}
+
+Status GenerateRandomScenario(const Model& m, const std::shared_ptr<const StaticWorld>& base_world,
+                              int num_humans, uint64_t seed, Scenario* out) {
+  return GenerateImpl(m, base_world, num_humans, m.cfg.scenario().classes_round_robin(), seed, out);
+}
+
+BenchmarkSet PaperBenchmarkSet() { return BenchmarkSet{7, true}; }
+BenchmarkSet HardBenchmarkSet() { return BenchmarkSet{15, false}; }
+
+Status GenerateBenchmarkScenario(const Model& m,
+                                 const std::shared_ptr<const StaticWorld>& base_world,
+                                 const BenchmarkSet& set, uint64_t seed, Scenario* out) {
+  NAVSAFE_RETURN_IF_ERROR(
+      GenerateImpl(m, base_world, set.num_humans, set.classes_round_robin, seed, out));
+  out->name = set.num_humans == 7 && set.classes_round_robin ? "benchmark7" : "benchmark";
+  return Status::Ok();
+}
+
+Status LoadScenarioFile(const Model& m, const std::string& path, Scenario* out) {
+  std::string text;
+  NAVSAFE_RETURN_IF_ERROR(ReadText(path, &text));
+  scenario::Scenario pb;
+  const bool json = path.size() >= 5 && path.compare(path.size() - 5, 5, ".json") == 0;
+  if (json) {
+    auto st = google::protobuf::util::JsonStringToMessage(text, &pb);
+    if (!st.ok()) return Status::InvalidArgument(path + ": JSON: " + std::string(st.message()));
+  } else if (!google::protobuf::TextFormat::ParseFromString(text, &pb)) {
+    return Status::InvalidArgument(path + ": text-format parse error");
+  }
+  Scenario s;
+  s.name = pb.name().empty() ? path : pb.name();
+  if (!pb.has_robot()) return Status::InvalidArgument(path + ": field 'robot' is missing");
+  NAVSAFE_RETURN_IF_ERROR(
+      CheckPoint(path, "robot.start", pb.robot().has_start(), pb.robot().start()));
+  NAVSAFE_RETURN_IF_ERROR(CheckPoint(path, "robot.goal", pb.robot().has_goal(), pb.robot().goal()));
+  if (!std::isfinite(pb.robot().heading_rad())) {
+    return Status::InvalidArgument(path + ": field 'robot.heading_rad' must be finite");
+  }
+  if (pb.max_steps() < 0) {
+    return Status::InvalidArgument(
+        path + ": field 'max_steps' = " + std::to_string(pb.max_steps()) + ": must be >= 0");
+  }
+  s.robot_start = Vec2(pb.robot().start().x(), pb.robot().start().y());
+  s.goal = Vec2(pb.robot().goal().x(), pb.robot().goal().y());
+  s.robot_heading_rad = pb.robot().heading_rad();
+  s.max_steps = pb.max_steps();
+
+  auto world = std::make_shared<StaticWorld>();
+  if (!pb.map_yaml().empty()) {
+    std::string map = pb.map_yaml();
+    if (map[0] != '/') {
+      const auto slash = path.find_last_of('/');
+      map = (slash == std::string::npos ? std::string(".") : path.substr(0, slash)) + "/" + map;
+    }
+    NAVSAFE_RETURN_IF_ERROR(LoadRosMap(map, world.get()));
+  } else if (!m.cfg.world().map_yaml().empty()) {
+    NAVSAFE_RETURN_IF_ERROR(LoadRosMap(m.cfg.world().map_yaml(), world.get()));
+  } else {
+    world->AddArena(m.cfg.world().arena_width_m(), m.cfg.world().arena_height_m());
+  }
+  for (int i = 0; i < pb.obstacles_size(); ++i) {
+    const auto& o = pb.obstacles(i);
+    const std::string f = "obstacles[" + std::to_string(i) + "]";
+    if (!std::isfinite(o.x()) || !std::isfinite(o.y()) || !std::isfinite(o.angle_rad()) ||
+        !std::isfinite(o.size_x_m()) || !std::isfinite(o.size_y_m()) ||
+        !std::isfinite(o.radius_m())) {
+      return Status::InvalidArgument(path + ": field '" + f + "': values must be finite");
+    }
+    if (o.radius_m() > 0) {
+      world->AddCircle(Circle{Vec2(o.x(), o.y()), o.radius_m()});
+    } else if (o.size_x_m() > 0 && o.size_y_m() > 0) {
+      BoxShape b;
+      b.center = Vec2(o.x(), o.y());
+      b.half_x = 0.5 * o.size_x_m();
+      b.half_y = 0.5 * o.size_y_m();
+      b.angle_rad = o.angle_rad();
+      world->AddBox(b);
+    } else {
+      return Status::InvalidArgument(path + ": field '" + f +
+                                     "': needs radius_m > 0 or size_x_m, size_y_m > 0");
+    }
+  }
+  world->Build();
+  s.world = world;
+
+  for (int i = 0; i < pb.humans_size(); ++i) {
+    const auto& h = pb.humans(i);
+    const std::string f = "humans[" + std::to_string(i) + "]";
+    HumanSpec hs;
+    hs.class_index = m.ClassIndex(h.class_name());
+    if (hs.class_index < 0) {
+      return Status::InvalidArgument(path + ": field '" + f + ".class_name' = \"" + h.class_name() +
+                                     "\": unknown class");
+    }
+    NAVSAFE_RETURN_IF_ERROR(CheckPoint(path, f + ".start", h.has_start(), h.start()));
+    hs.start = Vec2(h.start().x(), h.start().y());
+    for (int k = 0; k < h.waypoints_size(); ++k) {
+      NAVSAFE_RETURN_IF_ERROR(
+          CheckPoint(path, f + ".waypoints[" + std::to_string(k) + "]", true, h.waypoints(k)));
+      hs.waypoints.emplace_back(h.waypoints(k).x(), h.waypoints(k).y());
+    }
+    hs.mode = static_cast<WaypointMode>(h.mode());
+    if (hs.waypoints.empty() && hs.mode != WaypointMode::kRandom) {
+      return Status::InvalidArgument(path + ": field '" + f +
+                                     ".waypoints' is empty (needed unless mode is RANDOM)");
+    }
+    s.humans.push_back(std::move(hs));
+  }
+  *out = std::move(s);
+  return Status::Ok();
+}
+
+}  // namespace navsafe

@@ -26,18 +26,17 @@ struct StepInfo {
   bool truncated = false;               // timeout: bootstrap from the final obs
   Action applied;                       // the command actually applied
   bool action_clamped = false;
-  bool action_rejected = false;         // NaN/inf: replaced by a stop
+  bool action_rejected = false;  // NaN/inf: replaced by a stop
   double min_scan_m = 0.0;
-  bool laser_collision = false;         // min(O_L) < d_r (decides the outcome)
-  bool geometric_contact = false;       // robot disc overlaps a body
+  bool laser_collision = false;    // min(O_L) < d_r (decides the outcome)
+  bool geometric_contact = false;  // robot disc overlaps a body
 };
 
 // Robot unicycle kinematics, exact arc integration over dt. Exposed for tests.
 RobotState IntegrateUnicycle(const RobotState& s, const Action& a, double dt);
 
 // Clamps `a` to the model's action box; NaN/inf → stop. Sets the flags.
-Action SanitizeAction(const config::RobotConfig& r, const Action& a, bool* clamped,
-                      bool* rejected);
+Action SanitizeAction(const config::RobotConfig& r, const Action& a, bool* clamped, bool* rejected);
 
 class Env {
  public:

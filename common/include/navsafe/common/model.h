@@ -14,10 +14,10 @@ namespace navsafe {
 
 struct PedClass {
   std::string name;
-  int32_t id = 0;                 // one-hot index (< class_capacity)
+  int32_t id = 0;  // one-hot index (< class_capacity)
   double desired_speed_mps = 0.6;
   double radius_m = 0.3;
-  double static_zone_m = 1.0;     // d_sz, also the dynamic zone's r_static
+  double static_zone_m = 1.0;  // d_sz, also the dynamic zone's r_static
 };
 
 struct Model {

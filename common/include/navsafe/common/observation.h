@@ -42,8 +42,8 @@ ObsLayout MakeObsLayout(const Model& m);
 // Per-human quantities computed once per step and shared by the reward, the
 // observation and the ground truth.
 struct HumanDerived {
-  double d_ah_m = 0.0;     // centre distance to the robot
-  double d_c_m = 0.0;      // d_ah − r_a − r_h
+  double d_ah_m = 0.0;  // centre distance to the robot
+  double d_c_m = 0.0;   // d_ah − r_a − r_h
   bool in_static = false;
   bool in_dynamic = false;
   double dz_radius_m = 0.0;
@@ -52,8 +52,10 @@ struct HumanDerived {
 };
 
 // Writes the observation of `s` into `out` (layout.size floats). `scan` has
-// num_beams ranges; `derived` has one entry per human of `s`.
+// num_beams ranges; `derived` has one entry per human of `s`. `max_steps`
+// normalises time (the episode's limit; <= 0 = the config's).
 void BuildObservation(const Model& m, const ObsLayout& layout, const WorldState& s,
-                      const float* scan, const std::vector<HumanDerived>& derived, float* out);
+                      const float* scan, const std::vector<HumanDerived>& derived, float* out,
+                      int max_steps = 0);
 
 }  // namespace navsafe

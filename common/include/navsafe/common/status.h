@@ -32,10 +32,10 @@ class Status {
 };
 
 // Returns early from the calling function when `expr` is not ok.
-#define NAVSAFE_RETURN_IF_ERROR(expr)      \
-  do {                                     \
-    ::navsafe::Status _st = (expr);        \
-    if (!_st.ok()) return _st;             \
+#define NAVSAFE_RETURN_IF_ERROR(expr) \
+  do {                                \
+    ::navsafe::Status _st = (expr);   \
+    if (!_st.ok()) return _st;        \
   } while (0)
 
 }  // namespace navsafe

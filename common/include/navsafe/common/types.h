@@ -18,7 +18,11 @@ struct Vec2 {
   Vec2 operator+(const Vec2& o) const { return {x + o.x, y + o.y}; }
   Vec2 operator-(const Vec2& o) const { return {x - o.x, y - o.y}; }
   Vec2 operator*(double s) const { return {x * s, y * s}; }
-  Vec2& operator+=(const Vec2& o) { x += o.x; y += o.y; return *this; }
+  Vec2& operator+=(const Vec2& o) {
+    x += o.x;
+    y += o.y;
+    return *this;
+  }
   double Dot(const Vec2& o) const { return x * o.x + y * o.y; }
   double Cross(const Vec2& o) const { return x * o.y - y * o.x; }
   double Norm() const { return std::sqrt(x * x + y * y); }
@@ -39,15 +43,15 @@ enum class WaypointMode : int32_t { kLoop = 0, kYoyo = 1, kRandom = 2 };
 
 // Velocity command of the unicycle robot.
 struct Action {
-  double v_mps = 0.0;     // linear
-  double w_radps = 0.0;   // angular
+  double v_mps = 0.0;    // linear
+  double w_radps = 0.0;  // angular
 };
 
 struct RobotState {
-  Vec2 pos;               // [m] world frame
-  double theta_rad = 0.0; // heading
-  double v_mps = 0.0;     // last applied linear velocity
-  double w_radps = 0.0;   // last applied angular velocity
+  Vec2 pos;                // [m] world frame
+  double theta_rad = 0.0;  // heading
+  double v_mps = 0.0;      // last applied linear velocity
+  double w_radps = 0.0;    // last applied angular velocity
 };
 
 struct Human {
@@ -78,9 +82,9 @@ struct RewardTerms {
 struct EnvCounters {
   uint64_t steps = 0;
   uint64_t episodes = 0;
-  uint64_t actions_clamped = 0;       // out-of-range command clamped
-  uint64_t actions_nonfinite = 0;     // NaN/inf command replaced by a stop
-  uint64_t nonfinite_state = 0;       // episodes ended with Outcome::kError
+  uint64_t actions_clamped = 0;          // out-of-range command clamped
+  uint64_t actions_nonfinite = 0;        // NaN/inf command replaced by a stop
+  uint64_t nonfinite_state = 0;          // episodes ended with Outcome::kError
   uint64_t collision_disagreements = 0;  // laser vs geometric collision differ
 };
 
@@ -90,9 +94,9 @@ struct WorldState {
   RobotState robot;
   Vec2 goal;
   std::vector<Human> humans;
-  int32_t step = 0;            // steps taken in this episode
+  int32_t step = 0;  // steps taken in this episode
   uint64_t episode_id = 0;
-  uint64_t seed = 0;           // seed of this episode
+  uint64_t seed = 0;  // seed of this episode
   Outcome outcome = Outcome::kRunning;
   double prev_goal_dist_m = 0.0;
   double path_length_m = 0.0;

@@ -9,10 +9,10 @@ namespace navsafe {
 
 // Geometry of a zone around one pedestrian.
 struct ZoneGeometry {
-  double radius_m = 0.0;      // d_sz or d_dz
-  double opening_rad = 0.0;   // ϑ (2π for a disc)
-  double heading_rad = 0.0;   // sector axis: the pedestrian's heading
-  bool full_disc = true;      // true when ϑ ≥ 2π or the pedestrian stands
+  double radius_m = 0.0;     // d_sz or d_dz
+  double opening_rad = 0.0;  // ϑ (2π for a disc)
+  double heading_rad = 0.0;  // sector axis: the pedestrian's heading
+  bool full_disc = true;     // true when ϑ ≥ 2π or the pedestrian stands
 };
 
 // d_dz = k_v · v_h + r_static.
