@@ -1,0 +1,114 @@
+#include <gtest/gtest.h>
+
+#include "navsafe/common/model.h"
+#include "test_util.h"
+
+namespace navsafe {
+namespace {
+
+using testing::LoadProfile;
+using testing::WriteTemp;
+
+TEST(ConfigTest, ProfilesLoadWithSpecValues) {
+  auto paper = LoadProfile("paper");
+  EXPECT_DOUBLE_EQ(paper->cfg.robot().v_max_mps(), 0.6);
+  EXPECT_DOUBLE_EQ(paper->cfg.robot().collision_distance_m(), 0.3);
+  EXPECT_DOUBLE_EQ(paper->cfg.reward().near_obstacle_penalty(), 0.0);
+  auto t1 = LoadProfile("table1");
+  EXPECT_DOUBLE_EQ(t1->cfg.robot().v_max_mps(), 1.2);
+  EXPECT_DOUBLE_EQ(t1->cfg.robot().collision_distance_m(), 0.315);
+  EXPECT_DOUBLE_EQ(t1->cfg.eval_goal_radius_m(), 0.6);
+  EXPECT_DOUBLE_EQ(t1->cfg.reward().near_obstacle_penalty(), -0.15);
+  ASSERT_EQ(t1->classes.size(), 3u);
+  EXPECT_EQ(t1->classes[2].name, "elder");
+  EXPECT_DOUBLE_EQ(t1->classes[2].static_zone_m, 1.5);
+  EXPECT_DOUBLE_EQ(t1->classes[1].desired_speed_mps, 0.4);
+  EXPECT_DOUBLE_EQ(t1->classes[0].radius_m, 0.32);
+}
+
+TEST(ConfigTest, DefaultsEqualSpec) {
+  config::EnvConfig c;  // everything default, classes filled by BuildModel
+  Model m;
+  ASSERT_TRUE(BuildModel(c, "<inline>", &m).ok());
+  EXPECT_DOUBLE_EQ(m.cfg.world().dt_s(), 0.1);
+  EXPECT_EQ(m.cfg.world().max_steps(), 512);
+  EXPECT_DOUBLE_EQ(m.cfg.world().arena_width_m(), 33.3);
+  EXPECT_EQ(m.cfg.lidar().num_beams(), 360);
+  EXPECT_DOUBLE_EQ(m.cfg.lidar().range_max_m(), 8.0);
+  EXPECT_DOUBLE_EQ(m.cfg.pedestrians().social_force().relaxation_time_s(), 0.5);
+  EXPECT_DOUBLE_EQ(m.cfg.pedestrians().social_force().weight_social(), 2.1);
+  EXPECT_DOUBLE_EQ(m.cfg.pedestrians().social_force().obstacle_sigma_m(), 0.8);
+  EXPECT_FALSE(m.cfg.pedestrians().social_force().robot_visible_to_pedestrians());
+  EXPECT_DOUBLE_EQ(m.cfg.zones().k_v(), 1.5);
+  EXPECT_DOUBLE_EQ(m.cfg.reward().k_sz(), -0.08);
+  EXPECT_DOUBLE_EQ(m.cfg.reward().progress_negative(), -0.14);
+  EXPECT_EQ(m.cfg.observation().max_humans(), 21);
+  EXPECT_EQ(m.classes.size(), 3u);
+  ASSERT_EQ(m.cfg.curriculum().stage_humans_size(), 7);
+  EXPECT_EQ(m.cfg.curriculum().stage_humans(6), 15);
+}
+
+TEST(ConfigTest, FourthClassByConfigAlone) {
+  const std::string path = WriteTemp("four.pbtxt", R"(
+pedestrians {
+  classes { name: "adult" id: 0 desired_speed_mps: 0.6 radius_m: 0.32 static_zone_m: 1.0 }
+  classes { name: "child" id: 1 desired_speed_mps: 0.4 radius_m: 0.25 static_zone_m: 1.2 }
+  classes { name: "elder" id: 2 desired_speed_mps: 0.1 radius_m: 0.30 static_zone_m: 1.5 }
+  classes { name: "forklift" id: 3 desired_speed_mps: 1.0 radius_m: 0.6 static_zone_m: 2.5 }
+})");
+  Model m;
+  ASSERT_TRUE(LoadModel(path, &m).ok());
+  EXPECT_EQ(m.ClassIndex("forklift"), 3);
+  EXPECT_DOUBLE_EQ(m.classes[3].static_zone_m, 2.5);
+}
+
+TEST(ConfigTest, JsonConfigLoads) {
+  const std::string path =
+      WriteTemp("c.json", R"({"profile": "x", "robot": {"vMaxMps": 0.9}, "world": {"maxSteps": 100}})");
+  Model m;
+  Status st = LoadModel(path, &m);
+  ASSERT_TRUE(st.ok()) << st.ToString();
+  EXPECT_DOUBLE_EQ(m.cfg.robot().v_max_mps(), 0.9);
+  EXPECT_EQ(m.cfg.world().max_steps(), 100);
+}
+
+struct BadCase {
+  const char* text;
+  const char* expect_in_message;
+};
+
+class BadConfigTest : public ::testing::TestWithParam<BadCase> {};
+
+TEST_P(BadConfigTest, ErrorNamesFileFieldAndValue) {
+  const std::string path = WriteTemp("bad.pbtxt", GetParam().text);
+  Model m;
+  Status st = LoadModel(path, &m);
+  ASSERT_FALSE(st.ok());
+  EXPECT_NE(st.message().find(path), std::string::npos) << st.message();
+  EXPECT_NE(st.message().find(GetParam().expect_in_message), std::string::npos) << st.message();
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Cases, BadConfigTest,
+    ::testing::Values(BadCase{"robot { v_max_mps: -1 }", "robot.v_max_mps' = -1"},
+                      BadCase{"world { dt_s: nan }", "world.dt_s"},
+                      BadCase{"lidar { num_beams: 0 }", "lidar.num_beams' = 0"},
+                      BadCase{"robot { radius_m: 0.3 ", "line"},
+                      BadCase{"no_such_field: 3", "no_such_field"},
+                      BadCase{"pedestrians { classes { name: \"a\" id: 9 desired_speed_mps: 1 "
+                              "radius_m: 0.3 static_zone_m: 1 } }",
+                              "classes[0].id' = 9"},
+                      BadCase{"pedestrians { classes { name: \"a\" id: 0 radius_m: 0.3 "
+                              "static_zone_m: 1 } }",
+                              "desired_speed_mps"},
+                      BadCase{"lidar { dropout_prob: 1.5 }", "dropout_prob' = 1.5"}));
+
+TEST(ConfigTest, MissingFileIsNotFound) {
+  Model m;
+  Status st = LoadModel("/nonexistent/navsafe.pbtxt", &m);
+  EXPECT_EQ(st.code(), Status::kNotFound);
+  EXPECT_NE(st.message().find("/nonexistent/navsafe.pbtxt"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace navsafe

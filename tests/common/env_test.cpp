@@ -1,0 +1,268 @@
+#include "navsafe/common/env.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "navsafe/common/vec_env.h"
+#include "test_util.h"
+
+namespace navsafe {
+namespace {
+
+using testing::LoadProfile;
+
+std::shared_ptr<Scenario> EmptyScenario(const Model& m, Vec2 start, double heading, Vec2 goal) {
+  auto sc = std::make_shared<Scenario>();
+  std::shared_ptr<const StaticWorld> w;
+  EXPECT_TRUE(BuildConfigWorld(m, &w).ok());
+  sc->world = w;
+  sc->robot_start = start;
+  sc->robot_heading_rad = heading;
+  sc->goal = goal;
+  sc->name = "inline";
+  return sc;
+}
+
+TEST(KinematicsTest, StraightAndArc) {
+  RobotState s;
+  s.pos = {1, 2};
+  s.theta_rad = M_PI / 2;
+  RobotState n = IntegrateUnicycle(s, Action{0.5, 0.0}, 0.1);
+  EXPECT_NEAR(n.pos.x, 1.0, 1e-12);
+  EXPECT_NEAR(n.pos.y, 2.05, 1e-12);
+  // Quarter circle of radius 1: v = 1, w = 1, dt = π/2 from heading 0.
+  s.pos = {0, 0};
+  s.theta_rad = 0;
+  n = IntegrateUnicycle(s, Action{1.0, 1.0}, M_PI / 2);
+  EXPECT_NEAR(n.pos.x, 1.0, 1e-12);
+  EXPECT_NEAR(n.pos.y, 1.0, 1e-12);
+  EXPECT_NEAR(n.theta_rad, M_PI / 2, 1e-12);
+  EXPECT_DOUBLE_EQ(n.v_mps, 1.0);
+}
+
+TEST(KinematicsTest, ClampAndReject) {
+  auto m = LoadProfile("paper");
+  bool clamped, rejected;
+  Action a = SanitizeAction(m->cfg.robot(), Action{5.0, -3.0}, &clamped, &rejected);
+  EXPECT_TRUE(clamped);
+  EXPECT_FALSE(rejected);
+  EXPECT_DOUBLE_EQ(a.v_mps, 0.6);
+  EXPECT_NEAR(a.w_radps, -M_PI / 6, 1e-12);
+  a = SanitizeAction(m->cfg.robot(), Action{NAN, 0.1}, &clamped, &rejected);
+  EXPECT_TRUE(rejected);
+  EXPECT_DOUBLE_EQ(a.v_mps, 0.0);
+  EXPECT_DOUBLE_EQ(a.w_radps, 0.0);
+  a = SanitizeAction(m->cfg.robot(), Action{0.3, INFINITY}, &clamped, &rejected);
+  EXPECT_TRUE(rejected);
+  a = SanitizeAction(m->cfg.robot(), Action{0.3, 0.1}, &clamped, &rejected);
+  EXPECT_FALSE(clamped);
+  EXPECT_FALSE(rejected);
+}
+
+TEST(EnvTest, NanCommandNeverReachesState) {
+  auto m = LoadProfile("paper");
+  Env env(m);
+  ASSERT_TRUE(env.Reset(EmptyScenario(*m, {5, 5}, 0, {20, 5}), 1, 0).ok());
+  StepInfo info = env.Step(Action{NAN, NAN});
+  EXPECT_TRUE(info.action_rejected);
+  EXPECT_TRUE(std::isfinite(env.state().robot.pos.x));
+  EXPECT_DOUBLE_EQ(env.state().robot.pos.x, 5.0);
+  EXPECT_EQ(env.counters().actions_nonfinite, 1u);
+  info = env.Step(Action{100, 0});
+  EXPECT_TRUE(info.action_clamped);
+  EXPECT_DOUBLE_EQ(info.applied.v_mps, 0.6);
+  EXPECT_NEAR(env.state().robot.pos.x, 5.06, 1e-12);
+  EXPECT_EQ(env.counters().actions_clamped, 1u);
+}
+
+TEST(EnvTest, ReachesGoalWithArrivalReward) {
+  auto m = LoadProfile("paper");
+  Env env(m);
+  ASSERT_TRUE(env.Reset(EmptyScenario(*m, {5, 5}, 0, {7, 5}), 1, 0).ok());
+  StepInfo info;
+  int steps = 0;
+  do {
+    info = env.Step(Action{0.6, 0});
+    ++steps;
+  } while (!info.done && steps < 100);
+  EXPECT_EQ(info.outcome, Outcome::kSuccess);
+  EXPECT_DOUBLE_EQ(info.reward.arrival, 2.0);
+  // 2 m at 0.06 m/step, goal radius 0.5: crossing 1.5 m takes 26 steps.
+  EXPECT_EQ(steps, 26);
+  EXPECT_NEAR(env.state().path_length_m, 26 * 0.06, 1e-9);
+  EXPECT_GT(info.reward.progress, 0.0);
+  EXPECT_DOUBLE_EQ(info.reward.total, info.reward.arrival + info.reward.progress);
+  // A finished env does not move again.
+  StepInfo again = env.Step(Action{0.6, 0});
+  EXPECT_EQ(again.outcome, Outcome::kAborted);
+  EXPECT_EQ(env.state().step, 26);
+}
+
+TEST(EnvTest, WallCollisionByLaserRule) {
+  auto m = LoadProfile("paper");
+  Env env(m);
+  // Facing the x = 0 wall from 1 m away.
+  ASSERT_TRUE(env.Reset(EmptyScenario(*m, {1.0, 10}, M_PI, {20, 10}), 1, 0).ok());
+  StepInfo info;
+  int steps = 0;
+  do {
+    info = env.Step(Action{0.6, 0});
+    ++steps;
+  } while (!info.done && steps < 100);
+  EXPECT_EQ(info.outcome, Outcome::kCollision);
+  EXPECT_DOUBLE_EQ(info.reward.collision, -4.0);
+  EXPECT_LT(info.min_scan_m, 0.3);
+  // 1 m − 0.06·k < 0.3 first at k = 12.
+  EXPECT_EQ(steps, 12);
+  EXPECT_FALSE(info.truncated);
+}
+
+TEST(EnvTest, HumanCollisionAndGeometricContactAgree) {
+  auto m = LoadProfile("paper");
+  Env env(m);
+  auto sc = EmptyScenario(*m, {5, 10}, 0, {25, 10});
+  HumanSpec h;
+  h.class_index = 2;  // elder, nearly still
+  h.start = {7, 10};
+  h.waypoints = {{7, 10.01}};
+  sc->humans.push_back(h);
+  ASSERT_TRUE(env.Reset(sc, 3, 0).ok());
+  StepInfo info;
+  int steps = 0;
+  do {
+    info = env.Step(Action{0.6, 0});
+    ++steps;
+  } while (!info.done && steps < 100);
+  EXPECT_EQ(info.outcome, Outcome::kCollision);
+  EXPECT_TRUE(info.laser_collision);
+  EXPECT_TRUE(info.geometric_contact);
+}
+
+TEST(EnvTest, TimeoutIsTruncation) {
+  auto m = LoadProfile("paper");
+  Env env(m);
+  auto sc = EmptyScenario(*m, {5, 5}, 0, {20, 5});
+  sc->max_steps = 10;
+  ASSERT_TRUE(env.Reset(sc, 1, 0).ok());
+  StepInfo info;
+  for (int i = 0; i < 10; ++i) info = env.Step(Action{0, 0});
+  EXPECT_TRUE(info.done);
+  EXPECT_TRUE(info.truncated);
+  EXPECT_EQ(info.outcome, Outcome::kTimeout);
+  // Standing still: w_s every step.
+  EXPECT_DOUBLE_EQ(info.reward.progress, -0.03);
+}
+
+TEST(EnvTest, ZoneRewardsOnlyInTheirVariant) {
+  for (auto variant : {config::REWARD_BASE, config::REWARD_STATIC, config::REWARD_DYNAMIC}) {
+    auto m = LoadProfile("paper");
+    m->cfg.mutable_reward()->set_variant(variant);
+    Env env(m);
+    auto sc = EmptyScenario(*m, {5, 10}, 0, {25, 10});
+    HumanSpec h;
+    h.class_index = 0;
+    h.start = {6.0, 10.8};  // 0.8+ m away: inside the adult's 1 m zone
+    h.waypoints = {{6.0, 10.8}};
+    sc->humans.push_back(h);
+    ASSERT_TRUE(env.Reset(sc, 3, 0).ok());
+    StepInfo info = env.Step(Action{0.0, 0});
+    ASSERT_TRUE(env.derived()[0].in_static);
+    if (variant == config::REWARD_STATIC) {
+      EXPECT_LT(info.reward.static_zone, 0.0);
+    } else {
+      EXPECT_DOUBLE_EQ(info.reward.static_zone, 0.0);
+    }
+    if (variant == config::REWARD_DYNAMIC) {
+      EXPECT_LT(info.reward.dynamic_zone, 0.0);
+    } else {
+      EXPECT_DOUBLE_EQ(info.reward.dynamic_zone, 0.0);
+    }
+    EXPECT_NEAR(info.reward.total,
+                info.reward.arrival + info.reward.collision + info.reward.progress +
+                    info.reward.static_zone + info.reward.dynamic_zone + info.reward.near_obstacle,
+                1e-12);
+  }
+}
+
+TEST(EnvTest, NearObstaclePenaltyInTable1) {
+  auto m = LoadProfile("table1");
+  Env env(m);
+  // 0.4 m from the wall: inside 1.5 × 0.315, outside 0.315.
+  ASSERT_TRUE(env.Reset(EmptyScenario(*m, {0.4 + 1e-3, 10}, 0, {20, 10}), 1, 0).ok());
+  StepInfo info = env.Step(Action{0.0, 0});
+  EXPECT_FALSE(info.done);
+  EXPECT_DOUBLE_EQ(info.reward.near_obstacle, -0.15);
+}
+
+TEST(EnvTest, ObservationLayout) {
+  auto m = LoadProfile("paper");
+  Env env(m);
+  auto sc = EmptyScenario(*m, {10, 10}, M_PI / 2, {10, 20});
+  // Far child first in the list, near elder second: slots are sorted.
+  HumanSpec far_child{1, {10, 14}, {{10, 14.001}}, WaypointMode::kLoop};
+  HumanSpec near_elder{2, {12, 10}, {{12, 10.001}}, WaypointMode::kLoop};
+  HumanSpec out_of_range{0, {30, 25}, {{30, 25.001}}, WaypointMode::kLoop};
+  sc->humans = {far_child, near_elder, out_of_range};
+  ASSERT_TRUE(env.Reset(sc, 1, 0).ok());
+  const ObsLayout& l = env.layout();
+  EXPECT_EQ(l.size, 360 + 21 * 12 + 21 + 10);
+  const float* o = env.observation();
+  const float* s0 = o + l.humans_offset;
+  const float* s1 = s0 + l.human_dim;
+  // Heading +y: the elder at +x world is to the robot's right (y < 0).
+  EXPECT_NEAR(s0[0], 0.0, 1e-5);
+  EXPECT_NEAR(s0[1], -2.0, 1e-5);
+  EXPECT_NEAR(s0[5], 2.0, 1e-5);
+  EXPECT_NEAR(s0[6], 1.5, 1e-6);         // elder static zone
+  EXPECT_NEAR(s0[7], 1.8, 1e-6);         // r_a + r_z
+  EXPECT_FLOAT_EQ(s0[8 + 2], 1.0f);      // one-hot elder
+  EXPECT_FLOAT_EQ(s0[8 + 0] + s0[8 + 1] + s0[8 + 3], 0.0f);
+  EXPECT_NEAR(s1[0], 4.0, 1e-5);         // child ahead
+  EXPECT_FLOAT_EQ(s1[8 + 1], 1.0f);
+  EXPECT_FLOAT_EQ(o[l.mask_offset + 0], 1.0f);
+  EXPECT_FLOAT_EQ(o[l.mask_offset + 1], 1.0f);
+  EXPECT_FLOAT_EQ(o[l.mask_offset + 2], 0.0f);  // 25+ m away: not observed
+  for (int k = 2 * l.human_dim; k < l.max_humans * l.human_dim; ++k) {
+    ASSERT_FLOAT_EQ(o[l.humans_offset + k], 0.0f);
+  }
+  const float* r = o + l.robot_offset;
+  EXPECT_NEAR(r[0], 10.0, 1e-5);  // d_ag
+  EXPECT_NEAR(r[6], 0.0, 1e-5);   // goal straight ahead
+  EXPECT_NEAR(r[7], 1.0, 1e-5);
+  EXPECT_FLOAT_EQ(r[9], 0.0f);
+  // Beam 0 points to heading − π/2 (the robot's right: +x world), where the
+  // elder stands 2 m away: range 2 − 0.3.
+  EXPECT_NEAR(o[0], 1.7, 1e-3);
+}
+
+uint64_t RunHash(const std::shared_ptr<Model>& m, uint64_t seed, int steps) {
+  VecEnvOptions opt;
+  opt.num_envs = 3;
+  opt.base_seed = seed;
+  opt.num_humans = 15;
+  VecEnv venv(m, opt);
+  EXPECT_TRUE(venv.ResetAll().ok());
+  std::vector<Action> acts(3);
+  uint64_t h = 0;
+  for (int t = 0; t < steps; ++t) {
+    for (int i = 0; i < 3; ++i) {
+      acts[i] = Action{0.4 + 0.1 * i, 0.2 * std::sin(0.05 * t + i)};
+    }
+    venv.Step(acts.data());
+    for (int i = 0; i < 3; ++i) h = h * 1099511628211ULL ^ venv.env(i).StateHash();
+  }
+  return h;
+}
+
+TEST(DeterminismTest, SameSeedSameHashDifferentSeedDifferent) {
+  auto m = LoadProfile("table1");
+  const uint64_t a = RunHash(m, 42, 600);
+  const uint64_t b = RunHash(m, 42, 600);
+  const uint64_t c = RunHash(m, 43, 600);
+  EXPECT_EQ(a, b);
+  EXPECT_NE(a, c);
+}
+
+}  // namespace
+}  // namespace navsafe
