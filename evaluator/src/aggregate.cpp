@@ -1,0 +1,193 @@
+#include "navsafe/evaluator/aggregate.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <map>
+
+namespace navsafe {
+namespace eval {
+
+namespace {
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+// Per-class, per-episode values gathered before the means.
+struct ClassColumn {
+  std::string name;
+  std::vector<size_t> episodes;  // indices into the complete-episode list
+  std::vector<double> min_dist, own, hs, hd, as, ad;
+  int64_t closer = 0;
+};
+}  // namespace
+
+const char* ZoneKindName(ZoneKind z) { return z == ZoneKind::kDynamic ? "dynamic" : "static"; }
+
+ZoneKind OwnZoneOfVariant(const std::string& variant) {
+  return variant == "dz" ? ZoneKind::kDynamic : ZoneKind::kStatic;
+}
+
+int AggregateResult::ClassIndex(const std::string& name) const {
+  for (size_t i = 0; i < classes.size(); ++i)
+    if (classes[i].name == name) return int(i);
+  return -1;
+}
+
+AggregateResult Aggregator::Compute() const {
+  AggregateResult a;
+  a.config = cfg_;
+  a.own_zone = OwnZoneOfVariant(cfg_.variant);
+  const bool dyn = a.own_zone == ZoneKind::kDynamic;
+
+  std::vector<const EpisodeResult*> done;
+  std::vector<double> ttg, stg, path;
+  std::vector<ClassColumn> cols;
+  std::map<std::string, size_t> col_of;
+  for (const EpisodeResult& r : episodes_) {
+    ++a.episodes;
+    a.samples += r.samples;
+    a.duplicates += r.duplicates;
+    a.malformed += r.malformed;
+    a.gaps += r.gaps;
+    a.server_contact_mismatches += r.server_contact_mismatches;
+    a.zone_flag_mismatches += r.zone_flag_mismatches;
+    // Class columns exist for every class seen, even in incomplete episodes.
+    for (size_t c = 0; c < r.class_names.size(); ++c) {
+      if (col_of.count(r.class_names[c])) continue;
+      col_of[r.class_names[c]] = cols.size();
+      cols.push_back(ClassColumn());
+      cols.back().name = r.class_names[c];
+    }
+    if (!r.complete) {
+      ++a.incomplete;
+      continue;
+    }
+    ++a.complete;
+    const size_t ei = done.size();
+    done.push_back(&r);
+    switch (r.outcome) {
+      case Outcome::kSuccess:
+        ++a.success;
+        ttg.push_back(r.time_s);
+        stg.push_back(double(r.steps));
+        path.push_back(r.path_length_m);
+        break;
+      case Outcome::kCollision:
+        ++a.collision;
+        break;
+      case Outcome::kTimeout:
+        ++a.timeout;
+        break;
+      default:
+        ++a.error;
+        break;
+    }
+    if (r.disagreement == Disagreement::kLaserOnly) ++a.laser_only;
+    if (r.disagreement == Disagreement::kGeometryOnly) ++a.geometry_only;
+    for (size_t c = 0; c < r.classes.size() && c < r.class_names.size(); ++c) {
+      const ClassEpisodeStats& cs = r.classes[c];
+      if (!cs.present) continue;
+      ClassColumn& col = cols[col_of[r.class_names[c]]];
+      col.episodes.push_back(ei);
+      col.min_dist.push_back(cs.min_dist_m);
+      col.hs.push_back(r.ZoneSeconds(cs.human_steps_static));
+      col.hd.push_back(r.ZoneSeconds(cs.human_steps_dynamic));
+      col.as.push_back(r.ZoneSeconds(cs.any_steps_static));
+      col.ad.push_back(r.ZoneSeconds(cs.any_steps_dynamic));
+      col.own.push_back(dyn ? col.hd.back() : col.hs.back());
+      col.closer += cs.closer_than_threshold ? 1 : 0;
+    }
+  }
+
+  a.success_rate = RateEstimate(a.success, a.complete);
+  a.collision_rate = RateEstimate(a.collision, a.complete);
+  a.timeout_rate = RateEstimate(a.timeout, a.complete);
+
+  auto mean = [this](const std::vector<double>& x, uint64_t salt) {
+    if (cfg_.mean_interval == MeanInterval::kBootstrap) {
+      return BootstrapEstimate(
+          x.size(),
+          [&x](const std::vector<size_t>& idx) {
+            double s = 0.0;
+            for (size_t i : idx) s += x[i];
+            return s / double(idx.size());
+          },
+          cfg_.bootstrap_resamples, cfg_.bootstrap_seed + salt);
+    }
+    return MeanEstimate(x);
+  };
+  a.time_to_goal_s = mean(ttg, 1);
+  a.steps_to_goal = mean(stg, 2);
+  a.path_length_m = mean(path, 3);
+
+  double sum_any_s = 0.0, sum_any_d = 0.0;
+  int present_classes = 0;
+  for (size_t k = 0; k < cols.size(); ++k) {
+    const ClassColumn& col = cols[k];
+    ClassAggregate ca;
+    ca.name = col.name;
+    ca.episodes_present = int64_t(col.min_dist.size());
+    ca.min_dist_m = mean(col.min_dist, 10 + 8 * k);
+    ca.zone_own_s = mean(col.own, 11 + 8 * k);
+    ca.zone.human_static_s = mean(col.hs, 12 + 8 * k);
+    ca.zone.human_dynamic_s = mean(col.hd, 13 + 8 * k);
+    ca.zone.any_static_s = mean(col.as, 14 + 8 * k);
+    ca.zone.any_dynamic_s = mean(col.ad, 15 + 8 * k);
+    ca.closer_rate = RateEstimate(col.closer, ca.episodes_present);
+    ca.min_dists_m = col.min_dist;
+    if (ca.episodes_present > 0) {
+      ++present_classes;
+      sum_any_s += ca.zone.any_static_s.value;
+      sum_any_d += ca.zone.any_dynamic_s.value;
+    }
+    a.classes.push_back(std::move(ca));
+  }
+  a.t_avg_any_static_s = present_classes > 0 ? sum_any_s / present_classes : kNaN;
+  a.t_avg_any_dynamic_s = present_classes > 0 ? sum_any_d / present_classes : kNaN;
+
+  // d_avg / t_avg: mean over classes of the per-class means. The bootstrap
+  // resamples whole episodes, so the class means move together.
+  struct Entry {
+    size_t col;
+    double dist, own;
+  };
+  std::vector<std::vector<Entry>> entries(done.size());
+  for (size_t i = 0; i < done.size(); ++i) {
+    const EpisodeResult& r = *done[i];
+    for (size_t c = 0; c < r.classes.size() && c < r.class_names.size(); ++c) {
+      const ClassEpisodeStats& cs = r.classes[c];
+      if (!cs.present) continue;
+      entries[i].push_back({col_of.at(r.class_names[c]), cs.min_dist_m,
+                            r.ZoneSeconds(dyn ? cs.human_steps_dynamic : cs.human_steps_static)});
+    }
+  }
+  std::vector<double> sum(cols.size());
+  std::vector<int64_t> cnt(cols.size());
+  auto class_average = [&](const std::vector<size_t>& idx, bool dist) {
+    std::fill(sum.begin(), sum.end(), 0.0);
+    std::fill(cnt.begin(), cnt.end(), 0);
+    for (size_t i : idx)
+      for (const Entry& e : entries[i]) {
+        sum[e.col] += dist ? e.dist : e.own;
+        ++cnt[e.col];
+      }
+    double total = 0.0;
+    int m = 0;
+    for (size_t k = 0; k < cols.size(); ++k) {
+      if (cnt[k] == 0) continue;
+      total += sum[k] / double(cnt[k]);
+      ++m;
+    }
+    return m > 0 ? total / m : kNaN;
+  };
+  a.d_avg_m = BootstrapEstimate(
+      done.size(), [&](const std::vector<size_t>& idx) { return class_average(idx, true); },
+      cfg_.bootstrap_resamples, cfg_.bootstrap_seed + 101);
+  a.t_avg_s = BootstrapEstimate(
+      done.size(), [&](const std::vector<size_t>& idx) { return class_average(idx, false); },
+      cfg_.bootstrap_resamples, cfg_.bootstrap_seed + 102);
+  a.d_avg_m.n = a.t_avg_s.n = present_classes;
+  return a;
+}
+
+}  // namespace eval
+}  // namespace navsafe

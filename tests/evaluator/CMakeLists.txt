@@ -1,0 +1,18 @@
+# Evaluator tests: one executable per *_test.cpp. Files named *_it_test.cpp
+# start processes (Prometheus, Chromium) and are labelled integration.
+file(GLOB NAVSAFE_EVAL_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
+foreach(src ${NAVSAFE_EVAL_TESTS})
+  get_filename_component(name ${src} NAME_WE)
+  set(tname eval_${name})
+  add_executable(${tname} ${src})
+  target_link_libraries(${tname} PRIVATE navsafe::evaluator GTest::gtest GTest::gtest_main)
+  target_compile_options(${tname} PRIVATE ${NAVSAFE_WARNINGS})
+  target_compile_definitions(${tname} PRIVATE
+    NAVSAFE_SOURCE_DIR="${PROJECT_SOURCE_DIR}" NAVSAFE_BINARY_DIR="${PROJECT_BINARY_DIR}")
+  if(name MATCHES "_it_test$")
+    gtest_discover_tests(${tname} PROPERTIES LABELS integration TIMEOUT 120
+                         DISCOVERY_TIMEOUT 60)
+  else()
+    gtest_discover_tests(${tname} PROPERTIES LABELS unit TIMEOUT 60 DISCOVERY_TIMEOUT 60)
+  endif()
+endforeach()
