@@ -329,7 +329,15 @@ void LidarScanBox2D(const LidarParams& params, const Vec2& origin, double headin
     w->RayCast(&cb, p1, p2);
     if (cb.hit) out[k] = std::min(rmax, static_cast<float>(cb.best * p.range_max_m));
   }
-  if (peds != nullptr) w->DestroyBody(peds);
+  if (peds != nullptr) {
+    w->DestroyBody(peds);
+    // Box2D queues every new proxy in the broad-phase move buffer until the
+    // next Step; destroying a proxy scans that buffer linearly, and it is
+    // never emptied without a Step, so repeated scans would slow down
+    // quadratically. A zero-length Step only flushes the buffer (static
+    // bodies: no contacts, no integration).
+    w->Step(0.0f, 0, 0);
+  }
 }
 
 }  // namespace navsafe
