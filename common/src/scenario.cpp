@@ -230,7 +230,8 @@ Status LoadScenarioFile(const Model& m, const std::string& path, Scenario* out) 
       const auto slash = path.find_last_of('/');
       map = (slash == std::string::npos ? std::string(".") : path.substr(0, slash)) + "/" + map;
     }
-    NAVSAFE_RETURN_IF_ERROR(LoadRosMap(map, world.get()));
+    Status st = LoadRosMap(map, world.get());
+    if (!st.ok()) return Status::InvalidArgument(path + ": field 'map_yaml': " + st.message());
   } else if (!m.cfg.world().map_yaml().empty()) {
     NAVSAFE_RETURN_IF_ERROR(LoadRosMap(m.cfg.world().map_yaml(), world.get()));
   } else {

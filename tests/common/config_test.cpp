@@ -63,8 +63,8 @@ pedestrians {
 }
 
 TEST(ConfigTest, JsonConfigLoads) {
-  const std::string path =
-      WriteTemp("c.json", R"({"profile": "x", "robot": {"vMaxMps": 0.9}, "world": {"maxSteps": 100}})");
+  const std::string path = WriteTemp(
+      "c.json", R"({"profile": "x", "robot": {"vMaxMps": 0.9}, "world": {"maxSteps": 100}})");
   Model m;
   Status st = LoadModel(path, &m);
   ASSERT_TRUE(st.ok()) << st.ToString();

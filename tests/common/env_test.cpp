@@ -162,8 +162,8 @@ TEST(EnvTest, ZoneRewardsOnlyInTheirVariant) {
     auto sc = EmptyScenario(*m, {5, 10}, 0, {25, 10});
     HumanSpec h;
     h.class_index = 0;
-    h.start = {6.0, 10.8};  // 0.8+ m away: inside the adult's 1 m zone
-    h.waypoints = {{6.0, 10.8}};
+    h.start = {5.6, 10.6};  // 0.85 m away: inside the adult's 1 m zone
+    h.waypoints = {{5.6, 10.6}};
     sc->humans.push_back(h);
     ASSERT_TRUE(env.Reset(sc, 3, 0).ok());
     StepInfo info = env.Step(Action{0.0, 0});
@@ -214,11 +214,11 @@ TEST(EnvTest, ObservationLayout) {
   EXPECT_NEAR(s0[0], 0.0, 1e-5);
   EXPECT_NEAR(s0[1], -2.0, 1e-5);
   EXPECT_NEAR(s0[5], 2.0, 1e-5);
-  EXPECT_NEAR(s0[6], 1.5, 1e-6);         // elder static zone
-  EXPECT_NEAR(s0[7], 1.8, 1e-6);         // r_a + r_z
-  EXPECT_FLOAT_EQ(s0[8 + 2], 1.0f);      // one-hot elder
+  EXPECT_NEAR(s0[6], 1.5, 1e-6);     // elder static zone
+  EXPECT_NEAR(s0[7], 1.8, 1e-6);     // r_a + r_z
+  EXPECT_FLOAT_EQ(s0[8 + 2], 1.0f);  // one-hot elder
   EXPECT_FLOAT_EQ(s0[8 + 0] + s0[8 + 1] + s0[8 + 3], 0.0f);
-  EXPECT_NEAR(s1[0], 4.0, 1e-5);         // child ahead
+  EXPECT_NEAR(s1[0], 4.0, 1e-5);  // child ahead
   EXPECT_FLOAT_EQ(s1[8 + 1], 1.0f);
   EXPECT_FLOAT_EQ(o[l.mask_offset + 0], 1.0f);
   EXPECT_FLOAT_EQ(o[l.mask_offset + 1], 1.0f);

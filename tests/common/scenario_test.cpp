@@ -104,8 +104,8 @@ TEST(ScenarioTest, QualitativeScenarioFilesLoad) {
   auto m = LoadProfile("table1");
   for (const char* name : {"side_3", "side_6", "side_9", "front_3", "front_6", "front_9"}) {
     Scenario s;
-    Status st = LoadScenarioFile(*m, SourcePath(std::string("configs/scenarios/") + name + ".json"),
-                                 &s);
+    Status st =
+        LoadScenarioFile(*m, SourcePath(std::string("configs/scenarios/") + name + ".json"), &s);
     ASSERT_TRUE(st.ok()) << st.ToString();
     EXPECT_EQ(s.name, name);
     EXPECT_EQ(static_cast<int>(s.humans.size()), name[std::string(name).size() - 1] - '0');
@@ -134,8 +134,7 @@ constexpr char kRobot[] = R"("robot": {"start": {"x": 1, "y": 1}, "goal": {"x": 
 INSTANTIATE_TEST_SUITE_P(
     Cases, BadScenarioTest,
     ::testing::Values(
-        BadScenario{"{\"robot\": {", "JSON"},
-        BadScenario{"{\"humans\": []}", "robot"},
+        BadScenario{"{\"robot\": {", "JSON"}, BadScenario{"{\"humans\": []}", "robot"},
         BadScenario{R"({"robot": {"start": {"x": 1, "y": 1}}})", "robot.goal"},
         BadScenario{R"({"robot": {"start": {"x": 1, "y": 1}, "goal": {"x": "NaN", "y": 2}}})",
                     "finite"},
@@ -147,7 +146,8 @@ INSTANTIATE_TEST_SUITE_P(
                     "humans[0].start"},
         BadScenario{"{" + std::string(kRobot) + R"(, "obstacles": [{"x": 2, "y": 2}]})",
                     "obstacles[0]"},
-        BadScenario{"{" + std::string(kRobot) + R"(, "mapYaml": "missing.yaml"})", "missing.yaml"}));
+        BadScenario{"{" + std::string(kRobot) + R"(, "mapYaml": "missing.yaml"})",
+                    "missing.yaml"}));
 
 }  // namespace
 }  // namespace navsafe

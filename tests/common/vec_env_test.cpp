@@ -80,7 +80,8 @@ TEST(CurriculumTest, PromotesAndDemotes) {
   EXPECT_EQ(cur.num_humans(), 10);
   // 5 of 10 successes < 0.6: back to stage 0.
   bool changed = false;
-  for (int i = 0; i < 10; ++i) changed = cur.Record(i % 2 ? Outcome::kSuccess : Outcome::kCollision, 0);
+  for (int i = 0; i < 10; ++i)
+    changed = cur.Record(i % 2 ? Outcome::kSuccess : Outcome::kCollision, 0);
   EXPECT_TRUE(changed);
   EXPECT_EQ(cur.stage(), 0);
   // Mean-reward metric.
@@ -123,8 +124,8 @@ TEST(RecordTest, RoundTripAndTruncatedTail) {
   EXPECT_TRUE(eps[0].complete);
   EXPECT_FALSE(eps[1].complete);
   ASSERT_EQ(eps[0].steps.size(), 21u);
-  EXPECT_EQ(eps[0].steps.back().step, 20);
-  EXPECT_FLOAT_EQ(eps[0].steps.back().robot_x, static_cast<float>(env.state().robot.pos.x));
+  EXPECT_EQ(eps[0].steps.back().step(), 20);
+  EXPECT_FLOAT_EQ(eps[0].steps.back().robot_x(), static_cast<float>(env.state().robot.pos.x));
   EXPECT_EQ(eps[0].steps[0].humans_size(), 7);
   EXPECT_EQ(eps[0].footer.outcome(), static_cast<int>(Outcome::kTimeout));
   // Cut the file mid-entry: everything before the cut is kept.
