@@ -1,0 +1,303 @@
+// Aggregator and outputs against hand-computed values: rates with Wilson
+// intervals, t intervals, per-class means over the episodes where the class
+// is present, d_avg/t_avg as the mean over classes, incomplete episodes
+// excluded; CSV / JSON / Markdown outputs and their round trips.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+
+#include "navsafe/evaluator/aggregate.h"
+#include "navsafe/evaluator/results_io.h"
+#include "navsafe/evaluator/stats.h"
+
+namespace navsafe {
+namespace eval {
+namespace {
+
+ClassEpisodeStats C(double min_d, int64_t hs, int64_t hd, int64_t as, int64_t ad, bool closer) {
+  ClassEpisodeStats c;
+  c.present = true;
+  c.count = 1;
+  c.min_dist_m = min_d;
+  c.human_steps_static = hs;
+  c.human_steps_dynamic = hd;
+  c.any_steps_static = as;
+  c.any_steps_dynamic = ad;
+  c.closer_than_threshold = closer;
+  return c;
+}
+ClassEpisodeStats Absent() { return ClassEpisodeStats(); }
+
+EpisodeResult E(uint64_t id, Outcome o, int steps, double path, ClassEpisodeStats a,
+                ClassEpisodeStats c, ClassEpisodeStats e, bool complete = true) {
+  EpisodeResult r;
+  r.key = {"srv", 0, id};
+  r.seed = 1000 + id;
+  r.outcome = o;
+  r.complete = complete;
+  if (!complete) r.incomplete_reason = "server lost";
+  r.steps = steps;
+  r.dt_s = 0.1;
+  r.time_s = 0.1 * steps;
+  r.path_length_m = path;
+  r.class_names = {"adult", "child", "elder"};
+  r.classes = {a, c, e};
+  r.samples = steps + 1;
+  return r;
+}
+
+// The five hand episodes (see the expected values in the tests).
+std::vector<EpisodeResult> HandEpisodes() {
+  return {
+      E(1, Outcome::kSuccess, 100, 8.0, C(1.0, 10, 20, 5, 15, true), Absent(),
+        C(2.0, 0, 4, 0, 4, false)),
+      E(2, Outcome::kSuccess, 200, 12.0, C(2.0, 0, 0, 0, 0, false), C(1.2, 6, 8, 6, 8, true),
+        C(3.0, 2, 0, 0, 0, false)),
+      E(3, Outcome::kCollision, 50, 3.0, C(0.5, 30, 30, 10, 10, true), Absent(), Absent()),
+      E(4, Outcome::kTimeout, 512, 20.0, C(3.1, 0, 0, 0, 0, false), C(2.0, 0, 0, 0, 0, false),
+        C(4.0, 0, 0, 0, 0, false)),
+      // Incomplete: must not enter any rate or mean.
+      E(5, Outcome::kAborted, 10, 1.0, C(0.1, 99, 99, 99, 99, true), C(0.1, 99, 99, 99, 99, true),
+        C(0.1, 99, 99, 99, 99, true), false),
+  };
+}
+
+TEST(Stats, WilsonReferenceValues) {
+  // Reference values (Newcombe 1998, Table I; and direct evaluation).
+  Interval iv = WilsonInterval(1, 3);
+  EXPECT_NEAR(iv.lo, 0.0615, 1e-4);
+  EXPECT_NEAR(iv.hi, 0.7923, 1e-4);
+  iv = WilsonInterval(2, 4);
+  EXPECT_NEAR(iv.lo, 0.1500, 1e-4);
+  EXPECT_NEAR(iv.hi, 0.8500, 1e-4);
+  iv = WilsonInterval(0, 10);
+  EXPECT_NEAR(iv.lo, 0.0, 1e-12);
+  EXPECT_NEAR(iv.hi, 0.2775, 1e-4);
+  iv = WilsonInterval(0, 0);
+  EXPECT_TRUE(std::isnan(iv.lo));
+}
+
+TEST(Stats, StudentTAndMeanInterval) {
+  EXPECT_NEAR(StudentT975(1), 12.7062, 1e-4);
+  EXPECT_NEAR(StudentT975(10), 2.2281, 1e-4);
+  EXPECT_NEAR(StudentT975(31), 2.0395, 2e-4);
+  EXPECT_NEAR(StudentT975(60), 2.0003, 2e-4);
+  EXPECT_NEAR(StudentT975(120), 1.9799, 2e-4);
+  // {1, 2, 3}: mean 2, s 1, half width t(2)·1/√3 = 4.3027/1.7321 = 2.4842.
+  const Estimate m = MeanEstimate({1.0, 2.0, 3.0});
+  EXPECT_NEAR(m.value, 2.0, 1e-12);
+  EXPECT_NEAR(m.lo, 2.0 - 2.4842, 1e-4);
+  EXPECT_NEAR(m.hi, 2.0 + 2.4842, 1e-4);
+  EXPECT_EQ(m.n, 3);
+  EXPECT_TRUE(std::isnan(MeanEstimate({}).value));
+}
+
+TEST(Stats, BootstrapIsDeterministicAndBracketsTheMean) {
+  std::vector<double> x;
+  for (int i = 0; i < 200; ++i) x.push_back(double(i % 10));
+  auto stat = [&x](const std::vector<size_t>& idx) {
+    double s = 0;
+    for (size_t i : idx) s += x[i];
+    return s / double(idx.size());
+  };
+  const Estimate a = BootstrapEstimate(x.size(), stat, 500, 7);
+  const Estimate b = BootstrapEstimate(x.size(), stat, 500, 7);
+  EXPECT_EQ(a.lo, b.lo);
+  EXPECT_EQ(a.hi, b.hi);
+  EXPECT_NEAR(a.value, 4.5, 1e-12);
+  EXPECT_LT(a.lo, 4.5);
+  EXPECT_GT(a.hi, 4.5);
+  // Close to the t interval for a mean: half width ≈ 1.96·2.88/√200 = 0.40.
+  EXPECT_NEAR(a.hi - a.lo, 0.80, 0.2);
+}
+
+TEST(Aggregator, HandComputedRatesMeansAndClassAverages) {
+  AggregateConfig cfg;
+  cfg.label = "ours-raw";
+  cfg.variant = "raw";
+  Aggregator agg(cfg);
+  for (const EpisodeResult& r : HandEpisodes()) agg.Add(r);
+  const AggregateResult a = agg.Compute();
+  EXPECT_EQ(a.episodes, 5);
+  EXPECT_EQ(a.complete, 4);
+  EXPECT_EQ(a.incomplete, 1);
+  EXPECT_EQ(a.success, 2);
+  EXPECT_EQ(a.collision, 1);
+  EXPECT_EQ(a.timeout, 1);
+  EXPECT_NEAR(a.success_rate.value, 0.5, 1e-12);
+  EXPECT_NEAR(a.success_rate.lo, 0.1500, 1e-4);
+  EXPECT_NEAR(a.success_rate.hi, 0.8500, 1e-4);
+  EXPECT_NEAR(a.collision_rate.value, 0.25, 1e-12);
+  EXPECT_NEAR(a.collision_rate.lo, 0.0456, 1e-4);
+  EXPECT_NEAR(a.collision_rate.hi, 0.6994, 1e-4);
+  // Successes: 10 s and 20 s; t(1) = 12.7062, s = 7.0711: ±63.53.
+  EXPECT_NEAR(a.time_to_goal_s.value, 15.0, 1e-12);
+  EXPECT_NEAR(a.time_to_goal_s.hi, 15.0 + 63.531, 1e-2);
+  EXPECT_NEAR(a.path_length_m.value, 10.0, 1e-12);
+  EXPECT_NEAR(a.steps_to_goal.value, 150.0, 1e-12);
+
+  ASSERT_EQ(a.classes.size(), 3u);
+  const ClassAggregate& adult = a.classes[size_t(a.ClassIndex("adult"))];
+  EXPECT_EQ(adult.episodes_present, 4);
+  EXPECT_NEAR(adult.min_dist_m.value, (1.0 + 2.0 + 0.5 + 3.1) / 4, 1e-12);
+  EXPECT_NEAR(adult.zone_own_s.value, (1.0 + 0 + 3.0 + 0) / 4, 1e-12);  // static hs
+  EXPECT_NEAR(adult.zone.human_dynamic_s.value, (2.0 + 0 + 3.0 + 0) / 4, 1e-12);
+  EXPECT_NEAR(adult.zone.any_static_s.value, (0.5 + 0 + 1.0 + 0) / 4, 1e-12);
+  EXPECT_NEAR(adult.zone.any_dynamic_s.value, (1.5 + 0 + 1.0 + 0) / 4, 1e-12);
+  EXPECT_NEAR(adult.closer_rate.value, 0.5, 1e-12);
+  // The child is absent from episodes 1 and 3: its means use 2 and 4 only.
+  const ClassAggregate& child = a.classes[size_t(a.ClassIndex("child"))];
+  EXPECT_EQ(child.episodes_present, 2);
+  EXPECT_NEAR(child.min_dist_m.value, 1.6, 1e-12);
+  EXPECT_NEAR(child.zone_own_s.value, 0.3, 1e-12);
+  EXPECT_NEAR(child.closer_rate.value, 0.5, 1e-12);
+  const ClassAggregate& elder = a.classes[size_t(a.ClassIndex("elder"))];
+  EXPECT_EQ(elder.episodes_present, 3);
+  EXPECT_NEAR(elder.min_dist_m.value, 3.0, 1e-12);
+  EXPECT_NEAR(elder.zone_own_s.value, 0.2 / 3, 1e-12);
+  EXPECT_EQ(elder.min_dists_m.size(), 3u);
+
+  // d_avg / t_avg: the mean over the three class means (Table I).
+  EXPECT_NEAR(a.d_avg_m.value, (1.65 + 1.6 + 3.0) / 3, 1e-12);
+  EXPECT_NEAR(a.t_avg_s.value, (1.0 + 0.3 + 0.2 / 3) / 3, 1e-12);
+  EXPECT_LE(a.d_avg_m.lo, a.d_avg_m.value);
+  EXPECT_GE(a.d_avg_m.hi, a.d_avg_m.value);
+  EXPECT_NEAR(a.t_avg_any_static_s, (0.375 + 0.3 + 0.0) / 3, 1e-12);
+}
+
+TEST(Aggregator, DynamicVariantUsesDynamicHumanSteps) {
+  AggregateConfig cfg;
+  cfg.variant = "dz";
+  Aggregator agg(cfg);
+  for (const EpisodeResult& r : HandEpisodes()) agg.Add(r);
+  const AggregateResult a = agg.Compute();
+  EXPECT_EQ(a.own_zone, ZoneKind::kDynamic);
+  // adult hd: 2.0, 0, 3.0, 0 s; child 0.8, 0; elder 0.4, 0, 0.
+  EXPECT_NEAR(a.classes[0].zone_own_s.value, 1.25, 1e-12);
+  EXPECT_NEAR(a.t_avg_s.value, (1.25 + 0.4 + 0.4 / 3) / 3, 1e-12);
+}
+
+TEST(Outputs, JsonRoundTripAndFormatCheck) {
+  AggregateConfig cfg;
+  cfg.label = "ours-sz";
+  cfg.variant = "sz";
+  cfg.set_name = "benchmark-7";
+  Aggregator agg(cfg);
+  for (const EpisodeResult& r : HandEpisodes()) agg.Add(r);
+  const AggregateResult a = agg.Compute();
+  const std::string text = AggregateJson(a);
+  JsonValue j;
+  ASSERT_TRUE(ParseJson(text, &j).ok()) << text;
+  AggregateResult b;
+  ASSERT_TRUE(AggregateFromJson(j, "mem", &b).ok());
+  EXPECT_EQ(b.config.label, "ours-sz");
+  EXPECT_EQ(b.config.set_name, "benchmark-7");
+  EXPECT_EQ(b.complete, 4);
+  EXPECT_EQ(b.success, 2);
+  EXPECT_NEAR(b.success_rate.lo, a.success_rate.lo, 1e-9);
+  EXPECT_NEAR(b.d_avg_m.value, a.d_avg_m.value, 1e-9);
+  ASSERT_EQ(b.classes.size(), 3u);
+  EXPECT_NEAR(b.classes[1].min_dist_m.value, 1.6, 1e-9);
+  EXPECT_EQ(b.classes[2].min_dists_m.size(), 3u);
+
+  JsonValue wrong;
+  ASSERT_TRUE(ParseJson("{\"format\": \"other/9\"}", &wrong).ok());
+  const Status st = AggregateFromJson(wrong, "x.json", &b);
+  EXPECT_FALSE(st.ok());
+  EXPECT_NE(st.message().find("x.json"), std::string::npos);
+  EXPECT_NE(st.message().find("format"), std::string::npos);
+}
+
+TEST(Outputs, MarkdownHasPaperRowsBesideOurs) {
+  AggregateConfig cfg;
+  cfg.label = "ours-raw";
+  cfg.variant = "raw";
+  Aggregator agg(cfg);
+  for (const EpisodeResult& r : HandEpisodes()) agg.Add(r);
+  const std::string md = TableOneMarkdown({agg.Compute()});
+  const size_t paper = md.find("| raw DRL (paper) | 17.45 | 14.84 | 26.25 | 70.75 | 1.49 |");
+  const size_t ours = md.find(
+      "| ours-raw | 15.00 | 10.00 | 25.00 | 50.00 | 1.65 | 1.60 | 3.00 | 2.08 | 1.00 | "
+      "0.30 | 0.07 | 0.46 |");
+  ASSERT_NE(paper, std::string::npos) << md;
+  ASSERT_NE(ours, std::string::npos) << md;
+  EXPECT_LT(paper, ours);
+  EXPECT_LT(ours, md.find("SZDRL (paper)"));  // ours directly below its paper row
+  EXPECT_NE(md.find("sim seconds"), std::string::npos);
+  EXPECT_NE(md.find("share of runs"), std::string::npos);
+  // Without the paper.
+  EXPECT_EQ(TableOneMarkdown({agg.Compute()}, false).find("(paper)"), std::string::npos);
+}
+
+TEST(Outputs, EpisodeCsvRows) {
+  const std::string csv = EpisodesCsv(HandEpisodes());
+  std::vector<std::string> lines;
+  size_t p = 0;
+  while (p < csv.size()) {
+    const size_t e = csv.find('\n', p);
+    lines.push_back(csv.substr(p, e - p));
+    p = e + 1;
+  }
+  ASSERT_EQ(lines.size(), 6u);
+  EXPECT_EQ(lines[0].rfind("server,env,episode,seed,scenario,outcome,complete", 0), 0u);
+  EXPECT_NE(lines[0].find("child_min_dist_m"), std::string::npos);
+  // Episode 2: success, 200 steps, 20 s; child present at 1.2 m.
+  EXPECT_EQ(lines[2].rfind("srv,0,2,1002,,success,1,,200,20,12,", 0), 0u) << lines[2];
+  EXPECT_NE(lines[2].find(",1,1.2,0.6,0.8,0.6,0.8,1"), std::string::npos) << lines[2];
+  // Episode 1: child absent: empty cells.
+  EXPECT_NE(lines[1].find(",0,,,,,,"), std::string::npos) << lines[1];
+  EXPECT_NE(lines[5].find("aborted,0,server lost"), std::string::npos) << lines[5];
+}
+
+TEST(Outputs, EpisodeLinesRoundTripAndTruncatedTail) {
+  const std::string path = std::string(NAVSAFE_BINARY_DIR) + "/eval_episode_lines_test.jsonl";
+  std::remove(path.c_str());
+  std::vector<EpisodeResult> eps = HandEpisodes();
+  eps[0].seed = 0x8000000000000123ull;  // an evaluation-stream seed: > 2^53
+  std::string text;
+  for (const EpisodeResult& r : eps) text += EpisodeJsonLine(r);
+  text += "{\"server\": \"srv\", \"env\": 0, \"epis";  // crash mid-write
+  ASSERT_TRUE(WriteTextFile(path, text).ok());
+  std::vector<EpisodeResult> back;
+  int64_t bad = 0;
+  ASSERT_TRUE(LoadEpisodeLines(path, &back, &bad).ok());
+  EXPECT_EQ(bad, 1);
+  ASSERT_EQ(back.size(), 5u);
+  EXPECT_EQ(back[0].seed, 0x8000000000000123ull);
+  EXPECT_EQ(back[1].outcome, Outcome::kSuccess);
+  EXPECT_NEAR(back[1].time_s, 20.0, 1e-12);
+  EXPECT_TRUE(back[1].classes[1].present);
+  EXPECT_EQ(back[1].classes[1].human_steps_dynamic, 8);
+  EXPECT_FALSE(back[4].complete);
+  // The same aggregate from the reloaded episodes.
+  Aggregator a1, a2;
+  for (const auto& r : eps) a1.Add(r);
+  for (const auto& r : back) a2.Add(r);
+  EXPECT_NEAR(a1.Compute().d_avg_m.value, a2.Compute().d_avg_m.value, 1e-9);
+  std::remove(path.c_str());
+}
+
+TEST(Json, TolerantParser) {
+  JsonValue j;
+  ASSERT_TRUE(ParseJson("{\"a\": NaN, \"b\": -Infinity, \"s\": \"x\\u00e9\\n\", \"n\": null, "
+                        "\"arr\": [1, 2.5e1, true]}",
+                        &j)
+                  .ok());
+  EXPECT_TRUE(std::isnan(j.NumberOr("a", 0)));
+  EXPECT_TRUE(std::isinf(j.NumberOr("b", 0)));
+  EXPECT_EQ(j.StringOr("s", ""), "x\xc3\xa9\n");
+  EXPECT_EQ(j.NumberOr("n", 7.0), 7.0);
+  EXPECT_EQ(j.Find("arr")->array()[1].number(), 25.0);
+  const Status st = ParseJson("{\"a\": [1, 2}", &j);
+  EXPECT_FALSE(st.ok());
+  EXPECT_NE(st.message().find("offset"), std::string::npos);
+  EXPECT_FALSE(ParseJson("{} x", &j).ok());
+  std::string deep(200, '[');
+  EXPECT_FALSE(ParseJson(deep, &j).ok());
+}
+
+}  // namespace
+}  // namespace eval
+}  // namespace navsafe
