@@ -1,1 +1,47 @@
-# agent: being written
+# navsafe::agent — the learner: policy network (Eigen, hand-written backward),
+# PPO, the EnvBackend interface with its in-process implementation, the
+# trainer, checkpoints, and the navsafe-agent CLI.
+
+# agent.proto imports navsafe/config.proto (from common/); generated into the
+# build tree like common's protos.
+set(NAVSAFE_AGENT_PROTO_DIR ${CMAKE_CURRENT_SOURCE_DIR}/proto)
+set(NAVSAFE_AGENT_PROTO_OUT ${CMAKE_CURRENT_BINARY_DIR}/gen)
+file(MAKE_DIRECTORY ${NAVSAFE_AGENT_PROTO_OUT}/navsafe)
+add_custom_command(
+  OUTPUT ${NAVSAFE_AGENT_PROTO_OUT}/navsafe/agent.pb.cc ${NAVSAFE_AGENT_PROTO_OUT}/navsafe/agent.pb.h
+  COMMAND protobuf::protoc --cpp_out=${NAVSAFE_AGENT_PROTO_OUT} -I${NAVSAFE_AGENT_PROTO_DIR}
+          -I${PROJECT_SOURCE_DIR}/common/proto ${NAVSAFE_AGENT_PROTO_DIR}/navsafe/agent.proto
+  DEPENDS ${NAVSAFE_AGENT_PROTO_DIR}/navsafe/agent.proto
+          ${PROJECT_SOURCE_DIR}/common/proto/navsafe/config.proto protobuf::protoc
+  COMMENT "protoc agent.proto")
+
+add_library(navsafe_agent_proto STATIC ${NAVSAFE_AGENT_PROTO_OUT}/navsafe/agent.pb.cc)
+target_include_directories(navsafe_agent_proto PUBLIC ${NAVSAFE_AGENT_PROTO_OUT})
+target_link_libraries(navsafe_agent_proto PUBLIC navsafe::proto)
+set_target_properties(navsafe_agent_proto PROPERTIES POSITION_INDEPENDENT_CODE ON)
+
+add_library(navsafe_agent STATIC
+  src/agent_config.cpp
+  src/params.cpp
+  src/layers.cpp
+  src/normalizer.cpp
+  src/policy_net.cpp
+  src/adam.cpp
+  src/ppo.cpp
+  src/policy.cpp
+  src/backend.cpp
+  src/checkpoint.cpp
+  src/trainer.cpp
+  src/evaluate.cpp)
+add_library(navsafe::agent ALIAS navsafe_agent)
+target_include_directories(navsafe_agent PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(navsafe_agent PUBLIC navsafe::common navsafe_agent_proto Eigen3::Eigen
+                      Threads::Threads)
+# -funroll-loops helps the small element-wise gate loops; no -ffast-math (the
+# gradient checks and NaN detection need IEEE semantics).
+target_compile_options(navsafe_agent PRIVATE ${NAVSAFE_WARNINGS} -O3 -funroll-loops)
+set_target_properties(navsafe_agent PROPERTIES POSITION_INDEPENDENT_CODE ON)
+
+add_executable(navsafe-agent tools/agent_main.cpp)
+target_link_libraries(navsafe-agent PRIVATE navsafe::agent)
+target_compile_options(navsafe-agent PRIVATE ${NAVSAFE_WARNINGS})

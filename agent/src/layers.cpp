@@ -1,0 +1,217 @@
+#include "navsafe/agent/layers.h"
+
+namespace navsafe {
+namespace agent {
+
+// ---------------------------------------------------------------- Linear
+
+template <typename T>
+void Linear<T>::Register(ParamSet<T>* ps, const std::string& name, int in, int out) {
+  in_ = in;
+  out_ = out;
+  w_ = ps->Add(name + ".w", out, in);
+  b_ = ps->Add(name + ".b", out, 1);
+}
+
+template <typename T>
+void Linear<T>::Forward(const ParamSet<T>& ps, const ConstRef<T>& x, MatX<T>* y) const {
+  const auto W = ps.ValueMat(w_);
+  const Eigen::Map<const VecX<T>> b(ps.value(b_), out_);
+  y->resize(out_, x.cols());
+  y->noalias() = W * x;
+  y->colwise() += b;
+}
+
+template <typename T>
+void Linear<T>::Backward(ParamSet<T>* ps, const ConstRef<T>& x, const ConstRef<T>& dy,
+                         MatX<T>* dx) const {
+  auto gW = ps->GradMat(w_);
+  gW.noalias() += dy * x.transpose();
+  Eigen::Map<VecX<T>> gb(ps->grad(b_), out_);
+  gb += dy.rowwise().sum();
+  if (dx != nullptr) {
+    const auto W = static_cast<const ParamSet<T>&>(*ps).ValueMat(w_);
+    dx->resize(in_, dy.cols());
+    dx->noalias() = W.transpose() * dy;
+  }
+}
+
+// ----------------------------------------------------------- activations
+
+template <typename T>
+void ReluForward(MatX<T>* x) {
+  *x = x->cwiseMax(T(0));
+}
+
+template <typename T>
+void ReluBackward(const MatX<T>& y, MatX<T>* dy) {
+  dy->array() = (y.array() > T(0)).select(dy->array(), T(0));
+}
+
+template <typename T>
+void TanhForward(MatX<T>* x) {
+  x->array() = x->array().tanh();
+}
+
+template <typename T>
+void TanhBackward(const MatX<T>& y, MatX<T>* dy) {
+  dy->array() *= T(1) - y.array().square();
+}
+
+// ------------------------------------------------------------------ LSTM
+
+namespace {
+
+// σ(z) = ½ tanh(z/2) + ½ (an identity): Eigen vectorises tanh for float.
+template <typename Block>
+void SigmoidInPlace(Block&& z) {
+  using S = typename std::decay_t<Block>::Scalar;
+  z.array() = (z.array() * S(0.5)).tanh() * S(0.5) + S(0.5);
+}
+
+}  // namespace
+
+template <typename T>
+void Lstm<T>::Register(ParamSet<T>* ps, const std::string& name, int in_step, int in_ctx,
+                       int hidden) {
+  in_step_ = in_step;
+  in_ctx_ = in_ctx;
+  hidden_ = hidden;
+  wx_ = ps->Add(name + ".wx", 4 * hidden, in_step);
+  wc_ = ps->Add(name + ".wc", 4 * hidden, in_ctx);
+  wh_ = ps->Add(name + ".wh", 4 * hidden, hidden);
+  b_ = ps->Add(name + ".b", 4 * hidden, 1);
+}
+
+template <typename T>
+void Lstm<T>::Forward(const ParamSet<T>& ps, const ConstRef<T>& steps, const ConstRef<T>& ctx,
+                      const ConstRef<T>& mask, int K, int B, Cache* cache) const {
+  const int H = hidden_;
+  Cache& C = *cache;
+  C.K = K;
+  C.B = B;
+  const auto Wx = ps.ValueMat(wx_);
+  const auto Wc = ps.ValueMat(wc_);
+  const auto Wh = ps.ValueMat(wh_);
+  const Eigen::Map<const VecX<T>> bias(ps.value(b_), 4 * H);
+
+  C.zctx.resize(4 * H, B);
+  C.zctx.noalias() = Wc * ctx;
+  C.zctx.colwise() += bias;
+  C.h.resize(H, (K + 1) * B);
+  C.c.resize(H, (K + 1) * B);
+  C.h.leftCols(B).setZero();
+  C.c.leftCols(B).setZero();
+  if (K == 0) return;
+  C.gates.resize(4 * H, K * B);
+  C.tanh_c.resize(H, K * B);
+  C.mask = mask;
+  // Input projections of every step in one GEMM.
+  C.gates.noalias() = Wx * steps;
+  for (int k = 0; k < K; ++k) {
+    auto z = C.gates.middleCols(k * B, B);
+    z += C.zctx;
+    z.noalias() += Wh * C.h.middleCols(k * B, B);
+    SigmoidInPlace(z.topRows(2 * H));
+    z.middleRows(2 * H, H).array() = z.middleRows(2 * H, H).array().tanh();
+    SigmoidInPlace(z.bottomRows(H));
+    const auto cp = C.c.middleCols(k * B, B);
+    auto cn = C.c.middleCols((k + 1) * B, B);
+    auto tc = C.tanh_c.middleCols(k * B, B);
+    auto hn = C.h.middleCols((k + 1) * B, B);
+    cn.array() = z.middleRows(H, H).array() * cp.array() +
+                 z.topRows(H).array() * z.middleRows(2 * H, H).array();
+    tc.array() = cn.array().tanh();
+    hn.array() = z.bottomRows(H).array() * tc.array();
+    // Skipped steps pass the state through (overwrite, so nothing computed
+    // for a padded slot can leak in).
+    for (int b = 0; b < B; ++b) {
+      if (!(C.mask(k, b) > T(0.5))) {
+        cn.col(b) = C.c.col(k * B + b);
+        hn.col(b) = C.h.col(k * B + b);
+      }
+    }
+  }
+}
+
+template <typename T>
+void Lstm<T>::Backward(ParamSet<T>* ps, const ConstRef<T>& steps, const ConstRef<T>& ctx,
+                       const ConstRef<T>& dh_final, Cache* cache, MatX<T>* d_steps,
+                       MatX<T>* d_ctx) const {
+  const int H = hidden_;
+  Cache& C = *cache;
+  const int K = C.K, B = C.B;
+  const ParamSet<T>& cps = *ps;
+  const auto Wx = cps.ValueMat(wx_);
+  const auto Wc = cps.ValueMat(wc_);
+  const auto Wh = cps.ValueMat(wh_);
+  if (K == 0) {
+    // h_final = 0 regardless of the parameters.
+    if (d_steps != nullptr) d_steps->setZero(in_step_, 0);
+    if (d_ctx != nullptr) d_ctx->setZero(in_ctx_, B);
+    return;
+  }
+  C.dh = dh_final;
+  C.dc.setZero(H, B);
+  C.dz.resize(4 * H, K * B);
+  C.dh_prev.resize(H, B);
+  for (int k = K - 1; k >= 0; --k) {
+    const auto G = C.gates.middleCols(k * B, B);
+    const auto i = G.topRows(H).array();
+    const auto f = G.middleRows(H, H).array();
+    const auto g = G.middleRows(2 * H, H).array();
+    const auto o = G.bottomRows(H).array();
+    const auto tc = C.tanh_c.middleCols(k * B, B).array();
+    const auto cp = C.c.middleCols(k * B, B).array();
+    auto dZ = C.dz.middleCols(k * B, B);
+    // dc̃ = dc + dh ⊙ o ⊙ (1 − tanh²c̃); kept in dc_prev's place afterwards.
+    // dh_prev is used as scratch for dc̃ here.
+    auto dct = C.dh_prev.array();
+    dct = C.dc.array() + C.dh.array() * o * (T(1) - tc.square());
+    dZ.bottomRows(H).array() = C.dh.array() * tc * o * (T(1) - o);
+    dZ.topRows(H).array() = dct * g * i * (T(1) - i);
+    dZ.middleRows(2 * H, H).array() = dct * i * (T(1) - g.square());
+    dZ.middleRows(H, H).array() = dct * cp * f * (T(1) - f);
+    // dc_prev = dc̃ ⊙ f, except for skipped steps (pass-through).
+    for (int b = 0; b < B; ++b) {
+      if (C.mask(k, b) > T(0.5)) {
+        C.dc.col(b).array() = C.dh_prev.col(b).array() * f.col(b);
+      } else {
+        dZ.col(b).setZero();
+      }
+    }
+    C.dh_prev.noalias() = Wh.transpose() * dZ;
+    for (int b = 0; b < B; ++b) {
+      if (!(C.mask(k, b) > T(0.5))) C.dh_prev.col(b) = C.dh.col(b);
+    }
+    C.dh.swap(C.dh_prev);
+  }
+  ps->GradMat(wh_).noalias() += C.dz * C.h.leftCols(K * B).transpose();
+  ps->GradMat(wx_).noalias() += C.dz * steps.transpose();
+  C.dzsum = C.dz.leftCols(B);
+  for (int k = 1; k < K; ++k) C.dzsum += C.dz.middleCols(k * B, B);
+  ps->GradMat(wc_).noalias() += C.dzsum * ctx.transpose();
+  Eigen::Map<VecX<T>>(ps->grad(b_), 4 * H) += C.dzsum.rowwise().sum();
+  if (d_steps != nullptr) {
+    d_steps->resize(in_step_, K * B);
+    d_steps->noalias() = Wx.transpose() * C.dz;
+  }
+  if (d_ctx != nullptr) {
+    d_ctx->resize(in_ctx_, B);
+    d_ctx->noalias() = Wc.transpose() * C.dzsum;
+  }
+}
+
+#define NAVSAFE_INSTANTIATE(T)                             \
+  template class Linear<T>;                                \
+  template class Lstm<T>;                                  \
+  template void ReluForward<T>(MatX<T>*);                  \
+  template void ReluBackward<T>(const MatX<T>&, MatX<T>*); \
+  template void TanhForward<T>(MatX<T>*);                  \
+  template void TanhBackward<T>(const MatX<T>&, MatX<T>*);
+NAVSAFE_INSTANTIATE(float)
+NAVSAFE_INSTANTIATE(double)
+#undef NAVSAFE_INSTANTIATE
+
+}  // namespace agent
+}  // namespace navsafe
