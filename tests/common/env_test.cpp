@@ -236,6 +236,8 @@ TEST(EnvTest, ObservationLayout) {
   EXPECT_NEAR(o[0], 1.7, 1e-3);
 }
 
+constexpr uint64_t kGoldenHash = 2395390285321901506ULL;
+
 uint64_t RunHash(const std::shared_ptr<Model>& m, uint64_t seed, int steps) {
   VecEnvOptions opt;
   opt.num_envs = 3;
@@ -262,6 +264,13 @@ TEST(DeterminismTest, SameSeedSameHashDifferentSeedDifferent) {
   const uint64_t c = RunHash(m, 43, 600);
   EXPECT_EQ(a, b);
   EXPECT_NE(a, c);
+  std::printf("determinism hash (table1, seed 42, 3 envs x 600 steps, 15 humans): %llu\n",
+              static_cast<unsigned long long>(a));
+  // Golden value: holds because common/ is built at -march=x86-64-v3 with
+  // -ffp-contract=off and draws only from our own samplers. A change to the
+  // physics, the sensor or the scenario generator changes it on purpose:
+  // update it in the same commit and say why.
+  EXPECT_EQ(a, kGoldenHash);
 }
 
 }  // namespace
