@@ -16,6 +16,13 @@
 //   replaces each reached waypoint by a fresh random one. Random waypoints
 //   keep a wall margin at which the pedestrian's desired force still beats
 //   the obstacle force (ReachableMargin), so that they can be reached.
+// - A waypoint closer to static geometry than the pedestrian's force balance
+//   distance s* (where the obstacle force equals the desired force, SPEC's
+//   weights: 2.0 m for an adult, 3.4 m for an elder) can never be reached
+//   within waypoint_radius_m: the pedestrian would stand still in front of
+//   it forever. Such a waypoint counts as reached within
+//   waypoint_radius_m + √2·(s* + 0.25 m − clearance) (√2 covers a corner), so
+//   crowds keep walking whatever waypoints a scenario or generator chose.
 // - Non-finite state is not repaired here: NaN propagates and the env detects
 //   it after the step (Outcome::kError). Nothing here loops on NaN.
 #include "navsafe/common/pedestrians.h"
@@ -36,6 +43,10 @@ constexpr int kFreePointTries = 200;
 constexpr int kWaypointTries = 32;
 // Slack added to the reachable wall margin of random waypoints [m].
 constexpr double kMarginSlackM = 0.5;
+// Slack on the balance distance for waypoints blocked by a wall [m]: the
+// pedestrian approaches s* only asymptotically.
+constexpr double kBlockedSlackM = 0.25;
+constexpr double kSqrt2 = 1.4142135623730951;
 
 inline bool IsFinite(const Vec2& v) { return std::isfinite(v.x) && std::isfinite(v.y); }
 
@@ -108,18 +119,42 @@ inline Vec2 PairForce(const Vec2& d, const Vec2& dv, double range2_m2,
   return t * vel_amount + t_perp * ang_amount;
 }
 
-// Distance from static geometry beyond which a pedestrian's desired force
-// (magnitude w_d·v⁰/τ when standing) exceeds the obstacle force
-// w_o·exp(−(dist − r)/σ): closer waypoints could never be reached.
+// Force balance distance s* [m] from static geometry: a standing pedestrian
+// pushed straight at a wall stops where w_o·exp(−(s − r)/σ) = w_d·v⁰/τ.
+// r when the desired force always wins (or the pedestrian has no speed).
+double BalanceDistance(const Human& h, const config::SocialForceConfig& sf) {
+  const double desired = sf.weight_desired() * h.desired_speed_mps / sf.relaxation_time_s();
+  double s = h.radius_m;
+  if (desired > 0.0 && sf.weight_obstacle() > desired) {
+    s += sf.obstacle_sigma_m() * std::log(sf.weight_obstacle() / desired);
+  }
+  return std::isfinite(s) ? s : h.radius_m;
+}
+
+// Wall margin of random waypoints: beyond the balance distance, so that they
+// are reached within waypoint_radius_m.
 double ReachableMargin(const Human& h, const config::PedestrianConfig& cfg) {
   const auto& sf = cfg.social_force();
-  const double desired = sf.weight_desired() * h.desired_speed_mps / sf.relaxation_time_s();
-  double margin = h.radius_m;
-  if (desired > 0.0 && sf.weight_obstacle() > desired) {
-    margin += sf.obstacle_sigma_m() * std::log(sf.weight_obstacle() / desired);
-  }
-  margin += sf.waypoint_radius_m() + kMarginSlackM;
-  return std::isfinite(margin) && margin > 0.0 ? margin : h.radius_m;
+  const double margin = BalanceDistance(h, sf) + sf.waypoint_radius_m() + kMarginSlackM;
+  return margin > 0.0 ? margin : h.radius_m;
+}
+
+// True when `wp` counts as reached from the pedestrian's position: within
+// waypoint_radius_m, or, for a waypoint too close to static geometry to be
+// reached, within the enlarged radius described at the top of this file.
+bool WaypointReached(const Human& h, const Vec2& wp, const config::SocialForceConfig& sf,
+                     const StaticWorld& world) {
+  const double r = sf.waypoint_radius_m();
+  const double dist2 = (wp - h.pos).SquaredNorm();
+  if (dist2 < r * r) return true;
+  const double s_star = BalanceDistance(h, sf) + kBlockedSlackM;
+  const double reach_max = r + kSqrt2 * s_star;  // clearance ≥ 0
+  if (!(dist2 < reach_max * reach_max)) return false;
+  Vec2 away;
+  const double clearance = world.NearestObstacle(wp, &away);  // +inf: none
+  if (!(clearance < s_star)) return false;
+  const double reach = r + kSqrt2 * (s_star - clearance);
+  return dist2 < reach * reach;
 }
 
 // A random waypoint ≥ random_waypoint_min_sep_m from `prev` (the farthest of
@@ -146,7 +181,7 @@ bool SampleRandomWaypoint(const config::PedestrianConfig& cfg, const StaticWorld
 }
 
 // Makes the waypoint index and direction valid and switches to the next
-// waypoint when the current one is within waypoint_radius_m.
+// waypoint when the current one is reached (WaypointReached).
 void UpdateWaypoint(const config::PedestrianConfig& cfg, const StaticWorld& world, Human* h,
                     Rng* rng) {
   if (h->waypoints.empty()) {
@@ -163,9 +198,8 @@ void UpdateWaypoint(const config::PedestrianConfig& cfg, const StaticWorld& worl
   if (h->waypoint_index < 0 || h->waypoint_index >= n) h->waypoint_index = 0;
   if (h->waypoint_dir != 1 && h->waypoint_dir != -1) h->waypoint_dir = 1;
 
-  const double r = cfg.social_force().waypoint_radius_m();
   const Vec2 cur = h->waypoints[h->waypoint_index];
-  if (!((cur - h->pos).SquaredNorm() < r * r)) return;
+  if (!WaypointReached(*h, cur, cfg.social_force(), world)) return;
 
   switch (h->mode) {
     case WaypointMode::kLoop:

@@ -23,14 +23,16 @@ std::atomic<bool> g_count_allocs{false};
 std::atomic<long> g_allocs{0};
 }  // namespace
 
-void* operator new(std::size_t n) {
+// noinline: once inlined, GCC pairs the malloc/free inside with the
+// new/delete expressions of callers and warns (-Wmismatched-new-delete).
+__attribute__((noinline)) void* operator new(std::size_t n) {
   if (g_count_allocs.load(std::memory_order_relaxed)) g_allocs.fetch_add(1);
   void* p = std::malloc(n == 0 ? 1 : n);
   if (p == nullptr) throw std::bad_alloc();
   return p;
 }
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+__attribute__((noinline)) void operator delete(void* p) noexcept { std::free(p); }
+__attribute__((noinline)) void operator delete(void* p, std::size_t) noexcept { std::free(p); }
 
 namespace navsafe {
 namespace {
@@ -605,6 +607,37 @@ TEST(PedestriansTest, WalkerNeverCrossesAWall) {
       ASSERT_GT(hs[1].pos.y - c.radius, 0.0) << "step " << s << " speed " << c.speed;
     }
   }
+}
+
+TEST(PedestriansTest, WaypointsNextToWallsAreStillReached) {
+  // The force balance keeps an adult ~2.0 m and an elder ~3.4 m from a wall
+  // (10·exp(−(s − r)/0.8) = v⁰/0.5): waypoints 0.8 m from a wall or in a
+  // corner are switched at the balance point instead of freezing the walker.
+  StaticWorld world;
+  world.AddArena(33.3, 26.05);
+  world.Build();
+  const config::PedestrianConfig cfg = DefaultCfg();
+  for (const ClassCase& c : {ClassCase{0.6, 0.32}, ClassCase{0.4, 0.25}, ClassCase{0.1, 0.30}}) {
+    std::vector<Human> hs = {MakeHuman({8.0, 13.0}, {0.0, 0.0}, c.speed, c.radius)};
+    hs[0].waypoints = {{0.8, 13.0}, {0.8, 0.8}, {16.0, 0.8}, {16.0, 13.0}};
+    Rng rng(1);
+    std::vector<int> visited;
+    const int limit = static_cast<int>(4.0 * 60.0 / c.speed / 0.1);
+    for (int s = 0; s < limit && visited.size() < 5; ++s) {
+      const int before = hs[0].waypoint_index;
+      StepPedestrians(cfg, world, nullptr, Vec2(), 0.1, &hs, &rng);
+      if (hs[0].waypoint_index != before) visited.push_back(hs[0].waypoint_index);
+      ASSERT_GT(hs[0].pos.x - c.radius, 0.0);
+      ASSERT_GT(hs[0].pos.y - c.radius, 0.0);
+    }
+    EXPECT_EQ(visited, (std::vector<int>{1, 2, 3, 0, 1})) << c.speed;
+  }
+  // A free waypoint keeps the plain radius: 0.35 m short of it is not enough.
+  std::vector<Human> hs = {MakeHuman({15.65, 13.0}, {0.0, 0.0}, 0.1, 0.3)};
+  hs[0].waypoints = {{16.0, 13.0}, {20.0, 13.0}};
+  Rng rng(1);
+  StepPedestrians(cfg, world, nullptr, Vec2(), 0.1, &hs, &rng);
+  EXPECT_EQ(hs[0].waypoint_index, 0);
 }
 
 TEST(PedestriansTest, StepAllocatesNothing) {
