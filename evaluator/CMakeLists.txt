@@ -10,7 +10,8 @@ add_library(navsafe_evaluator STATIC
   src/json.cpp
   src/results_io.cpp
   src/record_replay.cpp
-  src/env_adapter.cpp)
+  src/env_adapter.cpp
+  src/report.cpp)
 add_library(navsafe::evaluator ALIAS navsafe_evaluator)
 target_include_directories(navsafe_evaluator PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(navsafe_evaluator PUBLIC navsafe::common navsafe::proto Threads::Threads)

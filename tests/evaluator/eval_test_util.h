@@ -7,6 +7,7 @@
 #include <memory>
 #include <sstream>
 #include <string>
+#include <vector>
 
 #include <google/protobuf/util/delimited_message_util.h>
 
@@ -101,6 +102,43 @@ inline void RunEpisodes(const std::shared_ptr<Model>& model, int episodes, uint6
     }
   }
   if (record_bytes) *record_bytes += rec.str();
+}
+
+// Runs the given scenario files with the straight planner at `v_scale` ×
+// v_max and writes them with the real RecordWriter to `record_path`.
+inline void RecordScenarios(const std::shared_ptr<Model>& model,
+                            const std::vector<std::string>& scenario_files, double v_scale,
+                            const std::string& record_path) {
+  RecordWriter w;
+  if (!w.Open(record_path).ok()) throw std::runtime_error("open " + record_path);
+  Env env(model);
+  env.SetEvaluationMode(true);
+  uint64_t id = 0;
+  for (const std::string& f : scenario_files) {
+    auto sc = std::make_shared<Scenario>();
+    Status st = LoadScenarioFile(*model, f, sc.get());
+    if (!st.ok()) throw std::runtime_error(st.ToString());
+    if (!env.Reset(sc, 1000 + id, id).ok()) throw std::runtime_error("reset");
+    ++id;
+    if (!w.BeginEpisode(env).ok()) throw std::runtime_error("begin");
+    StepInfo info;
+    do {
+      Action a = StraightToGoal(env);
+      a.v_mps *= v_scale;
+      info = env.Step(a);
+      if (!w.AddStep(env, info).ok()) throw std::runtime_error("step");
+    } while (!info.done);
+    if (!w.EndEpisode(info.outcome, env.state().step, env.state().path_length_m).ok())
+      throw std::runtime_error("end");
+  }
+  w.Close();
+}
+
+inline std::vector<std::string> QualitativeScenarioFiles() {
+  std::vector<std::string> v;
+  for (const char* n : {"side_3", "side_6", "side_9", "front_3", "front_6", "front_9"})
+    v.push_back(SourcePath(std::string("configs/scenarios/") + n + ".json"));
+  return v;
 }
 
 }  // namespace testutil

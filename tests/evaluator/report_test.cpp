@@ -1,0 +1,130 @@
+// The HTML report: tracks from real records (the six qualitative scenarios,
+// written by the common RecordWriter), tolerant training-log parsing, and
+// the page's structure (self-contained, one SVG per plot, the paper's rows,
+// the "share of runs" wording).
+#include "navsafe/evaluator/report.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+
+#include "eval_test_util.h"
+#include "navsafe/evaluator/env_adapter.h"
+#include "navsafe/evaluator/record_replay.h"
+
+namespace navsafe {
+namespace eval {
+namespace {
+
+size_t Count(const std::string& s, const std::string& sub) {
+  size_t n = 0;
+  for (size_t p = s.find(sub); p != std::string::npos; p = s.find(sub, p + 1)) ++n;
+  return n;
+}
+
+TEST(TrainingLog, TolerantOfExtraMissingAndBrokenFields) {
+  const std::string text =
+      "{\"step\": 1000, \"success_rate\": 0.1, \"collision_rate\": 0.5, \"mean_reward\": -2.0, "
+      "\"lr\": 3e-4}\n"
+      "\n"
+      "{\"step\": 2000, \"success_rate\": 0.2, \"mean_reward\": NaN}\n"
+      "not json at all\n"
+      "{\"env_steps\": 3000, \"success_rate\": 0.4, \"collision_rate\": 0.3, \"mean_reward\": "
+      "-1.0, \"extra\": {\"nested\": [1, 2]}}\n"
+      "{\"step\": 4000, \"success_rate\": 0.5";  // truncated last line
+  int64_t bad = 0;
+  const TrainingCurve c = ParseTrainingLog(text, "dz", &bad);
+  EXPECT_EQ(bad, 2);
+  ASSERT_EQ(c.step.size(), 3u);
+  EXPECT_EQ(c.step[2], 3000.0);
+  EXPECT_EQ(c.success_rate[1], 0.2);
+  EXPECT_TRUE(std::isnan(c.collision_rate[1]));
+  EXPECT_TRUE(std::isnan(c.mean_reward[1]));
+  EXPECT_EQ(c.mean_reward[2], -1.0);
+  EXPECT_EQ(c.label, "dz");
+}
+
+TEST(Report, TracksFromRealRecordsAndPageStructure) {
+  auto model = testutil::LoadProfile("table1");
+  const std::string dir = ::testing::TempDir();
+  const std::string fast = dir + "/eval_report_fast.navrec";
+  const std::string slow = dir + "/eval_report_slow.navrec";
+  testutil::RecordScenarios(model, testutil::QualitativeScenarioFiles(), 1.0, fast);
+  testutil::RecordScenarios(model, testutil::QualitativeScenarioFiles(), 0.5, slow);
+
+  ReportInput in;
+  ASSERT_TRUE(LoadTracks(fast, "fast", &in.tracks).ok());
+  ASSERT_TRUE(LoadTracks(slow, "slow", &in.tracks).ok());
+  ASSERT_EQ(in.tracks.size(), 12u);
+  const EpisodeTrack& t0 = in.tracks[0];
+  EXPECT_EQ(t0.scenario, "side_3");
+  EXPECT_EQ(t0.humans.size(), 3u);
+  EXPECT_EQ(t0.humans[0].size(), t0.robot.size());
+  EXPECT_NEAR(t0.robot.front().x, 4.0, 1e-5);  // the scenario's start
+  EXPECT_NE(t0.outcome, Outcome::kRunning);
+  for (const auto& c : model->classes) in.class_zone_m.emplace_back(c.name, c.static_zone_m);
+
+  // Results from the same records.
+  for (const auto& [path, label] : {std::make_pair(fast, "fast"), std::make_pair(slow, "slow")}) {
+    std::vector<EpisodeResult> eps;
+    ASSERT_TRUE(ReplayRecordFile(path, ReplayOptions(), &eps, nullptr).ok());
+    AggregateConfig cfg;
+    cfg.label = label;
+    cfg.variant = std::string(label) == "fast" ? "raw" : "dz";
+    Aggregator agg(cfg);
+    for (const auto& e : eps) agg.Add(e);
+    in.results.push_back(agg.Compute());
+  }
+  in.curves.push_back(ParseTrainingLog(
+      "{\"step\": 0, \"success_rate\": 0.0, \"collision_rate\": 0.6, \"mean_reward\": -3}\n"
+      "{\"step\": 50000, \"success_rate\": 0.5, \"collision_rate\": 0.3, \"mean_reward\": -1}\n"
+      "{\"step\": 100000, \"success_rate\": 0.8, \"collision_rate\": 0.1, \"mean_reward\": 1}\n",
+      "dz", nullptr));
+
+  const std::string html = RenderReport(in);
+  EXPECT_EQ(html.rfind("<!DOCTYPE html>", 0), 0u);
+  // Self-contained: no external scripts, styles or images.
+  EXPECT_EQ(html.find("src=\"http"), std::string::npos);
+  EXPECT_EQ(html.find("href=\"http"), std::string::npos);
+  EXPECT_EQ(html.find("<script"), std::string::npos);
+  // 6 trajectory plots + 1 bar chart + 3 class histograms + 2 training plots.
+  EXPECT_EQ(Count(html, "<svg "), 12u);
+  EXPECT_EQ(Count(html, "</svg>"), 12u);
+  EXPECT_NE(html.find("aria-label=\"trajectories front_9\""), std::string::npos);
+  EXPECT_NE(html.find("raw DRL (paper)"), std::string::npos);
+  EXPECT_NE(html.find("share of RUNS"), std::string::npos);
+  // Robot markers every 0.5 s: the first side_3 episode of "fast" has
+  // ceil(n/5) markers with its label in the tooltip.
+  const size_t n = t0.robot.size();
+  const std::string fig_end = "</svg>";
+  const size_t first_svg_end = html.find(fig_end, html.find("trajectories side_3"));
+  const std::string side3 = html.substr(0, first_svg_end);
+  EXPECT_EQ(Count(side3, "<title>fast t = "), (n + 4) / 5);
+  // Human markers every 1.5 s (15 steps) over the longest episode.
+  size_t longest = 0;
+  for (const auto& t : in.tracks)
+    if (t.scenario == "side_3") longest = std::max(longest, t.robot.size());
+  EXPECT_EQ(Count(side3, "<title>adult t = "), (longest + 14) / 15);
+  // Collision crosses match the collisions of the tracks.
+  int collisions = 0;
+  for (const auto& t : in.tracks) collisions += t.outcome == Outcome::kCollision;
+  EXPECT_EQ(int(Count(html, ">collision t = ")), collisions);
+
+  const std::string out = dir + "/eval_report_test.html";
+  FILE* f = std::fopen(out.c_str(), "w");
+  ASSERT_NE(f, nullptr);
+  std::fwrite(html.data(), 1, html.size(), f);
+  std::fclose(f);
+}
+
+TEST(Report, MissingRecordFileIsAnError) {
+  std::vector<EpisodeTrack> t;
+  const Status st = LoadTracks("/nonexistent/r.navrec", "x", &t);
+  EXPECT_FALSE(st.ok());
+  EXPECT_NE(st.message().find("/nonexistent/r.navrec"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace eval
+}  // namespace navsafe
