@@ -1,0 +1,143 @@
+// DDS set-up shared by the server, the clients and the benchmarks: topic
+// names, QoS profile names (configs/qos/navsafe_qos.xml), participant
+// creation from a profile with the domain, partition and transport of a
+// DdsOptions, and small helpers for identities (server ids, GUID prefixes).
+//
+// Thread-safety: every function is thread-safe (LoadQosProfiles serialises
+// itself; the Fast DDS factory is thread-safe).
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <string>
+
+#include <fastdds/dds/domain/DomainParticipant.hpp>
+#include <fastdds/dds/domain/DomainParticipantListener.hpp>
+#include <fastdds/dds/publisher/DataWriter.hpp>
+#include <fastdds/dds/publisher/Publisher.hpp>
+#include <fastdds/dds/subscriber/DataReader.hpp>
+#include <fastdds/dds/subscriber/Subscriber.hpp>
+#include <fastdds/dds/topic/Topic.hpp>
+#include <fastdds/dds/topic/TypeSupport.hpp>
+
+#include "navsafe/common/status.h"
+
+namespace navsafe {
+namespace dds {
+
+namespace fdds = eprosima::fastdds::dds;
+
+// ------------------------------------------------------------ topic names --
+inline constexpr const char* kTopicObservation = "navsafe/observation";
+inline constexpr const char* kTopicObservationBatch = "navsafe/observation_batch";
+inline constexpr const char* kTopicAction = "navsafe/action";
+inline constexpr const char* kTopicActionBatch = "navsafe/action_batch";
+inline constexpr const char* kTopicWorldState = "navsafe/world_state";
+inline constexpr const char* kTopicEpisodeEvent = "navsafe/episode_event";
+inline constexpr const char* kTopicControl = "navsafe/control";
+inline constexpr const char* kTopicControlReply = "navsafe/control_reply";
+inline constexpr const char* kTopicServerStatus = "navsafe/server_status";
+
+// ---------------------------------------------- QoS profiles (XML names) --
+inline constexpr const char* kQosObservationWriter = "navsafe.observation.writer";
+inline constexpr const char* kQosObservationReader = "navsafe.observation.reader";
+inline constexpr const char* kQosActionWriter = "navsafe.action.writer";
+inline constexpr const char* kQosActionReader = "navsafe.action.reader";
+inline constexpr const char* kQosBatchWriter = "navsafe.batch.writer";
+inline constexpr const char* kQosBatchReader = "navsafe.batch.reader";
+inline constexpr const char* kQosWorldStateWriter = "navsafe.world_state.writer";
+inline constexpr const char* kQosWorldStateReader = "navsafe.world_state.reader";
+inline constexpr const char* kQosEpisodeEventWriter = "navsafe.episode_event.writer";
+inline constexpr const char* kQosEpisodeEventReader = "navsafe.episode_event.reader";
+inline constexpr const char* kQosControlWriter = "navsafe.control.writer";
+inline constexpr const char* kQosControlReader = "navsafe.control.reader";
+inline constexpr const char* kQosStatusWriter = "navsafe.status.writer";
+inline constexpr const char* kQosStatusReader = "navsafe.status.reader";
+
+// Participant profile per transport choice.
+enum class Transport {
+  kShmUdp,     // shared memory + UDPv4 (default)
+  kUdp,        // UDPv4 only
+  kLoopback,   // shared memory + UDPv4 bound to 127.0.0.1 (tests)
+  kDiscovery,  // Fast DDS Discovery Server client (shared memory + UDPv4)
+};
+const char* TransportName(Transport t);  // "shm_udp", "udp", "loopback", "discovery"
+Status ParseTransport(const std::string& name, Transport* out);
+std::string ParticipantProfile(Transport t);  // "navsafe.participant.<name>"
+
+// Where and how a process joins the DDS world.
+struct DdsOptions {
+  int domain_id = 0;                  // 0..232 (UDP port mapping limit)
+  std::string partition = "navsafe";  // experiment partition
+  std::string qos_file;               // empty: NAVSAFE_DEFAULT_QOS_FILE
+  Transport transport = Transport::kShmUdp;
+  // Discovery Server locator "ip:port" (transport kDiscovery); server id 0's
+  // GUID prefix (`fast-discovery-server -i 0`).
+  std::string discovery_server = "127.0.0.1:11811";
+  std::string participant_name = "navsafe";
+};
+
+// Overrides `o` from the environment where set: NAVSAFE_DOMAIN_ID,
+// NAVSAFE_PARTITION, NAVSAFE_QOS_FILE, NAVSAFE_TRANSPORT,
+// NAVSAFE_DISCOVERY_SERVER. Errors name the variable and the bad value.
+Status ApplyEnvironment(DdsOptions* o);
+// Range and syntax checks (domain id, partition characters, transport).
+Status ValidateDdsOptions(const DdsOptions& o);
+
+// Loads the QoS XML once per process and path (later calls with the same
+// path are no-ops). Empty path = the compiled-in default.
+Status LoadQosProfiles(const std::string& path);
+
+// Creates a participant from the transport's profile with `o`'s domain and
+// name (and discovery server). The listener (may be null) gets `mask`.
+Status CreateParticipant(const DdsOptions& o, fdds::DomainParticipantListener* listener,
+                         const fdds::StatusMask& mask, fdds::DomainParticipant** out);
+// Deletes every entity of `p` and `p` itself; null is a no-op.
+void DeleteParticipant(fdds::DomainParticipant* p);
+
+// Publisher / subscriber in one partition.
+Status CreatePublisher(fdds::DomainParticipant* p, const std::string& partition,
+                       fdds::Publisher** out);
+Status CreateSubscriber(fdds::DomainParticipant* p, const std::string& partition,
+                        fdds::Subscriber** out);
+// Registers `type` (if its name is not yet registered) and creates or finds
+// the topic `name`.
+Status GetTopic(fdds::DomainParticipant* p, const char* name, fdds::TypeSupport type,
+                fdds::Topic** out);
+Status CreateWriter(fdds::Publisher* pub, fdds::Topic* topic, const char* profile,
+                    fdds::DataWriterListener* listener, const fdds::StatusMask& mask,
+                    fdds::DataWriter** out);
+Status CreateReader(fdds::Subscriber* sub, fdds::TopicDescription* topic, const char* profile,
+                    fdds::DataReaderListener* listener, const fdds::StatusMask& mask,
+                    fdds::DataReader** out);
+
+// Typed helper: GetTopic with a fresh TypeSupport of PubSubType.
+template <class PubSubType>
+Status GetTopicOf(fdds::DomainParticipant* p, const char* name, fdds::Topic** out) {
+  return GetTopic(p, name, fdds::TypeSupport(new PubSubType()), out);
+}
+
+// ------------------------------------------------------------ identities --
+// Server ids: 1..47 characters of [A-Za-z0-9._-] (they also name the
+// server's data partition, so no partition wildcards).
+Status ValidateServerId(const std::string& id);
+// "<host>-<pid>-<8 hex random>", host shortened and sanitised: unique per
+// process, so replicas started from one config never clash.
+std::string DeriveServerId();
+// Partition of a server's data topics: "<experiment>/<server_id>".
+std::string DataPartition(const std::string& experiment, const std::string& server_id);
+
+// A participant's GUID prefix: identifies the process side of a sample.
+using GuidPrefix = std::array<uint8_t, 12>;
+GuidPrefix PrefixOf(const eprosima::fastrtps::rtps::GUID_t& guid);
+GuidPrefix PrefixOf(const eprosima::fastrtps::rtps::InstanceHandle_t& handle);
+std::string PrefixToString(const GuidPrefix& p);
+
+// A random 64-bit value from the OS (server instance nonce, ids).
+uint64_t RandomU64();
+// Wall-clock time [ns since the epoch] and a monotonic clock [ns].
+uint64_t WallTimeNs();
+int64_t MonotonicNs();
+
+}  // namespace dds
+}  // namespace navsafe

@@ -1,0 +1,327 @@
+#include "navsafe/idl/dds_setup.h"
+
+#include <unistd.h>
+
+#include <cctype>
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <mutex>
+#include <random>
+#include <set>
+
+#include <fastdds/rtps/common/InstanceHandle.h>
+#include <fastrtps/utils/IPLocator.h>
+#include <fastdds/dds/domain/DomainParticipantFactory.hpp>
+#include <fastdds/dds/domain/qos/DomainParticipantQos.hpp>
+#include <fastdds/dds/publisher/qos/PublisherQos.hpp>
+#include <fastdds/dds/subscriber/qos/SubscriberQos.hpp>
+
+namespace navsafe {
+namespace dds {
+
+using eprosima::fastrtps::rtps::GUID_t;
+using eprosima::fastrtps::rtps::InstanceHandle_t;
+using eprosima::fastrtps::types::ReturnCode_t;
+
+const char* TransportName(Transport t) {
+  switch (t) {
+    case Transport::kShmUdp:
+      return "shm_udp";
+    case Transport::kUdp:
+      return "udp";
+    case Transport::kLoopback:
+      return "loopback";
+    case Transport::kDiscovery:
+      return "discovery";
+  }
+  return "?";
+}
+
+Status ParseTransport(const std::string& name, Transport* out) {
+  for (Transport t :
+       {Transport::kShmUdp, Transport::kUdp, Transport::kLoopback, Transport::kDiscovery}) {
+    if (name == TransportName(t)) {
+      *out = t;
+      return Status::Ok();
+    }
+  }
+  return Status::InvalidArgument("unknown transport '" + name +
+                                 "' (expected shm_udp, udp, loopback or discovery)");
+}
+
+std::string ParticipantProfile(Transport t) {
+  return std::string("navsafe.participant.") + TransportName(t);
+}
+
+namespace {
+
+bool ParseInt(const std::string& s, long lo, long hi, long* out) {
+  if (s.empty()) return false;
+  char* end = nullptr;
+  errno = 0;
+  const long v = std::strtol(s.c_str(), &end, 10);
+  if (errno != 0 || end == nullptr || *end != '\0' || v < lo || v > hi) return false;
+  *out = v;
+  return true;
+}
+
+bool ValidPartitionChars(const std::string& s) {
+  for (char c : s) {
+    const bool ok =
+        std::isalnum(static_cast<unsigned char>(c)) || c == '.' || c == '_' || c == '-' || c == '/';
+    if (!ok) return false;
+  }
+  return true;
+}
+
+// "ip:port" → locator; false on syntax errors.
+bool ParseLocator(const std::string& s, eprosima::fastrtps::rtps::Locator_t* loc) {
+  const size_t colon = s.rfind(':');
+  if (colon == std::string::npos || colon == 0) return false;
+  long port = 0;
+  if (!ParseInt(s.substr(colon + 1), 1, 65535, &port)) return false;
+  const std::string ip = s.substr(0, colon);
+  if (!eprosima::fastrtps::rtps::IPLocator::isIPv4(ip)) return false;
+  loc->kind = LOCATOR_KIND_UDPv4;
+  eprosima::fastrtps::rtps::IPLocator::setIPv4(*loc, ip);
+  loc->port = static_cast<uint32_t>(port);
+  return true;
+}
+
+}  // namespace
+
+Status ApplyEnvironment(DdsOptions* o) {
+  if (const char* v = std::getenv("NAVSAFE_DOMAIN_ID"); v != nullptr && *v != '\0') {
+    long d = 0;
+    if (!ParseInt(v, 0, 232, &d)) {
+      return Status::InvalidArgument(std::string("NAVSAFE_DOMAIN_ID='") + v +
+                                     "' is not a domain id in [0, 232]");
+    }
+    o->domain_id = static_cast<int>(d);
+  }
+  if (const char* v = std::getenv("NAVSAFE_PARTITION"); v != nullptr && *v != '\0') {
+    o->partition = v;
+  }
+  if (const char* v = std::getenv("NAVSAFE_QOS_FILE"); v != nullptr && *v != '\0') {
+    o->qos_file = v;
+  }
+  if (const char* v = std::getenv("NAVSAFE_TRANSPORT"); v != nullptr && *v != '\0') {
+    Status st = ParseTransport(v, &o->transport);
+    if (!st.ok()) return Status::InvalidArgument("NAVSAFE_TRANSPORT: " + st.message());
+  }
+  if (const char* v = std::getenv("NAVSAFE_DISCOVERY_SERVER"); v != nullptr && *v != '\0') {
+    o->discovery_server = v;
+  }
+  return ValidateDdsOptions(*o);
+}
+
+Status ValidateDdsOptions(const DdsOptions& o) {
+  if (o.domain_id < 0 || o.domain_id > 232) {
+    return Status::InvalidArgument("dds.domain_id " + std::to_string(o.domain_id) +
+                                   " is out of [0, 232]");
+  }
+  if (o.partition.empty() || o.partition.size() > 79 || !ValidPartitionChars(o.partition)) {
+    return Status::InvalidArgument("dds.partition '" + o.partition +
+                                   "' must be 1..79 characters of [A-Za-z0-9._/-]");
+  }
+  if (o.transport == Transport::kDiscovery) {
+    eprosima::fastrtps::rtps::Locator_t loc;
+    if (!ParseLocator(o.discovery_server, &loc)) {
+      return Status::InvalidArgument("dds.discovery_server '" + o.discovery_server +
+                                     "' is not an IPv4 'address:port'");
+    }
+  }
+  return Status::Ok();
+}
+
+Status LoadQosProfiles(const std::string& path_in) {
+  static std::mutex mu;
+  static std::set<std::string> loaded;
+  const std::string path = path_in.empty() ? std::string(NAVSAFE_DEFAULT_QOS_FILE) : path_in;
+  std::lock_guard<std::mutex> lock(mu);
+  if (loaded.count(path) != 0) return Status::Ok();
+  std::ifstream probe(path);
+  if (!probe.good()) return Status::NotFound("QoS profile file '" + path + "' cannot be read");
+  auto rc = fdds::DomainParticipantFactory::get_instance()->load_XML_profiles_file(path);
+  if (rc != ReturnCode_t::RETCODE_OK) {
+    return Status::Corrupt("QoS profile file '" + path + "' is not valid Fast DDS XML");
+  }
+  loaded.insert(path);
+  return Status::Ok();
+}
+
+Status CreateParticipant(const DdsOptions& o, fdds::DomainParticipantListener* listener,
+                         const fdds::StatusMask& mask, fdds::DomainParticipant** out) {
+  *out = nullptr;
+  NAVSAFE_RETURN_IF_ERROR(ValidateDdsOptions(o));
+  NAVSAFE_RETURN_IF_ERROR(LoadQosProfiles(o.qos_file));
+  auto* factory = fdds::DomainParticipantFactory::get_instance();
+  fdds::DomainParticipantQos qos;
+  const std::string profile = ParticipantProfile(o.transport);
+  if (factory->get_participant_qos_from_profile(profile, qos) != ReturnCode_t::RETCODE_OK) {
+    return Status::NotFound("participant profile '" + profile + "' is missing from the QoS file");
+  }
+  qos.name(o.participant_name);
+  if (o.transport == Transport::kDiscovery) {
+    // The profile names the discovery server of id 0; the address comes from
+    // the options so that deployments need not edit the XML.
+    auto& dc = qos.wire_protocol().builtin.discovery_config;
+    eprosima::fastrtps::rtps::Locator_t loc;
+    ParseLocator(o.discovery_server, &loc);  // validated above
+    eprosima::fastdds::rtps::RemoteServerAttributes server;
+    server.ReadguidPrefix("44.53.00.5f.45.50.52.4f.53.49.4d.41");
+    server.metatrafficUnicastLocatorList.push_back(loc);
+    dc.m_DiscoveryServers.clear();
+    dc.m_DiscoveryServers.push_back(server);
+  }
+  fdds::DomainParticipant* p = factory->create_participant(o.domain_id, qos, listener, mask);
+  if (p == nullptr) {
+    return Status::Unavailable("cannot create a DDS participant in domain " +
+                               std::to_string(o.domain_id) + " with profile '" + profile + "'");
+  }
+  *out = p;
+  return Status::Ok();
+}
+
+void DeleteParticipant(fdds::DomainParticipant* p) {
+  if (p == nullptr) return;
+  p->delete_contained_entities();
+  fdds::DomainParticipantFactory::get_instance()->delete_participant(p);
+}
+
+Status CreatePublisher(fdds::DomainParticipant* p, const std::string& partition,
+                       fdds::Publisher** out) {
+  fdds::PublisherQos qos = p->get_default_publisher_qos();
+  qos.partition().clear();
+  qos.partition().push_back(partition.c_str());
+  *out = p->create_publisher(qos, nullptr, fdds::StatusMask::none());
+  if (*out == nullptr) return Status::Internal("cannot create a publisher in '" + partition + "'");
+  return Status::Ok();
+}
+
+Status CreateSubscriber(fdds::DomainParticipant* p, const std::string& partition,
+                        fdds::Subscriber** out) {
+  fdds::SubscriberQos qos = p->get_default_subscriber_qos();
+  qos.partition().clear();
+  qos.partition().push_back(partition.c_str());
+  *out = p->create_subscriber(qos, nullptr, fdds::StatusMask::none());
+  if (*out == nullptr) return Status::Internal("cannot create a subscriber in '" + partition + "'");
+  return Status::Ok();
+}
+
+Status GetTopic(fdds::DomainParticipant* p, const char* name, fdds::TypeSupport type,
+                fdds::Topic** out) {
+  const std::string type_name = type.get_type_name();
+  if (p->find_type(type_name).empty()) {
+    if (type.register_type(p) != ReturnCode_t::RETCODE_OK) {
+      return Status::Internal("cannot register DDS type " + type_name);
+    }
+  }
+  if (fdds::TopicDescription* d = p->lookup_topicdescription(name)) {
+    *out = dynamic_cast<fdds::Topic*>(d);
+    if (*out == nullptr) return Status::Internal(std::string("'") + name + "' is not a topic");
+    return Status::Ok();
+  }
+  *out = p->create_topic(name, type_name, fdds::TOPIC_QOS_DEFAULT);
+  if (*out == nullptr) return Status::Internal(std::string("cannot create topic ") + name);
+  return Status::Ok();
+}
+
+Status CreateWriter(fdds::Publisher* pub, fdds::Topic* topic, const char* profile,
+                    fdds::DataWriterListener* listener, const fdds::StatusMask& mask,
+                    fdds::DataWriter** out) {
+  *out = pub->create_datawriter_with_profile(topic, profile, listener, mask);
+  if (*out == nullptr) {
+    return Status::Internal(std::string("cannot create a writer on ") + topic->get_name() +
+                            " with profile '" + profile + "'");
+  }
+  return Status::Ok();
+}
+
+Status CreateReader(fdds::Subscriber* sub, fdds::TopicDescription* topic, const char* profile,
+                    fdds::DataReaderListener* listener, const fdds::StatusMask& mask,
+                    fdds::DataReader** out) {
+  *out = sub->create_datareader_with_profile(topic, profile, listener, mask);
+  if (*out == nullptr) {
+    return Status::Internal(std::string("cannot create a reader on ") + topic->get_name() +
+                            " with profile '" + profile + "'");
+  }
+  return Status::Ok();
+}
+
+Status ValidateServerId(const std::string& id) {
+  if (id.empty() || id.size() > 47) {
+    return Status::InvalidArgument("server id '" + id + "' must have 1..47 characters");
+  }
+  for (char c : id) {
+    const bool ok = std::isalnum(static_cast<unsigned char>(c)) || c == '.' || c == '_' || c == '-';
+    if (!ok) {
+      return Status::InvalidArgument("server id '" + id + "' may only contain [A-Za-z0-9._-]");
+    }
+  }
+  return Status::Ok();
+}
+
+uint64_t RandomU64() {
+  std::random_device rd;
+  return (uint64_t(rd()) << 32) ^ uint64_t(rd()) ^
+         uint64_t(std::chrono::steady_clock::now().time_since_epoch().count());
+}
+
+std::string DeriveServerId() {
+  char host[256] = {0};
+  if (gethostname(host, sizeof(host) - 1) != 0) std::snprintf(host, sizeof(host), "host");
+  std::string h;
+  for (const char* c = host; *c != '\0' && h.size() < 24; ++c) {
+    const unsigned char u = static_cast<unsigned char>(*c);
+    h.push_back(std::isalnum(u) || *c == '-' || *c == '_' ? *c : '_');
+  }
+  if (h.empty()) h = "host";
+  char buf[96];
+  std::snprintf(buf, sizeof(buf), "%s-%d-%08x", h.c_str(), static_cast<int>(getpid()),
+                static_cast<unsigned>(RandomU64() & 0xffffffffu));
+  return buf;
+}
+
+std::string DataPartition(const std::string& experiment, const std::string& server_id) {
+  return experiment + "/" + server_id;
+}
+
+GuidPrefix PrefixOf(const GUID_t& guid) {
+  GuidPrefix p;
+  for (size_t i = 0; i < p.size(); ++i) p[i] = guid.guidPrefix.value[i];
+  return p;
+}
+
+GuidPrefix PrefixOf(const InstanceHandle_t& handle) {
+  GUID_t guid;
+  eprosima::fastrtps::rtps::iHandle2GUID(guid, handle);
+  return PrefixOf(guid);
+}
+
+std::string PrefixToString(const GuidPrefix& p) {
+  std::string s;
+  char b[4];
+  for (size_t i = 0; i < p.size(); ++i) {
+    std::snprintf(b, sizeof(b), i == 0 ? "%02x" : ".%02x", p[i]);
+    s += b;
+  }
+  return s;
+}
+
+uint64_t WallTimeNs() {
+  return uint64_t(std::chrono::duration_cast<std::chrono::nanoseconds>(
+                      std::chrono::system_clock::now().time_since_epoch())
+                      .count());
+}
+
+int64_t MonotonicNs() {
+  return int64_t(std::chrono::duration_cast<std::chrono::nanoseconds>(
+                     std::chrono::steady_clock::now().time_since_epoch())
+                     .count());
+}
+
+}  // namespace dds
+}  // namespace navsafe

@@ -1,0 +1,1052 @@
+#include "navsafe/server/sim_server.h"
+
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <condition_variable>
+#include <map>
+#include <mutex>
+#include <thread>
+#include <vector>
+
+#include <spdlog/spdlog.h>
+#include <fastdds/dds/publisher/DataWriterListener.hpp>
+#include <fastdds/dds/subscriber/DataReaderListener.hpp>
+#include <fastdds/dds/subscriber/SampleInfo.hpp>
+
+#include "navsafe/common/model.h"
+#include "navsafe/msg/protocolPubSubTypes.h"
+#include "navsafe/server/env_host.h"
+#include "navsafe/server/step_pool.h"
+
+namespace navsafe {
+namespace server {
+
+namespace fdds = eprosima::fastdds::dds;
+using dds::GuidPrefix;
+using eprosima::fastrtps::types::ReturnCode_t;
+
+namespace {
+
+constexpr int64_t kNsPerS = 1000000000;
+
+int64_t SecondsToNs(double s) { return static_cast<int64_t>(std::llround(s * 1e9)); }
+
+GuidPrefix SenderOf(const fdds::SampleInfo& info) {
+  return dds::PrefixOf(info.sample_identity.writer_guid());
+}
+
+}  // namespace
+
+// ---------------------------------------------------------------- Impl ----
+
+class SimServer::Impl {
+ public:
+  explicit Impl(const ResolvedServerConfig& cfg) : cfg_(cfg) {}
+  ~Impl();
+
+  Status Init();
+  Status Run();
+  void Stop();
+
+  const std::string& id() const { return cfg_.server_id; }
+  uint64_t instance() const { return instance_; }
+
+ private:
+  // Samples handed over by listeners.
+  struct ActionIn {
+    uint32_t env = 0;
+    uint64_t episode = 0;
+    uint32_t step = 0;
+    Action a;
+    GuidPrefix sender{};
+    bool other_server = false;
+  };
+  struct ControlIn {
+    msg::Control c;
+    GuidPrefix sender{};
+  };
+  struct Inbox {
+    std::vector<ActionIn> actions;
+    std::vector<ControlIn> controls;
+    std::vector<GuidPrefix> lost;
+    bool match_changed = false;
+    bool Empty() const {
+      return actions.empty() && controls.empty() && lost.empty() && !match_changed;
+    }
+    void Clear() {
+      actions.clear();
+      controls.clear();
+      lost.clear();
+      match_changed = false;
+    }
+  };
+
+  // Listeners: hand data over, never run the simulation.
+  class ActionListener : public fdds::DataReaderListener {
+   public:
+    explicit ActionListener(Impl* s) : s_(s) {}
+    void on_data_available(fdds::DataReader* r) override { s_->OnActions(r); }
+    void on_sample_lost(fdds::DataReader*, const fdds::SampleLostStatus&) override {
+      ++s_->samples_lost_;
+    }
+
+   private:
+    Impl* s_;
+  };
+  class BatchListener : public fdds::DataReaderListener {
+   public:
+    explicit BatchListener(Impl* s) : s_(s) {}
+    void on_data_available(fdds::DataReader* r) override { s_->OnActionBatches(r); }
+    void on_sample_lost(fdds::DataReader*, const fdds::SampleLostStatus&) override {
+      ++s_->samples_lost_;
+    }
+
+   private:
+    Impl* s_;
+  };
+  class ControlListener : public fdds::DataReaderListener {
+   public:
+    explicit ControlListener(Impl* s) : s_(s) {}
+    void on_data_available(fdds::DataReader* r) override { s_->OnControls(r); }
+
+   private:
+    Impl* s_;
+  };
+  // Tracks which participants' readers a writer is matched with (Fast DDS
+  // 2.9 does not implement get_matched_subscriptions()).
+  class MatchListener : public fdds::DataWriterListener {
+   public:
+    MatchListener(Impl* s, std::map<GuidPrefix, int>* m) : s_(s), m_(m) {}
+    void on_publication_matched(fdds::DataWriter*,
+                                const fdds::PublicationMatchedStatus& st) override {
+      s_->OnMatched(m_, dds::PrefixOf(st.last_subscription_handle), st.current_count_change);
+    }
+
+   private:
+    Impl* s_;
+    std::map<GuidPrefix, int>* m_;
+  };
+  class ParticipantWatcher : public fdds::DomainParticipantListener {
+   public:
+    explicit ParticipantWatcher(Impl* s) : s_(s) {}
+    void on_participant_discovery(
+        fdds::DomainParticipant*,
+        eprosima::fastrtps::rtps::ParticipantDiscoveryInfo&& info) override {
+      using I = eprosima::fastrtps::rtps::ParticipantDiscoveryInfo;
+      if (info.status == I::REMOVED_PARTICIPANT || info.status == I::DROPPED_PARTICIPANT) {
+        s_->OnParticipantLost(dds::PrefixOf(info.info.m_guid));
+      }
+    }
+
+   private:
+    Impl* s_;
+  };
+
+  // Listener side (DDS threads).
+  void OnActions(fdds::DataReader* r);
+  void OnActionBatches(fdds::DataReader* r);
+  void OnControls(fdds::DataReader* r);
+  void OnMatched(std::map<GuidPrefix, int>* m, const GuidPrefix& p, int change);
+  void OnParticipantLost(const GuidPrefix& p);
+
+  // Control thread.
+  Status CheckIdFree();
+  void HandleLost(const GuidPrefix& p);
+  void HandleControl(const ControlIn& in);
+  void Reply(const msg::Control& c, bool ok, const std::string& error,
+             const std::vector<uint32_t>& envs);
+  void HandleAction(const ActionIn& in, int64_t now);
+  void CheckTimeouts(int64_t now);
+  void Tick(int64_t now);
+  void StepReady();
+  void Emit(int i, const GuidPrefix* gate, int64_t now);
+  void Publish(int i, EnvOutput& o, int64_t now);
+  void PublishRow(int i, EnvOutput& o, int r);
+  void FlushBatch();
+  void CheckGates(int64_t now, bool force);
+  void PublishStatus(msg::ServerState state);
+  int64_t NextDeadline(int64_t now) const;
+  bool Matched(bool batched, const GuidPrefix& p);
+  void PrepareOutput(int i);
+  void Shutdown();
+
+  ResolvedServerConfig cfg_;
+  std::shared_ptr<Model> model_;
+  std::unique_ptr<EnvHost> host_;
+  std::unique_ptr<StepPool> pool_;
+  bool realtime_ = false;
+  uint64_t instance_ = 0;
+  uint64_t start_time_ns_ = 0;
+  std::string data_partition_;
+  std::string host_name_;
+
+  // DDS entities (deleted with the participant).
+  ParticipantWatcher participant_listener_{this};
+  fdds::DomainParticipant* participant_ = nullptr;
+  fdds::Publisher* status_pub_ = nullptr;
+  fdds::Subscriber* status_sub_ = nullptr;
+  fdds::Publisher* data_pub_ = nullptr;
+  fdds::Subscriber* data_sub_ = nullptr;
+  fdds::DataWriter* status_w_ = nullptr;
+  fdds::DataReader* status_r_ = nullptr;
+  fdds::DataWriter* obs_w_ = nullptr;
+  fdds::DataWriter* batch_w_ = nullptr;
+  fdds::DataWriter* world_w_ = nullptr;
+  fdds::DataWriter* event_w_ = nullptr;
+  fdds::DataWriter* reply_w_ = nullptr;
+  fdds::DataReader* action_r_ = nullptr;
+  fdds::DataReader* action_batch_r_ = nullptr;
+  fdds::DataReader* control_r_ = nullptr;
+  ActionListener action_listener_{this};
+  BatchListener batch_listener_{this};
+  ControlListener control_listener_{this};
+  std::map<GuidPrefix, int> obs_matched_, batch_matched_, world_matched_;
+  MatchListener obs_match_{this, &obs_matched_};
+  MatchListener batch_match_{this, &batch_matched_};
+  MatchListener world_match_{this, &world_matched_};
+  std::vector<eprosima::fastrtps::rtps::InstanceHandle_t> obs_handles_, world_handles_,
+      event_handles_;
+  eprosima::fastrtps::rtps::InstanceHandle_t batch_handle_, status_handle_;
+
+  // Listener samples (each used by one listener thread at a time).
+  msg::Action action_sample_;
+  msg::ActionBatch action_batch_sample_;
+  msg::Control control_sample_;
+
+  // Inbox, guarded by mu_.
+  std::mutex mu_;
+  std::condition_variable cv_;
+  Inbox inbox_;
+  bool stop_ = false;
+  std::mutex match_mu_;  // guards the *_matched_ maps
+
+  // Control-thread state.
+  std::vector<EnvOutput> out_;
+  std::vector<EnvOutput> gated_out_;
+  std::vector<bool> gated_;
+  std::vector<GuidPrefix> gate_prefix_;
+  std::vector<int64_t> gate_deadline_;
+  std::vector<int64_t> published_ns_;  // lockstep: when the obs to answer went out (0 = none)
+  std::vector<int64_t> command_ns_;    // real time: when the latest command arrived
+  std::vector<uint64_t> world_count_;
+  std::vector<int> ready_;
+  std::vector<msg::ActionSource> ready_source_;
+  std::vector<bool> is_ready_;
+  int64_t next_status_ns_ = 0;
+  int64_t next_tick_ns_ = 0;
+  int64_t tick_ns_ = 0;
+  uint64_t heartbeat_seq_ = 0;
+  uint64_t batch_seq_ = 0;
+  msg::Observation obs_sample_;
+  msg::ObservationBatch batch_sample_;
+  msg::ControlReply reply_sample_;
+  msg::ServerStatus status_sample_;
+  std::map<std::string, std::pair<uint64_t, msg::ControlReply>> last_reply_;  // per client id
+  // Server-level counters (control thread, except samples_lost_).
+  uint64_t controls_received_ = 0;
+  uint64_t controls_rejected_ = 0;
+  uint64_t clients_lost_ = 0;
+  uint64_t other_server_actions_ = 0;
+  std::atomic<uint64_t> samples_lost_{0};
+};
+
+SimServer::Impl::~Impl() { dds::DeleteParticipant(participant_); }
+
+// ------------------------------------------------------------- listeners --
+
+void SimServer::Impl::OnActions(fdds::DataReader* r) {
+  fdds::SampleInfo info;
+  std::vector<ActionIn> got;
+  while (r->take_next_sample(&action_sample_, &info) == ReturnCode_t::RETCODE_OK) {
+    if (!info.valid_data) continue;
+    ActionIn a;
+    a.env = action_sample_.env_id();
+    a.episode = action_sample_.episode_id();
+    a.step = action_sample_.step();
+    a.a.v_mps = action_sample_.v_mps();
+    a.a.w_radps = action_sample_.w_radps();
+    a.sender = SenderOf(info);
+    a.other_server = action_sample_.server_id() != cfg_.server_id.c_str();
+    got.push_back(a);
+  }
+  if (got.empty()) return;
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    inbox_.actions.insert(inbox_.actions.end(), got.begin(), got.end());
+  }
+  cv_.notify_one();
+}
+
+void SimServer::Impl::OnActionBatches(fdds::DataReader* r) {
+  fdds::SampleInfo info;
+  bool any = false;
+  while (r->take_next_sample(&action_batch_sample_, &info) == ReturnCode_t::RETCODE_OK) {
+    if (!info.valid_data) continue;
+    const GuidPrefix sender = SenderOf(info);
+    const bool other = action_batch_sample_.server_id() != cfg_.server_id.c_str();
+    std::lock_guard<std::mutex> lock(mu_);
+    for (const msg::ActionEntry& e : action_batch_sample_.actions()) {
+      ActionIn a;
+      a.env = e.env_id();
+      a.episode = e.episode_id();
+      a.step = e.step();
+      a.a.v_mps = e.v_mps();
+      a.a.w_radps = e.w_radps();
+      a.sender = sender;
+      a.other_server = other;
+      inbox_.actions.push_back(a);
+    }
+    any = true;
+  }
+  if (any) cv_.notify_one();
+}
+
+void SimServer::Impl::OnControls(fdds::DataReader* r) {
+  fdds::SampleInfo info;
+  bool any = false;
+  while (r->take_next_sample(&control_sample_, &info) == ReturnCode_t::RETCODE_OK) {
+    if (!info.valid_data) continue;
+    std::lock_guard<std::mutex> lock(mu_);
+    inbox_.controls.push_back(ControlIn{control_sample_, SenderOf(info)});
+    any = true;
+  }
+  if (any) cv_.notify_one();
+}
+
+void SimServer::Impl::OnMatched(std::map<GuidPrefix, int>* m, const GuidPrefix& p, int change) {
+  {
+    std::lock_guard<std::mutex> lock(match_mu_);
+    int& n = (*m)[p];
+    n += change;
+    if (n <= 0) m->erase(p);
+  }
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    inbox_.match_changed = true;
+  }
+  cv_.notify_one();
+}
+
+void SimServer::Impl::OnParticipantLost(const GuidPrefix& p) {
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    inbox_.lost.push_back(p);
+  }
+  cv_.notify_one();
+}
+
+void SimServer::Impl::Stop() {
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    stop_ = true;
+  }
+  cv_.notify_one();
+}
+
+// ----------------------------------------------------------------- setup --
+
+Status SimServer::Impl::Init() {
+  const auto& c = cfg_.cfg;
+  realtime_ = c.mode() == server_config::MODE_REALTIME;
+  instance_ = dds::RandomU64();
+  if (instance_ == 0) instance_ = 1;
+  start_time_ns_ = dds::WallTimeNs();
+  char host[64] = {0};
+  if (gethostname(host, sizeof(host) - 1) != 0) host[0] = '\0';
+  host_name_ = host;
+
+  // Model and envs.
+  model_ = std::make_shared<Model>();
+  NAVSAFE_RETURN_IF_ERROR(LoadModel(cfg_.env_config_path, model_.get()));
+  const ObsLayout layout = MakeObsLayout(*model_);
+  if (layout.size > int(msg::BOUND_OBS_DIM)) {
+    return Status::InvalidArgument(cfg_.env_config_path + ": observation of " +
+                                   std::to_string(layout.size) + " floats exceeds the protocol's " +
+                                   std::to_string(msg::BOUND_OBS_DIM));
+  }
+  HostOptions ho;
+  ho.num_envs = c.num_envs();
+  ho.base_seed = c.base_seed();
+  ho.stream = c.evaluation_stream() ? SeedStream::kEvaluation : SeedStream::kTraining;
+  ho.num_humans = c.num_humans();
+  ho.stream_benchmark = c.stream_benchmark();
+  ho.benchmark_set = c.benchmark_hard() ? HardBenchmarkSet() : PaperBenchmarkSet();
+  ho.auto_reset = c.auto_reset();
+  ho.realtime = realtime_;
+  ho.scenario_dir = cfg_.scenario_dir;
+  host_ = std::make_unique<EnvHost>(model_, ho);
+  NAVSAFE_RETURN_IF_ERROR(host_->Init());
+  pool_ = std::make_unique<StepPool>(std::min(c.threads(), c.num_envs()));
+  const int k = c.num_envs();
+  out_.resize(k);
+  gated_out_.resize(k);
+  gated_.assign(k, false);
+  gate_prefix_.assign(k, GuidPrefix{});
+  gate_deadline_.assign(k, 0);
+  published_ns_.assign(k, 0);
+  command_ns_.assign(k, 0);
+  world_count_.assign(k, 0);
+  is_ready_.assign(k, false);
+
+  // DDS: participant, discovery topic in the experiment partition.
+  dds::DdsOptions o = cfg_.dds;
+  o.participant_name = "navsafe-server " + cfg_.server_id;
+  NAVSAFE_RETURN_IF_ERROR(
+      dds::CreateParticipant(o, &participant_listener_, fdds::StatusMask::none(), &participant_));
+  fdds::Topic *t_status, *t_obs, *t_batch, *t_act, *t_act_batch, *t_world, *t_event, *t_ctrl,
+      *t_reply;
+  NAVSAFE_RETURN_IF_ERROR(dds::GetTopicOf<msg::ServerStatusPubSubType>(
+      participant_, dds::kTopicServerStatus, &t_status));
+  NAVSAFE_RETURN_IF_ERROR(dds::CreatePublisher(participant_, o.partition, &status_pub_));
+  NAVSAFE_RETURN_IF_ERROR(dds::CreateSubscriber(participant_, o.partition, &status_sub_));
+  NAVSAFE_RETURN_IF_ERROR(dds::CreateWriter(status_pub_, t_status, dds::kQosStatusWriter, nullptr,
+                                            fdds::StatusMask::none(), &status_w_));
+  NAVSAFE_RETURN_IF_ERROR(dds::CreateReader(status_sub_, t_status, dds::kQosStatusReader, nullptr,
+                                            fdds::StatusMask::none(), &status_r_));
+  status_sample_.server_id(cfg_.server_id);
+  status_handle_ = status_w_->register_instance(&status_sample_);
+  PublishStatus(msg::SERVER_STARTING);
+  if (cfg_.explicit_id) NAVSAFE_RETURN_IF_ERROR(CheckIdFree());
+  // The status reader is only needed for the id check.
+  status_sub_->delete_datareader(status_r_);
+  status_r_ = nullptr;
+
+  // Data topics in the server's own partition.
+  data_partition_ = dds::DataPartition(o.partition, cfg_.server_id);
+  NAVSAFE_RETURN_IF_ERROR(
+      dds::GetTopicOf<msg::ObservationPubSubType>(participant_, dds::kTopicObservation, &t_obs));
+  NAVSAFE_RETURN_IF_ERROR(dds::GetTopicOf<msg::ObservationBatchPubSubType>(
+      participant_, dds::kTopicObservationBatch, &t_batch));
+  NAVSAFE_RETURN_IF_ERROR(
+      dds::GetTopicOf<msg::ActionPubSubType>(participant_, dds::kTopicAction, &t_act));
+  NAVSAFE_RETURN_IF_ERROR(dds::GetTopicOf<msg::ActionBatchPubSubType>(
+      participant_, dds::kTopicActionBatch, &t_act_batch));
+  NAVSAFE_RETURN_IF_ERROR(
+      dds::GetTopicOf<msg::WorldStatePubSubType>(participant_, dds::kTopicWorldState, &t_world));
+  NAVSAFE_RETURN_IF_ERROR(dds::GetTopicOf<msg::EpisodeEventPubSubType>(
+      participant_, dds::kTopicEpisodeEvent, &t_event));
+  NAVSAFE_RETURN_IF_ERROR(
+      dds::GetTopicOf<msg::ControlPubSubType>(participant_, dds::kTopicControl, &t_ctrl));
+  NAVSAFE_RETURN_IF_ERROR(dds::GetTopicOf<msg::ControlReplyPubSubType>(
+      participant_, dds::kTopicControlReply, &t_reply));
+  NAVSAFE_RETURN_IF_ERROR(dds::CreatePublisher(participant_, data_partition_, &data_pub_));
+  NAVSAFE_RETURN_IF_ERROR(dds::CreateSubscriber(participant_, data_partition_, &data_sub_));
+  const auto matched = fdds::StatusMask::publication_matched();
+  NAVSAFE_RETURN_IF_ERROR(dds::CreateWriter(data_pub_, t_obs, dds::kQosObservationWriter,
+                                            &obs_match_, matched, &obs_w_));
+  NAVSAFE_RETURN_IF_ERROR(dds::CreateWriter(data_pub_, t_batch, dds::kQosBatchWriter, &batch_match_,
+                                            matched, &batch_w_));
+  NAVSAFE_RETURN_IF_ERROR(dds::CreateWriter(data_pub_, t_world, dds::kQosWorldStateWriter,
+                                            &world_match_, matched, &world_w_));
+  NAVSAFE_RETURN_IF_ERROR(dds::CreateWriter(data_pub_, t_event, dds::kQosEpisodeEventWriter,
+                                            nullptr, fdds::StatusMask::none(), &event_w_));
+  NAVSAFE_RETURN_IF_ERROR(dds::CreateWriter(data_pub_, t_reply, dds::kQosControlWriter, nullptr,
+                                            fdds::StatusMask::none(), &reply_w_));
+  const auto data = fdds::StatusMask::data_available() << fdds::StatusMask::sample_lost();
+  NAVSAFE_RETURN_IF_ERROR(dds::CreateReader(data_sub_, t_act, dds::kQosActionReader,
+                                            &action_listener_, data, &action_r_));
+  NAVSAFE_RETURN_IF_ERROR(dds::CreateReader(data_sub_, t_act_batch, dds::kQosBatchReader,
+                                            &batch_listener_, data, &action_batch_r_));
+  NAVSAFE_RETURN_IF_ERROR(dds::CreateReader(data_sub_, t_ctrl, dds::kQosControlReader,
+                                            &control_listener_, fdds::StatusMask::data_available(),
+                                            &control_r_));
+
+  // Instance handles, kept from register_instance (lookup_instance returned
+  // empty handles in 2.9).
+  msg::Observation ko;
+  msg::WorldState kw;
+  msg::EpisodeEvent ke;
+  ko.server_id(cfg_.server_id);
+  kw.server_id(cfg_.server_id);
+  ke.server_id(cfg_.server_id);
+  for (int i = 0; i < k; ++i) {
+    ko.env_id(uint32_t(i));
+    kw.env_id(uint32_t(i));
+    ke.env_id(uint32_t(i));
+    obs_handles_.push_back(obs_w_->register_instance(&ko));
+    world_handles_.push_back(world_w_->register_instance(&kw));
+    event_handles_.push_back(event_w_->register_instance(&ke));
+  }
+  batch_sample_.server_id(cfg_.server_id);
+  batch_handle_ = batch_w_->register_instance(&batch_sample_);
+  obs_sample_.server_id(cfg_.server_id);
+  obs_sample_.server_instance(instance_);
+  batch_sample_.server_instance(instance_);
+  batch_sample_.obs_dim(uint32_t(layout.size));
+  spdlog::info("navsafe-server '{}' ({}): {} envs, {} mode, domain {}, partition '{}', {} ({})",
+               cfg_.server_id, cfg_.explicit_id ? "explicit id" : "derived id", k,
+               realtime_ ? "real-time" : "lockstep", o.domain_id, data_partition_,
+               dds::TransportName(o.transport), cfg_.env_config_path);
+  return Status::Ok();
+}
+
+Status SimServer::Impl::CheckIdFree() {
+  const int64_t end = dds::MonotonicNs() + SecondsToNs(cfg_.cfg.id_check_s());
+  msg::ServerStatus s;
+  fdds::SampleInfo info;
+  while (dds::MonotonicNs() < end) {
+    while (status_r_->take_next_sample(&s, &info) == ReturnCode_t::RETCODE_OK) {
+      if (!info.valid_data || s.server_id() != cfg_.server_id.c_str()) continue;
+      if (s.instance() == instance_) continue;
+      // The older one keeps the id: a RUNNING server always, a STARTING one
+      // when it started first (ties broken by instance).
+      const bool older = s.state() == msg::SERVER_RUNNING ||
+                         (s.state() == msg::SERVER_STARTING &&
+                          (s.start_time_ns() < start_time_ns_ ||
+                           (s.start_time_ns() == start_time_ns_ && s.instance() < instance_)));
+      if (older) {
+        return Status::Unavailable(
+            "server id '" + cfg_.server_id + "' is already in use by a live server (host '" +
+            std::string(s.host().c_str()) + "', pid " + std::to_string(s.pid()) + ") in domain " +
+            std::to_string(cfg_.dds.domain_id) + ", partition '" + cfg_.dds.partition +
+            "'; choose another server_id or leave it empty to derive one");
+      }
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  return Status::Ok();
+}
+
+// --------------------------------------------------------------- control --
+
+bool SimServer::Impl::Matched(bool batched, const GuidPrefix& p) {
+  std::lock_guard<std::mutex> lock(match_mu_);
+  const auto& m = batched ? batch_matched_ : obs_matched_;
+  return m.count(p) != 0;
+}
+
+void SimServer::Impl::PrepareOutput(int i) {
+  EnvOutput& o = out_[i];
+  o.Clear();
+  const int every = cfg_.cfg.world_state_every();
+  bool world = false;
+  if (every > 0) {
+    std::lock_guard<std::mutex> lock(match_mu_);
+    world = !world_matched_.empty();
+  }
+  o.want_world = world && (world_count_[i]++ % uint64_t(every) == 0);
+}
+
+void SimServer::Impl::Emit(int i, const GuidPrefix* gate, int64_t now) {
+  EnvOutput& o = out_[i];
+  if (o.rows == 0 && !o.has_end && !o.has_start) return;
+  if (gated_[i]) {
+    // An older gated output goes first, whatever its match state.
+    Publish(i, gated_out_[i], now);
+    gated_[i] = false;
+  }
+  if (gate != nullptr && !realtime_ && !Matched(host_->batched(i), *gate)) {
+    // Handshake: the requester's reader has not matched yet; publishing now
+    // would lose this first observation (VOLATILE).
+    std::swap(out_[i], gated_out_[i]);
+    out_[i].Clear();
+    gated_[i] = true;
+    gate_prefix_[i] = *gate;
+    gate_deadline_[i] = now + SecondsToNs(cfg_.cfg.match_wait_s());
+    return;
+  }
+  Publish(i, o, now);
+}
+
+void SimServer::Impl::CheckGates(int64_t now, bool force) {
+  for (int i = 0; i < host_->num_envs(); ++i) {
+    if (!gated_[i]) continue;
+    const bool matched = Matched(host_->batched(i), gate_prefix_[i]);
+    if (!matched && !force && now < gate_deadline_[i]) continue;
+    if (!matched && !force) {
+      spdlog::warn("env {}: the requester's reader ({}) did not match within {} s; publishing", i,
+                   dds::PrefixToString(gate_prefix_[i]), cfg_.cfg.match_wait_s());
+    }
+    gated_[i] = false;
+    Publish(i, gated_out_[i], now);
+  }
+}
+
+void SimServer::Impl::PublishRow(int i, EnvOutput& o, int r) {
+  if (o.want_world) {
+    msg::WorldState& w = o.world[r];
+    w.server_id(cfg_.server_id);
+    w.server_instance(instance_);
+    world_w_->write(&w, world_handles_[i]);
+  }
+  if (host_->batched(i)) {
+    batch_sample_.headers().push_back(o.header[r]);
+    auto& f = batch_sample_.obs();
+    f.insert(f.end(), o.obs[r].begin(), o.obs[r].end());
+    return;
+  }
+  obs_sample_.env_id(uint32_t(i));
+  obs_sample_.header(o.header[r]);
+  obs_sample_.obs(o.obs[r]);
+  if (obs_w_->write(&obs_sample_, obs_handles_[i]) != ReturnCode_t::RETCODE_OK) {
+    spdlog::warn("env {}: observation write failed", i);
+  }
+}
+
+void SimServer::Impl::Publish(int i, EnvOutput& o, int64_t now) {
+  int r = 0;
+  if (o.has_end) {
+    if (o.rows > 0) PublishRow(i, o, r++);
+    o.end.server_id(cfg_.server_id);
+    o.end.server_instance(instance_);
+    event_w_->write(&o.end, event_handles_[i]);
+  }
+  if (o.has_start) {
+    o.start.server_id(cfg_.server_id);
+    o.start.server_instance(instance_);
+    event_w_->write(&o.start, event_handles_[i]);
+  }
+  for (; r < o.rows; ++r) PublishRow(i, o, r);
+  // The observation to answer is out: the lockstep timeout clock starts.
+  published_ns_[i] = host_->phase(i) == msg::PHASE_RUNNING ? now : 0;
+  o.Clear();
+}
+
+void SimServer::Impl::FlushBatch() {
+  if (batch_sample_.headers().empty()) return;
+  batch_sample_.batch_seq(++batch_seq_);
+  if (batch_w_->write(&batch_sample_, batch_handle_) != ReturnCode_t::RETCODE_OK) {
+    spdlog::warn("observation batch write failed");
+  }
+  batch_sample_.headers().clear();
+  batch_sample_.obs().clear();
+}
+
+void SimServer::Impl::HandleLost(const GuidPrefix& p) {
+  bool owned = false;
+  const int64_t now = dds::MonotonicNs();
+  for (int i = 0; i < host_->num_envs(); ++i) {
+    const Owner& o = host_->owner(i);
+    if (!o.set || o.prefix != p) continue;
+    owned = true;
+    spdlog::warn("env {}: client '{}' lost; {}", i, o.client_id,
+                 cfg_.cfg.client_lost_policy() == server_config::CLIENT_LOST_RESET ? "resetting"
+                                                                                   : "pausing");
+    if (gated_[i]) {
+      gated_[i] = false;
+      Publish(i, gated_out_[i], now);
+    }
+    if (cfg_.cfg.client_lost_policy() == server_config::CLIENT_LOST_RESET) {
+      PrepareOutput(i);
+      host_->Abort(i, &out_[i]);
+      host_->ClearOwner(i);
+      Emit(i, nullptr, now);
+    } else {
+      host_->Pause(i);
+      host_->ClearOwner(i);
+    }
+    published_ns_[i] = 0;
+  }
+  if (owned) ++clients_lost_;
+}
+
+void SimServer::Impl::Reply(const msg::Control& c, bool ok, const std::string& error,
+                            const std::vector<uint32_t>& envs) {
+  if (!ok) {
+    ++controls_rejected_;
+    spdlog::warn("control {} from '{}' rejected: {}", int(c.command()), c.client_id().c_str(),
+                 error);
+  }
+  reply_sample_.server_id(cfg_.server_id);
+  reply_sample_.client_id(c.client_id());
+  reply_sample_.server_instance(instance_);
+  reply_sample_.request_id(c.request_id());
+  reply_sample_.ok(ok);
+  reply_sample_.error(error.substr(0, 255));
+  reply_sample_.env_ids(envs);
+  reply_w_->write(&reply_sample_);
+  last_reply_[c.client_id().c_str()] = {c.request_id(), reply_sample_};
+}
+
+void SimServer::Impl::HandleControl(const ControlIn& in) {
+  const msg::Control& c = in.c;
+  ++controls_received_;
+  if (c.server_id() != cfg_.server_id.c_str()) {
+    ++controls_rejected_;  // not for us (a client publishing in our partition by mistake)
+    return;
+  }
+  // Retries carry the same request id: answer again, do not redo.
+  const std::string client = c.client_id().c_str();
+  if (auto it = last_reply_.find(client);
+      it != last_reply_.end() && c.request_id() != 0 && c.request_id() <= it->second.first) {
+    if (c.request_id() == it->second.first) reply_w_->write(&it->second.second);
+    return;
+  }
+  const int k = host_->num_envs();
+  std::vector<uint32_t> envs;
+  if (c.env_ids().empty()) {
+    for (int i = 0; i < k; ++i) envs.push_back(uint32_t(i));
+  } else {
+    std::vector<bool> seen(k, false);
+    for (uint32_t e : c.env_ids()) {
+      if (e >= uint32_t(k)) {
+        return Reply(c, false,
+                     "env id " + std::to_string(e) + " is out of [0, " + std::to_string(k) + ")",
+                     {});
+      }
+      if (seen[e]) return Reply(c, false, "env id " + std::to_string(e) + " is listed twice", {});
+      seen[e] = true;
+      envs.push_back(e);
+    }
+  }
+  const bool owned_cmd = c.command() == msg::CONTROL_RESET || c.command() == msg::CONTROL_PAUSE ||
+                         c.command() == msg::CONTROL_RESUME || c.command() == msg::CONTROL_RELEASE;
+  if (owned_cmd && !c.takeover()) {
+    for (uint32_t e : envs) {
+      const Owner& o = host_->owner(int(e));
+      if (o.set && o.prefix != in.sender) {
+        return Reply(c, false,
+                     "env " + std::to_string(e) + " is owned by client '" + o.client_id +
+                         "' (set takeover to take it)",
+                     {});
+      }
+    }
+  }
+  const int64_t now = dds::MonotonicNs();
+  Owner owner;
+  owner.set = true;
+  owner.prefix = in.sender;
+  owner.client_id = client;
+  switch (c.command()) {
+    case msg::CONTROL_RESET: {
+      ResetRequest r;
+      r.source = c.reset_source();
+      r.seed = c.seed();
+      r.scenario = c.scenario().c_str();
+      r.num_humans = c.num_humans();
+      r.evaluation = c.evaluation();
+      r.request_id = c.request_id();
+      Status st = host_->PrepareReset(&r);
+      if (!st.ok()) return Reply(c, false, st.message(), {});
+      std::string errors;
+      for (uint32_t e : envs) {
+        const int i = int(e);
+        if (gated_[i]) {
+          gated_[i] = false;
+          Publish(i, gated_out_[i], now);
+        }
+        host_->SetOwner(i, owner);
+        host_->SetBatched(i, c.batched());
+        PrepareOutput(i);
+        st = host_->Reset(i, r, &out_[i]);
+        if (!st.ok()) errors += "env " + std::to_string(i) + ": " + st.message() + "; ";
+        Emit(i, &in.sender, now);
+      }
+      return Reply(c, errors.empty(), errors, envs);
+    }
+    case msg::CONTROL_PAUSE:
+      for (uint32_t e : envs) {
+        host_->Pause(int(e));
+        published_ns_[e] = 0;
+      }
+      return Reply(c, true, "", envs);
+    case msg::CONTROL_RESUME:
+      for (uint32_t e : envs) {
+        const int i = int(e);
+        host_->SetOwner(i, owner);
+        host_->SetBatched(i, c.batched());
+        PrepareOutput(i);
+        if (host_->Resume(i, &out_[i])) Emit(i, &in.sender, now);
+      }
+      return Reply(c, true, "", envs);
+    case msg::CONTROL_SET_STAGE: {
+      Status st = host_->SetStage(c.stage());
+      return Reply(c, st.ok(), st.ok() ? "" : st.message(), envs);
+    }
+    case msg::CONTROL_RELEASE:
+      for (uint32_t e : envs) {
+        host_->ClearOwner(int(e));
+        host_->Pause(int(e));
+        published_ns_[e] = 0;
+      }
+      return Reply(c, true, "", envs);
+    default:
+      break;
+  }
+  Reply(c, false, "unknown command " + std::to_string(int(c.command())), {});
+}
+
+void SimServer::Impl::HandleAction(const ActionIn& in, int64_t now) {
+  if (in.other_server) {
+    ++other_server_actions_;
+    return;
+  }
+  const ActionVerdict v = host_->Offer(int(in.env), in.episode, in.step, in.a, in.sender);
+  if (v != ActionVerdict::kAccepted) {
+    spdlog::debug("action for env {} (episode {}, step {}) dropped: {}", in.env, in.episode,
+                  in.step, VerdictName(v));
+    return;
+  }
+  if (realtime_) {
+    command_ns_[in.env] = now;
+    return;
+  }
+  if (!is_ready_[in.env]) {
+    is_ready_[in.env] = true;
+    ready_.push_back(int(in.env));
+    ready_source_.push_back(msg::ACTION_CLIENT);
+  }
+}
+
+void SimServer::Impl::CheckTimeouts(int64_t now) {
+  const double t = cfg_.cfg.action_timeout_s();
+  if (t <= 0.0) return;
+  const int64_t tn = SecondsToNs(t);
+  for (int i = 0; i < host_->num_envs(); ++i) {
+    if (published_ns_[i] == 0 || is_ready_[i] || gated_[i]) continue;
+    if (host_->phase(i) != msg::PHASE_RUNNING || host_->has_pending(i)) continue;
+    if (now - published_ns_[i] < tn) continue;
+    host_->CountTimeout(i);
+    published_ns_[i] = 0;
+    switch (cfg_.cfg.timeout_policy()) {
+      case server_config::TIMEOUT_HOLD:
+      case server_config::TIMEOUT_STOP:
+        is_ready_[i] = true;
+        ready_.push_back(i);
+        ready_source_.push_back(cfg_.cfg.timeout_policy() == server_config::TIMEOUT_HOLD
+                                    ? msg::ACTION_HOLD
+                                    : msg::ACTION_STOP);
+        break;
+      case server_config::TIMEOUT_ABORT: {
+        PrepareOutput(i);
+        host_->Abort(i, &out_[i]);
+        if (host_->options().auto_reset) {
+          Status st = host_->Reset(i, ResetRequest(), &out_[i]);
+          if (!st.ok()) spdlog::error("env {}: reset after timeout failed: {}", i, st.ToString());
+        }
+        Emit(i, nullptr, now);
+        break;
+      }
+    }
+  }
+}
+
+void SimServer::Impl::Tick(int64_t now) {
+  const int64_t stale = SecondsToNs(cfg_.cfg.command_timeout_s());
+  for (int i = 0; i < host_->num_envs(); ++i) {
+    if (host_->phase(i) != msg::PHASE_RUNNING || is_ready_[i]) continue;
+    msg::ActionSource src = msg::ACTION_STOP;
+    if (host_->has_command(i)) {
+      if (now - command_ns_[i] <= stale) {
+        src = msg::ACTION_LATEST;
+      } else {
+        host_->CountTimeout(i);
+      }
+    }
+    is_ready_[i] = true;
+    ready_.push_back(i);
+    ready_source_.push_back(src);
+  }
+}
+
+void SimServer::Impl::StepReady() {
+  if (ready_.empty()) return;
+  for (int i : ready_) PrepareOutput(i);
+  pool_->Run(static_cast<int>(ready_.size()), [this](int k) {
+    const int i = ready_[k];
+    host_->Step(i, ready_source_[k], &out_[i]);
+  });
+  const int64_t now = dds::MonotonicNs();
+  for (int i : ready_) {
+    Emit(i, nullptr, now);
+    is_ready_[i] = false;
+  }
+  ready_.clear();
+  ready_source_.clear();
+}
+
+void SimServer::Impl::PublishStatus(msg::ServerState state) {
+  msg::ServerStatus& s = status_sample_;
+  s.server_id(cfg_.server_id);
+  s.instance(instance_);
+  s.start_time_ns(start_time_ns_);
+  s.heartbeat_seq(++heartbeat_seq_);
+  s.explicit_id(cfg_.explicit_id);
+  s.host(host_name_.substr(0, 63));
+  s.pid(uint32_t(getpid()));
+  s.state(state);
+  s.mode(realtime_ ? msg::MODE_REALTIME : msg::MODE_LOCKSTEP);
+  s.data_partition(dds::DataPartition(cfg_.dds.partition, cfg_.server_id).substr(0, 127));
+  const GuidPrefix p = dds::PrefixOf(participant_->guid());
+  for (size_t b = 0; b < p.size(); ++b) s.participant_guid_prefix()[b] = p[b];
+  const auto& m = *model_;
+  s.profile(m.cfg.profile().substr(0, 31));
+  s.dt_s(m.cfg.world().dt_s());
+  s.max_steps(uint32_t(m.cfg.world().max_steps()));
+  s.v_min_mps(m.cfg.robot().v_min_mps());
+  s.v_max_mps(m.cfg.robot().v_max_mps());
+  s.w_min_radps(m.cfg.robot().w_min_radps());
+  s.w_max_radps(m.cfg.robot().w_max_radps());
+  s.robot_radius_m(m.cfg.robot().radius_m());
+  s.goal_radius_m(m.cfg.scenario().goal_radius_m());
+  s.realtime_rate_hz(realtime_ ? double(kNsPerS) / double(tick_ns_ > 0 ? tick_ns_ : kNsPerS) : 0.0);
+  s.action_timeout_s(cfg_.cfg.action_timeout_s());
+  s.auto_reset(realtime_ || cfg_.cfg.auto_reset());
+  s.num_envs(uint32_t(host_->num_envs()));
+  const ObsLayout& l = host_->layout();
+  msg::ObsLayout& ml = s.layout();
+  ml.num_beams(uint32_t(l.num_beams));
+  ml.max_humans(uint32_t(l.max_humans));
+  ml.class_capacity(uint32_t(l.class_capacity));
+  ml.human_dim(uint32_t(l.human_dim));
+  ml.scan_offset(uint32_t(l.scan_offset));
+  ml.humans_offset(uint32_t(l.humans_offset));
+  ml.mask_offset(uint32_t(l.mask_offset));
+  ml.robot_offset(uint32_t(l.robot_offset));
+  ml.size(uint32_t(l.size));
+  s.class_names().clear();
+  for (size_t c = 0; c < m.classes.size() && c < msg::BOUND_CLASSES; ++c) {
+    s.class_names().push_back(m.classes[c].name.substr(0, 31));
+  }
+  const HostCounters& hc = host_->counters();
+  const EnvCounters ec = host_->SumEnvCounters();
+  msg::ServerCounters& sc = s.counters();
+  sc.actions_received(hc.actions_received + other_server_actions_);
+  sc.actions_applied(hc.actions_applied);
+  sc.actions_late(hc.actions_late);
+  sc.actions_duplicate(hc.actions_duplicate);
+  sc.actions_foreign(hc.actions_foreign + other_server_actions_);
+  sc.actions_malformed(hc.actions_malformed);
+  sc.action_timeouts(hc.action_timeouts);
+  sc.actions_clamped(ec.actions_clamped);
+  sc.actions_nonfinite(ec.actions_nonfinite);
+  sc.controls_received(controls_received_);
+  sc.controls_rejected(controls_rejected_);
+  sc.steps(host_->total_steps());
+  sc.episodes(host_->total_episodes());
+  sc.clients_lost(clients_lost_);
+  sc.reader_sample_lost(samples_lost_.load());
+  s.envs().resize(size_t(host_->num_envs()));
+  for (int i = 0; i < host_->num_envs(); ++i) {
+    msg::EnvStatus& e = s.envs()[size_t(i)];
+    e.env_id(uint32_t(i));
+    e.phase(host_->phase(i));
+    e.episode_id(host_->episode_id(i));
+    e.step(uint32_t(host_->step(i)));
+    e.owner(host_->owner(i).set ? host_->owner(i).client_id.substr(0, 47) : std::string());
+    e.batched(host_->batched(i));
+  }
+  status_w_->write(&status_sample_, status_handle_);
+}
+
+int64_t SimServer::Impl::NextDeadline(int64_t now) const {
+  int64_t d = next_status_ns_;
+  if (realtime_) d = std::min(d, next_tick_ns_);
+  const double t = cfg_.cfg.action_timeout_s();
+  if (!realtime_ && t > 0.0) {
+    const int64_t tn = SecondsToNs(t);
+    for (int i = 0; i < host_->num_envs(); ++i) {
+      if (published_ns_[i] != 0 && host_->phase(i) == msg::PHASE_RUNNING && !gated_[i]) {
+        d = std::min(d, published_ns_[i] + tn);
+      }
+    }
+  }
+  for (int i = 0; i < host_->num_envs(); ++i) {
+    if (gated_[i]) d = std::min(d, gate_deadline_[i]);
+  }
+  return std::max(d, now);
+}
+
+Status SimServer::Impl::Run() {
+  int64_t now = dds::MonotonicNs();
+  const auto& c = cfg_.cfg;
+  if (realtime_) {
+    const double hz =
+        c.realtime_rate_hz() > 0.0 ? c.realtime_rate_hz() : 1.0 / model_->cfg.world().dt_s();
+    tick_ns_ = std::max<int64_t>(SecondsToNs(1.0 / hz), 100000);
+    next_tick_ns_ = now + tick_ns_;
+    if (c.realtime_autostart()) {
+      for (int i = 0; i < host_->num_envs(); ++i) {
+        PrepareOutput(i);
+        Status st = host_->Reset(i, ResetRequest(), &out_[i]);
+        if (!st.ok()) return st;
+        Emit(i, nullptr, now);
+      }
+      FlushBatch();
+    }
+  }
+  PublishStatus(msg::SERVER_RUNNING);
+  next_status_ns_ = now + SecondsToNs(c.status_period_s());
+  Inbox in;
+  for (;;) {
+    {
+      std::unique_lock<std::mutex> lock(mu_);
+      const int64_t deadline = NextDeadline(dds::MonotonicNs());
+      const auto tp = std::chrono::steady_clock::time_point(std::chrono::nanoseconds(deadline));
+      cv_.wait_until(lock, tp, [this] { return stop_ || !inbox_.Empty(); });
+      if (stop_) break;
+      std::swap(in, inbox_);
+    }
+    now = dds::MonotonicNs();
+    for (const GuidPrefix& p : in.lost) HandleLost(p);
+    for (const ControlIn& ci : in.controls) HandleControl(ci);
+    for (const ActionIn& a : in.actions) HandleAction(a, now);
+    if (in.match_changed || !in.controls.empty()) CheckGates(now, false);
+    if (realtime_) {
+      if (now >= next_tick_ns_) {
+        Tick(now);
+        next_tick_ns_ += tick_ns_;
+        if (next_tick_ns_ < now) next_tick_ns_ = now + tick_ns_;  // overrun: skip, never burst
+      }
+    } else {
+      CheckTimeouts(now);
+    }
+    StepReady();
+    FlushBatch();
+    now = dds::MonotonicNs();
+    CheckGates(now, false);
+    FlushBatch();
+    if (now >= next_status_ns_) {
+      PublishStatus(msg::SERVER_RUNNING);
+      next_status_ns_ = now + SecondsToNs(c.status_period_s());
+    }
+    in.Clear();
+  }
+  Shutdown();
+  return Status::Ok();
+}
+
+void SimServer::Impl::Shutdown() {
+  const int64_t now = dds::MonotonicNs();
+  CheckGates(now, true);
+  int ended = 0;
+  for (int i = 0; i < host_->num_envs(); ++i) {
+    const msg::EnvPhase ph = host_->phase(i);
+    if (ph != msg::PHASE_RUNNING && ph != msg::PHASE_PAUSED) continue;
+    PrepareOutput(i);
+    host_->Abort(i, &out_[i]);
+    Publish(i, out_[i], now);
+    ++ended;
+  }
+  FlushBatch();
+  PublishStatus(msg::SERVER_STOPPING);
+  const eprosima::fastrtps::Duration_t wait(1, 0);
+  for (fdds::DataWriter* w : {obs_w_, batch_w_, event_w_, reply_w_, status_w_}) {
+    if (w != nullptr) w->wait_for_acknowledgments(wait);
+  }
+  spdlog::info("navsafe-server '{}' stopped: {} episode(s) ended as aborted, {} steps",
+               cfg_.server_id, ended, host_->total_steps());
+}
+
+// ------------------------------------------------------------- SimServer --
+
+SimServer::SimServer(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+SimServer::~SimServer() = default;
+
+Status SimServer::Create(const ResolvedServerConfig& cfg, std::unique_ptr<SimServer>* out) {
+  auto impl = std::make_unique<Impl>(cfg);
+  NAVSAFE_RETURN_IF_ERROR(impl->Init());
+  out->reset(new SimServer(std::move(impl)));
+  return Status::Ok();
+}
+
+Status SimServer::Run() { return impl_->Run(); }
+void SimServer::Stop() { impl_->Stop(); }
+const std::string& SimServer::server_id() const { return impl_->id(); }
+uint64_t SimServer::instance() const { return impl_->instance(); }
+
+}  // namespace server
+}  // namespace navsafe
