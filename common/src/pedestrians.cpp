@@ -50,45 +50,6 @@ constexpr double kSqrt2 = 1.4142135623730951;
 
 inline bool IsFinite(const Vec2& v) { return std::isfinite(v.x) && std::isfinite(v.y); }
 
-// atan(x) for x ∈ [0, 1]: reduced around the nearest k/8 by
-// atan(x) = atan(k/8) + atan(u), u = (x − k/8)/(1 + x·k/8), |u| ≤ 1/16, then
-// the Taylor series of atan(u) to u¹¹ (remainder < u¹³/13 ≈ 2e-17). Accurate
-// to a few ulp, pure arithmetic (the same bits everywhere with
-// -ffp-contract=off), and several times cheaper than glibc's atan2, which
-// was 40 % of a 30-human step.
-double AtanUnit(double x) {
-  static constexpr double kAtanK8[9] = {0.0,
-                                        0.12435499454676144,
-                                        0.24497866312686414,
-                                        0.35877067027057225,
-                                        0.46364760900080609,
-                                        0.55859931534356244,
-                                        0.64350110879328437,
-                                        0.71882999962162453,
-                                        0.78539816339744828};
-  if (!(x >= 0.0 && x <= 1.0)) return x;  // not reached for finite callers
-  const int k = static_cast<int>(x * 8.0 + 0.5);
-  const double t = k * 0.125;
-  const double u = (x - t) / (1.0 + x * t);
-  const double z = u * u;
-  const double series =
-      u * (1.0 + z * (-1.0 / 3.0 +
-                      z * (1.0 / 5.0 + z * (-1.0 / 7.0 + z * (1.0 / 9.0 + z * (-1.0 / 11.0))))));
-  return kAtanK8[k] + series;
-}
-
-// atan2(y, x) in (−π, π] for finite arguments (atan2(±0, −1) = +π, as
-// libpedsim's angle range).
-double Atan2(double y, double x) {
-  constexpr double kHalfPi = 1.5707963267948966;
-  constexpr double kPi = 3.1415926535897931;
-  const double ay = std::fabs(y), ax = std::fabs(x);
-  if (ax == 0.0 && ay == 0.0) return 0.0;
-  double r = ay <= ax ? AtanUnit(ay / ax) : kHalfPi - AtanUnit(ax / ay);
-  if (x < 0.0) r = kPi - r;
-  return y < 0.0 ? -r : r;
-}
-
 // libpedsim's Tangle::sign(): −1, 0 or +1.
 inline double Sign(double x) { return x > 0.0 ? 1.0 : (x < 0.0 ? -1.0 : 0.0); }
 
@@ -107,7 +68,7 @@ inline Vec2 PairForce(const Vec2& d, const Vec2& dv, double range2_m2,
   if (!(dlen > 0.0 && dlen < std::numeric_limits<double>::infinity())) return {};
   const Vec2 t = D * (1.0 / dlen);
   // Signed angle from t to d̂, in (−π, π].
-  const double theta = Atan2(t.Cross(dhat), t.Dot(dhat));
+  const double theta = std::atan2(t.Cross(dhat), t.Dot(dhat));
   const double B = sf.gamma() * dlen;
   const double base = -dist / B;
   const double nvt = sf.n_prime() * B * theta;

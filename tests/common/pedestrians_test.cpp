@@ -172,10 +172,11 @@ TEST(PedestriansTest, SocialForceMirrorAndAntisymmetry) {
 }
 
 TEST(PedestriansTest, SocialForceMatchesReferenceEverywhere) {
-  // Random configurations against the reference formula (std::atan2 there;
-  // the code has its own atan2). Velocities up to ±2 m/s per axis put θ
-  // anywhere in (−π, π], including next to ±π. The force is O(1) at most,
-  // so an absolute tolerance of 1e-13 means agreement to ~ulp level.
+  // Random configurations against the reference formula (θ from the two
+  // polar angles there, from atan2(cross, dot) in the code). Velocities up
+  // to ±2 m/s per axis put θ anywhere in (−π, π], including next to ±π. The
+  // force is O(1) at most, so an absolute tolerance of 1e-13 means agreement
+  // to ~ulp level.
   const config::SocialForceConfig sf;
   Rng rng(7);
   double max_err = 0.0, min_abs_theta_gap = 1e9;
