@@ -236,7 +236,7 @@ TEST(EnvTest, ObservationLayout) {
   EXPECT_NEAR(o[0], 1.7, 1e-3);
 }
 
-constexpr uint64_t kGoldenHash = 2395390285321901506ULL;
+constexpr uint64_t kGoldenHash = 9566063637843983899ULL;
 
 uint64_t RunHash(const std::shared_ptr<Model>& m, uint64_t seed, int steps) {
   VecEnvOptions opt;

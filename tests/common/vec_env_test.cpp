@@ -104,7 +104,8 @@ TEST(RecordTest, RoundTripAndTruncatedTail) {
   opt.num_envs = 1;
   VecEnv venv(m, opt);
   ASSERT_TRUE(venv.ResetAll().ok());
-  const std::string path = std::string(::testing::TempDir()) + "ep.navrec";
+  const std::string path =
+      std::string(::testing::TempDir()) + "navsafe_" + std::to_string(::getpid()) + "_ep.navrec";
   RecordWriter w;
   ASSERT_TRUE(w.Open(path).ok());
   Env& env = venv.env(0);
