@@ -160,6 +160,17 @@ Status Validate(const config::EnvConfig& c, const std::string& source) {
   v.Require(o.max_humans() >= 0 && o.max_humans() <= 64, "observation.max_humans", o.max_humans(),
             "must be in [0, 64]");
   v.Require(o.human_range_m() > 0, "observation.human_range_m", o.human_range_m(), "must be > 0");
+  if (o.class_permutation_size() > 0) {
+    v.Require(o.class_permutation_size() == p.classes_size(), "observation.class_permutation",
+              o.class_permutation_size(), "must list one entry per class");
+    std::set<int> seen;
+    for (int i = 0; i < o.class_permutation_size(); ++i) {
+      const int k = o.class_permutation(i);
+      v.Require(k >= 0 && k < p.classes_size() && seen.insert(k).second,
+                "observation.class_permutation[" + std::to_string(i) + "]", k,
+                "must be a permutation of the class indices");
+    }
+  }
   const auto& s = c.scenario();
   v.Require(s.num_humans() >= 0 && s.num_humans() <= 200, "scenario.num_humans", s.num_humans(),
             "must be in [0, 200]");

@@ -49,7 +49,10 @@ void BuildObservation(const Model& m, const ObsLayout& layout, const WorldState&
   for (int k = 0; k < n; ++k) {
     const Human& h = s.humans[order[k]];
     const HumanDerived& d = derived[order[k]];
-    const PedClass& cls = m.classes[h.class_index];
+    // The class the agent is told (the class-shuffle ablation permutes it).
+    const auto& perm = m.cfg.observation().class_permutation();
+    const int told = perm.empty() ? h.class_index : perm[h.class_index];
+    const PedClass& cls = m.classes[told];
     const Vec2 rel = h.pos - s.robot.pos;
     float* f = humans + k * layout.human_dim;
     // World → robot frame: x forward, y left.
@@ -59,7 +62,12 @@ void BuildObservation(const Model& m, const ObsLayout& layout, const WorldState&
     f[3] = static_cast<float>(-st * h.vel.x + ct * h.vel.y);
     f[4] = static_cast<float>(h.radius_m);
     f[5] = static_cast<float>(d.d_ah_m);
-    const double rz = dynamic ? d.dz_radius_m : cls.static_zone_m;
+    double rz = cls.static_zone_m;
+    if (dynamic) {
+      rz = told == h.class_index
+               ? d.dz_radius_m
+               : d.dz_radius_m - m.classes[h.class_index].static_zone_m + cls.static_zone_m;
+    }
     f[6] = static_cast<float>(rz);
     f[7] = static_cast<float>(ra + rz);
     f[ObsLayout::kHumanContinuous + cls.id] = 1.0f;

@@ -275,3 +275,38 @@ TEST(DeterminismTest, SameSeedSameHashDifferentSeedDifferent) {
 
 }  // namespace
 }  // namespace navsafe
+
+namespace navsafe {
+namespace {
+
+TEST(ObservationTest, ClassPermutationRelabelsOnlyWhatTheAgentIsTold) {
+  auto m = testing::LoadProfile("paper");
+  // adult→elder, child→child, elder→adult.
+  for (int k : {2, 1, 0}) m->cfg.mutable_observation()->add_class_permutation(k);
+  Env env(m);
+  auto sc = std::make_shared<Scenario>();
+  std::shared_ptr<const StaticWorld> w;
+  ASSERT_TRUE(BuildConfigWorld(*m, &w).ok());
+  sc->world = w;
+  sc->robot_start = {10, 10};
+  sc->goal = {20, 10};
+  sc->humans = {HumanSpec{2, {12, 10}, {{12, 10.001}}, WaypointMode::kLoop}};  // an elder
+  ASSERT_TRUE(env.Reset(sc, 1, 0).ok());
+  const float* s0 = env.observation() + env.layout().humans_offset;
+  EXPECT_FLOAT_EQ(s0[8 + 0], 1.0f);  // told: adult
+  EXPECT_FLOAT_EQ(s0[8 + 2], 0.0f);
+  EXPECT_NEAR(s0[6], 1.0, 1e-6);  // the adult's zone radius
+  // The world keeps the truth: the elder's 1.5 m static zone.
+  EXPECT_TRUE(env.derived()[0].in_static == (2.0 < 1.5));
+  EXPECT_EQ(env.state().humans[0].class_index, 2);
+
+  config::EnvConfig bad = m->cfg;
+  bad.mutable_observation()->set_class_permutation(0, 1);  // {1, 1, 0}
+  Model out;
+  Status st = BuildModel(bad, "perm.pbtxt", &out);
+  EXPECT_FALSE(st.ok());
+  EXPECT_NE(st.message().find("class_permutation"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace navsafe
