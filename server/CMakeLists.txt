@@ -22,7 +22,8 @@ add_library(navsafe_server STATIC
   src/env_host.cpp
   src/step_pool.cpp
   src/server_config.cpp
-  src/sim_server.cpp)
+  src/sim_server.cpp
+  src/child_process.cpp)
 add_library(navsafe::server ALIAS navsafe_server)
 target_include_directories(navsafe_server PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(navsafe_server PUBLIC navsafe::idl navsafe::common navsafe_server_proto

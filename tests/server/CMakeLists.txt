@@ -1,0 +1,27 @@
+# Tests of the DDS service. Unit tests (label `unit`) need no network.
+# Integration tests (label `integration`) start real navsafe-server /
+# planner processes on loopback; each test picks its own DDS domain and
+# partition from its pid, bounds its time and kills what it started.
+include(GoogleTest)
+
+set(NAVSAFE_SERVER_TEST_DEFS
+  NAVSAFE_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  NAVSAFE_BINARY_DIR="${PROJECT_BINARY_DIR}"
+  NAVSAFE_SERVER_EXE="$<TARGET_FILE:navsafe-server>"
+  NAVSAFE_PLANNER_EXE="$<TARGET_FILE:navsafe-example-planner>")
+
+function(navsafe_server_test name label timeout)
+  add_executable(${name} ${CMAKE_CURRENT_SOURCE_DIR}/${name}.cpp)
+  target_link_libraries(${name} PRIVATE navsafe::server navsafe::client GTest::gtest
+                        GTest::gtest_main)
+  target_compile_options(${name} PRIVATE ${NAVSAFE_WARNINGS})
+  target_compile_definitions(${name} PRIVATE ${NAVSAFE_SERVER_TEST_DEFS})
+  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  if(label STREQUAL "integration")
+    add_dependencies(${name} navsafe-server navsafe-example-planner)
+  endif()
+  gtest_discover_tests(${name} PROPERTIES LABELS ${label} TIMEOUT ${timeout}
+                       DISCOVERY_TIMEOUT 60)
+endfunction()
+
+navsafe_server_test(lockstep_test integration 90)
