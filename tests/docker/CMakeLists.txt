@@ -13,6 +13,18 @@
 #   docs_configuration_fresh (docs/CMakeLists.txt) docs/configuration.md
 #                          matches the .proto comments.
 
+# The configs of docker/configs/ through the real loaders (where the server
+# and the learner are built).
+if(TARGET navsafe_server AND TARGET navsafe_agent)
+  add_executable(docker_configs_test docker_configs_test.cpp)
+  target_link_libraries(docker_configs_test PRIVATE navsafe::server navsafe::agent GTest::gtest
+                        GTest::gtest_main)
+  target_compile_options(docker_configs_test PRIVATE ${NAVSAFE_WARNINGS})
+  target_compile_definitions(docker_configs_test PRIVATE NAVSAFE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  gtest_discover_tests(docker_configs_test PROPERTIES LABELS unit TIMEOUT 60
+                       DISCOVERY_TIMEOUT 60)
+endif()
+
 # The configuration reference generator and its descriptor set.
 add_subdirectory(${PROJECT_SOURCE_DIR}/docs ${PROJECT_BINARY_DIR}/docs)
 
