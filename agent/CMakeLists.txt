@@ -27,6 +27,7 @@ add_library(navsafe_agent STATIC
   src/normalizer.cpp
   src/policy_net.cpp
   src/adam.cpp
+  src/parallel.cpp
   src/ppo.cpp
   src/policy.cpp
   src/backend.cpp

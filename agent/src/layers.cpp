@@ -18,8 +18,10 @@ void Linear<T>::Forward(const ParamSet<T>& ps, const ConstRef<T>& x, MatX<T>* y)
   const auto W = ps.ValueMat(w_);
   const Eigen::Map<const VecX<T>> b(ps.value(b_), out_);
   y->resize(out_, x.cols());
-  y->noalias() = W * x;
-  y->colwise() += b;
+  // Bias first, then accumulate the GEMM (Eigen's plain `=` would zero the
+  // destination in an extra pass).
+  y->colwise() = b;
+  y->noalias() += W * x;
 }
 
 template <typename T>
@@ -96,8 +98,8 @@ void Lstm<T>::Forward(const ParamSet<T>& ps, const ConstRef<T>& steps, const Con
   const Eigen::Map<const VecX<T>> bias(ps.value(b_), 4 * H);
 
   C.zctx.resize(4 * H, B);
-  C.zctx.noalias() = Wc * ctx;
-  C.zctx.colwise() += bias;
+  C.zctx.colwise() = bias;
+  C.zctx.noalias() += Wc * ctx;
   C.h.resize(H, (K + 1) * B);
   C.c.resize(H, (K + 1) * B);
   C.h.leftCols(B).setZero();
@@ -106,11 +108,12 @@ void Lstm<T>::Forward(const ParamSet<T>& ps, const ConstRef<T>& steps, const Con
   C.gates.resize(4 * H, K * B);
   C.tanh_c.resize(H, K * B);
   C.mask = mask;
-  // Input projections of every step in one GEMM.
-  C.gates.noalias() = Wx * steps;
+  // Context + bias in every step's block, then the input projections of
+  // every step in one GEMM.
+  for (int k = 0; k < K; ++k) C.gates.middleCols(k * B, B) = C.zctx;
+  C.gates.noalias() += Wx * steps;
   for (int k = 0; k < K; ++k) {
     auto z = C.gates.middleCols(k * B, B);
-    z += C.zctx;
     z.noalias() += Wh * C.h.middleCols(k * B, B);
     SigmoidInPlace(z.topRows(2 * H));
     z.middleRows(2 * H, H).array() = z.middleRows(2 * H, H).array().tanh();

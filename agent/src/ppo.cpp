@@ -155,8 +155,12 @@ double PpoLossGrad(const pb::PpoConfig& cfg, PolicyNet<T>* net, const ConstRef<T
 
 // ------------------------------------------------------------ PpoUpdater
 
-PpoUpdater::PpoUpdater(const pb::PpoConfig& cfg, PolicyNet<float>* net) : cfg_(cfg), net_(net) {
+PpoUpdater::PpoUpdater(const pb::PpoConfig& cfg, PolicyNet<float>* net, Parallel2* par)
+    : cfg_(cfg), net_(net), par_(par) {
   adam_.Init(net->params().size(), cfg.adam_beta1(), cfg.adam_beta2(), cfg.adam_eps());
+  if (par_ != nullptr && par_->enabled()) {
+    shadow_ = std::make_unique<PolicyNet<float>>(net->spec());
+  }
 }
 
 PpoLossStats PpoUpdater::Minibatch(const RolloutBuffer& buf, const int* idx, int m, double lr,
@@ -193,8 +197,53 @@ PpoLossStats PpoUpdater::Minibatch(const RolloutBuffer& buf, const int* idx, int
   in.denom = m;
   ParamSet<float>& ps = net_->params();
   ps.ZeroGrad();
+  // The minibatch runs as micro-batches of kMicro samples whose gradients
+  // accumulate (every part divides by the whole minibatch's size, so the
+  // sum is the minibatch gradient): a 256-sample working set stays in
+  // cache, where a 2048-sample one does not. With two threads, even
+  // micro-batches run here and odd ones on the shadow network.
+  constexpr int kMicro = 256;
+  const int chunks = (m + kMicro - 1) / kMicro;
+  auto run = [&](PolicyNet<float>* net, PpoScratch<float>* sc, int first, int stride,
+                 PpoLossStats* acc) {
+    for (int c = first; c < chunks; c += stride) {
+      const int b0 = c * kMicro, len = std::min(kMicro, m - b0);
+      PpoLossInput<float> part = in;
+      part.M = len;
+      part.actions += size_t(b0) * kActionDim;
+      part.old_logp += b0;
+      part.advantages += b0;
+      part.returns += b0;
+      part.old_values += b0;
+      PpoLossStats s;
+      PpoLossGrad<float>(cfg_, net, obs_.middleCols(b0, len), part, true, sc, &s);
+      acc->loss += s.loss;
+      acc->policy_loss += s.policy_loss;
+      acc->value_loss += s.value_loss;
+      acc->entropy += s.entropy;
+      acc->approx_kl += s.approx_kl;
+      acc->clip_fraction += s.clip_fraction;
+    }
+  };
   PpoLossStats st;
-  PpoLossGrad<float>(cfg_, net_, obs_, in, true, &scratch_, &st);
+  if (shadow_ && chunks >= 2) {
+    ParamSet<float>& ps2 = shadow_->params();
+    std::copy(ps.values().begin(), ps.values().end(), ps2.values().begin());
+    ps2.ZeroGrad();
+    PpoLossStats sb;
+    par_->Run([&] { run(net_, &scratch_, 0, 2, &st); },
+              [&] { run(shadow_.get(), &scratch2_, 1, 2, &sb); });
+    Eigen::Map<Eigen::ArrayXf>(ps.grads().data(), Eigen::Index(ps.size())) +=
+        Eigen::Map<const Eigen::ArrayXf>(ps2.grads().data(), Eigen::Index(ps2.size()));
+    st.loss += sb.loss;
+    st.policy_loss += sb.policy_loss;
+    st.value_loss += sb.value_loss;
+    st.entropy += sb.entropy;
+    st.approx_kl += sb.approx_kl;
+    st.clip_fraction += sb.clip_fraction;
+  } else {
+    run(net_, &scratch_, 0, 1, &st);
+  }
   const double norm = ClipGradNorm(ps.grads().data(), ps.size(), cfg_.max_grad_norm());
   if (grad_norm != nullptr) *grad_norm = norm;
   adam_.Step(ps.values().data(), ps.grads().data(), lr);

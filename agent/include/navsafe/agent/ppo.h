@@ -8,10 +8,12 @@
 #pragma once
 
 #include <cstdint>
+#include <memory>
 #include <vector>
 
 #include "navsafe/agent.pb.h"
 #include "navsafe/agent/adam.h"
+#include "navsafe/agent/parallel.h"
 #include "navsafe/agent/policy_net.h"
 #include "navsafe/common/rng.h"
 
@@ -101,11 +103,16 @@ struct PpoUpdateStats {
 };
 
 // Runs epochs × minibatches of Adam steps on a filled buffer (after
-// ComputeGae). Not thread-safe; owns its scratch buffers (no allocation per
-// minibatch once sized).
+// ComputeGae). A minibatch is computed as micro-batches of 256 samples
+// whose gradients accumulate (cache-friendly; same maths). With an enabled
+// Parallel2 the micro-batches alternate between the two threads (the odd
+// ones on a shadow copy of the network whose gradients are then added),
+// which changes the float summation order but not the maths. Not thread-safe; owns its
+// scratch buffers (no allocation per minibatch once sized).
 class PpoUpdater {
  public:
-  PpoUpdater(const pb::PpoConfig& cfg, PolicyNet<float>* net);
+  // `par` may be null (one thread); not owned.
+  PpoUpdater(const pb::PpoConfig& cfg, PolicyNet<float>* net, Parallel2* par = nullptr);
 
   PpoUpdateStats Update(const RolloutBuffer& buf, double lr, Rng* rng);
   // One minibatch (forward, loss, backward, clip, Adam) on buffer samples
@@ -119,8 +126,10 @@ class PpoUpdater {
  private:
   pb::PpoConfig cfg_;
   PolicyNet<float>* net_;
+  Parallel2* par_;
+  std::unique_ptr<PolicyNet<float>> shadow_;  // second thread's gradients
   Adam adam_;
-  PpoScratch<float> scratch_;
+  PpoScratch<float> scratch_, scratch2_;
   MatX<float> obs_, act_;
   VecX<float> old_logp_, adv_, ret_, old_v_;
   std::vector<int> order_;

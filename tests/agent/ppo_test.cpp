@@ -1,0 +1,156 @@
+// PPO: GAE against hand-computed values (termination vs truncation
+// bootstrap), Gaussian log-prob/entropy, action mapping, invalid
+// transitions left out of the loss, and a learning test on a toy 2-D
+// point-reaching task that PPO must solve.
+#include "navsafe/agent/ppo.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "navsafe/agent/trainer.h"
+#include "toy_backend.h"
+
+namespace navsafe {
+namespace agent {
+namespace {
+
+TEST(GaeTest, MatchesHandComputedWithTerminationAndTruncation) {
+  // One env, 4 steps: step 1 terminates, step 2 is a timeout (truncated,
+  // bootstrap 5), step 3 runs on (last value 10).
+  RolloutBuffer b;
+  b.Resize(4, 1, 1);
+  const float r[4] = {1, 2, 3, 4}, v[4] = {0.5f, 1.0f, 1.5f, 2.0f};
+  for (int t = 0; t < 4; ++t) {
+    b.rewards[t] = r[t];
+    b.values[t] = v[t];
+  }
+  b.terminated[1] = 1;
+  b.truncated[2] = 1;
+  b.bootstrap[2] = 5.0f;
+  b.last_values[0] = 10.0f;
+  const double g = 0.9, l = 0.8;
+  ComputeGae(g, l, &b);
+  const double d3 = 4 + g * 10 - 2.0;   // runs on into last_values
+  const double d2 = 3 + g * 5 - 1.5;    // truncated: bootstrap, chain cut
+  const double d1 = 2 + 0 - 1.0;        // terminated: no bootstrap
+  const double d0 = 1 + g * 1.0 - 0.5;  // next value V(1)
+  const double a3 = d3, a2 = d2, a1 = d1, a0 = d0 + g * l * a1;
+  EXPECT_NEAR(b.advantages[3], a3, 1e-5);
+  EXPECT_NEAR(b.advantages[2], a2, 1e-5);
+  EXPECT_NEAR(b.advantages[1], a1, 1e-5);
+  EXPECT_NEAR(b.advantages[0], a0, 1e-5);
+  for (int t = 0; t < 4; ++t) EXPECT_NEAR(b.returns[t], b.advantages[t] + v[t], 1e-5);
+}
+
+TEST(GaeTest, EnvsAreIndependent) {
+  RolloutBuffer b;
+  b.Resize(2, 2, 1);
+  // Env 0: rewards 1, 1; env 1: rewards 0, 0; all values 0, last values 0.
+  b.rewards[b.index(0, 0)] = 1;
+  b.rewards[b.index(1, 0)] = 1;
+  ComputeGae(0.5, 1.0, &b);
+  EXPECT_NEAR(b.advantages[b.index(1, 0)], 1.0, 1e-6);
+  EXPECT_NEAR(b.advantages[b.index(0, 0)], 1.5, 1e-6);
+  EXPECT_EQ(b.advantages[b.index(0, 1)], 0.0f);
+  EXPECT_EQ(b.advantages[b.index(1, 1)], 0.0f);
+}
+
+TEST(GaussianTest, LogProbAndEntropyMatchClosedForm) {
+  const double u[2] = {0.3, -1.0}, mean[2] = {0.1, 0.5}, ls[2] = {-0.5, 0.2};
+  double expect = 0;
+  for (int j = 0; j < 2; ++j) {
+    const double s = std::exp(ls[j]);
+    expect += -0.5 * std::pow((u[j] - mean[j]) / s, 2) - std::log(s) - 0.5 * std::log(2 * M_PI);
+  }
+  EXPECT_NEAR(GaussianLogProb(u, mean, ls, 2), expect, 1e-12);
+  EXPECT_NEAR(GaussianEntropy(ls, 2), 2 * (0.5 + 0.5 * std::log(2 * M_PI)) - 0.3, 1e-12);
+}
+
+TEST(ActionMapTest, ClipsAndMapsAffinely) {
+  ActionBox box;
+  box.v_min_mps = 0.0;
+  box.v_max_mps = 1.2;
+  box.w_min_radps = -0.5;
+  box.w_max_radps = 0.5;
+  Action a = MapAction(box, 0.0f, 0.0f);
+  EXPECT_DOUBLE_EQ(a.v_mps, 0.6);
+  EXPECT_DOUBLE_EQ(a.w_radps, 0.0);
+  a = MapAction(box, -3.0f, 7.0f);  // clipped to −1, +1
+  EXPECT_DOUBLE_EQ(a.v_mps, 0.0);
+  EXPECT_DOUBLE_EQ(a.w_radps, 0.5);
+  a = MapAction(box, 0.5f, -0.5f);
+  EXPECT_DOUBLE_EQ(a.v_mps, 0.9);
+  EXPECT_DOUBLE_EQ(a.w_radps, -0.25);
+}
+
+TEST(PpoUpdaterTest, InvalidTransitionsAreLeftOut) {
+  testing::ToyBackend::Options o;
+  o.num_envs = 4;
+  o.invalid_every = 3;
+  testing::ToyBackend env(o);
+  pb::AgentConfig cfg = testing::ToyAgentConfig(4);
+  cfg.mutable_ppo()->set_rollout_steps(30);
+  TrainerOptions to;
+  to.agent = cfg;
+  to.progress = false;
+  Trainer tr(to, &env, nullptr);
+  ASSERT_TRUE(tr.Init().ok());
+  UpdateLog log;
+  ASSERT_TRUE(tr.RunUpdate(&log).ok());
+  // Steps 3, 6, …, 30 of each env are invalid: 10 of 30.
+  EXPECT_EQ(log.invalid_transitions, 4 * 10);
+  EXPECT_EQ(log.ppo.samples, 4 * 20);
+}
+
+TEST(PpoUpdaterTest, OneThreadAndTwoThreadsAgree) {
+  // The same update computed with the minibatch on one or two threads.
+  auto run = [](bool two) {
+    testing::ToyBackend::Options o;
+    o.num_envs = 8;
+    testing::ToyBackend env(o);
+    pb::AgentConfig cfg = testing::ToyAgentConfig(8);
+    cfg.mutable_ppo()->set_minibatch_size(512);  // 2 micro-batches
+    Parallel2 par(two);
+    TrainerOptions to;
+    to.agent = cfg;
+    to.progress = false;
+    Trainer tr(to, &env, &par);
+    EXPECT_TRUE(tr.Init().ok());
+    UpdateLog log;
+    EXPECT_TRUE(tr.RunUpdate(&log).ok());
+    return tr.policy().net().params().values();
+  };
+  const std::vector<float> a = run(false), b = run(true);
+  ASSERT_EQ(a.size(), b.size());
+  double max_diff = 0;
+  for (size_t j = 0; j < a.size(); ++j)
+    max_diff = std::max(max_diff, double(std::abs(a[j] - b[j])));
+  EXPECT_LT(max_diff, 1e-4);
+}
+
+TEST(PpoLearningTest, SolvesPointReaching) {
+  testing::ToyBackend::Options o;
+  o.num_envs = 16;
+  o.seed = 5;
+  testing::ToyBackend env(o);
+  TrainerOptions to;
+  to.agent = testing::ToyAgentConfig(16);
+  to.progress = false;
+  Trainer tr(to, &env, nullptr);
+  ASSERT_TRUE(tr.Init().ok());
+  const double before = testing::ToySuccessRate(&tr.policy(), 200, 99);
+  double last_train_success = 0;
+  tr.SetUpdateCallback([&](const UpdateLog& l) { last_train_success = l.success_rate; });
+  ASSERT_TRUE(tr.Train(60 * 1024).ok());
+  // Evaluation episodes use seeds the training never saw.
+  const double after = testing::ToySuccessRate(&tr.policy(), 200, 99);
+  std::printf("toy success before %.3f after %.3f\n", before, after);
+  EXPECT_LT(before, 0.5);
+  EXPECT_GT(after, 0.9) << "before " << before << ", last training success " << last_train_success;
+  EXPECT_GT(after, before + 0.3);
+}
+
+}  // namespace
+}  // namespace agent
+}  // namespace navsafe
