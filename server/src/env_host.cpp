@@ -132,7 +132,7 @@ void EnvHost::FillHeader(int i, const StepInfo* info, msg::ActionSource source,
   uint32_t n = 0;
   for (int k = 0; k < layout_.max_humans; ++k) n += obs[layout_.mask_offset + k] > 0.5f ? 1u : 0u;
   h->num_humans_observed(n);
-  h->state_hash(e.StateHash());
+  h->state_hash(opt_.state_hash ? e.StateHash() : 0);
 }
 
 void EnvHost::FillWorld(int i, msg::WorldState* w) const {
@@ -179,7 +179,7 @@ void EnvHost::FillWorld(int i, msg::WorldState* w) const {
   }
   w->outcome(ToMsg(st.outcome));
   w->path_length_m(st.path_length_m);
-  w->state_hash(e.StateHash());
+  w->state_hash(opt_.state_hash ? e.StateHash() : 0);
 }
 
 void EnvHost::FillEnd(int i, msg::Outcome outcome, msg::EpisodeEvent* ev) const {

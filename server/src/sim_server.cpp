@@ -3,6 +3,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <condition_variable>
@@ -152,7 +153,13 @@ class SimServer::Impl {
   void OnMatched(std::map<GuidPrefix, int>* m, const GuidPrefix& p, int change);
   void OnParticipantLost(const GuidPrefix& p);
 
-  // Control thread.
+  // Control logic: one round over an inbox (controls, actions, timeouts,
+  // ticks, stepping, publishing). Runs under round_mu_, on the control
+  // thread or inline on the DDS thread that delivered lockstep actions.
+  void RunRound(Inbox& in);
+  // Listener side of a lockstep action: runs the round inline when no other
+  // round is running, else wakes the control thread.
+  void Deliver();
   Status CheckIdFree();
   void HandleLost(const GuidPrefix& p);
   void HandleControl(const ControlIn& in);
@@ -222,6 +229,12 @@ class SimServer::Impl {
   Inbox inbox_;
   bool stop_ = false;
   std::mutex match_mu_;  // guards the *_matched_ maps
+  // Serialises rounds (all control-thread state below). Inline rounds save
+  // the hand-over to the control thread: a thread wake, 20-30 us on the
+  // paravirtualised 2-vCPU machines this runs on (docs/performance.md).
+  std::mutex round_mu_;
+  std::atomic<bool> inline_rounds_{false};
+  Inbox listener_in_;
 
   // Control-thread state.
   std::vector<EnvOutput> out_;
@@ -277,6 +290,24 @@ void SimServer::Impl::OnActions(fdds::DataReader* r) {
     std::lock_guard<std::mutex> lock(mu_);
     inbox_.actions.insert(inbox_.actions.end(), got.begin(), got.end());
   }
+  Deliver();
+}
+
+void SimServer::Impl::Deliver() {
+  if (inline_rounds_ && round_mu_.try_lock()) {
+    {
+      std::lock_guard<std::mutex> lock(mu_);
+      if (stop_) {
+        round_mu_.unlock();
+        return;
+      }
+      std::swap(listener_in_, inbox_);
+    }
+    RunRound(listener_in_);
+    listener_in_.Clear();
+    round_mu_.unlock();
+    return;
+  }
   cv_.notify_one();
 }
 
@@ -301,7 +332,7 @@ void SimServer::Impl::OnActionBatches(fdds::DataReader* r) {
     }
     any = true;
   }
-  if (any) cv_.notify_one();
+  if (any) Deliver();
 }
 
 void SimServer::Impl::OnControls(fdds::DataReader* r) {
@@ -377,6 +408,7 @@ Status SimServer::Impl::Init() {
   ho.auto_reset = c.auto_reset();
   ho.realtime = realtime_;
   ho.scenario_dir = cfg_.scenario_dir;
+  ho.state_hash = c.state_hash();
   host_ = std::make_unique<EnvHost>(model_, ho);
   NAVSAFE_RETURN_IF_ERROR(host_->Init());
   pool_ = std::make_unique<StepPool>(std::min(c.threads(), c.num_envs()));
@@ -938,6 +970,9 @@ int64_t SimServer::Impl::NextDeadline(int64_t now) const {
   const double t = cfg_.cfg.action_timeout_s();
   if (!realtime_ && t > 0.0) {
     const int64_t tn = SecondsToNs(t);
+    // An inline round may publish an observation while this thread sleeps:
+    // its timeout cannot end before now + t.
+    d = std::min(d, now + tn);
     for (int i = 0; i < host_->num_envs(); ++i) {
       if (published_ns_[i] != 0 && host_->phase(i) == msg::PHASE_RUNNING && !gated_[i]) {
         d = std::min(d, published_ns_[i] + tn);
@@ -948,6 +983,32 @@ int64_t SimServer::Impl::NextDeadline(int64_t now) const {
     if (gated_[i]) d = std::min(d, gate_deadline_[i]);
   }
   return std::max(d, now);
+}
+
+void SimServer::Impl::RunRound(Inbox& in) {
+  int64_t now = dds::MonotonicNs();
+  for (const GuidPrefix& p : in.lost) HandleLost(p);
+  for (const ControlIn& ci : in.controls) HandleControl(ci);
+  for (const ActionIn& a : in.actions) HandleAction(a, now);
+  if (in.match_changed || !in.controls.empty()) CheckGates(now, false);
+  if (realtime_) {
+    if (now >= next_tick_ns_) {
+      Tick(now);
+      next_tick_ns_ += tick_ns_;
+      if (next_tick_ns_ < now) next_tick_ns_ = now + tick_ns_;  // overrun: skip, never burst
+    }
+  } else {
+    CheckTimeouts(now);
+  }
+  StepReady();
+  FlushBatch();
+  now = dds::MonotonicNs();
+  CheckGates(now, false);
+  FlushBatch();
+  if (now >= next_status_ns_) {
+    PublishStatus(msg::SERVER_RUNNING);
+    next_status_ns_ = now + SecondsToNs(cfg_.cfg.status_period_s());
+  }
 }
 
 Status SimServer::Impl::Run() {
@@ -970,41 +1031,31 @@ Status SimServer::Impl::Run() {
   }
   PublishStatus(msg::SERVER_RUNNING);
   next_status_ns_ = now + SecondsToNs(c.status_period_s());
+  inline_rounds_ = !realtime_;
   Inbox in;
   for (;;) {
+    int64_t deadline;
+    {
+      // Round state is read under round_mu_; an inline round may change it
+      // while this thread sleeps, which NextDeadline allows for.
+      std::lock_guard<std::mutex> round(round_mu_);
+      deadline = NextDeadline(dds::MonotonicNs());
+    }
     {
       std::unique_lock<std::mutex> lock(mu_);
-      const int64_t deadline = NextDeadline(dds::MonotonicNs());
       const auto tp = std::chrono::steady_clock::time_point(std::chrono::nanoseconds(deadline));
       cv_.wait_until(lock, tp, [this] { return stop_ || !inbox_.Empty(); });
       if (stop_) break;
+    }
+    std::lock_guard<std::mutex> round(round_mu_);
+    {
+      std::lock_guard<std::mutex> lock(mu_);
       std::swap(in, inbox_);
     }
-    now = dds::MonotonicNs();
-    for (const GuidPrefix& p : in.lost) HandleLost(p);
-    for (const ControlIn& ci : in.controls) HandleControl(ci);
-    for (const ActionIn& a : in.actions) HandleAction(a, now);
-    if (in.match_changed || !in.controls.empty()) CheckGates(now, false);
-    if (realtime_) {
-      if (now >= next_tick_ns_) {
-        Tick(now);
-        next_tick_ns_ += tick_ns_;
-        if (next_tick_ns_ < now) next_tick_ns_ = now + tick_ns_;  // overrun: skip, never burst
-      }
-    } else {
-      CheckTimeouts(now);
-    }
-    StepReady();
-    FlushBatch();
-    now = dds::MonotonicNs();
-    CheckGates(now, false);
-    FlushBatch();
-    if (now >= next_status_ns_) {
-      PublishStatus(msg::SERVER_RUNNING);
-      next_status_ns_ = now + SecondsToNs(c.status_period_s());
-    }
+    RunRound(in);
     in.Clear();
   }
+  std::lock_guard<std::mutex> round(round_mu_);
   Shutdown();
   return Status::Ok();
 }

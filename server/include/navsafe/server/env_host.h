@@ -46,6 +46,7 @@ struct HostOptions {
   bool auto_reset = true;    // finished episode → next one of the stream at once
   bool realtime = false;     // latest-command acceptance rules
   std::string scenario_dir;  // RESET_SCENARIO files are looked up here
+  bool state_hash = false;   // fill state_hash fields (Env::StateHash, ~2 us per step)
 };
 
 // A RESET request for one env (from a Control sample, or internal).

@@ -1,0 +1,544 @@
+// navsafe-bench-dds: lockstep over DDS against in-process stepping and a
+// bare Fast DDS ping-pong, in one run.
+//
+// For each case (K envs per server, per-env or batched topics):
+//   inproc    K envs of a navsafe::VecEnv stepped in this process, split
+//             over the server's thread count (the learner's in-process path);
+//   pingpong  a bare ping-pong with a child process: the identical payload
+//             (an Observation / ObservationBatch of K rows out, an Action /
+//             ActionBatch back), the same QoS profiles and transport, the
+//             pong answered in its listener;
+//   lockstep  a navsafe-server child process and a navsafe::client here.
+// Protocol overhead = (lockstep RTT − in-process step − client compute) ÷
+// ping-pong RTT, with medians. Prints a table; --json prints one JSON object
+// per case instead.
+//
+// Usage: navsafe-bench-dds [--ks 1,4,16] [--rounds N] [--threads T]
+//        [--transport shm_udp|udp|loopback] [--json]
+#include <unistd.h>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <condition_variable>
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <mutex>
+#include <random>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <fastdds/dds/publisher/DataWriterListener.hpp>
+#include <fastdds/dds/subscriber/DataReaderListener.hpp>
+#include <fastdds/dds/subscriber/SampleInfo.hpp>
+
+#include "navsafe/client/client.h"
+#include "navsafe/common/vec_env.h"
+#include "navsafe/msg/protocolPubSubTypes.h"
+#include "navsafe/server/child_process.h"
+#include "navsafe/server/step_pool.h"
+
+namespace {
+
+namespace fdds = eprosima::fastdds::dds;
+using eprosima::fastrtps::types::ReturnCode_t;
+using navsafe::Status;
+using Clock = std::chrono::steady_clock;
+
+double NowUs() {
+  return std::chrono::duration<double, std::micro>(Clock::now().time_since_epoch()).count();
+}
+
+struct Stats {
+  double median_us = 0, p99_us = 0, mean_us = 0;
+};
+
+Stats Summarise(std::vector<double> v) {
+  Stats s;
+  if (v.empty()) return s;
+  std::sort(v.begin(), v.end());
+  s.median_us = v[v.size() / 2];
+  s.p99_us = v[std::min(v.size() - 1, size_t(double(v.size()) * 0.99))];
+  double sum = 0;
+  for (double x : v) sum += x;
+  s.mean_us = sum / double(v.size());
+  return s;
+}
+
+struct Options {
+  std::vector<int> ks = {1, 4, 16};
+  int rounds = 2000;
+  int threads = 2;
+  std::string transport = "shm_udp";
+  bool json = false;
+  // Pong child.
+  bool pong = false;
+  int domain = 0;
+  std::string partition;
+  int k = 1;
+  bool batched = true;
+  int dim = 0;
+};
+
+std::string ModelPath() {
+  return std::string(NAVSAFE_SOURCE_DIR) + "/configs/profiles/paper.pbtxt";
+}
+
+navsafe::Action PolicyAction(int env, uint32_t step) {
+  navsafe::Action a;
+  a.v_mps = 0.35 + 0.25 * std::sin(0.05 * double(step) + env);
+  a.w_radps = 0.4 * std::cos(0.07 * double(step) + 2.0 * env);
+  return a;
+}
+
+// ------------------------------------------------------------ in-process --
+
+Stats InProcess(const Options& o, int k, double* steps_per_s) {
+  // navsafe::VecEnv, the learner's in-process path, split over the same
+  // number of threads as the server's pool.
+  auto model = std::make_shared<navsafe::Model>();
+  if (!navsafe::LoadModel(ModelPath(), model.get()).ok()) return Stats();
+  navsafe::VecEnvOptions vo;
+  vo.num_envs = k;
+  vo.base_seed = 11;
+  navsafe::VecEnv env(model, vo);
+  if (!env.ResetAll().ok()) return Stats();
+  const int threads = std::min(o.threads, k);
+  navsafe::server::StepPool pool(threads);
+  std::vector<navsafe::Action> actions(static_cast<size_t>(k));
+  std::vector<double> t;
+  const int warm = 100;
+  double total = 0;
+  for (int r = 0; r < o.rounds + warm; ++r) {
+    for (int i = 0; i < k; ++i)
+      actions[size_t(i)] = PolicyAction(i, uint32_t(env.env(i).state().step));
+    const double t0 = NowUs();
+    pool.Run(threads, [&](int part) {
+      env.StepRange(k * part / threads, k * (part + 1) / threads, actions.data());
+    });
+    const double dt = NowUs() - t0;
+    if (r >= warm) {
+      t.push_back(dt);
+      total += dt;
+    }
+  }
+  *steps_per_s = double(k) * double(o.rounds) / (total * 1e-6);
+  return Summarise(t);
+}
+
+// ------------------------------------------------------------- ping-pong --
+
+struct PingPongEntities {
+  fdds::DomainParticipant* p = nullptr;
+  fdds::Publisher* pub = nullptr;
+  fdds::Subscriber* sub = nullptr;
+  fdds::DataWriter* w = nullptr;
+  fdds::DataReader* r = nullptr;
+};
+
+navsafe::dds::DdsOptions DdsOf(const Options& o, int domain, const std::string& partition) {
+  navsafe::dds::DdsOptions d;
+  d.domain_id = domain;
+  d.partition = partition;
+  navsafe::dds::ParseTransport(o.transport, &d.transport);
+  return d;
+}
+
+// The pong side: answers every ping in its listener with the reply type.
+class PongListener : public fdds::DataReaderListener {
+ public:
+  PongListener(bool batched, int k) : batched_(batched) {
+    reply_batch_.server_id("bench");
+    reply_.server_id("bench");
+    for (int i = 0; i < k; ++i) {
+      navsafe::msg::ActionEntry e;
+      e.env_id(uint32_t(i));
+      reply_batch_.actions().push_back(e);
+    }
+  }
+  fdds::DataWriter* w = nullptr;
+  void on_data_available(fdds::DataReader* r) override {
+    fdds::SampleInfo info;
+    if (batched_) {
+      while (r->take_next_sample(&batch_, &info) == ReturnCode_t::RETCODE_OK) {
+        if (!info.valid_data) continue;
+        for (size_t i = 0; i < reply_batch_.actions().size(); ++i) {
+          reply_batch_.actions()[i].step(batch_.headers()[i].step());
+          reply_batch_.actions()[i].v_mps(0.3);
+        }
+        w->write(&reply_batch_, fdds::HANDLE_NIL);
+      }
+    } else {
+      while (r->take_next_sample(&obs_, &info) == ReturnCode_t::RETCODE_OK) {
+        if (!info.valid_data) continue;
+        reply_.env_id(obs_.env_id());
+        reply_.step(obs_.header().step());
+        reply_.v_mps(0.3);
+        w->write(&reply_, fdds::HANDLE_NIL);
+      }
+    }
+  }
+
+ private:
+  bool batched_;
+  navsafe::msg::ObservationBatch batch_;
+  navsafe::msg::Observation obs_;
+  navsafe::msg::ActionBatch reply_batch_;
+  navsafe::msg::Action reply_;
+};
+
+// The ping side: the listener signals the waiting thread, as the client does.
+class PingListener : public fdds::DataReaderListener {
+ public:
+  explicit PingListener(bool batched) : batched_(batched) {}
+  void on_data_available(fdds::DataReader* r) override {
+    fdds::SampleInfo info;
+    bool got = false;
+    if (batched_) {
+      while (r->take_next_sample(&batch_, &info) == ReturnCode_t::RETCODE_OK)
+        got |= info.valid_data;
+    } else {
+      while (r->take_next_sample(&one_, &info) == ReturnCode_t::RETCODE_OK) got |= info.valid_data;
+    }
+    if (!got) return;
+    {
+      std::lock_guard<std::mutex> lock(mu);
+      ++answers;
+    }
+    cv.notify_one();
+  }
+  std::mutex mu;
+  std::condition_variable cv;
+  uint64_t answers = 0;
+  std::atomic<int> matched{0};
+
+ private:
+  bool batched_;
+  navsafe::msg::ActionBatch batch_;
+  navsafe::msg::Action one_;
+};
+
+class MatchCounter : public fdds::DataWriterListener {
+ public:
+  void on_publication_matched(fdds::DataWriter*, const fdds::PublicationMatchedStatus& s) override {
+    n += s.current_count_change;
+  }
+  std::atomic<int> n{0};
+};
+
+Status MakeEntities(const navsafe::dds::DdsOptions& d, bool ping, bool batched,
+                    fdds::DataWriterListener* wl, fdds::DataReaderListener* rl,
+                    PingPongEntities* e) {
+  namespace nd = navsafe::dds;
+  NAVSAFE_RETURN_IF_ERROR(nd::CreateParticipant(d, nullptr, fdds::StatusMask::none(), &e->p));
+  fdds::Topic *t_out, *t_in;
+  if (batched) {
+    NAVSAFE_RETURN_IF_ERROR(nd::GetTopicOf<navsafe::msg::ObservationBatchPubSubType>(
+        e->p, nd::kTopicObservationBatch, ping ? &t_out : &t_in));
+    NAVSAFE_RETURN_IF_ERROR(nd::GetTopicOf<navsafe::msg::ActionBatchPubSubType>(
+        e->p, nd::kTopicActionBatch, ping ? &t_in : &t_out));
+  } else {
+    NAVSAFE_RETURN_IF_ERROR(nd::GetTopicOf<navsafe::msg::ObservationPubSubType>(
+        e->p, nd::kTopicObservation, ping ? &t_out : &t_in));
+    NAVSAFE_RETURN_IF_ERROR(nd::GetTopicOf<navsafe::msg::ActionPubSubType>(e->p, nd::kTopicAction,
+                                                                           ping ? &t_in : &t_out));
+  }
+  NAVSAFE_RETURN_IF_ERROR(nd::CreatePublisher(e->p, d.partition, &e->pub));
+  NAVSAFE_RETURN_IF_ERROR(nd::CreateSubscriber(e->p, d.partition, &e->sub));
+  const char* wprof =
+      batched ? nd::kQosBatchWriter : (ping ? nd::kQosObservationWriter : nd::kQosActionWriter);
+  const char* rprof =
+      batched ? nd::kQosBatchReader : (ping ? nd::kQosActionReader : nd::kQosObservationReader);
+  NAVSAFE_RETURN_IF_ERROR(
+      nd::CreateWriter(e->pub, t_out, wprof, wl, fdds::StatusMask::publication_matched(), &e->w));
+  NAVSAFE_RETURN_IF_ERROR(
+      nd::CreateReader(e->sub, t_in, rprof, rl, fdds::StatusMask::data_available(), &e->r));
+  return Status::Ok();
+}
+
+int PongMain(const Options& o) {
+  PongListener l(o.batched, o.k);
+  PingPongEntities e;
+  MatchCounter mc;
+  Status st = MakeEntities(DdsOf(o, o.domain, o.partition), false, o.batched, &mc, &l, &e);
+  if (!st.ok()) {
+    std::fprintf(stderr, "pong: %s\n", st.ToString().c_str());
+    return 1;
+  }
+  l.w = e.w;
+  // Runs until the parent kills it (PR_SET_PDEATHSIG covers a crash).
+  for (;;) std::this_thread::sleep_for(std::chrono::seconds(1));
+}
+
+Stats PingPong(const Options& o, const char* self, int k, bool batched, int dim, int domain,
+               const std::string& partition, std::string* err) {
+  navsafe::server::ChildProcess pong;
+  Status st = pong.Start({self, "--pong", "--domain", std::to_string(domain), "--partition",
+                          partition, "--transport", o.transport, "--k", std::to_string(k), "--mode",
+                          batched ? "batch" : "single", "--dim", std::to_string(dim)},
+                         {}, "/tmp/navsafe-bench-pong.log");
+  if (!st.ok()) {
+    *err = st.ToString();
+    return Stats();
+  }
+  PingListener l(batched);
+  MatchCounter mc;
+  PingPongEntities e;
+  st = MakeEntities(DdsOf(o, domain, partition), true, batched, &mc, &l, &e);
+  if (!st.ok()) {
+    *err = st.ToString();
+    return Stats();
+  }
+  // Wait for both directions to match: our writer, and the pong's answers.
+  const auto end = Clock::now() + std::chrono::seconds(20);
+  while (mc.n.load() < 1 && Clock::now() < end)
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  navsafe::msg::ObservationBatch b;
+  navsafe::msg::Observation one;
+  b.server_id("bench");
+  b.obs_dim(uint32_t(dim));
+  for (int i = 0; i < k; ++i) {
+    navsafe::msg::StepHeader h;
+    h.env_id(uint32_t(i));
+    b.headers().push_back(h);
+  }
+  b.obs().assign(size_t(k) * size_t(dim), 1.0f);
+  one.server_id("bench");
+  one.obs().assign(size_t(dim), 1.0f);
+  std::vector<double> t;
+  const int warm = 200;
+  const int total = std::max(o.rounds, 2000) + warm;
+  bool ok = true;
+  for (int r = 0; r < total && ok; ++r) {
+    uint64_t before;
+    {
+      std::lock_guard<std::mutex> lock(l.mu);
+      before = l.answers;
+    }
+    const double t0 = NowUs();
+    if (batched) {
+      for (auto& h : b.headers()) h.step(uint32_t(r));
+      e.w->write(&b, fdds::HANDLE_NIL);
+    } else {
+      one.header().step(uint32_t(r));
+      e.w->write(&one, fdds::HANDLE_NIL);
+    }
+    std::unique_lock<std::mutex> lock(l.mu);
+    // The first pings may go out before the pong's writer matched us: retry.
+    ok = l.cv.wait_for(lock, std::chrono::milliseconds(r < warm ? 500 : 5000), [&] {
+      return l.answers > before;
+    }) || r < warm;
+    if (r >= warm) t.push_back(NowUs() - t0);
+  }
+  if (!ok) *err = "ping-pong: no answer";
+  navsafe::dds::DeleteParticipant(e.p);
+  pong.Kill();
+  return Summarise(t);
+}
+
+// -------------------------------------------------------------- lockstep --
+
+struct LockstepResult {
+  Stats rtt;
+  Stats compute;
+  double steps_per_s = 0;
+};
+
+LockstepResult Lockstep(const Options& o, int k, bool batched, int domain,
+                        const std::string& partition, std::string* err) {
+  LockstepResult res;
+  const std::string cfg_path = "/tmp/navsafe-bench-dds-" + std::to_string(getpid()) + ".pbtxt";
+  {
+    std::ofstream f(cfg_path);
+    f << "env_config: \"" << ModelPath() << "\"\nnum_envs: " << k << "\nthreads: " << o.threads
+      << "\nbase_seed: 11\nworld_state_every: 0\n";
+  }
+  navsafe::server::ChildProcess srv;
+  Status st =
+      srv.Start({NAVSAFE_SERVER_EXE, "--config", cfg_path, "--domain", std::to_string(domain),
+                 "--partition", partition, "--transport", o.transport, "--log-level", "warn"},
+                {{"NAVSAFE_SERVER_ID", ""}}, "/tmp/navsafe-bench-server.log");
+  if (!st.ok()) {
+    *err = st.ToString();
+    return res;
+  }
+  navsafe::client::ClientOptions co;
+  co.apply_environment = false;
+  co.dds = DdsOf(o, domain, partition);
+  std::unique_ptr<navsafe::client::Client> c;
+  st = navsafe::client::Client::Create(co, &c);
+  if (st.ok()) st = c->WaitForServers(1, 20.0);
+  std::vector<navsafe::client::EnvRef> envs;
+  if (st.ok()) {
+    const std::string id = c->Servers()[0].server_id;
+    for (int i = 0; i < k; ++i) envs.push_back({id, i});
+    navsafe::client::AttachOptions ao;
+    ao.batched = batched;
+    st = c->Attach(envs, ao);
+  }
+  if (!st.ok()) {
+    *err = st.ToString() + "\n" + srv.ReadLog();
+    return res;
+  }
+  std::vector<navsafe::Action> actions(static_cast<size_t>(k));
+  std::vector<double> rtt, compute;
+  const int warm = 100;
+  double total = 0;
+  for (int r = 0; r < o.rounds + warm; ++r) {
+    const double c0 = NowUs();
+    for (int i = 0; i < k; ++i) actions[size_t(i)] = PolicyAction(i, c->result(i).header.step());
+    const double c1 = NowUs();
+    st = c->Step(actions.data(), 10.0);
+    const double c2 = NowUs();
+    if (!st.ok()) {
+      *err = st.ToString();
+      break;
+    }
+    if (r >= warm) {
+      rtt.push_back(c2 - c1);
+      compute.push_back(c1 - c0);
+      total += c2 - c0;
+    }
+  }
+  res.rtt = Summarise(rtt);
+  res.compute = Summarise(compute);
+  res.steps_per_s = rtt.empty() ? 0 : double(k) * double(rtt.size()) / (total * 1e-6);
+  c.reset();
+  srv.Stop(5.0);
+  std::remove(cfg_path.c_str());
+  return res;
+}
+
+bool ParseArgs(int argc, char** argv, Options* o) {
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    auto next = [&]() -> std::string { return i + 1 < argc ? argv[++i] : ""; };
+    if (a == "--ks") {
+      o->ks.clear();
+      std::stringstream ss(next());
+      std::string item;
+      while (std::getline(ss, item, ',')) o->ks.push_back(std::atoi(item.c_str()));
+    } else if (a == "--rounds") {
+      o->rounds = std::max(100, std::atoi(next().c_str()));
+    } else if (a == "--threads") {
+      o->threads = std::max(1, std::atoi(next().c_str()));
+    } else if (a == "--transport") {
+      o->transport = next();
+    } else if (a == "--json") {
+      o->json = true;
+    } else if (a == "--pong") {
+      o->pong = true;
+    } else if (a == "--domain") {
+      o->domain = std::atoi(next().c_str());
+    } else if (a == "--partition") {
+      o->partition = next();
+    } else if (a == "--k") {
+      o->k = std::atoi(next().c_str());
+    } else if (a == "--mode") {
+      o->batched = next() == "batch";
+    } else if (a == "--dim") {
+      o->dim = std::atoi(next().c_str());
+    } else {
+      std::fprintf(stderr,
+                   "usage: navsafe-bench-dds [--ks 1,4,16] [--rounds N] [--threads T] "
+                   "[--transport shm_udp|udp|loopback] [--json]\n");
+      return false;
+    }
+  }
+  for (int k : o->ks) {
+    if (k < 1 || k > 64) {
+      std::fprintf(stderr, "K=%d is out of [1, 64]\n", k);
+      return false;
+    }
+  }
+  navsafe::dds::Transport t;
+  if (!navsafe::dds::ParseTransport(o->transport, &t).ok()) {
+    std::fprintf(stderr, "unknown transport %s\n", o->transport.c_str());
+    return false;
+  }
+  return true;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  Options o;
+  if (!ParseArgs(argc, argv, &o)) return 1;
+  if (o.pong) return PongMain(o);
+  std::random_device rd;
+  const int domain = 201 + int(unsigned(getpid()) % 30u);
+  auto model = std::make_shared<navsafe::Model>();
+  if (!navsafe::LoadModel(ModelPath(), model.get()).ok()) {
+    std::fprintf(stderr, "cannot load %s\n", ModelPath().c_str());
+    return 1;
+  }
+  const int dim = navsafe::MakeObsLayout(*model).size;
+  struct Case {
+    int k;
+    bool batched;
+  };
+  std::vector<Case> cases;
+  for (int k : o.ks) {
+    if (k == 1) cases.push_back({1, false});
+    cases.push_back({k, true});
+  }
+  if (!o.json) {
+    std::printf("navsafe-bench-dds: transport %s, %d server thread(s), %d rounds, obs %d floats\n",
+                o.transport.c_str(), o.threads, o.rounds, dim);
+    std::printf("%-4s %-7s | %-19s | %-19s | %-19s | %7s | %-23s | %6s\n", "K", "topics",
+                "in-process us", "ping-pong us", "lockstep RTT us", "client",
+                "steps/s (dds/inproc)", "ovh");
+    std::printf("%-4s %-7s | %9s %9s | %9s %9s | %9s %9s | %7s | %11s %11s | %6s\n", "", "",
+                "median", "p99", "median", "p99", "median", "p99", "us", "dds", "inproc", "");
+  }
+  int failures = 0;
+  for (const Case& cs : cases) {
+    const std::string partition = "bench-" + std::to_string(getpid()) + "-" + std::to_string(cs.k) +
+                                  (cs.batched ? "b" : "s") + "-" + std::to_string(rd() % 10000);
+    double inproc_sps = 0;
+    const Stats in = InProcess(o, cs.k, &inproc_sps);
+    std::string err;
+    const Stats pp = PingPong(o, argv[0], cs.k, cs.batched, dim, domain, partition + "-pp", &err);
+    const LockstepResult ls = Lockstep(o, cs.k, cs.batched, domain, partition, &err);
+    if (!err.empty()) {
+      std::fprintf(stderr, "K=%d %s: %s\n", cs.k, cs.batched ? "batch" : "single", err.c_str());
+      ++failures;
+      continue;
+    }
+    const double overhead =
+        pp.median_us > 0 ? (ls.rtt.median_us - in.median_us - ls.compute.median_us) / pp.median_us
+                         : 0.0;
+    const double ratio = inproc_sps > 0 ? ls.steps_per_s / inproc_sps : 0.0;
+    if (o.json) {
+      std::printf(
+          "{\"k\": %d, \"topics\": \"%s\", \"transport\": \"%s\", \"server_threads\": %d, "
+          "\"rounds\": %d, \"obs_floats\": %d, \"inproc_step_median_us\": %.2f, "
+          "\"inproc_step_p99_us\": %.2f, \"pingpong_median_us\": %.2f, \"pingpong_p99_us\": %.2f, "
+          "\"lockstep_rtt_median_us\": %.2f, \"lockstep_rtt_p99_us\": %.2f, "
+          "\"client_compute_median_us\": %.3f, \"dds_steps_per_s\": %.1f, "
+          "\"inproc_steps_per_s\": %.1f, \"throughput_ratio\": %.3f, "
+          "\"protocol_overhead\": %.3f}\n",
+          cs.k, cs.batched ? "batch" : "per-env", o.transport.c_str(), o.threads, o.rounds, dim,
+          in.median_us, in.p99_us, pp.median_us, pp.p99_us, ls.rtt.median_us, ls.rtt.p99_us,
+          ls.compute.median_us, ls.steps_per_s, inproc_sps, ratio, overhead);
+    } else {
+      std::printf(
+          "%-4d %-7s | %9.1f %9.1f | %9.1f %9.1f | %9.1f %9.1f | %7.2f | %11.0f %11.0f | %6.2f"
+          "   (throughput %.0f%%)\n",
+          cs.k, cs.batched ? "batch" : "per-env", in.median_us, in.p99_us, pp.median_us, pp.p99_us,
+          ls.rtt.median_us, ls.rtt.p99_us, ls.compute.median_us, ls.steps_per_s, inproc_sps,
+          overhead, 100.0 * ratio);
+    }
+    std::fflush(stdout);
+  }
+  if (!o.json) {
+    std::printf(
+        "ovh = (lockstep RTT - in-process step - client compute) / ping-pong RTT (medians); "
+        "targets: ovh <= 1.3, K=16 throughput >= 70%%\n");
+  }
+  return failures == 0 ? 0 : 2;
+}
