@@ -1,7 +1,11 @@
 # navsafe::evaluator — metrics from ground truth (SPEC §8), outputs, report,
 # live monitoring. The core library has no DDS; the DDS adapter is a separate
 # target built only when the client library exists.
-find_path(NAVSAFE_HTTPLIB_INCLUDE httplib.h REQUIRED)
+# Debian's cpp-httplib is a compiled library built with OpenSSL, zlib and
+# brotli support: its pkg-config file carries the matching defines (the class
+# layout depends on them), so use it rather than the bare header.
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(NAVSAFE_HTTPLIB REQUIRED IMPORTED_TARGET GLOBAL cpp-httplib)
 
 add_library(navsafe_evaluator STATIC
   src/episode.cpp
@@ -11,8 +15,11 @@ add_library(navsafe_evaluator STATIC
   src/results_io.cpp
   src/record_replay.cpp
   src/env_adapter.cpp
-  src/report.cpp)
+  src/report.cpp
+  src/monitor.cpp
+  src/live_page.cpp)
 add_library(navsafe::evaluator ALIAS navsafe_evaluator)
 target_include_directories(navsafe_evaluator PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(navsafe_evaluator PUBLIC navsafe::common navsafe::proto Threads::Threads)
+target_link_libraries(navsafe_evaluator PUBLIC navsafe::common navsafe::proto Threads::Threads
+                      PRIVATE PkgConfig::NAVSAFE_HTTPLIB)
 target_compile_options(navsafe_evaluator PRIVATE ${NAVSAFE_WARNINGS})

@@ -5,7 +5,8 @@ foreach(src ${NAVSAFE_EVAL_TESTS})
   get_filename_component(name ${src} NAME_WE)
   set(tname eval_${name})
   add_executable(${tname} ${src})
-  target_link_libraries(${tname} PRIVATE navsafe::evaluator GTest::gtest GTest::gtest_main)
+  target_link_libraries(${tname} PRIVATE navsafe::evaluator PkgConfig::NAVSAFE_HTTPLIB GTest::gtest
+                        GTest::gtest_main)
   target_compile_options(${tname} PRIVATE ${NAVSAFE_WARNINGS})
   target_compile_definitions(${tname} PRIVATE
     NAVSAFE_SOURCE_DIR="${PROJECT_SOURCE_DIR}" NAVSAFE_BINARY_DIR="${PROJECT_BINARY_DIR}")
