@@ -1,5 +1,7 @@
 #include "navsafe/agent/layers.h"
 
+#include <algorithm>
+
 namespace navsafe {
 namespace agent {
 
@@ -114,7 +116,7 @@ void Lstm<T>::Forward(const ParamSet<T>& ps, const ConstRef<T>& steps, const Con
   C.gates.noalias() += Wx * steps;
   for (int k = 0; k < K; ++k) {
     auto z = C.gates.middleCols(k * B, B);
-    z.noalias() += Wh * C.h.middleCols(k * B, B);
+    if (k > 0) z.noalias() += Wh * C.h.middleCols(k * B, B);  // h = 0 before step 0
     SigmoidInPlace(z.topRows(2 * H));
     z.middleRows(2 * H, H).array() = z.middleRows(2 * H, H).array().tanh();
     SigmoidInPlace(z.bottomRows(H));
@@ -158,38 +160,47 @@ void Lstm<T>::Backward(ParamSet<T>* ps, const ConstRef<T>& steps, const ConstRef
   C.dc.setZero(H, B);
   C.dz.resize(4 * H, K * B);
   C.dh_prev.resize(H, B);
+  const size_t H4 = size_t(4) * H;
   for (int k = K - 1; k >= 0; --k) {
-    const auto G = C.gates.middleCols(k * B, B);
-    const auto i = G.topRows(H).array();
-    const auto f = G.middleRows(H, H).array();
-    const auto g = G.middleRows(2 * H, H).array();
-    const auto o = G.bottomRows(H).array();
-    const auto tc = C.tanh_c.middleCols(k * B, B).array();
-    const auto cp = C.c.middleCols(k * B, B).array();
-    auto dZ = C.dz.middleCols(k * B, B);
-    // dc̃ = dc + dh ⊙ o ⊙ (1 − tanh²c̃); kept in dc_prev's place afterwards.
-    // dh_prev is used as scratch for dc̃ here.
-    auto dct = C.dh_prev.array();
-    dct = C.dc.array() + C.dh.array() * o * (T(1) - tc.square());
-    dZ.bottomRows(H).array() = C.dh.array() * tc * o * (T(1) - o);
-    dZ.topRows(H).array() = dct * g * i * (T(1) - i);
-    dZ.middleRows(2 * H, H).array() = dct * i * (T(1) - g.square());
-    dZ.middleRows(H, H).array() = dct * cp * f * (T(1) - f);
-    // dc_prev = dc̃ ⊙ f, except for skipped steps (pass-through).
+    // One fused pass per sample (the compiler vectorises over j):
+    //   dc̃ = dc + dh·o·(1 − tanh²c̃)
+    //   dz_i = dc̃·g·i(1−i), dz_f = dc̃·c_prev·f(1−f), dz_g = dc̃·i·(1−g²),
+    //   dz_o = dh·tanh c̃·o(1−o), dc_prev = dc̃·f.
+    // A skipped step passes dh and dc through and has dz = 0.
     for (int b = 0; b < B; ++b) {
-      if (C.mask(k, b) > T(0.5)) {
-        C.dc.col(b).array() = C.dh_prev.col(b).array() * f.col(b);
-      } else {
-        dZ.col(b).setZero();
+      const size_t col = size_t(k) * B + b;
+      T* __restrict dz = C.dz.data() + col * H4;
+      if (!(C.mask(k, b) > T(0.5))) {
+        std::fill(dz, dz + H4, T(0));
+        continue;
+      }
+      const T* __restrict G = C.gates.data() + col * H4;
+      const T* __restrict tc = C.tanh_c.data() + col * H;
+      const T* __restrict cp = C.c.data() + col * H;
+      const T* __restrict dh = C.dh.data() + size_t(b) * H;
+      T* __restrict dc = C.dc.data() + size_t(b) * H;
+      for (int j = 0; j < H; ++j) {
+        const T ig = G[j], fg = G[H + j], gg = G[2 * H + j], og = G[3 * H + j], t = tc[j];
+        const T dct = dc[j] + dh[j] * og * (T(1) - t * t);
+        dz[j] = dct * gg * ig * (T(1) - ig);
+        dz[H + j] = dct * cp[j] * fg * (T(1) - fg);
+        dz[2 * H + j] = dct * ig * (T(1) - gg * gg);
+        dz[3 * H + j] = dh[j] * t * og * (T(1) - og);
+        dc[j] = dct * fg;
       }
     }
-    C.dh_prev.noalias() = Wh.transpose() * dZ;
+    if (k == 0) break;  // nothing before step 0 needs dh
+    C.dh_prev.noalias() = Wh.transpose() * C.dz.middleCols(k * B, B);
     for (int b = 0; b < B; ++b) {
       if (!(C.mask(k, b) > T(0.5))) C.dh_prev.col(b) = C.dh.col(b);
     }
     C.dh.swap(C.dh_prev);
   }
-  ps->GradMat(wh_).noalias() += C.dz * C.h.leftCols(K * B).transpose();
+  // h before step 0 is zero: step 0 adds nothing to dWh.
+  if (K > 1) {
+    ps->GradMat(wh_).noalias() +=
+        C.dz.rightCols((K - 1) * B) * C.h.middleCols(B, (K - 1) * B).transpose();
+  }
   ps->GradMat(wx_).noalias() += C.dz * steps.transpose();
   C.dzsum = C.dz.leftCols(B);
   for (int k = 1; k < K; ++k) C.dzsum += C.dz.middleCols(k * B, B);
