@@ -17,7 +17,8 @@ add_library(navsafe_evaluator STATIC
   src/env_adapter.cpp
   src/report.cpp
   src/monitor.cpp
-  src/live_page.cpp)
+  src/live_page.cpp
+  src/evaluator.cpp)
 add_library(navsafe::evaluator ALIAS navsafe_evaluator)
 target_include_directories(navsafe_evaluator PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(navsafe_evaluator PUBLIC navsafe::common navsafe::proto Threads::Threads
