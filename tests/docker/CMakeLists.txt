@@ -5,6 +5,8 @@
 #                          files, volume sources and paths inside commands
 #                          exist; external images pinned by tag; the docker
 #                          configs parse against their protos;
+#   docker_cli_flags       every --flag and subcommand the compose commands
+#                          pass to a navsafe program is in its sources;
 #   docker_monitoring      Grafana dashboard JSON and provisioning YAML,
 #                          Prometheus config;
 #   docker_qos             the container QoS file derived from
@@ -60,10 +62,12 @@ add_test(NAME docker_references
          COMMAND Python3::Interpreter ${_script} ${_common} ${_compose}
                  --check-pbtxt $<TARGET_FILE:navsafe-check-pbtxt>
                  --descriptor-set ${NAVSAFE_CONFIG_DESC} references)
+add_test(NAME docker_cli_flags
+         COMMAND Python3::Interpreter ${_script} ${_common} ${_compose} cli)
 add_test(NAME docker_monitoring
          COMMAND Python3::Interpreter ${_script} ${_common} monitoring)
 add_test(NAME docker_qos COMMAND Python3::Interpreter ${_script} ${_common} qos)
 add_test(NAME docker_check_selftest
          COMMAND Python3::Interpreter ${_script} ${_common} ${_compose} selftest)
-set_tests_properties(docker_compose_config docker_references docker_monitoring docker_qos
-                     docker_check_selftest PROPERTIES LABELS unit TIMEOUT 120)
+set_tests_properties(docker_compose_config docker_references docker_cli_flags docker_monitoring
+                     docker_qos docker_check_selftest PROPERTIES LABELS unit TIMEOUT 120)

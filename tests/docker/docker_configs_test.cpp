@@ -64,7 +64,7 @@ std::vector<fs::path> Matching(const std::string& prefix) {
 TEST(DockerConfigs, ServerConfigsLoadAndResolveInTheImageLayout) {
   ImageLayout img;
   const std::vector<fs::path> files = Matching("server-");
-  ASSERT_GE(files.size(), 3u) << "server-demo, server-train, server-planner expected";
+  ASSERT_GE(files.size(), 2u) << "server-train, server-planner expected";
   for (const fs::path& f : files) {
     SCOPED_TRACE(f.string());
     const fs::path in_image = img.docker_dir() / f.filename();
@@ -84,12 +84,15 @@ TEST(DockerConfigs, ServerConfigsLoadAndResolveInTheImageLayout) {
   }
 }
 
+// The demo runs configs/server/evaluation.pbtxt, the planner swap its own
+// one-env variant: both must leave the episodes to the evaluator.
 TEST(DockerConfigs, DemoAndPlannerServersWaitForTheEvaluatorsResets) {
   ImageLayout img;
-  for (const char* name : {"server-demo.pbtxt", "server-planner.pbtxt"}) {
-    SCOPED_TRACE(name);
+  for (const fs::path& path : {img.root() / "configs" / "server" / "evaluation.pbtxt",
+                               img.docker_dir() / "server-planner.pbtxt"}) {
+    SCOPED_TRACE(path.string());
     navsafe::server_config::ServerConfig cfg;
-    ASSERT_TRUE(navsafe::server::LoadServerConfig((img.docker_dir() / name).string(), &cfg).ok());
+    ASSERT_TRUE(navsafe::server::LoadServerConfig(path.string(), &cfg).ok());
     EXPECT_EQ(cfg.mode(), navsafe::server_config::MODE_LOCKSTEP);
     EXPECT_FALSE(cfg.auto_reset());
     EXPECT_TRUE(cfg.evaluation_stream());
