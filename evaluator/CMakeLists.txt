@@ -24,3 +24,7 @@ target_include_directories(navsafe_evaluator PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/
 target_link_libraries(navsafe_evaluator PUBLIC navsafe::common navsafe::proto Threads::Threads
                       PRIVATE PkgConfig::NAVSAFE_HTTPLIB)
 target_compile_options(navsafe_evaluator PRIVATE ${NAVSAFE_WARNINGS})
+
+add_executable(navsafe-eval tools/eval_main.cpp)
+target_link_libraries(navsafe-eval PRIVATE navsafe::evaluator)
+target_compile_options(navsafe-eval PRIVATE ${NAVSAFE_WARNINGS})

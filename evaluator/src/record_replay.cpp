@@ -6,6 +6,7 @@
 #include <google/protobuf/util/delimited_message_util.h>
 #include <unistd.h>
 
+#include <cmath>
 #include <memory>
 
 namespace navsafe {
@@ -40,8 +41,15 @@ EpisodeInfo InfoFromHeader(const record::EpisodeHeader& h) {
   info.seed = h.seed();
   info.scenario = h.scenario();
   info.goal = Vec2(h.goal_x(), h.goal_y());
-  if (h.has_dt()) info.dt_s = h.dt();
-  if (h.has_robot_radius()) info.robot_radius_m = h.robot_radius();
+  // Records store floats: 0.1f reads as 0.10000000149. These are config
+  // values, so round them back to 7 significant digits.
+  auto unfloat = [](float v) {
+    if (!std::isfinite(v) || v == 0.0f) return double(v);
+    const double scale = std::pow(10.0, 6 - int(std::floor(std::log10(std::fabs(double(v))))));
+    return std::round(double(v) * scale) / scale;
+  };
+  if (h.has_dt()) info.dt_s = unfloat(h.dt());
+  if (h.has_robot_radius()) info.robot_radius_m = unfloat(h.robot_radius());
   info.class_names.assign(h.class_names().begin(), h.class_names().end());
   info.first_step = 0;
   return info;
