@@ -7,7 +7,8 @@
 #   docker-compose -f docker/compose.demo.yml up --build --abort-on-container-exit --exit-code-from evaluator
 #
 # Live page: http://127.0.0.1:8080/ (NAVSAFE_EVAL_PORT, NAVSAFE_EVAL_BIND).
-# Results (CSV, JSON, Markdown, report.html) are on the volume `results`:
+# Results (episodes.csv, result.json, table.md, report.html) are on the
+# volume `results`:
 #   docker cp "$(docker-compose -f docker/compose.demo.yml ps -q evaluator)":/var/lib/navsafe/results ./out/demo
 # Variables: NAVSAFE_EPISODES (50), NAVSAFE_POLICY (the shipped dz policy),
 # NAVSAFE_DOMAIN_ID (0), NAVSAFE_PARTITION (demo), NAVSAFE_IMAGE.
@@ -53,21 +54,16 @@ services:
   evaluator:
     <<: *navsafe
     depends_on: [discovery, server, agent]
+    # Benchmark episodes, then the HTML report from their results.
     command:
-      - navsafe-eval
-      - benchmark
-      - --set
-      - paper
-      - --episodes
-      - "${NAVSAFE_EPISODES:-50}"
-      - --planner
-      - dz
-      - --http
-      - 0.0.0.0:8080
-      - --out
-      - /var/lib/navsafe/results
-      - --report
-      - /var/lib/navsafe/results/report.html
+      - sh
+      - -c
+      - >-
+        navsafe-eval benchmark --set paper --episodes "${NAVSAFE_EPISODES:-50}"
+        --label dz --bind 0.0.0.0 --port 8080
+        --out-dir /var/lib/navsafe/results &&
+        navsafe-eval report --result /var/lib/navsafe/results/result.json
+        --out /var/lib/navsafe/results/report.html
     ports:
       - "${NAVSAFE_EVAL_BIND:-127.0.0.1}:${NAVSAFE_EVAL_PORT:-8080}:8080"
     volumes:

@@ -45,21 +45,16 @@ services:
   evaluator:
     <<: *navsafe
     depends_on: [discovery, server, planner]
+    # Benchmark episodes, then the HTML report from their results.
     command:
-      - navsafe-eval
-      - benchmark
-      - --set
-      - paper
-      - --episodes
-      - "${NAVSAFE_EPISODES:-50}"
-      - --planner
-      - example-planner
-      - --http
-      - 0.0.0.0:8080
-      - --out
-      - /var/lib/navsafe/results
-      - --report
-      - /var/lib/navsafe/results/report.html
+      - sh
+      - -c
+      - >-
+        navsafe-eval benchmark --set paper --episodes "${NAVSAFE_EPISODES:-50}"
+        --label example-planner --bind 0.0.0.0 --port 8080
+        --out-dir /var/lib/navsafe/results &&
+        navsafe-eval report --result /var/lib/navsafe/results/result.json
+        --out /var/lib/navsafe/results/report.html
     ports:
       - "${NAVSAFE_EVAL_BIND:-127.0.0.1}:${NAVSAFE_EVAL_PORT:-8082}:8080"
     volumes:

@@ -75,7 +75,7 @@ services:
   evaluator:
     <<: *navsafe
     depends_on: [discovery]
-    command: ["navsafe-eval", "live", "--http", "0.0.0.0:8080"]
+    command: ["navsafe-eval", "live", "--bind", "0.0.0.0", "--port", "8080"]
     ports:
       - "${NAVSAFE_EVAL_BIND:-127.0.0.1}:${NAVSAFE_EVAL_PORT:-8081}:8080"
 

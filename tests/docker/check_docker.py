@@ -131,13 +131,16 @@ def cmake_executables(repo):
     return exes
 
 
-def program_sources(exes, name):
-    """Every .cpp/.h beside the program's sources (its CLI may live in a helper)."""
+def program_sources(repo, exes, name):
+    """Every .cpp/.cc/.h of the module that builds the program (its top-level
+    directory: the CLI may be parsed by a helper in the module's library,
+    e.g. evaluator/src/dds_cli.cpp for navsafe-eval's DDS subcommands)."""
     out = set()
     for s in exes.get(name, []):
-        d = os.path.dirname(s)
-        for ext in ("*.cpp", "*.cc", "*.h"):
-            out.update(glob.glob(os.path.join(d, ext)))
+        rel = os.path.relpath(s, repo)
+        module = os.path.join(repo, rel.split(os.sep)[0])
+        for ext in ("cpp", "cc", "h"):
+            out.update(glob.glob(os.path.join(module, "**", "*." + ext), recursive=True))
     return sorted(out)
 
 
@@ -481,7 +484,7 @@ def check_cli_config(repo, rel, cfg, exes):
                 if prog not in NAVSAFE_PROGRAMS_FROM_PACKAGES:
                     p.add(f"{rel}: service {name}", f"'{prog}' is not built by any CMake target")
                 continue
-            srcs = program_sources(exes, prog)
+            srcs = program_sources(repo, exes, prog)
             text = "".join(read(s) for s in srcs if os.path.exists(s))
             if not text:
                 p.add(f"{rel}: service {name}", f"no sources found for '{prog}'")
@@ -492,9 +495,9 @@ def check_cli_config(repo, rel, cfg, exes):
             wanted += [("flag", a.split("=", 1)[0]) for a in args if a.startswith("--")]
             for kind, w in wanted:
                 if f'"{w}"' not in text:
+                    module = os.path.relpath(srcs[0], repo).split(os.sep)[0]
                     p.add(f"{rel}: service {name}",
-                          f"{prog}: {kind} '{w}' does not appear in its sources "
-                          f"({', '.join(os.path.relpath(s, repo) for s in srcs)})")
+                          f"{prog}: {kind} '{w}' does not appear in its sources ({module}/)")
     return p
 
 
@@ -574,6 +577,18 @@ def check_dashboard(dash, where, metrics, source_text, datasource_uids):
         if needed not in joined:
             p.add(where, f"no panel shows {needed}")
     return p
+
+
+def evaluator_port(command):
+    """The HTTP port navsafe-eval is told to listen on (--port P or
+    --http ADDR:P, also inside sh -c), as a string; None when not given."""
+    for prog, args in split_invocations(command, {"navsafe-eval"}):
+        for i, a in enumerate(args[:-1]):
+            if a == "--port":
+                return args[i + 1]
+            if a == "--http":
+                return args[i + 1].rsplit(":", 1)[-1]
+    return None
 
 
 def check_monitoring(repo):
@@ -679,9 +694,7 @@ def check_monitoring(repo):
             if host not in services:
                 p.add(os.path.relpath(base, repo), f"scrape target {t}: no service '{host}'")
                 continue
-            cmd = services[host].get("command") or []
-            cmd = cmd if isinstance(cmd, list) else shlex.split(cmd)
-            if "--http" not in cmd or not str(cmd[cmd.index("--http") + 1]).endswith(":" + port):
+            if evaluator_port(services[host].get("command")) != port:
                 p.add(os.path.relpath(base, repo), f"scrape target {t}: {host} does not listen on port {port}")
     return p
 
