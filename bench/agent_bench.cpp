@@ -89,7 +89,7 @@ void BM_Forward(benchmark::State& state) {
   }
   state.SetItemsProcessed(state.iterations() * B);
 }
-BENCHMARK(BM_Forward)->Arg(256)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_Forward)->Arg(1)->Arg(256)->Unit(benchmark::kMicrosecond);
 
 // state.range(0) = minibatch size, state.range(1) = threads (1 or 2).
 void BM_PpoUpdate(benchmark::State& state) {

@@ -43,19 +43,34 @@ void ObsNormalizer::Init(const ObsLayout& layout, int human_slots, double clip, 
   Refresh();
 }
 
-void ObsNormalizer::Update(const float* obs, int n) {
-  if (!enabled_ || n <= 0) return;
+void ObsNormalizer::Update(const float* obs_in, int n_in) {
+  if (!enabled_ || n_in <= 0) return;
   const ObsLayout& L = layout_;
+  rows_.clear();
+  for (int r = 0; r < n_in; ++r) {
+    const float* o = obs_in + size_t(r) * L.size;
+    bool finite = true;
+    for (int j = 0; j < L.size; ++j) finite &= std::isfinite(o[j]);
+    if (finite) {
+      rows_.push_back(r);
+    } else {
+      ++rejected_rows_;
+    }
+  }
+  const int n = static_cast<int>(rows_.size());
+  if (n == 0) return;
+  const float* obs = obs_in;
+  auto row = [&](int i) { return obs + size_t(rows_[i]) * L.size; };
   auto block = [&](int offset, int dim, RunningStats* st) {
     bm_.assign(dim, 0.0);
     bv_.assign(dim, 0.0);
     for (int r = 0; r < n; ++r) {
-      const float* x = obs + size_t(r) * L.size + offset;
+      const float* x = row(r) + offset;
       for (int j = 0; j < dim; ++j) bm_[j] += x[j];
     }
     for (int j = 0; j < dim; ++j) bm_[j] /= n;
     for (int r = 0; r < n; ++r) {
-      const float* x = obs + size_t(r) * L.size + offset;
+      const float* x = row(r) + offset;
       for (int j = 0; j < dim; ++j) {
         const double d = x[j] - bm_[j];
         bv_[j] += d * d;
@@ -72,7 +87,7 @@ void ObsNormalizer::Update(const float* obs, int n) {
   bv_.assign(hc, 0.0);
   int count = 0;
   for (int r = 0; r < n; ++r) {
-    const float* o = obs + size_t(r) * L.size;
+    const float* o = row(r);
     for (int s = 0; s < human_slots_; ++s) {
       if (!(o[L.mask_offset + s] > 0.5f)) continue;
       const float* x = o + L.humans_offset + s * L.human_dim;
@@ -83,7 +98,7 @@ void ObsNormalizer::Update(const float* obs, int n) {
   if (count > 0) {
     for (int j = 0; j < hc; ++j) bm_[j] /= count;
     for (int r = 0; r < n; ++r) {
-      const float* o = obs + size_t(r) * L.size;
+      const float* o = row(r);
       for (int s = 0; s < human_slots_; ++s) {
         if (!(o[L.mask_offset + s] > 0.5f)) continue;
         const float* x = o + L.humans_offset + s * L.human_dim;
@@ -121,11 +136,22 @@ void ObsNormalizer::Refresh() {
 void ObsNormalizer::Normalize(const float* obs, int n, float* out) const {
   const ObsLayout& L = layout_;
   if (out != obs) std::memcpy(out, obs, sizeof(float) * size_t(n) * L.size);
-  if (!enabled_) return;
+  // A non-finite input reads as 0 in the normalised space (the running
+  // mean), never as NaN or ±clip.
+  auto zero_nonfinite = [&] {
+    for (size_t j = 0; j < size_t(n) * L.size; ++j) {
+      if (!std::isfinite(out[j])) out[j] = 0.0f;
+    }
+  };
+  if (!enabled_) {
+    zero_nonfinite();
+    return;
+  }
   const float c = static_cast<float>(clip_);
   auto apply = [c](float* x, const float* shift, const float* scale, int dim) {
     for (int j = 0; j < dim; ++j) {
-      x[j] = std::min(c, std::max(-c, (x[j] - shift[j]) * scale[j]));
+      const float v = std::min(c, std::max(-c, (x[j] - shift[j]) * scale[j]));
+      x[j] = std::isfinite(x[j]) ? v : 0.0f;
     }
   };
   for (int r = 0; r < n; ++r) {
@@ -138,6 +164,7 @@ void ObsNormalizer::Normalize(const float* obs, int n, float* out) const {
             ObsLayout::kHumanContinuous);
     }
   }
+  zero_nonfinite();  // one-hot, mask and padded entries
 }
 
 namespace {

@@ -69,7 +69,7 @@ std::string UpdateLog::ToJson() const {
     << ",\"progress\":" << J(reward.progress) << ",\"static_zone\":" << J(reward.static_zone)
     << ",\"dynamic_zone\":" << J(reward.dynamic_zone)
     << ",\"near_obstacle\":" << J(reward.near_obstacle) << ",\"total\":" << J(reward.total)
-    << "},\"invalid_transitions\":" << invalid_transitions
+    << "},\"invalid_transitions\":" << invalid_transitions << ",\"rejected_obs\":" << rejected_obs
     << ",\"policy_loss\":" << J(ppo.policy_loss) << ",\"value_loss\":" << J(ppo.value_loss)
     << ",\"entropy\":" << J(ppo.entropy) << ",\"approx_kl\":" << J(ppo.approx_kl)
     << ",\"clip_fraction\":" << J(ppo.clip_fraction)
@@ -212,6 +212,7 @@ Status Trainer::Collect(UpdateLog* log) {
   int successes = 0, collisions = 0, timeouts = 0;
   double sum_ret = 0, sum_len = 0;
   RewardTerms sum;
+  const uint64_t rejected0 = norm.rejected_rows();
   for (int t = 0; t < T; ++t) {
     const float* raw = backend_->obs();
     norm.Update(raw, N);
@@ -295,6 +296,7 @@ Status Trainer::Collect(UpdateLog* log) {
     log->mean_return = sum_ret * e;
     log->mean_episode_steps = sum_len * e;
   }
+  log->rejected_obs = int64_t(norm.rejected_rows() - rejected0);
   env_steps_ += steps;
   return Status::Ok();
 }

@@ -104,6 +104,23 @@ TEST(ObsNormalizerTest, IncrementalEqualsBatchAndClips) {
   for (float v : out) EXPECT_LE(std::abs(v), 1.5f);
 }
 
+TEST(ObsNormalizerTest, NonFiniteObservationsNeverPoisonTheStats) {
+  const ObsLayout L = MakeLayout(4, 3, 2);
+  ObsNormalizer n;
+  n.Init(L, 3, 10.0, true);
+  std::vector<float> obs(3 * L.size, 1.0f);
+  for (int r = 0; r < 3; ++r) obs[r * L.size] = float(r);  // beam 0: 0, 1, 2
+  obs[1 * L.size + L.robot_offset] = std::nanf("");
+  n.Update(obs.data(), 3);
+  EXPECT_EQ(n.rejected_rows(), 1u);
+  EXPECT_DOUBLE_EQ(n.scan().count, 2.0);
+  EXPECT_NEAR(n.scan().mean[0], 1.0, 1e-12);  // rows 0 and 2 only
+  std::vector<float> out(obs.size());
+  n.Normalize(obs.data(), 3, out.data());
+  EXPECT_EQ(out[1 * L.size + L.robot_offset], 0.0f);
+  for (float v : out) EXPECT_TRUE(std::isfinite(v));
+}
+
 TEST(ObsNormalizerTest, ProtoRoundTripAndBadState) {
   const ObsLayout L = MakeLayout(8, 5, 3);
   Rng rng(3);

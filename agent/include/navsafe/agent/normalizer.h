@@ -14,6 +14,7 @@
 // concurrently.
 #pragma once
 
+#include <cstdint>
 #include <vector>
 
 #include "navsafe/agent.pb.h"
@@ -41,8 +42,10 @@ class ObsNormalizer {
   // layout.max_humans). `enabled` = false makes Normalize a plain copy.
   void Init(const ObsLayout& layout, int human_slots, double clip, bool enabled);
 
-  // Adds n observations (row-major [n × layout.size]).
+  // Adds n observations (row-major [n × layout.size]); rows holding a
+  // non-finite value are skipped and counted in rejected_rows().
   void Update(const float* obs, int n);
+  uint64_t rejected_rows() const { return rejected_rows_; }
   // Writes the normalised form of n observations to out (may equal obs).
   void Normalize(const float* obs, int n, float* out) const;
 
@@ -69,6 +72,8 @@ class ObsNormalizer {
       robot_scale_;
   // Scratch for batch statistics (no allocation per Update after the first).
   std::vector<double> bm_, bv_;
+  std::vector<int> rows_;  // finite rows of the current Update()
+  uint64_t rejected_rows_ = 0;
 };
 
 }  // namespace agent

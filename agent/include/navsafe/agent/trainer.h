@@ -60,6 +60,7 @@ struct UpdateLog {
   RewardTerms reward;
   double mean_speed_mps = 0;
   int64_t invalid_transitions = 0;
+  int64_t rejected_obs = 0;  // observations with a non-finite entry (read as 0)
   PpoUpdateStats ppo;
   double log_std[2] = {0, 0};
 
