@@ -264,6 +264,11 @@ Status ValidateServerId(const std::string& id) {
   return Status::Ok();
 }
 
+std::atomic<uint64_t>& MalformedSampleCounter() {
+  static std::atomic<uint64_t> n{0};
+  return n;
+}
+
 uint64_t RandomU64() {
   std::random_device rd;
   return (uint64_t(rd()) << 32) ^ uint64_t(rd()) ^

@@ -914,6 +914,8 @@ void SimServer::Impl::PublishStatus(msg::ServerState state) {
   s.w_max_radps(m.cfg.robot().w_max_radps());
   s.robot_radius_m(m.cfg.robot().radius_m());
   s.goal_radius_m(m.cfg.scenario().goal_radius_m());
+  s.lidar_first_beam_rad(m.cfg.lidar().first_beam_rad());
+  s.lidar_range_max_m(m.cfg.lidar().range_max_m());
   s.realtime_rate_hz(realtime_ ? double(kNsPerS) / double(tick_ns_ > 0 ? tick_ns_ : kNsPerS) : 0.0);
   s.action_timeout_s(cfg_.cfg.action_timeout_s());
   s.auto_reset(realtime_ || cfg_.cfg.auto_reset());
@@ -951,6 +953,7 @@ void SimServer::Impl::PublishStatus(msg::ServerState state) {
   sc.episodes(host_->total_episodes());
   sc.clients_lost(clients_lost_);
   sc.reader_sample_lost(samples_lost_.load());
+  sc.samples_malformed(dds::MalformedSampleCounter().load());
   s.envs().resize(size_t(host_->num_envs()));
   for (int i = 0; i < host_->num_envs(); ++i) {
     msg::EnvStatus& e = s.envs()[size_t(i)];

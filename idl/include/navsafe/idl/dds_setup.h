@@ -21,6 +21,7 @@
 #include <fastdds/dds/topic/TypeSupport.hpp>
 
 #include "navsafe/common/status.h"
+#include "navsafe/idl/safe_type.h"
 
 namespace navsafe {
 namespace dds {
@@ -111,10 +112,11 @@ Status CreateReader(fdds::Subscriber* sub, fdds::TopicDescription* topic, const 
                     fdds::DataReaderListener* listener, const fdds::StatusMask& mask,
                     fdds::DataReader** out);
 
-// Typed helper: GetTopic with a fresh TypeSupport of PubSubType.
+// Typed helper: GetTopic with a fresh TypeSupport of SafeType<PubSubType>
+// (deserialisation errors reject the sample instead of throwing).
 template <class PubSubType>
 Status GetTopicOf(fdds::DomainParticipant* p, const char* name, fdds::Topic** out) {
-  return GetTopic(p, name, fdds::TypeSupport(new PubSubType()), out);
+  return GetTopic(p, name, fdds::TypeSupport(new SafeType<PubSubType>()), out);
 }
 
 // ------------------------------------------------------------ identities --
