@@ -239,6 +239,14 @@ void Evaluator::Flush(const std::string& why, double now) {
 void Evaluator::Finalise(const EpisodeKey& key, const EpisodeResult& r,
                          std::vector<EpisodeResult>* notify) {
   finalised_.insert(key);
+  if (r.samples == 0) {
+    // Nothing was observed (e.g. a start and end replayed from a server's
+    // TRANSIENT_LOCAL history to a late evaluator): not a result.
+    Reject(key.server, "event_episode_without_samples");
+    open_.erase(key);
+    if (monitor_) monitor_->SetOpenEpisodes(int64_t(open_.size()));
+    return;
+  }
   results_.push_back(r);
   ++counters_.episodes_finished;
   if (!cfg_.persist_path.empty()) {

@@ -77,7 +77,10 @@ void MonitorState::OnSample(const EpisodeKey& key, const WorldSample& s) {
     focus_last_t_ = now;
     if (cfg_.scene_hz > 0 && now - scene_last_t_ >= 1.0 / cfg_.scene_hz) {
       scene_last_t_ = now;
+      std::vector<float> keep;
+      if (s.scan.empty()) keep.swap(scene_.scan);
       scene_ = s;
+      if (!keep.empty()) scene_.scan.swap(keep);
       scene_key_ = key;
       auto it = infos_.find(key);
       scene_info_ = it != infos_.end() ? it->second : EpisodeInfo();
@@ -111,6 +114,19 @@ void MonitorState::OnEpisodeEnd(const EpisodeResult& r) {
     s.as += r.ZoneSeconds(cs.any_steps_static);
     s.ad += r.ZoneSeconds(cs.any_steps_dynamic);
   }
+}
+
+void MonitorState::OnScan(const std::string& server, uint32_t env, const float* ranges, size_t n,
+                          double first_beam_rad) {
+  std::lock_guard<std::mutex> l(mu_);
+  if (!has_focus_ || focus_.server != server || focus_.env != env) return;
+  scene_.scan.assign(ranges, ranges + n);
+  scene_.scan_first_beam_rad = first_beam_rad;
+}
+
+bool MonitorState::IsFocus(const std::string& server, uint32_t env) const {
+  std::lock_guard<std::mutex> l(mu_);
+  return has_focus_ && focus_.server == server && focus_.env == env;
 }
 
 void MonitorState::OnRejected(const std::string& server, const std::string& reason, int64_t n) {

@@ -20,7 +20,13 @@ std::string Fmt(double v, int decimals) {
   std::snprintf(buf, sizeof(buf), "%.*f", decimals, v);
   return buf;
 }
-std::string CsvNum(double v) { return std::isfinite(v) ? JsonNumber(v) : ""; }
+// CSV cells are for people and spreadsheets: 10 significant digits.
+std::string CsvNum(double v) {
+  if (!std::isfinite(v)) return "";
+  char buf[32];
+  std::snprintf(buf, sizeof(buf), "%.10g", v);
+  return buf;
+}
 std::string CsvStr(const std::string& s) {
   if (s.find_first_of(",\"\n\r") == std::string::npos) return s;
   std::string o = "\"";

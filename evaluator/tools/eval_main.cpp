@@ -19,8 +19,8 @@
 //
 // Exit status: 0 ok, 1 runtime error, 2 usage error.
 #include <atomic>
-#include <csignal>
 #include <chrono>
+#include <csignal>
 #include <cstdio>
 #include <cstring>
 #include <string>
@@ -267,13 +267,20 @@ int CmdServeReplay(int argc, char** argv) {
     const std::string a = argv[i];
     auto val = [&]() -> const char* { return i + 1 < argc ? argv[++i] : nullptr; };
     const char* v = nullptr;
-    if (a == "--records" && (v = val())) records = v;
-    else if (a == "--port" && (v = val())) port = std::atoi(v);
-    else if (a == "--bind" && (v = val())) bind = v;
-    else if (a == "--rate" && (v = val())) rate = std::atof(v);
-    else if (a == "--duration" && (v = val())) duration = std::atof(v);
-    else if (a == "--loop") loop = true;
-    else return Usage(("serve-replay: unknown or incomplete argument '" + a + "'").c_str());
+    if (a == "--records" && (v = val()))
+      records = v;
+    else if (a == "--port" && (v = val()))
+      port = std::atoi(v);
+    else if (a == "--bind" && (v = val()))
+      bind = v;
+    else if (a == "--rate" && (v = val()))
+      rate = std::atof(v);
+    else if (a == "--duration" && (v = val()))
+      duration = std::atof(v);
+    else if (a == "--loop")
+      loop = true;
+    else
+      return Usage(("serve-replay: unknown or incomplete argument '" + a + "'").c_str());
   }
   if (records.empty()) return Usage("serve-replay: --records is required");
   if (!(rate > 0)) return Usage("serve-replay: --rate must be > 0");
@@ -326,7 +333,8 @@ int CmdServeReplay(int argc, char** argv) {
     std::this_thread::sleep_for(std::chrono::milliseconds(100));
   ev.Flush("replay stopped", elapsed());
   mon.Stop();
-  std::printf("%s\n", TableOneMarkdown(std::vector<AggregateResult>{ev.Aggregate()}, false).c_str());
+  std::printf("%s\n",
+              TableOneMarkdown(std::vector<AggregateResult>{ev.Aggregate()}, false).c_str());
   return 0;
 }
 

@@ -3,6 +3,10 @@
 file(GLOB NAVSAFE_EVAL_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
 foreach(src ${NAVSAFE_EVAL_TESTS})
   get_filename_component(name ${src} NAME_WE)
+  # dds_*: need the DDS adapter and the server / planner programs.
+  if(name MATCHES "^dds_" AND NOT TARGET navsafe_evaluator_dds)
+    continue()
+  endif()
   set(tname eval_${name})
   add_executable(${tname} ${src})
   target_link_libraries(${tname} PRIVATE navsafe::evaluator PkgConfig::NAVSAFE_HTTPLIB GTest::gtest
@@ -10,6 +14,10 @@ foreach(src ${NAVSAFE_EVAL_TESTS})
   target_compile_options(${tname} PRIVATE ${NAVSAFE_WARNINGS})
   target_compile_definitions(${tname} PRIVATE
     NAVSAFE_SOURCE_DIR="${PROJECT_SOURCE_DIR}" NAVSAFE_BINARY_DIR="${PROJECT_BINARY_DIR}")
+  if(name MATCHES "^dds_")
+    target_link_libraries(${tname} PRIVATE navsafe::evaluator_dds navsafe::server)
+    add_dependencies(${tname} navsafe-eval navsafe-server navsafe-example-planner)
+  endif()
   if(name MATCHES "_it_test$")
     gtest_discover_tests(${tname} PROPERTIES LABELS integration TIMEOUT 120
                          DISCOVERY_TIMEOUT 60)

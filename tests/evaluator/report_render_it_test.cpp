@@ -80,6 +80,8 @@ TEST(ReportRender, HeadlessChromiumScreenshotIsNonTrivial) {
       << "report " << png.size() << " B vs blank " << png_blank.size() << " B";
   std::printf("report PNG: %s/report.png (%zu bytes; blank page %zu bytes)\n", dir.c_str(),
               png.size(), png_blank.size());
+  // Keep the PNG and the page for a look; drop the browser profiles.
+  std::system(("rm -rf " + dir + "/profile_report.png " + dir + "/profile_blank.png").c_str());
 }
 
 }  // namespace

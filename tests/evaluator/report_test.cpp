@@ -5,6 +5,7 @@
 #include "navsafe/evaluator/report.h"
 
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <cmath>
 #include <cstdio>
@@ -48,8 +49,9 @@ TEST(TrainingLog, TolerantOfExtraMissingAndBrokenFields) {
 TEST(Report, TracksFromRealRecordsAndPageStructure) {
   auto model = testutil::LoadProfile("table1");
   const std::string dir = ::testing::TempDir();
-  const std::string fast = dir + "/eval_report_fast.navrec";
-  const std::string slow = dir + "/eval_report_slow.navrec";
+  const std::string tag = std::to_string(getpid());
+  const std::string fast = dir + "/eval_report_fast_" + tag + ".navrec";
+  const std::string slow = dir + "/eval_report_slow_" + tag + ".navrec";
   testutil::RecordScenarios(model, testutil::QualitativeScenarioFiles(), 1.0, fast);
   testutil::RecordScenarios(model, testutil::QualitativeScenarioFiles(), 0.5, slow);
 
@@ -111,11 +113,13 @@ TEST(Report, TracksFromRealRecordsAndPageStructure) {
   for (const auto& t : in.tracks) collisions += t.outcome == Outcome::kCollision;
   EXPECT_EQ(int(Count(html, ">collision t = ")), collisions);
 
-  const std::string out = dir + "/eval_report_test.html";
+  const std::string out = dir + "/eval_report_test_" + tag + ".html";
   FILE* f = std::fopen(out.c_str(), "w");
   ASSERT_NE(f, nullptr);
   std::fwrite(html.data(), 1, html.size(), f);
   std::fclose(f);
+  std::remove(fast.c_str());
+  std::remove(slow.c_str());
 }
 
 TEST(Report, MissingRecordFileIsAnError) {

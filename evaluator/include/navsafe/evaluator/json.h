@@ -61,7 +61,8 @@ class JsonValue {
 Status ParseJson(const std::string& text, JsonValue* out);
 
 // Writer helpers. JsonString quotes and escapes; JsonNumber writes a finite
-// value with up to 10 significant digits and NaN/inf as null.
+// value with the fewest digits (15..17) that read back exactly, NaN/inf as
+// null.
 std::string JsonString(const std::string& s);
 std::string JsonNumber(double v);
 

@@ -50,6 +50,13 @@ class MonitorState {
   // for the scene when present.
   void OnSample(const EpisodeKey& key, const WorldSample& s);
   void OnEpisodeEnd(const EpisodeResult& r);
+  // A scan for the scene (from another topic than the world state): used
+  // when (server, env) is the focused env. Cheap to call for others.
+  void OnScan(const std::string& server, uint32_t env, const float* ranges, size_t n,
+              double first_beam_rad);
+  // Whether (server, env) is the env the scene follows (to skip decoding
+  // scans of the others).
+  bool IsFocus(const std::string& server, uint32_t env) const;
   // A sample dropped before or inside an episode, by reason
   // ("malformed", "duplicate", "unknown_episode", "foreign", ...).
   void OnRejected(const std::string& server, const std::string& reason, int64_t n = 1);

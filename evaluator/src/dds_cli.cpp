@@ -1,0 +1,433 @@
+#include "navsafe/evaluator/dds_cli.h"
+
+#include <spdlog/spdlog.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <map>
+#include <set>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "navsafe/common/model.h"
+#include "navsafe/common/scenario.h"
+#include "navsafe/evaluator/dds_source.h"
+#include "navsafe/evaluator/env_adapter.h"
+#include "navsafe/evaluator/evaluator.h"
+#include "navsafe/evaluator/monitor.h"
+#include "navsafe/evaluator/results_io.h"
+#include "navsafe/server/child_process.h"
+
+namespace navsafe {
+namespace eval {
+
+namespace {
+
+// Options shared by live and benchmark.
+struct Common {
+  DdsSourceOptions src;
+  AggregateConfig agg;
+  std::string config;  // EnvConfig profile: own zones, walls
+  std::string out_dir = ".";
+  std::string persist;  // episodes JSONL
+  bool monitor = true;
+  MonitorConfig mon;
+  double duration_s = 0.0;  // 0 = until stopped
+};
+
+std::vector<std::string> SplitList(const std::string& s, char sep) {
+  std::vector<std::string> out;
+  std::stringstream ss(s);
+  std::string p;
+  while (std::getline(ss, p, sep))
+    if (!p.empty()) out.push_back(p);
+  return out;
+}
+
+// Whitespace-separated command line (no shell): argv for ChildProcess.
+std::vector<std::string> Words(const std::string& s) {
+  std::vector<std::string> v;
+  std::stringstream ss(s);
+  std::string w;
+  while (ss >> w) v.push_back(w);
+  return v;
+}
+
+// Parses one shared option at argv[*i]; returns 1 if consumed, 0 if not
+// ours, -1 on a bad value (message in *err).
+int ParseCommon(int argc, char** argv, int* i, Common* c, std::string* err) {
+  const std::string a = argv[*i];
+  auto val = [&](std::string* v) {
+    if (*i + 1 >= argc) {
+      *err = a + " needs a value";
+      return false;
+    }
+    *v = argv[++*i];
+    return true;
+  };
+  std::string v;
+  if (a == "--servers") {
+    if (!val(&v)) return -1;
+    c->src.servers = SplitList(v, ',');
+  } else if (a == "--domain") {
+    if (!val(&v)) return -1;
+    c->src.dds.domain_id = std::atoi(v.c_str());
+  } else if (a == "--partition") {
+    if (!val(&v)) return -1;
+    c->src.dds.partition = v;
+  } else if (a == "--transport") {
+    if (!val(&v)) return -1;
+    if (!dds::ParseTransport(v, &c->src.dds.transport).ok()) {
+      *err = "--transport: unknown transport '" + v + "'";
+      return -1;
+    }
+  } else if (a == "--reliable") {
+    c->src.world_reliable = true;
+  } else if (a == "--history") {
+    if (!val(&v)) return -1;
+    c->src.world_history_depth = std::atoi(v.c_str());
+  } else if (a == "--no-scans") {
+    c->src.scans = false;
+  } else if (a == "--label") {
+    if (!val(&v)) return -1;
+    c->agg.label = v;
+  } else if (a == "--variant") {
+    if (!val(&v)) return -1;
+    if (v != "raw" && v != "sz" && v != "dz") {
+      *err = "--variant must be raw, sz or dz";
+      return -1;
+    }
+    c->agg.variant = v;
+  } else if (a == "--config") {
+    if (!val(&v)) return -1;
+    c->config = v;
+  } else if (a == "--out-dir") {
+    if (!val(&v)) return -1;
+    c->out_dir = v;
+  } else if (a == "--persist") {
+    if (!val(&v)) return -1;
+    c->persist = v;
+  } else if (a == "--port") {
+    if (!val(&v)) return -1;
+    c->mon.port = std::atoi(v.c_str());
+  } else if (a == "--bind") {
+    if (!val(&v)) return -1;
+    c->mon.bind_address = v;
+  } else if (a == "--no-monitor") {
+    c->monitor = false;
+  } else if (a == "--heartbeat-timeout") {
+    if (!val(&v)) return -1;
+    c->src.heartbeat_timeout_s = std::atof(v.c_str());
+  } else if (a == "--duration") {
+    if (!val(&v)) return -1;
+    c->duration_s = std::atof(v.c_str());
+  } else {
+    return 0;
+  }
+  return 1;
+}
+
+Status ApplyProfile(Common* c) {
+  if (c->config.empty()) return Status::Ok();
+  Model m;
+  NAVSAFE_RETURN_IF_ERROR(LoadModel(c->config, &m));
+  for (const PedClass& pc : m.classes)
+    c->src.class_static_zone_m.emplace_back(pc.name, pc.static_zone_m);
+  c->src.zones = ZoneParamsFromModel(m);
+  std::shared_ptr<const StaticWorld> world;
+  NAVSAFE_RETURN_IF_ERROR(BuildConfigWorld(m, &world));
+  c->src.walls = world->segments();
+  if (c->agg.profile.empty()) c->agg.profile = m.cfg.profile();
+  return Status::Ok();
+}
+
+Status WriteOutputs(const std::string& dir, const std::vector<EpisodeResult>& eps,
+                    const AggregateResult& a) {
+  NAVSAFE_RETURN_IF_ERROR(WriteTextFile(dir + "/episodes.csv", EpisodesCsv(eps)));
+  NAVSAFE_RETURN_IF_ERROR(WriteTextFile(dir + "/result.json", AggregateJson(a)));
+  return WriteTextFile(dir + "/table.md", TableOneMarkdown(std::vector<AggregateResult>{a}));
+}
+
+int Fail(const Status& st) {
+  std::fprintf(stderr, "navsafe-eval: %s\n", st.ToString().c_str());
+  return 1;
+}
+
+const char* kCommonHelp =
+    "  --servers ID,...     only these servers (default: every server of the partition)\n"
+    "  --domain D --partition P --transport shm_udp|udp|loopback|discovery\n"
+    "  --reliable           RELIABLE world-state reader (needs RELIABLE writers)\n"
+    "  --history N          world-state samples kept per env (default 512)\n"
+    "  --no-scans           do not subscribe to observations (the live page's scan)\n"
+    "  --label L --variant raw|sz|dz --config PROFILE.pbtxt\n"
+    "  --out-dir DIR        episodes.csv, result.json, table.md (default .)\n"
+    "  --persist FILE       JSON lines of finished episodes; reloaded on restart\n"
+    "  --port P --bind ADDR live page and /metrics (default 127.0.0.1, ephemeral port)\n"
+    "  --heartbeat-timeout S  a server silent this long is lost (default 5)\n"
+    "  --no-monitor --duration S\n";
+
+}  // namespace
+
+int CmdLive(int argc, char** argv, std::atomic<bool>* stop) {
+  Common c;
+  c.src.scans = true;
+  c.agg.label = "";
+  int64_t max_episodes = 0;
+  for (int i = 0; i < argc; ++i) {
+    std::string err;
+    const int r = ParseCommon(argc, argv, &i, &c, &err);
+    if (r < 0) {
+      std::fprintf(stderr, "navsafe-eval live: %s\n", err.c_str());
+      return 2;
+    }
+    if (r == 1) continue;
+    const std::string a = argv[i];
+    if (a == "--episodes" && i + 1 < argc) {
+      max_episodes = std::atoll(argv[++i]);
+    } else {
+      std::fprintf(stderr,
+                   "usage: navsafe-eval live [options]\n%s"
+                   "  --episodes N         stop after N finished episodes\n",
+                   kCommonHelp);
+      return a == "--help" ? 0 : 2;
+    }
+  }
+  if (c.agg.label.empty()) c.agg.label = "live-" + c.agg.variant;
+  Status st = ApplyProfile(&c);
+  if (!st.ok()) return Fail(st);
+  EvaluatorConfig ec;
+  ec.aggregate = c.agg;
+  ec.persist_path = c.persist;
+  Evaluator ev(ec);
+  st = ev.Open();
+  if (!st.ok()) return Fail(st);
+  std::unique_ptr<Monitor> mon;
+  if (c.monitor) {
+    mon.reset(new Monitor(c.mon));
+    st = mon->Start();
+    if (!st.ok()) return Fail(st);
+    ev.SetMonitor(&mon->state());
+    std::printf("navsafe-eval live page: %s  (Prometheus: %smetrics)\n", mon->url().c_str(),
+                mon->url().c_str());
+    std::fflush(stdout);
+  }
+  std::unique_ptr<DdsSource> src;
+  st = DdsSource::Create(c.src, &ev, mon ? &mon->state() : nullptr, &src);
+  if (!st.ok()) return Fail(st);
+  const double t0 = DdsSource::Now();
+  while (!*stop) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    src->Poll();
+    if (c.duration_s > 0 && DdsSource::Now() - t0 >= c.duration_s) break;
+    if (max_episodes > 0 && ev.counters().episodes_finished >= max_episodes) break;
+  }
+  ev.Flush("evaluator stopped", DdsSource::Now());
+  src.reset();
+  const AggregateResult a = ev.Aggregate();
+  st = WriteOutputs(c.out_dir, ev.Episodes(), a);
+  if (mon) mon->Stop();
+  std::printf("%s", TableOneMarkdown(std::vector<AggregateResult>{a}).c_str());
+  std::string rejected;
+  for (const auto& kv : ev.counters().rejected)
+    rejected += " " + kv.first + "=" + std::to_string(kv.second);
+  std::printf("live ended: %lld episodes (%lld complete); dropped:%s; outputs in %s\n",
+              (long long)a.episodes, (long long)a.complete,
+              rejected.empty() ? " none" : rejected.c_str(), c.out_dir.c_str());
+  if (!st.ok()) return Fail(st);
+  return 0;
+}
+
+int CmdBenchmark(int argc, char** argv, std::atomic<bool>* stop) {
+  Common c;
+  c.agg.label = "";
+  std::string set = "paper", server_cmd, planner_cmd;
+  int64_t episodes = 500;
+  uint64_t base_seed = 1;
+  double timeout_s = 0.0;
+  for (int i = 0; i < argc; ++i) {
+    std::string err;
+    const int r = ParseCommon(argc, argv, &i, &c, &err);
+    if (r < 0) {
+      std::fprintf(stderr, "navsafe-eval benchmark: %s\n", err.c_str());
+      return 2;
+    }
+    if (r == 1) continue;
+    const std::string a = argv[i];
+    const bool has = i + 1 < argc;
+    if (a == "--set" && has) {
+      set = argv[++i];
+      if (set != "paper" && set != "hard") {
+        std::fprintf(stderr, "navsafe-eval benchmark: --set must be paper or hard\n");
+        return 2;
+      }
+    } else if (a == "--episodes" && has) {
+      episodes = std::atoll(argv[++i]);
+    } else if (a == "--base-seed" && has) {
+      base_seed = std::strtoull(argv[++i], nullptr, 10);
+    } else if (a == "--server-cmd" && has) {
+      server_cmd = argv[++i];
+    } else if (a == "--planner-cmd" && has) {
+      planner_cmd = argv[++i];
+    } else if (a == "--timeout" && has) {
+      timeout_s = std::atof(argv[++i]);
+    } else {
+      std::fprintf(
+          stderr,
+          "usage: navsafe-eval benchmark [--set paper|hard] [--episodes 500] [--base-seed S]\n"
+          "                              [--server-cmd CMD] [--planner-cmd CMD] [--timeout S]\n"
+          "                              [options]\n%s"
+          "The servers must run the benchmark stream (server config: evaluation_stream,\n"
+          "stream_benchmark [, benchmark_hard], auto_reset, base_seed = --base-seed): the set\n"
+          "is the seeds EpisodeSeed(evaluation, base_seed, 0..episodes-1), whatever the number\n"
+          "of servers and envs. CMDs are split on spaces (no shell).\n",
+          kCommonHelp);
+      return a == "--help" ? 0 : 2;
+    }
+  }
+  if (episodes < 1) {
+    std::fprintf(stderr, "navsafe-eval benchmark: --episodes must be >= 1\n");
+    return 2;
+  }
+  const size_t set_humans = set == "hard" ? size_t(HardBenchmarkSet().num_humans)
+                                          : size_t(PaperBenchmarkSet().num_humans);
+  if (c.agg.label.empty()) c.agg.label = "ours-" + c.agg.variant;
+  c.agg.set_name = (set == "hard" ? "hard-" : "benchmark-") + std::to_string(set_humans) + " x" +
+                   std::to_string(episodes);
+  Status st = ApplyProfile(&c);
+  if (!st.ok()) return Fail(st);
+
+  // The fixed set: seed -> index.
+  std::map<uint64_t, int64_t> target;
+  for (int64_t j = 0; j < episodes; ++j)
+    target[EpisodeSeed(SeedStream::kEvaluation, base_seed, uint64_t(j))] = j;
+
+  EvaluatorConfig ec;
+  ec.aggregate = c.agg;
+  ec.persist_path = c.persist;
+  Evaluator ev(ec);
+  st = ev.Open();
+  if (!st.ok()) return Fail(st);
+  std::unique_ptr<Monitor> mon;
+  if (c.monitor) {
+    mon.reset(new Monitor(c.mon));
+    st = mon->Start();
+    if (!st.ok()) return Fail(st);
+    ev.SetMonitor(&mon->state());
+    std::printf("navsafe-eval live page: %s\n", mon->url().c_str());
+    std::fflush(stdout);
+  }
+  std::unique_ptr<DdsSource> src;
+  st = DdsSource::Create(c.src, &ev, mon ? &mon->state() : nullptr, &src);
+  if (!st.ok()) return Fail(st);
+
+  server::ChildProcess server_p, planner_p;
+  if (!server_cmd.empty()) {
+    st = server_p.Start(Words(server_cmd), {}, c.out_dir + "/server.log");
+    if (!st.ok()) return Fail(st);
+  }
+  if (!planner_cmd.empty()) {
+    st = planner_p.Start(Words(planner_cmd), {}, c.out_dir + "/planner.log");
+    if (!st.ok()) return Fail(st);
+  }
+
+  // Covered seeds: complete results of the set (first one per seed).
+  auto covered = [&](std::vector<EpisodeResult>* chosen, int64_t* complete, int64_t* wrong) {
+    std::map<uint64_t, const EpisodeResult*> best;
+    *wrong = 0;
+    const std::vector<EpisodeResult> all = ev.Episodes();
+    for (const EpisodeResult& r : all) {
+      if (!target.count(r.seed)) continue;
+      size_t humans = 0;
+      for (const ClassEpisodeStats& cs : r.classes) humans += size_t(cs.count);
+      if (humans != set_humans) {
+        ++*wrong;
+        continue;
+      }
+      auto it = best.find(r.seed);
+      if (it == best.end() || (!it->second->complete && r.complete)) best[r.seed] = &r;
+    }
+    *complete = 0;
+    chosen->clear();
+    // In the set's order (index j of the seed), not the seeds' order.
+    std::vector<std::pair<int64_t, const EpisodeResult*>> ordered;
+    for (const auto& kv : best) ordered.emplace_back(target.at(kv.first), kv.second);
+    std::sort(ordered.begin(), ordered.end());
+    for (const auto& kv : ordered) {
+      chosen->push_back(*kv.second);
+      *complete += kv.second->complete;
+    }
+  };
+  const double t0 = DdsSource::Now();
+  double last_print = t0;
+  std::vector<EpisodeResult> chosen;
+  int64_t complete = 0, wrong = 0;
+  std::string end_reason = "stopped";
+  while (!*stop) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    src->Poll();
+    covered(&chosen, &complete, &wrong);
+    const double now = DdsSource::Now();
+    if (int64_t(chosen.size()) >= episodes) {
+      end_reason = "every episode of the set finished";
+      break;
+    }
+    if (now - last_print >= 5.0) {
+      last_print = now;
+      std::printf(
+          "benchmark: %zu / %lld episodes of the set (%lld complete)%s\n", chosen.size(),
+          (long long)episodes, (long long)complete,
+          wrong ? (", " + std::to_string(wrong) + " with the wrong human count").c_str() : "");
+      std::fflush(stdout);
+    }
+    if (!planner_cmd.empty() && !planner_p.running()) {
+      end_reason = "the planner exited";
+      break;
+    }
+    if (!server_cmd.empty() && !server_p.running()) {
+      end_reason = "the server exited";
+      break;
+    }
+    if (timeout_s > 0 && now - t0 >= timeout_s) {
+      end_reason = "timeout";
+      break;
+    }
+    if (c.duration_s > 0 && now - t0 >= c.duration_s) {
+      end_reason = "duration reached";
+      break;
+    }
+  }
+  // Give in-flight ends a moment, then close the books.
+  for (int k = 0; k < 5; ++k) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    src->Poll();
+  }
+  if (!planner_cmd.empty()) planner_p.Stop(5.0);
+  if (!server_cmd.empty()) server_p.Stop(5.0);
+  ev.Flush("benchmark ended", DdsSource::Now());
+  src.reset();
+  covered(&chosen, &complete, &wrong);
+  Aggregator agg(c.agg);
+  for (const EpisodeResult& r : chosen) agg.Add(r);
+  AggregateResult a = agg.Compute();
+  a.rejected_samples = ev.Aggregate().rejected_samples;
+  st = WriteOutputs(c.out_dir, chosen, a);
+  if (mon) mon->Stop();
+  std::printf("%s", TableOneMarkdown(std::vector<AggregateResult>{a}).c_str());
+  std::string rejected;
+  for (const auto& kv : ev.counters().rejected)
+    rejected += " " + kv.first + "=" + std::to_string(kv.second);
+  std::printf(
+      "benchmark ended: %s; %zu / %lld episodes of the set, %lld complete; dropped:%s; outputs "
+      "in %s\n",
+      end_reason.c_str(), chosen.size(), (long long)episodes, (long long)complete,
+      rejected.empty() ? " none" : rejected.c_str(), c.out_dir.c_str());
+  if (!st.ok()) return Fail(st);
+  return int64_t(chosen.size()) >= episodes ? 0 : 1;
+}
+
+}  // namespace eval
+}  // namespace navsafe

@@ -1,0 +1,240 @@
+// End to end over DDS, several processes: navsafe-server + the example
+// planner + navsafe-eval. Benchmark mode over a seeded set produces the
+// outputs and the HTML report; a restarted evaluator resumes from its
+// persisted records without double counting; a server that dies leaves its
+// running episode incomplete (neither success nor collision). Each test uses
+// its own DDS domain and partition on the loopback transport and bounds
+// every wait.
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdlib>
+#include <set>
+#include <string>
+#include <thread>
+
+#include "navsafe/evaluator/json.h"
+#include "navsafe/evaluator/results_io.h"
+#include "navsafe/server/child_process.h"
+
+namespace navsafe {
+namespace eval {
+namespace {
+
+const std::string kBin = NAVSAFE_BINARY_DIR;
+const std::string kSrc = NAVSAFE_SOURCE_DIR;
+
+std::string TempDir() {
+  char tmpl[] = "/tmp/navsafe_eval_dds_XXXXXX";
+  const char* d = mkdtemp(tmpl);
+  return d ? d : "/tmp";
+}
+
+// A domain per test process (ctest runs tests in parallel): 100..199.
+int Domain(int salt) { return 100 + int((getpid() * 7 + salt) % 100); }
+
+struct Rig {
+  std::string dir;
+  int domain;
+  std::string partition;
+  std::string server_id = "evalit";
+  std::vector<std::string> Dds() const {
+    return {"--domain", std::to_string(domain), "--partition",
+            partition,  "--transport",          "loopback"};
+  }
+  // `hold`: a planner that leaves mid-episode leaves it paused (no action
+  // timeout, client-lost policy PAUSE) instead of aborted.
+  std::string ServerConfig(bool hold) const {
+    const std::string p = dir + "/server.pbtxt";
+    WriteTextFile(p, "env_config: \"" + kSrc +
+                         "/configs/profiles/table1.pbtxt\"\n"
+                         "num_envs: 1\nmode: MODE_LOCKSTEP\nthreads: 1\nevaluation_stream: true\n"
+                         "stream_benchmark: true\nauto_reset: false\n" +
+                         (hold ? "action_timeout_s: 0\nclient_lost_policy: CLIENT_LOST_PAUSE\n"
+                               : "action_timeout_s: 5.0\ntimeout_policy: TIMEOUT_STOP\n"
+                                 "client_lost_policy: CLIENT_LOST_RESET\n") +
+                         "status_period_s: 0.5\nscenario_dir: \"" + kSrc +
+                         "/configs/scenarios\"\n");
+    return p;
+  }
+  std::vector<std::string> ServerArgv(bool hold = false) const {
+    std::vector<std::string> a = {kBin + "/server/navsafe-server", "--config", ServerConfig(hold),
+                                  "--server-id", server_id};
+    for (const auto& s : Dds()) a.push_back(s);
+    return a;
+  }
+  std::vector<std::string> PlannerArgv(int max_steps = 0) const {
+    std::vector<std::string> a = {kBin + "/server/navsafe-example-planner",
+                                  "--episodes",
+                                  "0",
+                                  "--steps",
+                                  std::to_string(max_steps),
+                                  "--server",
+                                  server_id,
+                                  "--timeout",
+                                  "30"};
+    for (const auto& s : Dds()) a.push_back(s);
+    return a;
+  }
+  std::string Join(const std::vector<std::string>& v) const {
+    std::string s;
+    for (const auto& w : v) s += (s.empty() ? "" : " ") + w;
+    return s;
+  }
+};
+
+Rig MakeRig(int salt) {
+  Rig r;
+  r.dir = TempDir();
+  r.domain = Domain(salt);
+  r.partition = "evalit" + std::to_string(getpid()) + "_" + std::to_string(salt);
+  return r;
+}
+
+// Runs navsafe-eval with `args`; returns its exit code (bounded by timeout_s).
+int RunEval(const Rig& rig, const std::vector<std::string>& args, const std::string& log,
+            double timeout_s) {
+  server::ChildProcess p;
+  std::vector<std::string> argv = {kBin + "/evaluator/navsafe-eval"};
+  argv.insert(argv.end(), args.begin(), args.end());
+  EXPECT_TRUE(p.Start(argv, {}, rig.dir + "/" + log).ok());
+  int code = -1;
+  if (!p.Wait(timeout_s, &code)) {
+    p.Kill();
+    ADD_FAILURE() << "navsafe-eval timed out; log:\n" << p.ReadLog();
+    return -1;
+  }
+  if (code != 0) std::printf("navsafe-eval log:\n%s\n", p.ReadLog().c_str());
+  return code;
+}
+
+AggregateResult LoadResult(const std::string& path) {
+  AggregateResult a;
+  const Status st = LoadAggregateJson(path, &a);
+  EXPECT_TRUE(st.ok()) << st.ToString();
+  return a;
+}
+
+TEST(DdsEval, BenchmarkProducesOutputsAndReport) {
+  const Rig rig = MakeRig(1);
+  std::vector<std::string> args = {"benchmark",
+                                   "--episodes",
+                                   "8",
+                                   "--label",
+                                   "example",
+                                   "--variant",
+                                   "raw",
+                                   "--config",
+                                   kSrc + "/configs/profiles/table1.pbtxt",
+                                   "--out-dir",
+                                   rig.dir,
+                                   "--no-monitor",
+                                   "--timeout",
+                                   "60",
+                                   "--server-cmd",
+                                   rig.Join(rig.ServerArgv()),
+                                   "--planner-cmd",
+                                   rig.Join(rig.PlannerArgv())};
+  for (const auto& s : rig.Dds()) args.push_back(s);
+  ASSERT_EQ(RunEval(rig, args, "bench.log", 90), 0);
+  const AggregateResult a = LoadResult(rig.dir + "/result.json");
+  EXPECT_EQ(a.episodes, 8);
+  EXPECT_EQ(a.complete, 8);
+  EXPECT_EQ(a.success + a.collision + a.timeout + a.error, 8);
+  ASSERT_EQ(a.classes.size(), 3u);
+  for (const auto& c : a.classes)
+    EXPECT_EQ(c.episodes_present, 8);    // 3 adults, 2 children, 2 elders
+  EXPECT_EQ(a.zone_flag_mismatches, 0);  // our zone geometry agrees with the server's flags
+  // The CSV lists the set in order: the first seed is index 0 of the
+  // evaluation stream with base seed 1 (the same as navsafe-sim --benchmark).
+  std::vector<EpisodeResult> none;
+  std::string csv;
+  ASSERT_TRUE(ReadTextFile(rig.dir + "/episodes.csv", &csv).ok());
+  EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 9);
+  // The report from these results.
+  ASSERT_EQ(
+      RunEval(rig,
+              {"report", "--result", rig.dir + "/result.json", "--out", rig.dir + "/report.html"},
+              "report.log", 30),
+      0);
+  std::string html;
+  ASSERT_TRUE(ReadTextFile(rig.dir + "/report.html", &html).ok());
+  EXPECT_NE(html.find("example"), std::string::npos);
+  EXPECT_NE(html.find("<svg "), std::string::npos);
+}
+
+TEST(DdsEval, RestartedEvaluatorResumesWithoutDoubleCounting) {
+  const Rig rig = MakeRig(2);
+  server::ChildProcess srv, planner;
+  ASSERT_TRUE(srv.Start(rig.ServerArgv(), {}, rig.dir + "/server.log").ok());
+  ASSERT_TRUE(planner.Start(rig.PlannerArgv(), {}, rig.dir + "/planner.log").ok());
+  const std::string persist = rig.dir + "/episodes.jsonl";
+  std::vector<std::string> args = {"benchmark", "--episodes", "6",     "--persist",
+                                   persist,     "--out-dir",  rig.dir, "--no-monitor",
+                                   "--timeout", "60"};
+  for (const auto& s : rig.Dds()) args.push_back(s);
+  ASSERT_EQ(RunEval(rig, args, "eval1.log", 90), 0);
+  const AggregateResult first = LoadResult(rig.dir + "/result.json");
+  EXPECT_EQ(first.complete, 6);
+
+  // The second evaluator reloads the records; the server's TRANSIENT_LOCAL
+  // episode events replay finished episodes to it: none is counted twice.
+  ASSERT_EQ(RunEval(rig, args, "eval2.log", 90), 0);
+  const AggregateResult second = LoadResult(rig.dir + "/result.json");
+  EXPECT_EQ(second.episodes, 6);
+  EXPECT_EQ(second.complete, 6);
+  EXPECT_EQ(second.success, first.success);
+  EXPECT_NEAR(second.d_avg_m.value, first.d_avg_m.value, 1e-9);
+  // The persisted file holds every episode once.
+  std::vector<EpisodeResult> lines;
+  int64_t bad = 0;
+  ASSERT_TRUE(LoadEpisodeLines(persist, &lines, &bad).ok());
+  EXPECT_EQ(bad, 0);
+  std::set<std::string> keys;
+  for (const auto& r : lines) EXPECT_TRUE(keys.insert(r.key.ToString()).second) << r.key.ToString();
+  planner.Stop(5.0);
+  srv.Stop(5.0);
+}
+
+TEST(DdsEval, DeadServerLeavesItsEpisodeIncomplete) {
+  const Rig rig = MakeRig(3);
+  server::ChildProcess srv, planner, ev;
+  std::vector<std::string> args = {kBin + "/evaluator/navsafe-eval",
+                                   "live",
+                                   "--duration",
+                                   "12",
+                                   "--heartbeat-timeout",
+                                   "1.5",
+                                   "--out-dir",
+                                   rig.dir,
+                                   "--no-monitor"};
+  for (const auto& s : rig.Dds()) args.push_back(s);
+  ASSERT_TRUE(ev.Start(args, {}, rig.dir + "/eval.log").ok());
+  ASSERT_TRUE(srv.Start(rig.ServerArgv(/*hold=*/true), {}, rig.dir + "/server.log").ok());
+  std::this_thread::sleep_for(std::chrono::milliseconds(1500));  // the evaluator matches
+  // The planner plays 400 steps (a few whole episodes) and leaves in the
+  // middle of one, which the server holds paused; then the server is killed
+  // without a goodbye.
+  ASSERT_TRUE(planner.Start(rig.PlannerArgv(400), {}, rig.dir + "/planner.log").ok());
+  int pcode = -1;
+  ASSERT_TRUE(planner.Wait(30, &pcode)) << planner.ReadLog();
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  srv.Signal(SIGKILL);
+  int code = -1;
+  ASSERT_TRUE(ev.Wait(40, &code)) << ev.ReadLog();
+  EXPECT_EQ(code, 0) << ev.ReadLog();
+  const AggregateResult a = LoadResult(rig.dir + "/result.json");
+  EXPECT_GE(a.complete, 1) << ev.ReadLog();
+  EXPECT_EQ(a.incomplete, 1) << ev.ReadLog();
+  std::string csv;
+  ASSERT_TRUE(ReadTextFile(rig.dir + "/episodes.csv", &csv).ok());
+  EXPECT_NE(csv.find(",aborted,0,server 'evalit' lost,"), std::string::npos) << csv;
+  // The aborted episode is neither a success nor a collision.
+  EXPECT_EQ(a.success + a.collision + a.timeout + a.error, a.complete);
+}
+
+}  // namespace
+}  // namespace eval
+}  // namespace navsafe
