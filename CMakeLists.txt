@@ -40,6 +40,7 @@ if(NAVSAFE_BUILD_DDS)
   add_subdirectory(idl)
   add_subdirectory(server)
   add_subdirectory(evaluator)
+  add_subdirectory(tools)
 endif()
 
 if(NAVSAFE_BUILD_TESTS)
