@@ -12,7 +12,7 @@
 //       chromium --headless --no-sandbox --disable-gpu --screenshot=out.png
 //                --window-size=1200,1600 file://$PWD/report.html
 //   navsafe-eval serve-replay --records FILE [--port P] [--bind ADDR] [--rate HZ] [--loop]
-//                        [--duration S]
+//                        [--duration S] [--config P.pbtxt]
 //       the live monitor (/ , /metrics, /events) fed from a record at `rate`
 //       samples per second (demos and checks without DDS)
 //   navsafe-eval live | benchmark ...   (DDS; see --help of each, docs/evaluation.md)
@@ -60,7 +60,7 @@ int Usage(const char* why = nullptr) {
                "                           [--training-log LABEL=FILE ...] [--config P]\n"
                "                           [--title T] --out FILE.html\n"
                "       navsafe-eval serve-replay --records FILE [--port P] [--bind ADDR]\n"
-               "                           [--rate HZ] [--loop] [--duration S]\n"
+               "                           [--rate HZ] [--loop] [--duration S] [--config P]\n"
 #ifdef NAVSAFE_EVAL_WITH_DDS
                "       navsafe-eval live --help | navsafe-eval benchmark --help\n"
 #endif
@@ -259,7 +259,7 @@ int CmdReport(int argc, char** argv) {
 }
 
 int CmdServeReplay(int argc, char** argv) {
-  std::string records, bind = "127.0.0.1";
+  std::string records, bind = "127.0.0.1", config;
   int port = 0;
   double rate = 100.0, duration = 0.0;
   bool loop = false;
@@ -277,6 +277,8 @@ int CmdServeReplay(int argc, char** argv) {
       rate = std::atof(v);
     else if (a == "--duration" && (v = val()))
       duration = std::atof(v);
+    else if (a == "--config" && (v = val()))
+      config = v;
     else if (a == "--loop")
       loop = true;
     else
@@ -284,6 +286,11 @@ int CmdServeReplay(int argc, char** argv) {
   }
   if (records.empty()) return Usage("serve-replay: --records is required");
   if (!(rate > 0)) return Usage("serve-replay: --rate must be > 0");
+  ReplayOptions prof;  // zones and walls for the scene
+  {
+    const Status pst = ProfileOptions(config, &prof, nullptr);
+    if (!pst.ok()) return Fail(pst);
+  }
   MonitorConfig mc;
   mc.bind_address = bind;
   mc.port = port;
@@ -311,6 +318,10 @@ int CmdServeReplay(int argc, char** argv) {
     cb.on_header = [&](const record::EpisodeHeader& h) {
       key.episode = pass * 1000000 + h.episode_id();
       info = InfoFromHeader(h);
+      if (prof.class_static_zone_m.size() == info.class_names.size())
+        info.class_static_zone_m = prof.class_static_zone_m;
+      info.zones = prof.zones;
+      info.walls = prof.walls;
       ev.OnEpisodeStart(key, info, elapsed());
     };
     cb.on_step = [&](const record::StepRecord& r) {
