@@ -11,6 +11,8 @@
 #include <sstream>
 #include <string>
 #include <thread>
+#include <tuple>
+#include <unordered_map>
 #include <vector>
 
 #include "navsafe/common/model.h"
@@ -20,6 +22,7 @@
 #include "navsafe/evaluator/evaluator.h"
 #include "navsafe/evaluator/monitor.h"
 #include "navsafe/evaluator/results_io.h"
+#include "navsafe/msg/protocol.h"
 #include "navsafe/server/child_process.h"
 
 namespace navsafe {
@@ -149,7 +152,9 @@ Status WriteOutputs(const std::string& dir, const std::vector<EpisodeResult>& ep
                     const AggregateResult& a) {
   NAVSAFE_RETURN_IF_ERROR(WriteTextFile(dir + "/episodes.csv", EpisodesCsv(eps)));
   NAVSAFE_RETURN_IF_ERROR(WriteTextFile(dir + "/result.json", AggregateJson(a)));
-  return WriteTextFile(dir + "/table.md", TableOneMarkdown(std::vector<AggregateResult>{a}));
+  const std::string md = TableOneMarkdown(std::vector<AggregateResult>{a});
+  NAVSAFE_RETURN_IF_ERROR(WriteTextFile(dir + "/table1.md", md));
+  return WriteTextFile(dir + "/table.md", md);
 }
 
 int Fail(const Status& st) {
@@ -280,10 +285,11 @@ int CmdBenchmark(int argc, char** argv, std::atomic<bool>* stop) {
           "usage: navsafe-eval benchmark [--set paper|hard] [--episodes 500] [--base-seed S]\n"
           "                              [--server-cmd CMD] [--planner-cmd CMD] [--timeout S]\n"
           "                              [options]\n%s"
-          "The servers must run the benchmark stream (server config: evaluation_stream,\n"
-          "stream_benchmark [, benchmark_hard], auto_reset, base_seed = --base-seed): the set\n"
-          "is the seeds EpisodeSeed(evaluation, base_seed, 0..episodes-1), whatever the number\n"
-          "of servers and envs. CMDs are split on spaces (no shell).\n",
+          "The servers must play the benchmark stream (server config: evaluation_stream,\n"
+          "stream_benchmark [, benchmark_hard], base_seed = --base-seed; the planner resets\n"
+          "with the stream). The set: EpisodeSeed(evaluation, base_seed, 0..episodes-1) when\n"
+          "every env plays (or one env); else the first episodes of the envs that play, in\n"
+          "VecEnv's order. CMDs are split on spaces (no shell).\n",
           kCommonHelp);
       return a == "--help" ? 0 : 2;
     }
@@ -300,10 +306,12 @@ int CmdBenchmark(int argc, char** argv, std::atomic<bool>* stop) {
   Status st = ApplyProfile(&c);
   if (!st.ok()) return Fail(st);
 
-  // The fixed set: seed -> index.
-  std::map<uint64_t, int64_t> target;
-  for (int64_t j = 0; j < episodes; ++j)
-    target[EpisodeSeed(SeedStream::kEvaluation, base_seed, uint64_t(j))] = j;
+  // Stream indices of the evaluation seeds: seed -> j. Env i of a server
+  // with K envs plays j = i, i+K, i+2K, ... (VecEnv's order), so indices up
+  // to episodes x 64 (the most envs a server has) can belong to the set.
+  std::unordered_map<uint64_t, int64_t> index_of;
+  for (int64_t j = 0; j < episodes * int64_t(msg::BOUND_ENVS); ++j)
+    index_of[EpisodeSeed(SeedStream::kEvaluation, base_seed, uint64_t(j))] = j;
 
   EvaluatorConfig ec;
   ec.aggregate = c.agg;
@@ -334,13 +342,23 @@ int CmdBenchmark(int argc, char** argv, std::atomic<bool>* stop) {
     if (!st.ok()) return Fail(st);
   }
 
-  // Covered seeds: complete results of the set (first one per seed).
-  auto covered = [&](std::vector<EpisodeResult>* chosen, int64_t* complete, int64_t* wrong) {
-    std::map<uint64_t, const EpisodeResult*> best;
+  // The set: with every env of the servers playing (or one env), the
+  // indices 0..episodes-1 — the episodes navsafe-sim --benchmark and the
+  // in-process runs play. Otherwise the first episodes of the envs that do
+  // play, in VecEnv's order (k, server, env): fixed by base_seed, the
+  // servers' env counts and the envs played. It is finished when every
+  // playing env has passed its share; holes (episodes never seen) stay
+  // missing. The first complete result per seed counts.
+  auto covered = [&](std::vector<EpisodeResult>* chosen, int64_t* complete, int64_t* wrong,
+                     bool* done) {
+    std::map<std::string, uint32_t> k_of;  // by server id (any instance)
+    for (const DdsServerView& v : src->Servers())
+      if (v.num_envs > 0) k_of[v.server_id] = v.num_envs;
     *wrong = 0;
     const std::vector<EpisodeResult> all = ev.Episodes();
+    std::map<uint64_t, const EpisodeResult*> best;
     for (const EpisodeResult& r : all) {
-      if (!target.count(r.seed)) continue;
+      if (!index_of.count(r.seed)) continue;
       size_t humans = 0;
       for (const ClassEpisodeStats& cs : r.classes) humans += size_t(cs.count);
       if (humans != set_humans) {
@@ -350,28 +368,54 @@ int CmdBenchmark(int argc, char** argv, std::atomic<bool>* stop) {
       auto it = best.find(r.seed);
       if (it == best.end() || (!it->second->complete && r.complete)) best[r.seed] = &r;
     }
+    struct Cand {
+      int64_t k;
+      std::string server;
+      int64_t env;
+      const EpisodeResult* r;
+      bool operator<(const Cand& o) const {
+        return std::tie(k, server, env) < std::tie(o.k, o.server, o.env);
+      }
+    };
+    std::vector<Cand> cands;
+    std::map<std::pair<std::string, int64_t>, int64_t> max_k;  // per playing env
+    for (const auto& kv : best) {
+      const EpisodeResult* r = kv.second;
+      const std::string id = r->key.server.substr(0, r->key.server.find('@'));
+      auto kit = k_of.find(id);
+      if (kit == k_of.end()) continue;  // its server's env count is not known yet
+      const int64_t j = index_of.at(kv.first), K = int64_t(kit->second);
+      Cand cd{j / K, id, j % K, r};
+      auto& mk = max_k[{cd.server, cd.env}];
+      mk = std::max(mk, cd.k);
+      cands.push_back(cd);
+    }
+    std::sort(cands.begin(), cands.end());
+    const int64_t active = int64_t(max_k.size());
+    const int64_t share = active > 0 ? (episodes + active - 1) / active : 0;
+    *done = active > 0;
+    for (const auto& kv : max_k) *done = *done && kv.second >= share - 1;
     *complete = 0;
     chosen->clear();
-    // In the set's order (index j of the seed), not the seeds' order.
-    std::vector<std::pair<int64_t, const EpisodeResult*>> ordered;
-    for (const auto& kv : best) ordered.emplace_back(target.at(kv.first), kv.second);
-    std::sort(ordered.begin(), ordered.end());
-    for (const auto& kv : ordered) {
-      chosen->push_back(*kv.second);
-      *complete += kv.second->complete;
+    for (const Cand& cd : cands) {
+      if (int64_t(chosen->size()) >= episodes) break;
+      if (cd.k >= share) break;
+      chosen->push_back(*cd.r);
+      *complete += cd.r->complete;
     }
   };
   const double t0 = DdsSource::Now();
   double last_print = t0;
   std::vector<EpisodeResult> chosen;
   int64_t complete = 0, wrong = 0;
+  bool done = false;
   std::string end_reason = "stopped";
   while (!*stop) {
     std::this_thread::sleep_for(std::chrono::milliseconds(100));
     src->Poll();
-    covered(&chosen, &complete, &wrong);
+    covered(&chosen, &complete, &wrong, &done);
     const double now = DdsSource::Now();
-    if (int64_t(chosen.size()) >= episodes) {
+    if (done) {
       end_reason = "every episode of the set finished";
       break;
     }
@@ -408,8 +452,8 @@ int CmdBenchmark(int argc, char** argv, std::atomic<bool>* stop) {
   if (!planner_cmd.empty()) planner_p.Stop(5.0);
   if (!server_cmd.empty()) server_p.Stop(5.0);
   ev.Flush("benchmark ended", DdsSource::Now());
+  covered(&chosen, &complete, &wrong, &done);
   src.reset();
-  covered(&chosen, &complete, &wrong);
   Aggregator agg(c.agg);
   for (const EpisodeResult& r : chosen) agg.Add(r);
   AggregateResult a = agg.Compute();
@@ -426,7 +470,7 @@ int CmdBenchmark(int argc, char** argv, std::atomic<bool>* stop) {
       end_reason.c_str(), chosen.size(), (long long)episodes, (long long)complete,
       rejected.empty() ? " none" : rejected.c_str(), c.out_dir.c_str());
   if (!st.ok()) return Fail(st);
-  return int64_t(chosen.size()) >= episodes ? 0 : 1;
+  return done ? 0 : 1;
 }
 
 }  // namespace eval

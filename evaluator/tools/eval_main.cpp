@@ -165,7 +165,8 @@ int CmdReplay(int argc, char** argv) {
   for (const auto& [name, text] :
        {std::make_pair(std::string("episodes.csv"), EpisodesCsv(agg.episodes())),
         std::make_pair(std::string("result.json"), AggregateJson(a)),
-        std::make_pair(std::string("table.md"), TableOneMarkdown({a}))}) {
+        std::make_pair(std::string("table.md"), TableOneMarkdown({a})),
+        std::make_pair(std::string("table1.md"), TableOneMarkdown({a}))}) {
     st = WriteTextFile(out_dir + "/" + name, text);
     if (!st.ok()) return Fail(st);
   }
