@@ -46,3 +46,38 @@ set_target_properties(navsafe_agent PROPERTIES POSITION_INDEPENDENT_CODE ON)
 add_executable(navsafe-agent tools/agent_main.cpp)
 target_link_libraries(navsafe-agent PRIVATE navsafe::agent)
 target_compile_options(navsafe-agent PRIVATE ${NAVSAFE_WARNINGS})
+
+# navsafe::agent_dds — the learner's DDS half: DdsBackend (EnvBackend over
+# navsafe::client), `run` over DDS, and the learn/act split (loopback TCP,
+# proto/navsafe/distributed.proto). agent/ is configured before server/, so
+# `if(TARGET navsafe_client)` cannot see the client yet: the condition is
+# the one under which server/ builds it (target names resolve at generate
+# time).
+if(NAVSAFE_BUILD_DDS AND EXISTS ${PROJECT_SOURCE_DIR}/server/client/CMakeLists.txt)
+  add_custom_command(
+    OUTPUT ${NAVSAFE_AGENT_PROTO_OUT}/navsafe/distributed.pb.cc
+           ${NAVSAFE_AGENT_PROTO_OUT}/navsafe/distributed.pb.h
+    COMMAND protobuf::protoc --cpp_out=${NAVSAFE_AGENT_PROTO_OUT} -I${NAVSAFE_AGENT_PROTO_DIR}
+            -I${PROJECT_SOURCE_DIR}/common/proto ${NAVSAFE_AGENT_PROTO_DIR}/navsafe/distributed.proto
+    DEPENDS ${NAVSAFE_AGENT_PROTO_DIR}/navsafe/distributed.proto
+            ${NAVSAFE_AGENT_PROTO_DIR}/navsafe/agent.proto protobuf::protoc
+    COMMENT "protoc distributed.proto")
+  add_library(navsafe_agent_dist_proto STATIC ${NAVSAFE_AGENT_PROTO_OUT}/navsafe/distributed.pb.cc)
+  target_link_libraries(navsafe_agent_dist_proto PUBLIC navsafe_agent_proto)
+
+  add_library(navsafe_agent_dds STATIC
+    src/dds_backend.cpp
+    src/dds_run.cpp
+    src/dds_cli.cpp
+    src/distributed_wire.cpp
+    src/distributed_learner.cpp
+    src/distributed_worker.cpp)
+  add_library(navsafe::agent_dds ALIAS navsafe_agent_dds)
+  target_include_directories(navsafe_agent_dds PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+  target_link_libraries(navsafe_agent_dds PUBLIC navsafe::agent navsafe::client
+                        navsafe_agent_dist_proto spdlog::spdlog)
+  target_compile_options(navsafe_agent_dds PRIVATE ${NAVSAFE_WARNINGS})
+
+  target_link_libraries(navsafe-agent PRIVATE navsafe::agent_dds)
+  target_compile_definitions(navsafe-agent PRIVATE NAVSAFE_AGENT_WITH_DDS)
+endif()

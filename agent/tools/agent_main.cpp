@@ -3,11 +3,14 @@
 //   navsafe-agent train --env configs/profiles/table1.pbtxt --variant dz
 //                       [--agent agent.pbtxt] --out runs/dz [--total-steps N]
 //                       [--seed S] [--resume runs/dz/latest.ckpt] [--threads 2]
-//                       [--num-envs N] [--quiet]
+//                       [--num-envs N] [--quiet] [--backend inprocess|dds [DDS flags]]
 //   navsafe-agent run --checkpoint runs/dz/final.ckpt [--episodes 500]
 //                     [--deterministic | --stochastic] [--set paper|hard|random]
 //                     [--humans N] [--env profile.pbtxt] [--seed S]
 //                     [--threads 2] [--num-envs 16]
+//
+// With the DDS service built (NAVSAFE_AGENT_WITH_DDS): `train --backend dds`,
+// `run --backend dds`, `learn`, `act` and `env-config` (navsafe/agent/dds_cli.h).
 //
 // main() parses the command line into an options struct and runs one app
 // function; SIGINT/SIGTERM stop training after the current update (a
@@ -29,6 +32,10 @@
 #include "navsafe/agent/evaluate.h"
 #include "navsafe/agent/trainer.h"
 #include "navsafe/common/model.h"
+#ifdef NAVSAFE_AGENT_WITH_DDS
+#include "navsafe/agent/dds_backend.h"
+#include "navsafe/agent/dds_cli.h"
+#endif
 
 namespace {
 
@@ -42,7 +49,7 @@ const char* kUsage =
     "usage:\n"
     "  navsafe-agent train --env PROFILE --variant raw|sz|dz [--agent AGENT_CFG] --out DIR\n"
     "                      [--total-steps N] [--seed S] [--resume CKPT] [--threads 1|2]\n"
-    "                      [--num-envs N] [--quiet]\n"
+    "                      [--num-envs N] [--quiet] [--backend inprocess|dds]\n"
     "  navsafe-agent run --checkpoint CKPT [--episodes N] [--deterministic|--stochastic]\n"
     "                    [--set paper|hard|random] [--humans N] [--env PROFILE] [--seed S]\n"
     "                    [--threads 1|2] [--num-envs N]\n";
@@ -114,14 +121,19 @@ int Usage(const std::string& err) {
   return 2;
 }
 
+std::vector<std::string> TrainFlags() {
+  std::vector<std::string> v = {"--env",  "--variant", "--agent",   "--out",      "--total-steps",
+                                "--seed", "--resume",  "--threads", "--num-envs", "--backend"};
+#ifdef NAVSAFE_AGENT_WITH_DDS
+  v.insert(v.end(), cli::TrainDdsFlags().begin(), cli::TrainDdsFlags().end());
+#endif
+  return v;
+}
+
 int Train(int argc, char** argv) {
   Args a;
   std::string err;
-  if (!ParseArgs(argc, argv,
-                 {"--env", "--variant", "--agent", "--out", "--total-steps", "--seed", "--resume",
-                  "--threads", "--num-envs"},
-                 {"--quiet"}, &a, &err))
-    return Usage(err);
+  if (!ParseArgs(argc, argv, TrainFlags(), {"--quiet"}, &a, &err)) return Usage(err);
   if (!a.Has("--env")) return Usage("train needs --env");
   if (!a.Has("--out")) return Usage("train needs --out");
 
@@ -177,7 +189,28 @@ int Train(int argc, char** argv) {
   vo.num_envs = agent.ppo().num_envs();
   vo.base_seed = ResumeEnvSeed(agent.trainer().seed(), resume_updates);
   vo.stream = SeedStream::kTraining;
-  InProcessBackend backend(model, vo, &par);
+  std::unique_ptr<EnvBackend> backend;
+  const std::string backend_name = a.Has("--backend") ? a.kv["--backend"] : "inprocess";
+  if (backend_name == "dds") {
+#ifdef NAVSAFE_AGENT_WITH_DDS
+    DdsBackendOptions dopt;
+    st = cli::DdsBackendOptionsFromFlags(a.kv, &dopt);
+    if (!st.ok()) return Usage(st.message());
+    dopt.num_envs = a.Has("--num-envs") ? agent.ppo().num_envs() : 0;  // 0: all the servers'
+    dopt.base_seed = vo.base_seed;
+    std::unique_ptr<DdsBackend> dds;
+    st = DdsBackend::Create(dopt, model, &dds);
+    if (!st.ok()) return Fail(st);
+    agent.mutable_ppo()->set_num_envs(dds->num_envs());
+    backend = std::move(dds);
+#else
+    return Usage("--backend dds: this navsafe-agent was built without the DDS service");
+#endif
+  } else if (backend_name == "inprocess") {
+    backend = std::make_unique<InProcessBackend>(model, vo, &par);
+  } else {
+    return Usage("--backend '" + backend_name + "': expected inprocess or dds");
+  }
 
   TrainerOptions to;
   to.agent = agent;
@@ -185,7 +218,7 @@ int Train(int argc, char** argv) {
   to.out_dir = a.kv["--out"];
   to.progress = !a.Flag("--quiet");
   to.stop = &g_stop;
-  Trainer trainer(to, &backend, &par);
+  Trainer trainer(to, backend.get(), &par);
   st = trainer.Init();
   if (!st.ok()) return Fail(st);
   if (a.Has("--resume")) {
@@ -293,10 +326,23 @@ int Run(int argc, char** argv) {
 int main(int argc, char** argv) {
   if (argc < 2) return Usage("missing command");
   const std::string cmd = argv[1];
+#ifdef NAVSAFE_AGENT_WITH_DDS
+  if (cmd == "learn" || cmd == "act" || (cmd == "run" && cli::WantsDdsBackend(argc, argv))) {
+    std::signal(SIGINT, OnSignal);
+    std::signal(SIGTERM, OnSignal);
+    if (cmd == "learn") return cli::LearnMain(argc, argv, &g_stop);
+    if (cmd == "act") return cli::ActMain(argc, argv, &g_stop);
+    return cli::RunDdsMain(argc, argv, &g_stop);
+  }
+  if (cmd == "env-config") return cli::EnvConfigMain(argc, argv);
+#endif
   if (cmd == "train") return Train(argc, argv);
   if (cmd == "run") return Run(argc, argv);
   if (cmd == "--help" || cmd == "-h" || cmd == "help") {
     std::printf("%s", kUsage);
+#ifdef NAVSAFE_AGENT_WITH_DDS
+    std::printf("%s", cli::kDdsUsage);
+#endif
     return 0;
   }
   return Usage("unknown command '" + cmd + "'");
