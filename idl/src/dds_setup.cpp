@@ -176,7 +176,35 @@ Status CreateParticipant(const DdsOptions& o, fdds::DomainParticipantListener* l
     dc.m_DiscoveryServers.clear();
     dc.m_DiscoveryServers.push_back(server);
   }
-  fdds::DomainParticipant* p = factory->create_participant(o.domain_id, qos, listener, mask);
+  // User data on fresh, random ports (SHM and UDP): a restarted process
+  // never inherits the shared-memory port of the one it replaces — a peer
+  // that still has the dead process's segment mapped would keep writing
+  // into it (seen as a restarted server that never got its first control).
+  // Discovery stays on the well-known ports. A port already taken makes the
+  // creation fail: try a few.
+  const bool shm = o.transport != Transport::kUdp;
+  std::random_device rd;
+  fdds::DomainParticipant* p = nullptr;
+  for (int attempt = 0; attempt < 8 && p == nullptr; ++attempt) {
+    if (shm) {
+      const uint32_t port = 20000 + rd() % 40000;
+      eprosima::fastrtps::rtps::Locator_t shm_loc;
+      shm_loc.kind = LOCATOR_KIND_SHM;
+      shm_loc.port = port;
+      eprosima::fastrtps::rtps::Locator_t udp;
+      udp.kind = LOCATOR_KIND_UDPv4;
+      udp.port = port;
+      if (o.transport == Transport::kLoopback) {
+        eprosima::fastrtps::rtps::IPLocator::setIPv4(udp, "127.0.0.1");
+      }
+      auto& list = qos.wire_protocol().default_unicast_locator_list;
+      list.clear();
+      list.push_back(shm_loc);
+      list.push_back(udp);
+    }
+    p = factory->create_participant(o.domain_id, qos, listener, mask);
+    if (!shm) break;
+  }
   if (p == nullptr) {
     return Status::Unavailable("cannot create a DDS participant in domain " +
                                std::to_string(o.domain_id) + " with profile '" + profile + "'");

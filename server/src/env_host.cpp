@@ -209,6 +209,12 @@ void EnvHost::FillEnd(int i, msg::Outcome outcome, msg::EpisodeEvent* ev) const 
 
 void EnvHost::EmitRow(int i, EnvOutput* out, const msg::StepHeader& h) {
   Slot& s = slots_[i];
+  if (out->rows >= 2) {
+    // Programmer error (the caller must Clear() between rounds); stay
+    // memory-safe and keep the newest row.
+    spdlog::error("env {}: EnvOutput full; the caller did not clear it", i);
+    out->rows = 1;
+  }
   const int r = out->rows++;
   out->header[r] = h;
   const float* obs = s.env->observation();

@@ -218,7 +218,9 @@ class SimServer::Impl {
       event_handles_;
   eprosima::fastrtps::rtps::InstanceHandle_t batch_handle_, status_handle_;
 
-  // Listener samples (each used by one listener thread at a time).
+  // Listener samples. Fast DDS may call one reader's listener from two
+  // receive threads (SHM and UDP), hence a mutex per sample.
+  std::mutex take_action_mu_, take_batch_mu_, take_control_mu_;
   msg::Action action_sample_;
   msg::ActionBatch action_batch_sample_;
   msg::Control control_sample_;
@@ -273,6 +275,7 @@ SimServer::Impl::~Impl() { dds::DeleteParticipant(participant_); }
 void SimServer::Impl::OnActions(fdds::DataReader* r) {
   fdds::SampleInfo info;
   std::vector<ActionIn> got;
+  std::unique_lock<std::mutex> take(take_action_mu_);
   while (r->take_next_sample(&action_sample_, &info) == ReturnCode_t::RETCODE_OK) {
     if (!info.valid_data) continue;
     ActionIn a;
@@ -285,6 +288,7 @@ void SimServer::Impl::OnActions(fdds::DataReader* r) {
     a.other_server = action_sample_.server_id() != cfg_.server_id.c_str();
     got.push_back(a);
   }
+  take.unlock();
   if (got.empty()) return;
   {
     std::lock_guard<std::mutex> lock(mu_);
@@ -314,6 +318,7 @@ void SimServer::Impl::Deliver() {
 void SimServer::Impl::OnActionBatches(fdds::DataReader* r) {
   fdds::SampleInfo info;
   bool any = false;
+  std::unique_lock<std::mutex> take(take_batch_mu_);
   while (r->take_next_sample(&action_batch_sample_, &info) == ReturnCode_t::RETCODE_OK) {
     if (!info.valid_data) continue;
     const GuidPrefix sender = SenderOf(info);
@@ -332,12 +337,14 @@ void SimServer::Impl::OnActionBatches(fdds::DataReader* r) {
     }
     any = true;
   }
+  take.unlock();
   if (any) Deliver();
 }
 
 void SimServer::Impl::OnControls(fdds::DataReader* r) {
   fdds::SampleInfo info;
   bool any = false;
+  std::lock_guard<std::mutex> take(take_control_mu_);
   while (r->take_next_sample(&control_sample_, &info) == ReturnCode_t::RETCODE_OK) {
     if (!info.valid_data) continue;
     std::lock_guard<std::mutex> lock(mu_);
@@ -690,12 +697,16 @@ void SimServer::Impl::Reply(const msg::Control& c, bool ok, const std::string& e
   reply_sample_.error(error.substr(0, 255));
   reply_sample_.env_ids(envs);
   reply_w_->write(&reply_sample_);
+  spdlog::debug("reply to '{}' request {}: {}", c.client_id().c_str(), c.request_id(),
+                ok ? "ok" : error);
   last_reply_[c.client_id().c_str()] = {c.request_id(), reply_sample_};
 }
 
 void SimServer::Impl::HandleControl(const ControlIn& in) {
   const msg::Control& c = in.c;
   ++controls_received_;
+  spdlog::debug("control {} from '{}' ({}), request {}", int(c.command()), c.client_id().c_str(),
+                dds::PrefixToString(in.sender), c.request_id());
   if (c.server_id() != cfg_.server_id.c_str()) {
     ++controls_rejected_;  // not for us (a client publishing in our partition by mistake)
     return;

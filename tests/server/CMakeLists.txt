@@ -24,4 +24,8 @@ function(navsafe_server_test name label timeout)
                        DISCOVERY_TIMEOUT 60)
 endfunction()
 
+navsafe_server_test(env_host_test unit 60)
+navsafe_server_test(server_config_test unit 60)
 navsafe_server_test(lockstep_test integration 90)
+navsafe_server_test(robustness_test integration 90)
+navsafe_server_test(realtime_test integration 90)

@@ -39,7 +39,8 @@ uint32_t Bits(float f) {
 void RunLockstep(const std::string& name, int k, bool batched, int steps) {
   auto t = MakeTestDds(name);
   const std::string cfg = WriteServerConfig(
-      t, "server", "num_envs: " + std::to_string(k) + "\nbase_seed: 7\nthreads: 2\nstate_hash: true\n");
+      t, "server",
+      "num_envs: " + std::to_string(k) + "\nbase_seed: 7\nthreads: 2\nstate_hash: true\n");
   server::ChildProcess srv;
   ASSERT_TRUE(StartServer(t, cfg, "server", &srv).ok());
   std::unique_ptr<client::Client> c;

@@ -8,6 +8,7 @@
 
 #include <chrono>
 #include <cstdlib>
+#include <filesystem>
 #include <fstream>
 #include <memory>
 #include <random>
@@ -20,10 +21,22 @@
 namespace navsafe {
 namespace testing {
 
+// Removes the test's temp dir unless the test failed (its logs then stay).
+struct TempDir {
+  std::string path;
+  ~TempDir() {
+    if (!path.empty() && !::testing::Test::HasFailure()) {
+      std::error_code ec;
+      std::filesystem::remove_all(path, ec);
+    }
+  }
+};
+
 struct TestDds {
   int domain = 0;
   std::string partition;
   std::string dir;
+  std::shared_ptr<TempDir> cleanup;
 };
 
 // Domain 1..200 from the pid (parallel test processes rarely collide, and a
@@ -37,6 +50,10 @@ inline TestDds MakeTestDds(const std::string& name) {
   char tmpl[] = "/tmp/navsafe-test-XXXXXX";
   const char* d = mkdtemp(tmpl);
   t.dir = d != nullptr ? d : "/tmp";
+  if (d != nullptr) {
+    t.cleanup = std::make_shared<TempDir>();
+    t.cleanup->path = t.dir;
+  }
   return t;
 }
 

@@ -147,7 +147,9 @@ class Client::Impl {
     std::vector<int> slot_of_env;
     std::vector<InstanceHandle_t> action_handles;
     InstanceHandle_t batch_handle, control_handle;
-    // Listener-thread samples.
+    // Listener-thread samples; Fast DDS may call one reader's listener from
+    // two receive threads (SHM and UDP), hence take_mu.
+    std::mutex take_mu;
     msg::Observation obs_sample;
     msg::ObservationBatch batch_sample;
     msg::ControlReply reply_sample;
@@ -227,6 +229,7 @@ class Client::Impl {
   fdds::DomainParticipant* participant_ = nullptr;
   fdds::Subscriber* status_sub_ = nullptr;
   fdds::DataReader* status_r_ = nullptr;
+  std::mutex status_take_mu_;  // guards status_sample_ (listener threads)
   msg::ServerStatus status_sample_;
 
   mutable std::mutex mu_;
@@ -248,6 +251,7 @@ class Client::Impl {
 
 void Client::Impl::OnStatus(fdds::DataReader* r) {
   fdds::SampleInfo info;
+  std::lock_guard<std::mutex> take(status_take_mu_);
   bool any = false;
   while (r->take_next_sample(&status_sample_, &info) == ReturnCode_t::RETCODE_OK) {
     if (!info.valid_data) continue;
@@ -346,6 +350,7 @@ void Client::Impl::AcceptRow(Link* l, uint64_t instance, const msg::StepHeader& 
 
 void Client::Impl::OnObs(Link* l, fdds::DataReader* r) {
   fdds::SampleInfo info;
+  std::lock_guard<std::mutex> take(l->take_mu);
   bool any = false;
   while (r->take_next_sample(&l->obs_sample, &info) == ReturnCode_t::RETCODE_OK) {
     if (!info.valid_data) continue;
@@ -363,6 +368,7 @@ void Client::Impl::OnObs(Link* l, fdds::DataReader* r) {
 
 void Client::Impl::OnBatch(Link* l, fdds::DataReader* r) {
   fdds::SampleInfo info;
+  std::lock_guard<std::mutex> take(l->take_mu);
   bool any = false;
   while (r->take_next_sample(&l->batch_sample, &info) == ReturnCode_t::RETCODE_OK) {
     if (!info.valid_data) continue;
@@ -383,6 +389,7 @@ void Client::Impl::OnBatch(Link* l, fdds::DataReader* r) {
 
 void Client::Impl::OnReply(Link* l, fdds::DataReader* r) {
   fdds::SampleInfo info;
+  std::lock_guard<std::mutex> take(l->take_mu);
   bool any = false;
   while (r->take_next_sample(&l->reply_sample, &info) == ReturnCode_t::RETCODE_OK) {
     if (!info.valid_data || l->reply_sample.client_id() != client_id_.c_str()) continue;
@@ -395,6 +402,7 @@ void Client::Impl::OnReply(Link* l, fdds::DataReader* r) {
 
 void Client::Impl::OnEvent(Link* l, fdds::DataReader* r) {
   fdds::SampleInfo info;
+  std::lock_guard<std::mutex> take(l->take_mu);
   while (r->take_next_sample(&l->event_sample, &info) == ReturnCode_t::RETCODE_OK) {
     if (!info.valid_data) continue;
     std::function<void(const msg::EpisodeEvent&)> cb;
@@ -806,21 +814,8 @@ Status Client::Attach(const std::vector<EnvRef>& envs, const AttachOptions& opt)
   m.final_.resize(m.slots_.size() * size_t(m.obs_dim_), 0.0f);
   m.results_.resize(m.slots_.size());
   if (opt.reset) return m.ResetSlots(added, opt.reset_spec, opt.takeover, deadline);
-  // Follow running episodes: wait for one row per slot.
-  {
-    std::lock_guard<std::mutex> lock(m.mu_);
-    for (int i : added) {
-      Impl::Slot& s = m.slots_[size_t(i)];
-      s.await = Impl::Await::kReset;
-      s.st_ready = s.have;
-      if (s.have) {
-        s.st_header = s.latest_header;
-        s.st_obs = s.latest_obs;
-      }
-    }
-  }
-  NAVSAFE_RETURN_IF_ERROR(m.WaitReady(added, deadline, "attach"));
-  m.CopyOut(added);
+  // Without a reset the slots follow what the server publishes (real-time
+  // envs) or wait for a Resume(); nothing is awaited here.
   return Status::Ok();
 }
 

@@ -64,7 +64,8 @@ struct ResetRequest {
 
 // What one env produced in one round, in publication order: up to two
 // observation rows (a final observation, then the next episode's first) and
-// the episode events between them. Buffers are reused between rounds.
+// the episode events between them. Buffers are reused between rounds: the
+// caller Clear()s it before each Step/Reset/Abort/Resume call.
 struct EnvOutput {
   int rows = 0;
   msg::StepHeader header[2];

@@ -1,0 +1,562 @@
+// navsafe-server under bad conditions, with real processes on loopback: a
+// client killed mid-episode, a server killed and restarted, foreign,
+// duplicated, late and malformed samples, two servers in one domain, an
+// explicit server id already in use, and a clean SIGTERM shutdown.
+#include <signal.h>
+
+#include <atomic>
+#include <cmath>
+#include <cstring>
+#include <mutex>
+#include <thread>
+
+#include <fastcdr/Cdr.h>
+#include <fastcdr/FastBuffer.h>
+#include <fastdds/dds/publisher/DataWriterListener.hpp>
+#include <fastdds/dds/subscriber/DataReaderListener.hpp>
+#include <fastdds/dds/subscriber/SampleInfo.hpp>
+
+#include "navsafe/msg/protocolPubSubTypes.h"
+#include "test_support.h"
+
+namespace navsafe {
+namespace {
+
+namespace fdds = eprosima::fastdds::dds;
+using eprosima::fastrtps::types::ReturnCode_t;
+using testing::ClientOpts;
+using testing::Eventually;
+using testing::MakeTestDds;
+using testing::StartServer;
+using testing::TestDds;
+using testing::WriteServerConfig;
+
+// ---------------------------------------------------------------- helpers --
+
+std::unique_ptr<client::Client> NewClient(const TestDds& t, const std::string& id = "") {
+  std::unique_ptr<client::Client> c;
+  Status st = client::Client::Create(ClientOpts(t, id), &c);
+  EXPECT_TRUE(st.ok()) << st.ToString();
+  return c;
+}
+
+std::vector<Action> Forward(int n) { return std::vector<Action>(size_t(n), Action{0.3, 0.05}); }
+
+// Latest status of `id` as seen by `c`, after `pred` holds (or timeout).
+template <class Pred>
+bool StatusWhere(client::Client& c, const std::string& id, double timeout_s, Pred pred,
+                 msg::ServerStatus* out) {
+  client::ServerInfo si;
+  const bool ok = Eventually(timeout_s, [&] { return c.Server(id, &si) && pred(si.status); });
+  *out = si.status;
+  return ok;
+}
+
+class MatchCount : public fdds::DataWriterListener, public fdds::DataReaderListener {
+ public:
+  void on_publication_matched(fdds::DataWriter*, const fdds::PublicationMatchedStatus& s) override {
+    std::lock_guard<std::mutex> l(mu_);
+    n_[dds::PrefixOf(s.last_subscription_handle)] += s.current_count_change;
+  }
+  void on_subscription_matched(fdds::DataReader*,
+                               const fdds::SubscriptionMatchedStatus& s) override {
+    std::lock_guard<std::mutex> l(mu_);
+    n_[dds::PrefixOf(s.last_publication_handle)] += s.current_count_change;
+  }
+  int Of(const dds::GuidPrefix& p) {
+    std::lock_guard<std::mutex> l(mu_);
+    return n_[p];
+  }
+
+ private:
+  std::mutex mu_;
+  std::map<dds::GuidPrefix, int> n_;
+};
+
+// A Control-named type that writes a payload whose `evaluation` boolean is
+// 7: Fast CDR throws on it. Same type name and key kind, so it matches.
+class BadControlType : public fdds::TopicDataType {
+ public:
+  BadControlType() {
+    setName("navsafe::msg::Control");
+    m_typeSize = 512;
+    m_isGetKeyDefined = true;
+  }
+  bool serialize(void*, eprosima::fastrtps::rtps::SerializedPayload_t* payload) override {
+    eprosima::fastcdr::FastBuffer fb(reinterpret_cast<char*>(payload->data), payload->max_size);
+    eprosima::fastcdr::Cdr ser(fb, eprosima::fastcdr::Cdr::DEFAULT_ENDIAN,
+                               eprosima::fastcdr::Cdr::DDS_CDR);
+    payload->encapsulation =
+        ser.endianness() == eprosima::fastcdr::Cdr::BIG_ENDIANNESS ? CDR_BE : CDR_LE;
+    ser.serialize_encapsulation();
+    ser << std::string(server_id) << std::string("bad-client") << uint64_t(1) << uint32_t(0);
+    ser << uint32_t(0);                     // env_ids: empty
+    ser << uint32_t(0) << uint64_t(0);      // reset_source, seed
+    ser << std::string("") << int32_t(-1);  // scenario, num_humans
+    ser << uint8_t(7);                      // evaluation: not a boolean
+    ser << uint8_t(0) << uint8_t(0) << int32_t(0);
+    payload->length = uint32_t(ser.getSerializedDataLength());
+    return true;
+  }
+  bool deserialize(eprosima::fastrtps::rtps::SerializedPayload_t*, void*) override { return false; }
+  std::function<uint32_t()> getSerializedSizeProvider(void*) override {
+    return [] { return 512u; };
+  }
+  void* createData() override { return new int(0); }
+  void deleteData(void* d) override { delete static_cast<int*>(d); }
+  bool getKey(void*, eprosima::fastrtps::rtps::InstanceHandle_t* h, bool) override {
+    msg::Control c;
+    c.server_id(server_id);
+    msg::ControlPubSubType t;
+    return t.getKey(&c, h, false);
+  }
+  std::string server_id;
+};
+
+// A participant that speaks the protocol by hand.
+struct RawPeer {
+  ~RawPeer() { dds::DeleteParticipant(p); }
+  Status Init(const TestDds& t, const msg::ServerStatus& s) {
+    server = s.server_id().c_str();
+    for (size_t i = 0; i < prefix.size(); ++i) prefix[i] = s.participant_guid_prefix()[i];
+    dds::DdsOptions o;
+    o.domain_id = t.domain;
+    o.partition = t.partition;
+    o.transport = dds::Transport::kLoopback;
+    NAVSAFE_RETURN_IF_ERROR(dds::CreateParticipant(o, nullptr, fdds::StatusMask::none(), &p));
+    fdds::Topic *t_act, *t_ctrl, *t_obs, *t_reply;
+    NAVSAFE_RETURN_IF_ERROR(dds::GetTopicOf<msg::ActionPubSubType>(p, dds::kTopicAction, &t_act));
+    NAVSAFE_RETURN_IF_ERROR(
+        dds::GetTopicOf<msg::ControlPubSubType>(p, dds::kTopicControl, &t_ctrl));
+    NAVSAFE_RETURN_IF_ERROR(
+        dds::GetTopicOf<msg::ObservationPubSubType>(p, dds::kTopicObservation, &t_obs));
+    NAVSAFE_RETURN_IF_ERROR(
+        dds::GetTopicOf<msg::ControlReplyPubSubType>(p, dds::kTopicControlReply, &t_reply));
+    const std::string part = s.data_partition().c_str();
+    NAVSAFE_RETURN_IF_ERROR(dds::CreatePublisher(p, part, &pub));
+    NAVSAFE_RETURN_IF_ERROR(dds::CreateSubscriber(p, part, &sub));
+    const auto wm = fdds::StatusMask::publication_matched();
+    const auto rm = fdds::StatusMask::subscription_matched();
+    NAVSAFE_RETURN_IF_ERROR(dds::CreateWriter(pub, t_act, dds::kQosActionWriter, &m, wm, &act_w));
+    NAVSAFE_RETURN_IF_ERROR(
+        dds::CreateWriter(pub, t_ctrl, dds::kQosControlWriter, &m, wm, &ctrl_w));
+    NAVSAFE_RETURN_IF_ERROR(
+        dds::CreateReader(sub, t_obs, dds::kQosObservationReader, &m, rm, &obs_r));
+    NAVSAFE_RETURN_IF_ERROR(dds::CreateReader(sub, t_reply, dds::kQosControlReader, nullptr,
+                                              fdds::StatusMask::none(), &reply_r));
+    // Writers and the observation reader matched with the server (3 each).
+    if (!Eventually(10.0, [&] { return m.Of(prefix) >= 3; })) {
+      return Status::Unavailable("raw peer did not match the server");
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));  // reply reader too
+    return Status::Ok();
+  }
+  Status Control(msg::Control c, msg::ControlReply* reply) {
+    c.server_id(server);
+    c.client_id("raw-peer");
+    c.request_id(++request);
+    ctrl_w->write(&c);
+    const bool ok = Eventually(5.0, [&] {
+      fdds::SampleInfo info;
+      msg::ControlReply r;
+      while (reply_r->take_next_sample(&r, &info) == ReturnCode_t::RETCODE_OK) {
+        if (info.valid_data && r.request_id() == c.request_id() && r.client_id() == "raw-peer") {
+          *reply = r;
+          return true;
+        }
+      }
+      return false;
+    });
+    return ok ? Status::Ok() : Status::Unavailable("no reply");
+  }
+  // Waits for an observation of `env` at `step` (episode `ep`).
+  bool WaitObs(uint32_t env, uint64_t ep, uint32_t step, msg::Observation* out) {
+    return Eventually(5.0, [&] {
+      fdds::SampleInfo info;
+      msg::Observation o;
+      bool got = false;
+      while (obs_r->take_next_sample(&o, &info) == ReturnCode_t::RETCODE_OK) {
+        if (info.valid_data && o.env_id() == env && o.header().step() == step &&
+            (ep == ~0ull || o.header().episode_id() == ep)) {
+          *out = o;
+          got = true;
+        }
+      }
+      return got;
+    });
+  }
+  void Act(uint32_t env, uint64_t ep, uint32_t step, double v, double w,
+           const std::string& sid = "") {
+    msg::Action a;
+    a.server_id(sid.empty() ? server : sid);
+    a.env_id(env);
+    a.episode_id(ep);
+    a.step(step);
+    a.v_mps(v);
+    a.w_radps(w);
+    act_w->write(&a);
+  }
+  std::string server;
+  dds::GuidPrefix prefix{};
+  fdds::DomainParticipant* p = nullptr;
+  fdds::Publisher* pub = nullptr;
+  fdds::Subscriber* sub = nullptr;
+  fdds::DataWriter *act_w = nullptr, *ctrl_w = nullptr;
+  fdds::DataReader *obs_r = nullptr, *reply_r = nullptr;
+  MatchCount m;
+  uint64_t request = 0;
+};
+
+// ------------------------------------------------------------------ tests --
+
+TEST(RobustnessTest, ForeignDuplicatedLateAndMalformedSamplesAreDroppedAndCounted) {
+  auto t = MakeTestDds("samples");
+  server::ChildProcess srv;
+  ASSERT_TRUE(StartServer(t, WriteServerConfig(t, "s", "num_envs: 2"), "server", &srv).ok());
+  auto c = NewClient(t);
+  const std::string id = testing::OnlyServerId(*c);
+  ASSERT_FALSE(id.empty()) << srv.ReadLog();
+  client::ServerInfo si;
+  ASSERT_TRUE(c->Server(id, &si));
+  RawPeer raw;
+  ASSERT_TRUE(raw.Init(t, si.status).ok());
+
+  // The raw peer owns env 1 through a RESET and answers by hand.
+  msg::Control reset;
+  reset.command(msg::CONTROL_RESET);
+  reset.env_ids({1});
+  msg::ControlReply rep;
+  ASSERT_TRUE(raw.Control(reset, &rep).ok());
+  ASSERT_TRUE(rep.ok()) << rep.error();
+  msg::Observation o;
+  ASSERT_TRUE(raw.WaitObs(1, ~0ull, 0, &o));
+  const uint64_t ep = o.header().episode_id();
+  raw.Act(1, ep, 0, 0.3, 0.0);
+  ASSERT_TRUE(raw.WaitObs(1, ep, 1, &o));
+  EXPECT_EQ(o.header().action_source(), msg::ACTION_CLIENT);
+  raw.Act(1, ep, 0, 0.3, 0.0);  // duplicate of the answered step 0
+  raw.Act(1, ep, 1, 0.3, 0.0);  // accepted
+  ASSERT_TRUE(raw.WaitObs(1, ep, 2, &o));
+  raw.Act(1, ep, 0, 0.3, 0.0);           // late: two steps old
+  raw.Act(1, ep, 99, 0.3, 0.0);          // malformed: future step
+  raw.Act(40, ep, 0, 0.3, 0.0);          // malformed: no such env
+  raw.Act(1, ep, 2, 0.3, 0.0, "other");  // foreign: another server's id
+  // Another participant acting on the raw peer's env: foreign.
+  {
+    RawPeer intruder;
+    ASSERT_TRUE(intruder.Init(t, si.status).ok());
+    intruder.Act(1, ep, 2, 0.3, 0.0);
+  }
+  // NaN and out-of-range commands are the core's business: stop / clamp.
+  raw.Act(1, ep, 2, std::nan(""), 0.0);
+  ASSERT_TRUE(raw.WaitObs(1, ep, 3, &o));
+  EXPECT_TRUE(o.header().action_rejected());
+  EXPECT_EQ(o.header().applied_v_mps(), 0.0);
+  raw.Act(1, ep, 3, 50.0, 0.0);
+  ASSERT_TRUE(raw.WaitObs(1, ep, 4, &o));
+  EXPECT_TRUE(o.header().action_clamped());
+  EXPECT_DOUBLE_EQ(o.header().applied_v_mps(), 0.6);
+
+  // Malformed controls: an env id out of range (refused with a reason) and
+  // a payload that does not deserialise (rejected, counted, no crash).
+  msg::Control bad;
+  bad.command(msg::CONTROL_PAUSE);
+  bad.env_ids({70});
+  ASSERT_TRUE(raw.Control(bad, &rep).ok());
+  EXPECT_FALSE(rep.ok());
+  EXPECT_NE(std::string(rep.error().c_str()).find("70"), std::string::npos) << rep.error();
+  {
+    auto* type = new BadControlType();
+    type->server_id = id;
+    fdds::TypeSupport ts(type);
+    // A separate participant: one process cannot register two types of one name.
+    dds::DdsOptions o2;
+    o2.domain_id = t.domain;
+    o2.partition = t.partition;
+    o2.transport = dds::Transport::kLoopback;
+    fdds::DomainParticipant* p = nullptr;
+    ASSERT_TRUE(dds::CreateParticipant(o2, nullptr, fdds::StatusMask::none(), &p).ok());
+    ASSERT_EQ(ts.register_type(p), ReturnCode_t::RETCODE_OK);
+    fdds::Topic* topic =
+        p->create_topic(dds::kTopicControl, ts.get_type_name(), fdds::TOPIC_QOS_DEFAULT);
+    fdds::Publisher* pub = nullptr;
+    ASSERT_TRUE(dds::CreatePublisher(p, si.status.data_partition().c_str(), &pub).ok());
+    MatchCount mc;
+    fdds::DataWriter* w = nullptr;
+    ASSERT_TRUE(dds::CreateWriter(pub, topic, dds::kQosControlWriter, &mc,
+                                  fdds::StatusMask::publication_matched(), &w)
+                    .ok());
+    ASSERT_TRUE(Eventually(10.0, [&] { return mc.Of(raw.prefix) > 0; }));
+    int dummy = 0;
+    for (int k = 0; k < 3; ++k) w->write(&dummy);
+    w->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(2, 0));
+    dds::DeleteParticipant(p);
+  }
+  // Still serving: a valid control and a step afterwards.
+  msg::Control stage;
+  stage.command(msg::CONTROL_SET_STAGE);
+  stage.stage(1);
+  ASSERT_TRUE(raw.Control(stage, &rep).ok());
+  EXPECT_TRUE(rep.ok()) << rep.error();
+  raw.Act(1, ep, 4, 0.2, 0.0);
+  ASSERT_TRUE(raw.WaitObs(1, ep, 5, &o));
+
+  msg::ServerStatus s;
+  ASSERT_TRUE(StatusWhere(
+      *c, id, 5.0,
+      [](const msg::ServerStatus& x) {
+        return x.counters().samples_malformed() >= 1 && x.counters().actions_foreign() >= 2;
+      },
+      &s))
+      << srv.ReadLog();
+  const msg::ServerCounters& k = s.counters();
+  EXPECT_EQ(k.actions_duplicate(), 1u);
+  EXPECT_EQ(k.actions_late(), 1u);
+  EXPECT_EQ(k.actions_malformed(), 2u);
+  EXPECT_EQ(k.actions_foreign(), 2u);
+  EXPECT_EQ(k.actions_nonfinite(), 1u);
+  EXPECT_EQ(k.actions_clamped(), 1u);
+  EXPECT_GE(k.controls_rejected(), 1u);
+  EXPECT_GE(k.samples_malformed(), 1u);
+  EXPECT_TRUE(srv.running());
+  EXPECT_EQ(srv.Stop(5.0), 0) << srv.ReadLog();
+}
+
+// A client process killed mid-episode: its env pauses after the lease
+// (3 s), the server keeps serving another client, and the paused episode
+// can be resumed by a new owner.
+TEST(RobustnessTest, ClientKilledMidEpisodePausesItsEnvOnly) {
+  auto t = MakeTestDds("killclient");
+  server::ChildProcess srv;
+  ASSERT_TRUE(StartServer(t, WriteServerConfig(t, "s", "num_envs: 2"), "server", &srv).ok());
+  auto c = NewClient(t, "survivor");
+  const std::string id = testing::OnlyServerId(*c);
+  ASSERT_FALSE(id.empty());
+  client::AttachOptions ao;
+  ASSERT_TRUE(c->Attach({{id, 1}}, ao).ok());
+  server::ChildProcess planner;
+  ASSERT_TRUE(planner
+                  .Start({NAVSAFE_PLANNER_EXE, "--env", "0", "--episodes", "0", "--domain",
+                          std::to_string(t.domain), "--partition", t.partition, "--transport",
+                          "loopback", "--client-id", "victim"},
+                         {}, t.dir + "/planner.log")
+                  .ok());
+  msg::ServerStatus s;
+  ASSERT_TRUE(StatusWhere(
+      *c, id, 15.0,
+      [](const msg::ServerStatus& x) {
+        return x.envs().size() == 2 && x.envs()[0].owner() == "victim" && x.envs()[0].step() > 20;
+      },
+      &s))
+      << planner.ReadLog();
+  planner.Signal(SIGKILL);
+  ASSERT_TRUE(planner.Wait(5.0));
+  // The survivor keeps stepping while the server notices the loss.
+  const auto a = Forward(1);
+  int steps = 0;
+  const bool paused = Eventually(12.0, [&] {
+    EXPECT_TRUE(c->Step(a.data(), 5.0).ok());
+    ++steps;
+    client::ServerInfo si;
+    return c->Server(id, &si) && si.status.envs()[0].phase() == msg::PHASE_PAUSED &&
+           si.status.counters().clients_lost() == 1;
+  });
+  ASSERT_TRUE(paused) << srv.ReadLog();
+  EXPECT_GT(steps, 10);
+  ASSERT_TRUE(StatusWhere(
+      *c, id, 2.0, [](const msg::ServerStatus&) { return true; }, &s));
+  EXPECT_EQ(std::string(s.envs()[0].owner().c_str()), "");
+  const uint64_t paused_ep = s.envs()[0].episode_id();
+  const uint32_t paused_step = s.envs()[0].step();
+  // A new owner resumes the frozen episode where it stopped.
+  auto c2 = NewClient(t, "heir");
+  client::AttachOptions follow;
+  follow.reset = false;
+  follow.batched = false;
+  ASSERT_TRUE(c2->Attach({{id, 0}}, follow).ok());
+  Status st = c2->Resume({0}, 10.0);
+  ASSERT_TRUE(st.ok()) << st.ToString();
+  EXPECT_EQ(c2->result(0).header.episode_id(), paused_ep);
+  EXPECT_EQ(c2->result(0).header.step(), paused_step);
+  ASSERT_TRUE(c2->Step(a.data(), 5.0).ok());
+  EXPECT_EQ(c2->result(0).header.step(), paused_step + 1);
+  EXPECT_EQ(srv.Stop(5.0), 0);
+}
+
+TEST(RobustnessTest, ClientLostWithResetPolicyEndsItsEpisode) {
+  auto t = MakeTestDds("lostreset");
+  server::ChildProcess srv;
+  ASSERT_TRUE(
+      StartServer(t,
+                  WriteServerConfig(t, "s", "num_envs: 1\nclient_lost_policy: CLIENT_LOST_RESET"),
+                  "server", &srv)
+          .ok());
+  auto observer = NewClient(t, "observer");
+  const std::string id = testing::OnlyServerId(*observer);
+  ASSERT_FALSE(id.empty());
+  {
+    // A client in this process; deleting it removes its participant at once.
+    auto c = NewClient(t, "short-lived");
+    ASSERT_TRUE(c->Attach({{id, 0}}, client::AttachOptions()).ok());
+    const auto a = Forward(1);
+    for (int i = 0; i < 5; ++i) ASSERT_TRUE(c->Step(a.data(), 5.0).ok());
+  }
+  msg::ServerStatus s;
+  ASSERT_TRUE(StatusWhere(
+      *observer, id, 10.0,
+      [](const msg::ServerStatus& x) {
+        return x.envs().size() == 1 && x.envs()[0].phase() == msg::PHASE_IDLE &&
+               x.counters().clients_lost() == 1;
+      },
+      &s))
+      << srv.ReadLog();
+  EXPECT_EQ(s.counters().episodes(), 1u);  // the interrupted one, as aborted
+  EXPECT_EQ(srv.Stop(5.0), 0);
+}
+
+// A server killed and restarted with the same explicit id is rediscovered;
+// the client re-attaches its slots and carries on.
+TEST(RobustnessTest, ServerKilledAndRestartedIsRediscovered) {
+  auto t = MakeTestDds("restart");
+  const std::string sid = "restart-" + std::to_string(getpid());
+  const std::string cfg =
+      WriteServerConfig(t, "s", "num_envs: 2\nid_check_s: 0.5\nserver_id: \"" + sid + "\"");
+  server::ChildProcess srv;
+  ASSERT_TRUE(StartServer(t, cfg, "server1", &srv).ok());
+  auto c = NewClient(t);
+  ASSERT_TRUE(c->WaitForServer(sid, 20.0).ok());
+  client::ServerInfo first;
+  ASSERT_TRUE(c->Server(sid, &first));
+  ASSERT_TRUE(c->Attach({{sid, 0}, {sid, 1}}, client::AttachOptions()).ok());
+  const auto a = Forward(2);
+  for (int i = 0; i < 20; ++i) ASSERT_TRUE(c->Step(a.data(), 5.0).ok());
+  srv.Kill();
+  // The next step fails once the server is gone (participant lease 3 s).
+  Status st = c->Step(a.data(), 10.0);
+  EXPECT_FALSE(st.ok());
+  EXPECT_EQ(st.code(), Status::kUnavailable);
+  server::ChildProcess srv2;
+  ASSERT_TRUE(StartServer(t, cfg, "server2", &srv2, {"--log-level", "debug"}).ok());
+  st = c->Recover(20.0);
+  ASSERT_TRUE(st.ok()) << st.ToString() << "\n" << srv2.ReadLog();
+  client::ServerInfo second;
+  ASSERT_TRUE(c->Server(sid, &second));
+  EXPECT_NE(second.instance, first.instance);
+  EXPECT_GE(second.restarts, 1);
+  for (int i = 0; i < 2; ++i) {
+    EXPECT_TRUE(c->result(i).episode_ended);
+    EXPECT_EQ(c->result(i).final_header.outcome(), msg::OUTCOME_ABORTED);
+    EXPECT_EQ(c->result(i).header.step(), 0u);
+  }
+  int ended = 0;
+  for (int i = 0; i < 20; ++i) {
+    ASSERT_TRUE(c->Step(a.data(), 5.0).ok());
+    ended += c->result(0).episode_ended ? 1 : 0;
+  }
+  if (ended == 0) {
+    EXPECT_EQ(c->result(0).header.step(), 20u);
+  }
+  EXPECT_EQ(srv2.Stop(5.0), 0);
+}
+
+// Two servers in one domain and partition: told apart by id, each gets
+// only its own actions; a server in another domain stays invisible.
+TEST(RobustnessTest, TwoServersShareADomainAndOtherDomainsStayApart) {
+  auto t = MakeTestDds("two");
+  const std::string cfg = WriteServerConfig(t, "s", "num_envs: 3");
+  server::ChildProcess a_srv, b_srv, other;
+  ASSERT_TRUE(StartServer(t, cfg, "a", &a_srv).ok());
+  ASSERT_TRUE(StartServer(t, cfg, "b", &b_srv).ok());
+  TestDds elsewhere = t;
+  elsewhere.domain = t.domain % 200 + 1;
+  elsewhere.partition = t.partition + "-elsewhere";
+  ASSERT_TRUE(
+      StartServer(elsewhere, WriteServerConfig(elsewhere, "o", "num_envs: 1"), "other", &other)
+          .ok());
+  auto c = NewClient(t);
+  ASSERT_TRUE(c->WaitForServers(2, 20.0).ok());
+  std::this_thread::sleep_for(std::chrono::milliseconds(1500));  // give "other" a chance
+  const auto servers = c->Servers();
+  ASSERT_EQ(servers.size(), 2u);  // not the one elsewhere
+  ASSERT_NE(servers[0].server_id, servers[1].server_id);
+  std::vector<client::EnvRef> envs;
+  for (const auto& s : servers)
+    for (int i = 0; i < 3; ++i) envs.push_back({s.server_id, i});
+  ASSERT_TRUE(c->Attach(envs, client::AttachOptions()).ok());
+  const auto a = Forward(6);
+  for (int i = 0; i < 50; ++i) ASSERT_TRUE(c->Step(a.data(), 5.0).ok());
+  for (const auto& s : servers) {
+    msg::ServerStatus st;
+    ASSERT_TRUE(StatusWhere(
+        *c, s.server_id, 5.0,
+        [](const msg::ServerStatus& x) { return x.counters().actions_applied() == 150u; }, &st))
+        << st.counters().actions_applied();
+    EXPECT_EQ(st.counters().actions_foreign(), 0u);
+    EXPECT_EQ(st.counters().actions_received(), 150u);
+  }
+  EXPECT_EQ(a_srv.Stop(5.0), 0);
+  EXPECT_EQ(b_srv.Stop(5.0), 0);
+  EXPECT_EQ(other.Stop(5.0), 0);
+}
+
+TEST(RobustnessTest, ExplicitIdAlreadyInUseIsRefused) {
+  auto t = MakeTestDds("dupid");
+  const std::string sid = "dup-" + std::to_string(getpid());
+  const std::string cfg = WriteServerConfig(t, "s", "num_envs: 1\nserver_id: \"" + sid + "\"");
+  server::ChildProcess first, second;
+  ASSERT_TRUE(StartServer(t, cfg, "first", &first).ok());
+  auto c = NewClient(t);
+  ASSERT_TRUE(c->WaitForServer(sid, 20.0).ok());
+  ASSERT_TRUE(StartServer(t, cfg, "second", &second).ok());
+  int code = -1;
+  ASSERT_TRUE(second.Wait(15.0, &code)) << "the duplicate kept running";
+  EXPECT_EQ(code, 2);
+  EXPECT_NE(second.ReadLog().find("already in use"), std::string::npos) << second.ReadLog();
+  // The first one is untouched.
+  ASSERT_TRUE(c->Attach({{sid, 0}}, client::AttachOptions()).ok());
+  const auto a = Forward(1);
+  ASSERT_TRUE(c->Step(a.data(), 5.0).ok());
+  EXPECT_EQ(first.Stop(5.0), 0);
+}
+
+// SIGTERM: running episodes end with OUTCOME_ABORTED, their final
+// observation and end event reach the client, the exit is clean.
+TEST(RobustnessTest, SigtermEndsEpisodesAsAbortedAndExitsCleanly) {
+  auto t = MakeTestDds("sigterm");
+  server::ChildProcess srv;
+  ASSERT_TRUE(StartServer(t, WriteServerConfig(t, "s", "num_envs: 2"), "server", &srv).ok());
+  client::ClientOptions o = ClientOpts(t);
+  o.subscribe_events = true;
+  std::unique_ptr<client::Client> c;
+  ASSERT_TRUE(client::Client::Create(o, &c).ok());
+  std::mutex mu;
+  int aborted_events = 0;
+  c->SetEpisodeCallback([&](const msg::EpisodeEvent& e) {
+    std::lock_guard<std::mutex> l(mu);
+    if (e.kind() == msg::EPISODE_END && e.outcome() == msg::OUTCOME_ABORTED) ++aborted_events;
+  });
+  const std::string id = testing::OnlyServerId(*c);
+  client::AttachOptions ao;
+  ao.batched = false;
+  ASSERT_TRUE(c->Attach({{id, 0}, {id, 1}}, ao).ok());
+  const auto a = Forward(2);
+  for (int i = 0; i < 5; ++i) ASSERT_TRUE(c->Step(a.data(), 5.0).ok());
+  uint64_t seq = 0;
+  msg::StepHeader h;
+  ASSERT_TRUE(c->WaitObservation(0, 1.0, &seq, &h, nullptr).ok());
+  srv.Signal(SIGTERM);
+  int code = -1;
+  ASSERT_TRUE(srv.Wait(10.0, &code));
+  EXPECT_EQ(code, 0) << srv.ReadLog();
+  ASSERT_TRUE(c->WaitObservation(0, 5.0, &seq, &h, nullptr).ok());
+  EXPECT_TRUE(h.done());
+  EXPECT_EQ(h.outcome(), msg::OUTCOME_ABORTED);
+  EXPECT_EQ(h.step(), 5u);
+  EXPECT_TRUE(Eventually(5.0, [&] {
+    std::lock_guard<std::mutex> l(mu);
+    return aborted_events == 2;
+  }));
+}
+
+}  // namespace
+}  // namespace navsafe
