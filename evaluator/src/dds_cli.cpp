@@ -182,6 +182,7 @@ int CmdLive(int argc, char** argv, std::atomic<bool>* stop) {
   c.src.scans = true;
   c.agg.label = "";
   int64_t max_episodes = 0;
+  bool until_servers_gone = false;
   for (int i = 0; i < argc; ++i) {
     std::string err;
     const int r = ParseCommon(argc, argv, &i, &c, &err);
@@ -193,10 +194,14 @@ int CmdLive(int argc, char** argv, std::atomic<bool>* stop) {
     const std::string a = argv[i];
     if (a == "--episodes" && i + 1 < argc) {
       max_episodes = std::atoll(argv[++i]);
+    } else if (a == "--until-servers-gone") {
+      until_servers_gone = true;
     } else {
       std::fprintf(stderr,
                    "usage: navsafe-eval live [options]\n%s"
-                   "  --episodes N         stop after N finished episodes\n",
+                   "  --episodes N         stop after N finished episodes\n"
+                   "  --until-servers-gone stop once every server seen is gone (stopped or\n"
+                   "                       lost) and no episode is open\n",
                    kCommonHelp);
       return a == "--help" ? 0 : 2;
     }
@@ -229,6 +234,12 @@ int CmdLive(int argc, char** argv, std::atomic<bool>* stop) {
     src->Poll();
     if (c.duration_s > 0 && DdsSource::Now() - t0 >= c.duration_s) break;
     if (max_episodes > 0 && ev.counters().episodes_finished >= max_episodes) break;
+    if (until_servers_gone) {
+      const std::vector<DdsServerView> seen = src->Servers();
+      bool any_alive = false;
+      for (const DdsServerView& v : seen) any_alive = any_alive || v.alive;
+      if (!seen.empty() && !any_alive && ev.open_episodes() == 0) break;
+    }
   }
   ev.Flush("evaluator stopped", DdsSource::Now());
   src.reset();

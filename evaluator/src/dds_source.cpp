@@ -75,7 +75,8 @@ class DdsSource::Impl {
     double last_heartbeat = 0.0;
     dds::GuidPrefix prefix{};
     bool stopping = false;
-    double lost_at = -1.0;  // when to abort its episodes (after the grace)
+    bool running_seen = false;  // heartbeats time out only once it served
+    double lost_at = -1.0;      // when to abort its episodes (after the grace)
     uint32_t scan_offset = 0, num_beams = 0;
     double first_beam_rad = -1.5707963267948966;
     double robot_radius_m = 0.3;
@@ -250,6 +251,13 @@ void DdsSource::Impl::OnStatus(fdds::DataReader* r) {
       continue;
     Server& s = ServerOf(id, st.instance());
     s.last_heartbeat = DdsSource::Now();
+    if (st.state() == msg::SERVER_RUNNING) s.running_seen = true;
+    if (!s.view.alive && !s.stopping && st.state() != msg::SERVER_STOPPING) {
+      // A heartbeat after a timeout (a stall, not a death): alive again. Its
+      // episodes open at the timeout were already aborted.
+      s.view.alive = true;
+      s.lost_at = -1.0;
+    }
     for (size_t i = 0; i < s.prefix.size(); ++i) s.prefix[i] = st.participant_guid_prefix()[i];
     s.view.dt_s = st.dt_s();
     s.view.num_envs = st.num_envs();
@@ -402,7 +410,7 @@ void DdsSource::Impl::Poll() {
     for (auto& kv : servers_) {
       Server& s = kv.second;
       if (!s.view.alive) continue;
-      if (s.lost_at < 0 && s.last_heartbeat > 0 &&
+      if (s.lost_at < 0 && s.running_seen && s.last_heartbeat > 0 &&
           now - s.last_heartbeat > opt_.heartbeat_timeout_s)
         s.lost_at = now;  // the heartbeat stopped: the grace already passed
       if (s.lost_at >= 0 && now >= s.lost_at) {

@@ -204,7 +204,8 @@ TEST(DdsEval, DeadServerLeavesItsEpisodeIncomplete) {
   std::vector<std::string> args = {kBin + "/evaluator/navsafe-eval",
                                    "live",
                                    "--duration",
-                                   "12",
+                                   "60",
+                                   "--until-servers-gone",
                                    "--heartbeat-timeout",
                                    "1.5",
                                    "--out-dir",
@@ -223,7 +224,8 @@ TEST(DdsEval, DeadServerLeavesItsEpisodeIncomplete) {
   std::this_thread::sleep_for(std::chrono::milliseconds(500));
   srv.Signal(SIGKILL);
   int code = -1;
-  ASSERT_TRUE(ev.Wait(40, &code)) << ev.ReadLog();
+  // --duration bounds it; it normally ends as soon as the server is gone.
+  ASSERT_TRUE(ev.Wait(80, &code)) << ev.ReadLog();
   EXPECT_EQ(code, 0) << ev.ReadLog();
   const AggregateResult a = LoadResult(rig.dir + "/result.json");
   EXPECT_GE(a.complete, 1) << ev.ReadLog();
