@@ -12,6 +12,8 @@
 #include <set>
 
 #include <fastdds/rtps/common/InstanceHandle.h>
+#include <fastdds/rtps/transport/UDPv4TransportDescriptor.h>
+#include <fastdds/rtps/transport/shared_mem/SharedMemTransportDescriptor.h>
 #include <fastrtps/utils/IPLocator.h>
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
 #include <fastdds/dds/domain/qos/DomainParticipantQos.hpp>
@@ -180,27 +182,46 @@ Status CreateParticipant(const DdsOptions& o, fdds::DomainParticipantListener* l
   // never inherits the shared-memory port of the one it replaces — a peer
   // that still has the dead process's segment mapped would keep writing
   // into it (seen as a restarted server that never got its first control).
-  // Discovery stays on the well-known ports. A port already taken makes the
-  // creation fail: try a few.
-  const bool shm = o.transport != Transport::kUdp;
+  // Only for profiles with an explicit SHM transport; discovery stays on the
+  // well-known ports. A port already taken fails the creation: try a few.
+  bool shm = false;
+  std::vector<std::string> udp_addresses;  // one UDPv4 locator per entry ("" = any)
+  if (!qos.transport().use_builtin_transports) {
+    for (const auto& t : qos.transport().user_transports) {
+      if (std::dynamic_pointer_cast<eprosima::fastdds::rtps::SharedMemTransportDescriptor>(t)) {
+        shm = true;
+      } else if (auto u =
+                     std::dynamic_pointer_cast<eprosima::fastdds::rtps::UDPv4TransportDescriptor>(
+                         t)) {
+        if (u->interfaceWhiteList.empty()) {
+          udp_addresses.push_back("");
+        } else {
+          for (const auto& a : u->interfaceWhiteList) {
+            // Interface names are not addresses: fall back to "any" for them.
+            udp_addresses.push_back(eprosima::fastrtps::rtps::IPLocator::isIPv4(a) ? a : "");
+          }
+        }
+      }
+    }
+  }
   std::random_device rd;
   fdds::DomainParticipant* p = nullptr;
   for (int attempt = 0; attempt < 8 && p == nullptr; ++attempt) {
     if (shm) {
       const uint32_t port = 20000 + rd() % 40000;
+      auto& list = qos.wire_protocol().default_unicast_locator_list;
+      list.clear();
       eprosima::fastrtps::rtps::Locator_t shm_loc;
       shm_loc.kind = LOCATOR_KIND_SHM;
       shm_loc.port = port;
-      eprosima::fastrtps::rtps::Locator_t udp;
-      udp.kind = LOCATOR_KIND_UDPv4;
-      udp.port = port;
-      if (o.transport == Transport::kLoopback) {
-        eprosima::fastrtps::rtps::IPLocator::setIPv4(udp, "127.0.0.1");
-      }
-      auto& list = qos.wire_protocol().default_unicast_locator_list;
-      list.clear();
       list.push_back(shm_loc);
-      list.push_back(udp);
+      for (const auto& a : udp_addresses) {
+        eprosima::fastrtps::rtps::Locator_t udp;
+        udp.kind = LOCATOR_KIND_UDPv4;
+        udp.port = port;
+        if (!a.empty()) eprosima::fastrtps::rtps::IPLocator::setIPv4(udp, a);
+        list.push_back(udp);
+      }
     }
     p = factory->create_participant(o.domain_id, qos, listener, mask);
     if (!shm) break;
