@@ -1,0 +1,251 @@
+// navsafe-bench-policy: the results benchmark of a trained policy, in
+// process. Runs the SPEC §8 benchmark set (or scenario files) from the
+// evaluation seed stream with the deterministic policy and judges every
+// episode with the evaluator's own metrics (Table I: success, collision,
+// per-class distances and zone times in both conventions, Fig. 4), writing
+// result.json, episodes.csv and table1.md. The DDS path (navsafe eval)
+// gives the same statistics through the service; this one is for quick
+// checks, the class-shuffle ablation and unseen scenario files.
+//
+//   navsafe-bench-policy --checkpoint policies/table1/dz.ckpt [--episodes 500]
+//       [--set paper|hard] [--seed 1] [--scenario FILE]... [--class-shuffle 2,1,0]
+//       [--label NAME] [--out-dir DIR] [--records FILE] [--stochastic]
+#include <cstdio>
+#include <cstdlib>
+#include <memory>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "navsafe/agent/agent_config.h"
+#include "navsafe/agent/checkpoint.h"
+#include "navsafe/agent/policy.h"
+#include "navsafe/common/env.h"
+#include "navsafe/common/record.h"
+#include "navsafe/common/scenario.h"
+#include "navsafe/evaluator/aggregate.h"
+#include "navsafe/evaluator/env_adapter.h"
+#include "navsafe/evaluator/episode.h"
+#include "navsafe/evaluator/results_io.h"
+
+namespace {
+
+using navsafe::Status;
+
+struct Options {
+  std::string checkpoint;
+  int episodes = 500;
+  std::string set = "paper";
+  uint64_t seed = 1;
+  std::vector<std::string> scenarios;
+  std::vector<int> shuffle;
+  std::string label;
+  std::string out_dir;
+  std::string records;
+  bool deterministic = true;
+  int num_envs = 16;
+};
+
+int Usage(const std::string& err) {
+  if (!err.empty()) std::fprintf(stderr, "navsafe-bench-policy: %s\n", err.c_str());
+  std::fprintf(stderr,
+               "usage: navsafe-bench-policy --checkpoint CKPT [--episodes N] [--set paper|hard]\n"
+               "         [--seed S] [--scenario FILE]... [--class-shuffle 2,1,0] [--label L]\n"
+               "         [--out-dir DIR] [--records FILE] [--stochastic]\n");
+  return 2;
+}
+
+bool Parse(int argc, char** argv, Options* o, std::string* err) {
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a == "--stochastic") {
+      o->deterministic = false;
+      continue;
+    }
+    if (i + 1 >= argc) {
+      *err = a + " needs a value";
+      return false;
+    }
+    const std::string v = argv[++i];
+    if (a == "--checkpoint") {
+      o->checkpoint = v;
+    } else if (a == "--episodes") {
+      o->episodes = std::atoi(v.c_str());
+      if (o->episodes < 1) {
+        *err = "--episodes must be >= 1";
+        return false;
+      }
+    } else if (a == "--set") {
+      if (v != "paper" && v != "hard") {
+        *err = "--set must be paper or hard";
+        return false;
+      }
+      o->set = v;
+    } else if (a == "--seed") {
+      o->seed = std::strtoull(v.c_str(), nullptr, 10);
+    } else if (a == "--scenario") {
+      o->scenarios.push_back(v);
+    } else if (a == "--class-shuffle") {
+      std::stringstream ss(v);
+      std::string tok;
+      while (std::getline(ss, tok, ',')) o->shuffle.push_back(std::atoi(tok.c_str()));
+    } else if (a == "--label") {
+      o->label = v;
+    } else if (a == "--out-dir") {
+      o->out_dir = v;
+    } else if (a == "--records") {
+      o->records = v;
+    } else {
+      *err = "unknown flag " + a;
+      return false;
+    }
+  }
+  if (o->checkpoint.empty()) {
+    *err = "--checkpoint is required";
+    return false;
+  }
+  return true;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  Options opt;
+  std::string err;
+  if (!Parse(argc, argv, &opt, &err)) return Usage(err);
+
+  navsafe::agent::pb::Checkpoint ckpt;
+  Status st = navsafe::agent::ReadCheckpointFile(opt.checkpoint, &ckpt);
+  if (!st.ok()) return Usage(st.ToString());
+  navsafe::config::EnvConfig env_cfg = ckpt.env();
+  env_cfg.mutable_observation()->clear_class_permutation();
+  for (int k : opt.shuffle) env_cfg.mutable_observation()->add_class_permutation(k);
+  auto model = std::make_shared<navsafe::Model>();
+  st = navsafe::BuildModel(env_cfg, opt.checkpoint + " (env)", model.get());
+  if (!st.ok()) return Usage(st.ToString());
+  std::unique_ptr<navsafe::agent::Policy> policy;
+  st = navsafe::agent::MakePolicyFromCheckpoint(ckpt, navsafe::MakeObsLayout(*model), &policy);
+  if (!st.ok()) return Usage(st.ToString());
+  const navsafe::agent::ActionBox box = navsafe::agent::ActionBoxFrom(model->cfg.robot());
+  const std::string variant = navsafe::agent::VariantName(ckpt.agent().variant());
+
+  // The episodes: scenario files once each, else the benchmark set.
+  std::shared_ptr<const navsafe::StaticWorld> world;
+  st = navsafe::BuildConfigWorld(*model, &world);
+  if (!st.ok()) return Usage(st.ToString());
+  std::vector<std::shared_ptr<const navsafe::Scenario>> files;
+  for (const auto& f : opt.scenarios) {
+    auto sc = std::make_shared<navsafe::Scenario>();
+    st = navsafe::LoadScenarioFile(*model, f, sc.get());
+    if (!st.ok()) return Usage(st.ToString());
+    files.push_back(sc);
+  }
+  const int total = files.empty() ? opt.episodes : static_cast<int>(files.size());
+  const navsafe::BenchmarkSet set =
+      opt.set == "hard" ? navsafe::HardBenchmarkSet() : navsafe::PaperBenchmarkSet();
+
+  navsafe::eval::AggregateConfig acfg;
+  acfg.label = opt.label.empty() ? variant : opt.label;
+  acfg.variant = variant;
+  acfg.profile = model->cfg.profile();
+  acfg.set_name = files.empty() ? (opt.set == "hard" ? "hard-15" : "benchmark-7") : "scenarios";
+  navsafe::eval::Aggregator agg(acfg);
+  navsafe::RecordWriter rec;
+  if (!opt.records.empty()) {
+    st = rec.Open(opt.records);
+    if (!st.ok()) return Usage(st.ToString());
+  }
+
+  const int n = std::min(opt.num_envs, total);
+  std::vector<std::unique_ptr<navsafe::Env>> envs;
+  std::vector<navsafe::eval::EpisodeAccumulator> accs(n);
+  std::vector<int> episode_of(n, -1);
+  int next = 0, done = 0;
+  navsafe::eval::WorldSample sample;
+  auto start_next = [&](int i) -> Status {
+    if (next >= total) {
+      episode_of[i] = -1;
+      return Status::Ok();
+    }
+    const int k = next++;
+    std::shared_ptr<const navsafe::Scenario> sc;
+    const uint64_t seed = navsafe::EpisodeSeed(navsafe::SeedStream::kEvaluation, opt.seed, k);
+    if (!files.empty()) {
+      sc = files[k];
+    } else {
+      auto gen = std::make_shared<navsafe::Scenario>();
+      NAVSAFE_RETURN_IF_ERROR(
+          navsafe::GenerateBenchmarkScenario(*model, world, set, seed, gen.get()));
+      sc = gen;
+    }
+    NAVSAFE_RETURN_IF_ERROR(envs[i]->Reset(sc, seed, k));
+    episode_of[i] = k;
+    NAVSAFE_RETURN_IF_ERROR(
+        accs[i].Start({"inprocess", static_cast<uint32_t>(i), static_cast<uint64_t>(k)},
+                      navsafe::eval::InfoFromEnv(*envs[i])));
+    navsafe::eval::SampleFromEnv(*envs[i], nullptr, false, &sample);
+    accs[i].Add(sample);
+    if (!opt.records.empty()) rec.BeginEpisode(*envs[i]);
+    return Status::Ok();
+  };
+  for (int i = 0; i < n; ++i) {
+    envs.push_back(std::make_unique<navsafe::Env>(model));
+    envs.back()->SetEvaluationMode(true);
+    st = start_next(i);
+    if (!st.ok()) return Usage(st.ToString());
+  }
+  const int dim = envs[0]->layout().size;
+  std::vector<float> obs(size_t(n) * dim);
+  std::vector<navsafe::Action> actions(n);
+  navsafe::Rng rng(opt.seed);
+  std::vector<int> active;
+  while (done < total) {
+    active.clear();
+    for (int i = 0; i < n; ++i) {
+      if (episode_of[i] < 0) continue;
+      std::copy(envs[i]->observation(), envs[i]->observation() + dim,
+                obs.data() + size_t(active.size()) * dim);
+      active.push_back(i);
+    }
+    policy->Act(obs.data(), static_cast<int>(active.size()), opt.deterministic, &rng, box,
+                actions.data(), nullptr);
+    for (size_t j = 0; j < active.size(); ++j) {
+      const int i = active[j];
+      const navsafe::StepInfo info = envs[i]->Step(actions[j]);
+      navsafe::eval::SampleFromEnv(*envs[i], &info, false, &sample);
+      accs[i].Add(sample);
+      if (!opt.records.empty()) rec.AddStep(*envs[i], info);
+      if (!info.done) continue;
+      navsafe::eval::EpisodeEnd end;
+      end.outcome = info.outcome;
+      end.steps = envs[i]->state().step;
+      agg.Add(accs[i].End(end));
+      if (!opt.records.empty()) {
+        rec.EndEpisode(info.outcome, envs[i]->state().step, envs[i]->state().path_length_m);
+      }
+      ++done;
+      st = start_next(i);
+      if (!st.ok()) return Usage(st.ToString());
+    }
+  }
+  if (!opt.records.empty()) rec.Close();
+
+  const navsafe::eval::AggregateResult res = agg.Compute();
+  const std::string table = navsafe::eval::TableOneMarkdown({res}, true);
+  std::printf("%s\n", table.c_str());
+  if (!opt.out_dir.empty()) {
+    if (std::system(("mkdir -p '" + opt.out_dir + "'").c_str()) != 0) {
+      return Usage("cannot create " + opt.out_dir);
+    }
+    Status w = navsafe::eval::WriteTextFile(opt.out_dir + "/result.json",
+                                            navsafe::eval::AggregateJson(res));
+    if (w.ok()) {
+      w = navsafe::eval::WriteTextFile(opt.out_dir + "/episodes.csv",
+                                       navsafe::eval::EpisodesCsv(agg.episodes()));
+    }
+    if (w.ok()) w = navsafe::eval::WriteTextFile(opt.out_dir + "/table1.md", table);
+    if (!w.ok()) return Usage(w.ToString());
+    std::printf("wrote %s/{result.json,episodes.csv,table1.md}\n", opt.out_dir.c_str());
+  }
+  return 0;
+}
