@@ -246,6 +246,7 @@ class SimServer::Impl {
   std::vector<int64_t> gate_deadline_;
   std::vector<int64_t> published_ns_;  // lockstep: when the obs to answer went out (0 = none)
   std::vector<int64_t> command_ns_;    // real time: when the latest command arrived
+  std::vector<bool> stale_counted_;    // real time: its staleness is counted
   std::vector<uint64_t> world_count_;
   std::vector<int> ready_;
   std::vector<msg::ActionSource> ready_source_;
@@ -427,6 +428,7 @@ Status SimServer::Impl::Init() {
   gate_deadline_.assign(k, 0);
   published_ns_.assign(k, 0);
   command_ns_.assign(k, 0);
+  stale_counted_.assign(k, false);
   world_count_.assign(k, 0);
   is_ready_.assign(k, false);
 
@@ -825,6 +827,7 @@ void SimServer::Impl::HandleAction(const ActionIn& in, int64_t now) {
   }
   if (realtime_) {
     command_ns_[in.env] = now;
+    stale_counted_[in.env] = false;
     return;
   }
   if (!is_ready_[in.env]) {
@@ -875,8 +878,9 @@ void SimServer::Impl::Tick(int64_t now) {
     if (host_->has_command(i)) {
       if (now - command_ns_[i] <= stale) {
         src = msg::ACTION_LATEST;
-      } else {
-        host_->CountTimeout(i);
+      } else if (!stale_counted_[i]) {
+        host_->CountTimeout(i);  // once per command that went stale
+        stale_counted_[i] = true;
       }
     }
     is_ready_[i] = true;
