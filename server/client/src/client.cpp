@@ -177,8 +177,7 @@ class Client::Impl {
     bool done = false;
     bool auto_reset = true;
     uint64_t seq = 0;
-    msg::StepHeader latest_header;
-    std::vector<float> latest_obs;
+    msg::StepHeader latest_header;  // its floats: st_final if done, else st_obs
     // Staging for the user thread.
     Await await = Await::kNone;
     bool st_ready = false;
@@ -329,7 +328,6 @@ void Client::Impl::AcceptRow(Link* l, uint64_t instance, const msg::StepHeader& 
   s.done = h.done();
   ++s.seq;
   s.latest_header = h;
-  s.latest_obs.assign(obs, obs + n);
   if (h.done()) {
     s.st_ended = true;
     s.st_final_header = h;
@@ -910,7 +908,7 @@ Status Client::WaitObservation(int slot, double timeout_s, uint64_t* seq, msg::S
   }
   *seq = s.seq;
   if (header != nullptr) *header = s.latest_header;
-  if (obs != nullptr) *obs = s.latest_obs;
+  if (obs != nullptr) *obs = s.latest_header.done() ? s.st_final : s.st_obs;
   return Status::Ok();
 }
 
