@@ -113,7 +113,13 @@ void Lstm<T>::Forward(const ParamSet<T>& ps, const ConstRef<T>& steps, const Con
   // Context + bias in every step's block, then the input projections of
   // every step in one GEMM.
   for (int k = 0; k < K; ++k) C.gates.middleCols(k * B, B) = C.zctx;
-  C.gates.noalias() += Wx * steps;
+  if (K * B <= 32) {
+    // Tiny batches (inference): a coefficient-based product avoids the GEMM
+    // packing overhead.
+    C.gates.noalias() += Wx.lazyProduct(steps);
+  } else {
+    C.gates.noalias() += Wx * steps;
+  }
   for (int k = 0; k < K; ++k) {
     auto z = C.gates.middleCols(k * B, B);
     if (k > 0) z.noalias() += Wh * C.h.middleCols(k * B, B);  // h = 0 before step 0
