@@ -1092,9 +1092,14 @@ void SimServer::Impl::Shutdown() {
   }
   FlushBatch();
   PublishStatus(msg::SERVER_STOPPING);
-  const eprosima::fastrtps::Duration_t wait(1, 0);
+  // Give readers up to 1.5 s in all to acknowledge the final samples (a
+  // crashed client still matched until its lease ends must not hold us).
+  const int64_t until = dds::MonotonicNs() + SecondsToNs(1.5);
   for (fdds::DataWriter* w : {obs_w_, batch_w_, event_w_, reply_w_, status_w_}) {
-    if (w != nullptr) w->wait_for_acknowledgments(wait);
+    const int64_t left = until - dds::MonotonicNs();
+    if (w == nullptr || left <= 0) continue;
+    w->wait_for_acknowledgments(
+        eprosima::fastrtps::Duration_t(int32_t(left / kNsPerS), uint32_t(left % kNsPerS)));
   }
   spdlog::info("navsafe-server '{}' stopped: {} episode(s) ended as aborted, {} steps",
                cfg_.server_id, ended, host_->total_steps());
