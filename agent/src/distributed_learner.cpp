@@ -382,14 +382,27 @@ class Learner::Impl {
   }
 
   // Waits for K() fragments of the current version (fewer when fewer
-  // workers are alive). Returns false (and Ok) when stopped.
-  Status Gather(std::vector<dist::Fragment>* frags, bool* stopped) {
+  // workers are alive); the first update of a run also waits until
+  // opt.workers workers have joined. *stopped (and Ok) when stopped.
+  Status Gather(bool first, std::vector<dist::Fragment>* frags, bool* stopped) {
     *stopped = false;
-    double alone_since = LiveWorkers() == 0 ? NowS() : -1.0;
-    while (int(frags->size()) < std::min(K(), std::max(1, LiveWorkers()))) {
+    const double t0 = NowS();
+    double alone_since = LiveWorkers() == 0 ? t0 : -1.0;
+    for (;;) {
+      const int live = LiveWorkers();
+      if ((!first || live >= opt.workers) &&
+          int(frags->size()) >= std::min(K(), std::max(1, live))) {
+        return Status::Ok();
+      }
       if (opt.stop != nullptr && opt.stop->load()) {
         *stopped = true;
         return Status::Ok();
+      }
+      if (first && live < opt.workers && NowS() - t0 > opt.worker_timeout_s) {
+        return Status::Unavailable("learner: " + std::to_string(live) + " of " +
+                                   std::to_string(opt.workers) + " worker(s) joined within " +
+                                   std::to_string(opt.worker_timeout_s) + " s (port " +
+                                   std::to_string(port) + ")");
       }
       Event e;
       if (Pop(&e, 0.25)) NAVSAFE_RETURN_IF_ERROR(Handle(e, frags));
@@ -403,7 +416,6 @@ class Learner::Impl {
                                    std::to_string(port) + ")");
       }
     }
-    return Status::Ok();
   }
 
   // Concatenates the fragments along the env axis into buf.
@@ -624,11 +636,11 @@ class Learner::Impl {
     return Status::Ok();
   }
 
-  Status Update(int64_t* stale_before) {
+  Status Update(bool first, int64_t* stale_before) {
     std::vector<dist::Fragment> frags;
     bool stopped = false;
     const double t0 = NowS();
-    NAVSAFE_RETURN_IF_ERROR(Gather(&frags, &stopped));
+    NAVSAFE_RETURN_IF_ERROR(Gather(first, &frags, &stopped));
     if (stopped) return Status::Ok();
     const double t1 = NowS();
     NAVSAFE_RETURN_IF_ERROR(Assemble(frags));
@@ -715,7 +727,7 @@ class Learner::Impl {
     Status st;
     while (stats.env_steps < total) {
       if (opt.stop != nullptr && opt.stop->load()) break;
-      st = Update(&stale_before);
+      st = Update(stats.env_steps == steps_at_start, &stale_before);
       if (!st.ok()) break;
     }
     dist::Message bye;

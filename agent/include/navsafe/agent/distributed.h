@@ -44,14 +44,16 @@ namespace navsafe {
 namespace agent {
 
 struct LearnerOptions {
-  pb::AgentConfig agent;         // variant applied and validated
-  config::EnvConfig env;         // the model's config (sent to the workers)
-  std::string env_source;        // file it came from (workers resolve relative paths against it)
-  std::string out_dir;           // logs and checkpoints; empty = write nothing
-  int port = 0;                  // 127.0.0.1 port; 0 = any free one
-  std::string port_file;         // the bound port is written here (empty = not written)
-  int workers = 1;               // expected workers: env shares of DDS workers, default fragments
-  int fragments_per_update = 0;  // 0 = workers
+  pb::AgentConfig agent;   // variant applied and validated
+  config::EnvConfig env;   // the model's config (sent to the workers)
+  std::string env_source;  // file it came from (workers resolve relative paths against it)
+  std::string out_dir;     // logs and checkpoints; empty = write nothing
+  int port = 0;            // 127.0.0.1 port; 0 = any free one
+  std::string port_file;   // the bound port is written here (empty = not written)
+  // Expected workers: the first update waits until this many joined (up to
+  // worker_timeout_s); env shares of DDS workers; the default fragments.
+  int workers = 1;
+  int fragments_per_update = 0;             // 0 = workers
   double worker_timeout_s = 120.0;          // no live worker for this long → error
   bool progress = true;                     // progress line on stderr
   std::string resume;                       // checkpoint to resume from (empty = fresh)
