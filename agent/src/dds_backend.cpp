@@ -8,6 +8,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <set>
+#include <thread>
 
 #include "navsafe/client/client.h"
 #include "navsafe/common/observation.h"
@@ -344,6 +345,8 @@ class DdsBackend::Impl {
     ++stats.rejoins;
     for (int k = 0; k < g.n(); ++k) {
       CopyObs(g, k);
+      // Left in this same step: its (aborted) end stays reported.
+      if (g.left_now) continue;
       EnvStepResult& R = results[size_t(g.first + k)];
       R = EnvStepResult();
       R.valid = false;
@@ -449,7 +452,7 @@ Status DdsBackend::Create(const DdsBackendOptions& opt, std::shared_ptr<const Mo
                                    " is negative");
   }
   for (double t : {opt.discovery_timeout_s, opt.attach_timeout_s, opt.step_timeout_s,
-                   opt.control_timeout_s, opt.rejoin_poll_s}) {
+                   opt.control_timeout_s, opt.rejoin_poll_s, opt.all_lost_timeout_s}) {
     if (!(t > 0.0)) return Status::InvalidArgument("dds backend: timeouts must be > 0 s");
   }
   auto m = std::make_unique<Impl>();
@@ -608,14 +611,28 @@ Status DdsBackend::Step(const Action* actions) {
   for (Group& g : m.groups) {
     if (!g.in_batch && !g.left_now) m.Idle(g);
   }
-  bool any_out = false;
-  for (const Group& g : m.groups) any_out |= !g.in_batch;
-  if (any_out) {
+  auto count = [&m](bool in) {
+    int k = 0;
+    for (const Group& g : m.groups) k += g.in_batch == in ? 1 : 0;
+    return k;
+  };
+  if (count(false) > 0) {
     const double now = NowS();
     if (now >= m.next_poll_s) {
       m.next_poll_s = now + m.opt.rejoin_poll_s;
       m.Poll();
     }
+  }
+  // Nothing left to step: wait for a server rather than spin through
+  // rollouts of invalid steps.
+  const double since = NowS();
+  while (count(true) == 0 && m.pending.ok()) {
+    if (NowS() - since > m.opt.all_lost_timeout_s) {
+      return Status::Unavailable("dds backend: no server in the batch for " +
+                                 std::to_string(m.opt.all_lost_timeout_s) + " s");
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(int64_t(m.opt.rejoin_poll_s * 1000)));
+    m.Poll();
   }
   return m.pending;
 }

@@ -9,6 +9,7 @@
 
 #include <chrono>
 #include <cstring>
+#include <thread>
 
 #include "agent_dds_support.h"
 #include "navsafe/agent/backend.h"
@@ -270,6 +271,54 @@ TEST(DdsBackendTest, ServerKilledMidTrainingLeavesAndRejoins) {
   EXPECT_EQ(backend->stats().rejoins, 1);
   EXPECT_EQ(a.Stop(5.0), 0) << a.ReadLog();
   EXPECT_EQ(b2.Stop(5.0), 0) << b2.ReadLog();
+}
+
+// With every server gone Step() waits for one to come back instead of
+// returning rollouts of invalid steps at full speed.
+TEST(DdsBackendTest, StepWaitsWhenEveryServerIsGone) {
+  auto t = MakeTestDds("alllost");
+  const std::string env = testing::WriteEnvConfig(t, "env", 100);
+  const std::string id = "alllost-" + std::to_string(getpid());
+  const std::string cfg =
+      testing::WriteTrainServerConfig(t, "s", env, 2, "server_id: \"" + id + "\"");
+  server::ChildProcess s1, s2;
+  ASSERT_TRUE(StartServer(t, cfg, "s1", &s1).ok());
+  auto model = LoadTestModel(env);
+  DdsBackendOptions o = Options(t);
+  o.server_ids = {id};
+  o.step_timeout_s = 4.0;
+  o.rejoin_poll_s = 0.1;
+  std::unique_ptr<DdsBackend> backend;
+  Status st = DdsBackend::Create(o, model, &backend);
+  ASSERT_TRUE(st.ok()) << st.ToString();
+  ASSERT_TRUE(backend->Reset().ok());
+  std::vector<Action> act(2, Action{0.2, 0.0});
+  for (int k = 0; k < 5; ++k) ASSERT_TRUE(backend->Step(act.data()).ok());
+  s1.Kill();
+  // The restart comes while Step() waits.
+  std::thread restart([&] {
+    std::this_thread::sleep_for(std::chrono::seconds(2));
+    EXPECT_TRUE(StartServer(t, cfg, "s2", &s2).ok());
+  });
+  const auto t0 = std::chrono::steady_clock::now();
+  st = backend->Step(act.data());
+  const double waited =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  restart.join();
+  ASSERT_TRUE(st.ok()) << st.ToString();
+  EXPECT_GE(waited, 2.0);
+  EXPECT_EQ(backend->active_envs(), 2);
+  for (int i = 0; i < 2; ++i) {
+    EXPECT_TRUE(backend->result(i).done);
+    EXPECT_TRUE(backend->result(i).truncated);
+    EXPECT_FALSE(backend->result(i).valid);
+    EXPECT_EQ(backend->result(i).outcome, Outcome::kAborted);
+  }
+  EXPECT_EQ(backend->stats().server_losses, 1);
+  EXPECT_EQ(backend->stats().rejoins, 1);
+  ASSERT_TRUE(backend->Step(act.data()).ok());
+  EXPECT_TRUE(backend->result(0).valid);
+  EXPECT_EQ(s2.Stop(5.0), 0) << s2.ReadLog();
 }
 
 }  // namespace

@@ -42,7 +42,10 @@
 // restarted under a derived id) can take the slots over. The rejoin step
 // is invalid too (the policy did not act on its observation). The slot
 // layout never changes, so the trainer's buffers stay valid; aborted
-// episodes count as failures in the trainer's curriculum window.
+// episodes count as failures in the trainer's curriculum window, and the
+// invalid slot-steps count as env steps in its budget. With no server left
+// in the batch, Step() blocks until one is back (all_lost_timeout_s, then
+// Unavailable) instead of producing rollouts of invalid steps.
 //
 // Checks at Create: every server is lockstep, has the learner's profile,
 // dt, max_steps, action box and observation layout. The server computes
@@ -103,6 +106,7 @@ struct DdsBackendOptions {
   double control_timeout_s = 10.0;            // resets, SET_STAGE, recover
   double rejoin_poll_s = 0.5;                 // how often departed servers are looked for
   double rebind_after_s = 10.0;               // gone this long: a new server may take its slots
+  double all_lost_timeout_s = 600.0;          // every server gone this long: Step() fails
   bool check_reward_variant = true;
 };
 
