@@ -280,7 +280,19 @@ Status RunWorker(const WorkerOptions& opt, WorkerStats* stats) {
     NAVSAFE_RETURN_IF_ERROR(
         col.Collect(wt.version(), w.worker_index(), ws.fragments, out.mutable_fragment()));
     st = wire::Send(fd, out);
-    if (!st.ok()) return Status::Unavailable("act: learner connection lost: " + st.message());
+    if (!st.ok()) {
+      // A learner that finished while this fragment was collected said so
+      // before closing: that Stop is still readable.
+      dist::Message last;
+      while (wire::Recv(fd, 0.0, &last).ok()) {
+        if (last.has_stop()) {
+          spdlog::info("act: stopped by the learner ({}) after {} fragment(s)",
+                       last.stop().reason(), ws.fragments);
+          return Status::Ok();
+        }
+      }
+      return Status::Unavailable("act: learner connection lost: " + st.message());
+    }
     ws.last_version = wt.version();
     ++ws.fragments;
     ws.env_steps += int64_t(w.rollout_steps()) * backend->num_envs();
