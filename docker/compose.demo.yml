@@ -48,7 +48,7 @@ services:
       - --backend
       - dds
       - --checkpoint
-      - ${NAVSAFE_POLICY:-/opt/navsafe/policies/table1/dz.pb}
+      - ${NAVSAFE_POLICY:-/opt/navsafe/policies/table1/dz.ckpt}
       - --deterministic
 
   evaluator:

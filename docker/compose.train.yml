@@ -11,7 +11,7 @@
 # Keep servers × num_envs of docker/configs/server-train.pbtxt (16) equal to
 # ppo.num_envs of the learner's config (32 = 2 × 16 in
 # docker/configs/agent-dz-table1.pbtxt). The learner resumes from
-# latest.pb on the volume when there is one, so `up` after `down` (or after
+# latest.ckpt on the volume when there is one, so `up` after `down` (or after
 # a crash) continues the run; `docker-compose -f docker/compose.train.yml down -v`
 # deletes the checkpoints. Copy them out with
 #   docker cp "$(docker-compose -f docker/compose.train.yml ps -q learner)":/var/lib/navsafe/checkpoints ./out/train
@@ -49,14 +49,14 @@ services:
     depends_on: [discovery]
     volumes:
       - checkpoints:/var/lib/navsafe/checkpoints
-    # Resumes from the volume's latest.pb when it exists.
+    # Resumes from the volume's latest.ckpt when it exists.
     command:
       - sh
       - -c
       - >-
         set --;
-        if [ -f /var/lib/navsafe/checkpoints/latest.pb ]; then
-        set -- --resume /var/lib/navsafe/checkpoints/latest.pb; fi;
+        if [ -f /var/lib/navsafe/checkpoints/latest.ckpt ]; then
+        set -- --resume /var/lib/navsafe/checkpoints/latest.ckpt; fi;
         exec navsafe-agent learn
         --env "${NAVSAFE_ENV_CONFIG:-/opt/navsafe/configs/profiles/table1.pbtxt}"
         --variant "${NAVSAFE_VARIANT:-dz}"

@@ -86,7 +86,10 @@ TEST(DockerConfigs, ServerConfigsLoadAndResolveInTheImageLayout) {
 
 // The demo runs configs/server/evaluation.pbtxt, the planner swap its own
 // one-env variant: both must leave the episodes to the evaluator.
-TEST(DockerConfigs, DemoAndPlannerServersWaitForTheEvaluatorsResets) {
+// Evaluation servers play the evaluation stream's benchmark set and reset
+// from it by themselves (the evaluator counts; its resets would take the
+// env away from the planner).
+TEST(DockerConfigs, DemoAndPlannerServersPlayTheEvaluationBenchmarkStream) {
   ImageLayout img;
   for (const fs::path& path : {img.root() / "configs" / "server" / "evaluation.pbtxt",
                                img.docker_dir() / "server-planner.pbtxt"}) {
@@ -94,8 +97,9 @@ TEST(DockerConfigs, DemoAndPlannerServersWaitForTheEvaluatorsResets) {
     navsafe::server_config::ServerConfig cfg;
     ASSERT_TRUE(navsafe::server::LoadServerConfig(path.string(), &cfg).ok());
     EXPECT_EQ(cfg.mode(), navsafe::server_config::MODE_LOCKSTEP);
-    EXPECT_FALSE(cfg.auto_reset());
+    EXPECT_TRUE(cfg.auto_reset());
     EXPECT_TRUE(cfg.evaluation_stream());
+    EXPECT_TRUE(cfg.stream_benchmark());
   }
   navsafe::server_config::ServerConfig train;
   ASSERT_TRUE(
