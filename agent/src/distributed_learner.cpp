@@ -731,8 +731,10 @@ class Learner::Impl {
       if (!st.ok()) break;
     }
     dist::Message bye;
-    bye.mutable_stop()->set_reason(st.ok() ? "training finished"
-                                           : "learner error: " + st.message());
+    const bool signalled = opt.stop != nullptr && opt.stop->load();
+    bye.mutable_stop()->set_reason(!st.ok()    ? "learner error: " + st.message()
+                                   : signalled ? "learner stopped"
+                                               : "training finished");
     for (const auto& c : conns) {
       if (c->welcomed) SendTo(c, bye);
     }
