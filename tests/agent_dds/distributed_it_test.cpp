@@ -199,9 +199,12 @@ TEST(RunDdsTest, FollowsAnEnvResetElsewhereAndClaimsItWithTakeover) {
   EXPECT_NE(log.find("1 claimed"), std::string::npos) << log;
   // The episode ended by the policy's actions, not by substituted stops
   // alone: the server counted applied client actions.
+  // (Counters travel with the heartbeat: the next one may still be due.)
   client::ServerInfo si;
-  ASSERT_TRUE(ev->Server(sid, &si));
-  EXPECT_GT(si.status.counters().actions_applied(), 0u);
+  EXPECT_TRUE(testing::Eventually(
+      5.0, [&] { return ev->Server(sid, &si) && si.status.counters().actions_applied() > 0; }))
+      << si.status.counters().actions_applied() << " applied, "
+      << si.status.counters().actions_foreign() << " foreign";
   EXPECT_EQ(srv.Stop(5.0), 0) << srv.ReadLog();
 }
 
