@@ -41,20 +41,19 @@ TEST(LearnActTest, TwoWorkersOneFragmentPerUpdateDropsStaleOnes) {
   const std::string agent = testing::WriteAgentConfig(t, "agent", testing::TinyAgent(4));
   const std::string out = t.dir + "/run", port_file = t.dir + "/port";
   server::ChildProcess learner, w0, w1;
-  // 8 updates of 4 envs × 16 steps.
-  ASSERT_TRUE(StartAgent(t, {"learn",   "--env",
-                             Paper(),   "--variant",
-                             "raw",     "--agent",
-                             agent,     "--out",
-                             out,       "--total-steps",
-                             "512",     "--port",
-                             "0",       "--port-file",
-                             port_file, "--workers",
-                             "2",       "--fragments-per-update",
-                             "1",       "--worker-timeout",
-                             "60",      "--quiet"},
-                         "learner", &learner)
-                  .ok());
+  // 16 updates of 4 envs × 16 steps.
+  const std::vector<std::string> learn = {"learn",   "--env",
+                                          Paper(),   "--variant",
+                                          "raw",     "--agent",
+                                          agent,     "--out",
+                                          out,       "--total-steps",
+                                          "1024",    "--port",
+                                          "0",       "--port-file",
+                                          port_file, "--workers",
+                                          "2",       "--fragments-per-update",
+                                          "1",       "--worker-timeout",
+                                          "60",      "--quiet"};
+  ASSERT_TRUE(StartAgent(t, learn, "learner", &learner).ok());
   for (auto* w : {&w0, &w1}) {
     ASSERT_TRUE(StartAgent(t,
                            {"act", "--port-file", port_file, "--threads", "1", "--name",
@@ -66,7 +65,7 @@ TEST(LearnActTest, TwoWorkersOneFragmentPerUpdateDropsStaleOnes) {
   ExpectExitsOk(&w0, 20, "act w0");
   ExpectExitsOk(&w1, 20, "act w1");
   const auto lines = ReadLines(out + "/train_log.jsonl");
-  ASSERT_EQ(lines.size(), 8u) << learner.ReadLog();
+  ASSERT_EQ(lines.size(), 16u) << learner.ReadLog();
   long long stale = 0;
   for (size_t k = 0; k < lines.size(); ++k) {
     EXPECT_EQ(JsonInt(lines[k], "update"), (long long)k + 1);
@@ -76,15 +75,15 @@ TEST(LearnActTest, TwoWorkersOneFragmentPerUpdateDropsStaleOnes) {
   }
   // Both workers act on (nearly) every version; one fragment per version
   // is used, the other one arrives stale.
-  EXPECT_GE(stale, 1) << learner.ReadLog();
+  EXPECT_GE(stale, 1) << learner.ReadLog() << "\n" << w0.ReadLog() << "\n" << w1.ReadLog();
   agent::pb::Checkpoint c;
   const Status st = agent::ReadCheckpointFile(out + "/final.ckpt", &c);
   ASSERT_TRUE(st.ok()) << st.ToString();
-  EXPECT_EQ(c.updates(), 8);
-  EXPECT_EQ(c.env_steps(), 512);
+  EXPECT_EQ(c.updates(), 16);
+  EXPECT_EQ(c.env_steps(), 1024);
   // The merged normaliser holds the observations of the used fragments
-  // only (8 × 16 steps × 4 envs), not those of the stale ones.
-  EXPECT_DOUBLE_EQ(c.normalizer().scan().count(), 512.0);
+  // only (16 × 16 steps × 4 envs), not those of the stale ones.
+  EXPECT_DOUBLE_EQ(c.normalizer().scan().count(), 1024.0);
   const std::string log = learner.ReadLog();
   EXPECT_NE(log.find("dropped a stale fragment"), std::string::npos) << log;
 }
