@@ -4,7 +4,7 @@
 //   navsafe demo    [--episodes 50] [--policy policies/table1/dz.ckpt] [--port 8080]
 //                   [--out out/demo] [--planner agent|example]
 //   navsafe eval    --policy CKPT [--episodes 500] [--set paper|hard] [--out DIR] [--port 0]
-//                   [--planner agent|example] [--label NAME]
+//                   [--planner agent|example] [--label NAME] [--variant raw|sz|dz]
 //   navsafe train   --variant raw|sz|dz [--profile table1|paper] [--servers N]
 //                   [--steps N] [--out DIR]
 //   navsafe compare RESULT.json... [--out FILE]
@@ -200,6 +200,8 @@ int RunEvaluation(const Args& a, const std::string& default_out, int default_epi
   }
   if (planner != "agent" && planner != "example") return Fail("--planner must be agent or example");
   const std::string label = a.Get("label", planner == "agent" ? "dz (shipped)" : "example planner");
+  // The zone that counts for Table I's t_* columns (the policy's own reward).
+  const std::string variant = a.Get("variant", planner == "agent" ? "dz" : "raw");
 
   Supervisor sup(out);
   std::fprintf(stderr, "[navsafe] DDS domain %s, partition %s\n",
@@ -210,17 +212,17 @@ int RunEvaluation(const Args& a, const std::string& default_out, int default_epi
   if (st.ok()) {
     if (planner == "agent") {
       st = sup.Start("agent", {FindProgram("navsafe-agent"), "run", "--backend", "dds",
-                               "--checkpoint", policy, "--deterministic"});
+                               "--checkpoint", policy, "--deterministic", "--reset"});
     } else {
       st = sup.Start("planner", {FindProgram("navsafe-example-planner")});
     }
   }
   if (st.ok()) {
-    st = sup.Start(
-        "evaluator",
-        {FindProgram("navsafe-eval"), "benchmark", "--set", set, "--episodes", episodes, "--label",
-         label, "--port", a.Get("port", demo ? "8080" : "0"), "--out-dir", out},
-        /*show=*/true);
+    st = sup.Start("evaluator",
+                   {FindProgram("navsafe-eval"), "benchmark", "--set", set, "--episodes", episodes,
+                    "--label", label, "--variant", variant, "--port",
+                    a.Get("port", demo ? "8080" : "0"), "--out-dir", out},
+                   /*show=*/true);
   }
   if (!st.ok()) return Fail(st.ToString());
   std::string who;
@@ -237,11 +239,31 @@ int RunEvaluation(const Args& a, const std::string& default_out, int default_epi
   sup.StopAll();
   if (code != 0) return Fail("the evaluator failed (exit " + std::to_string(code) + ")");
 
-  // Report: Table I comparison on the terminal, the HTML page on disk.
+  // Trajectories of the paper's six qualitative scenarios (Fig. 3) for the
+  // report, with the same policy in process.
+  std::vector<std::string> report_args = {
+      FindProgram("navsafe-eval"), "report", "--result",
+      out + "/result.json",        "--out",  out + "/report.html"};
+  if (planner == "agent") {
+    std::vector<std::string> tracks = {FindProgram("navsafe-bench-policy"), "--checkpoint", policy,
+                                       "--records", out + "/scenarios.navrec"};
+    for (const char* s : {"side_3", "side_6", "side_9", "front_3", "front_6", "front_9"}) {
+      tracks.push_back("--scenario");
+      tracks.push_back(root + "/configs/scenarios/" + s + ".json");
+    }
+    ChildProcess tr;
+    int trc = 1;
+    if (tr.Start(tracks, {}, out + "/scenarios.log").ok()) tr.Wait(120, &trc);
+    if (trc == 0) {
+      report_args.insert(report_args.end(), {"--tracks", out + "/scenarios.navrec"});
+    }
+    const std::string curve = policy.substr(0, policy.rfind('.')) + ".train_log.jsonl";
+    if (::access(curve.c_str(), R_OK) == 0) {
+      report_args.insert(report_args.end(), {"--training-log", curve});
+    }
+  }
   ChildProcess report;
-  st = report.Start({FindProgram("navsafe-eval"), "report", "--result", out + "/result.json",
-                     "--out", out + "/report.html"},
-                    {}, out + "/report.log");
+  st = report.Start(report_args, {}, out + "/report.log");
   int rc = 1;
   if (st.ok()) report.Wait(120, &rc);
   std::printf("\n");
@@ -334,7 +356,8 @@ int main(int argc, char** argv) {
   if (cmd == "compare") return CmdCompare(argc - 2, argv + 2);
   if (cmd == "demo" || cmd == "eval") {
     if (!ParseArgs(argc - 2, argv + 2,
-                   {"episodes", "policy", "port", "out", "planner", "set", "label"}, &a, &err)) {
+                   {"episodes", "policy", "port", "out", "planner", "set", "label", "variant"}, &a,
+                   &err)) {
       return Fail(err);
     }
     return cmd == "demo" ? RunEvaluation(a, "out/demo", 50, true)
