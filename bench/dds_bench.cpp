@@ -14,7 +14,9 @@
 // per case instead.
 //
 // Usage: navsafe-bench-dds [--ks 1,4,16] [--rounds N] [--threads T]
-//        [--transport shm_udp|udp|loopback] [--json]
+//        [--transport shm_udp|udp|loopback] [--pipeline G] [--json]
+// --pipeline G adds, for K >= 8, a case with G groups of slots in flight
+// (Client::SendActions/AwaitStep on slot subsets).
 #include <unistd.h>
 
 #include <algorithm>
@@ -75,6 +77,7 @@ struct Options {
   int threads = 2;
   std::string transport = "shm_udp";
   bool json = false;
+  int pipeline = 1;  // > 1: also a pipelined case with this many groups (K >= 8)
   // Pong child.
   bool pong = false;
   int domain = 0;
@@ -348,7 +351,7 @@ struct LockstepResult {
   double steps_per_s = 0;
 };
 
-LockstepResult Lockstep(const Options& o, int k, bool batched, int domain,
+LockstepResult Lockstep(const Options& o, int k, bool batched, int groups, int domain,
                         const std::string& partition, std::string* err) {
   LockstepResult res;
   const std::string cfg_path = "/tmp/navsafe-bench-dds-" + std::to_string(getpid()) + ".pbtxt";
@@ -388,25 +391,61 @@ LockstepResult Lockstep(const Options& o, int k, bool batched, int domain,
   std::vector<double> rtt, compute;
   const int warm = 100;
   double total = 0;
-  for (int r = 0; r < o.rounds + warm; ++r) {
-    const double c0 = NowUs();
-    for (int i = 0; i < k; ++i) actions[size_t(i)] = PolicyAction(i, c->result(i).header.step());
-    const double c1 = NowUs();
-    st = c->Step(actions.data(), 10.0);
-    const double c2 = NowUs();
-    if (!st.ok()) {
-      *err = st.ToString();
-      break;
+  if (groups <= 1) {
+    for (int r = 0; r < o.rounds + warm; ++r) {
+      const double c0 = NowUs();
+      for (int i = 0; i < k; ++i) actions[size_t(i)] = PolicyAction(i, c->result(i).header.step());
+      const double c1 = NowUs();
+      st = c->Step(actions.data(), 10.0);
+      const double c2 = NowUs();
+      if (!st.ok()) {
+        *err = st.ToString();
+        break;
+      }
+      if (r >= warm) {
+        rtt.push_back(c2 - c1);
+        compute.push_back(c1 - c0);
+        total += c2 - c0;
+      }
     }
-    if (r >= warm) {
-      rtt.push_back(c2 - c1);
-      compute.push_back(c1 - c0);
-      total += c2 - c0;
+  } else {
+    // Pipelined: `groups` groups of slots in flight; each is acted on as
+    // soon as its observations are back (EnvPool-style asynchronous
+    // stepping; every env still gets exactly one action per observation).
+    std::vector<std::vector<int>> group(static_cast<size_t>(groups));
+    for (int i = 0; i < k; ++i) group[size_t(i % groups)].push_back(i);
+    std::vector<double> sent(static_cast<size_t>(groups), 0.0);
+    double t_start = 0;
+    for (int g = 0; g < groups && st.ok(); ++g) {
+      for (int i : group[size_t(g)])
+        actions[size_t(i)] = PolicyAction(i, c->result(i).header.step());
+      sent[size_t(g)] = NowUs();
+      st = c->SendActions(group[size_t(g)], actions.data());
     }
+    for (int r = 0; r < o.rounds + warm && st.ok(); ++r) {
+      if (r == warm) t_start = NowUs();
+      for (int g = 0; g < groups && st.ok(); ++g) {
+        st = c->AwaitStep(group[size_t(g)], 10.0);
+        const double back = NowUs();
+        if (!st.ok()) break;
+        if (r >= warm) rtt.push_back(back - sent[size_t(g)]);
+        for (int i : group[size_t(g)])
+          actions[size_t(i)] = PolicyAction(i, c->result(i).header.step());
+        const double c1 = NowUs();
+        if (r >= warm) compute.push_back(c1 - back);
+        sent[size_t(g)] = c1;
+        st = c->SendActions(group[size_t(g)], actions.data());
+      }
+    }
+    if (!st.ok()) *err = st.ToString();
+    total = NowUs() - t_start;
+    for (int g = 0; g < groups; ++g) c->AwaitStep(group[size_t(g)], 10.0);
   }
   res.rtt = Summarise(rtt);
   res.compute = Summarise(compute);
-  res.steps_per_s = rtt.empty() ? 0 : double(k) * double(rtt.size()) / (total * 1e-6);
+  res.steps_per_s =
+      rtt.empty() ? 0
+                  : double(k) * double(rtt.size()) / double(std::max(groups, 1)) / (total * 1e-6);
   c.reset();
   srv.Stop(5.0);
   std::remove(cfg_path.c_str());
@@ -428,6 +467,8 @@ bool ParseArgs(int argc, char** argv, Options* o) {
       o->threads = std::max(1, std::atoi(next().c_str()));
     } else if (a == "--transport") {
       o->transport = next();
+    } else if (a == "--pipeline") {
+      o->pipeline = std::max(1, std::atoi(next().c_str()));
     } else if (a == "--json") {
       o->json = true;
     } else if (a == "--pong") {
@@ -445,7 +486,7 @@ bool ParseArgs(int argc, char** argv, Options* o) {
     } else {
       std::fprintf(stderr,
                    "usage: navsafe-bench-dds [--ks 1,4,16] [--rounds N] [--threads T] "
-                   "[--transport shm_udp|udp|loopback] [--json]\n");
+                   "[--transport shm_udp|udp|loopback] [--pipeline G] [--json]\n");
       return false;
     }
   }
@@ -480,11 +521,13 @@ int main(int argc, char** argv) {
   struct Case {
     int k;
     bool batched;
+    int groups;  // > 1: pipelined groups of slots in flight
   };
   std::vector<Case> cases;
   for (int k : o.ks) {
-    if (k == 1) cases.push_back({1, false});
-    cases.push_back({k, true});
+    if (k == 1) cases.push_back({1, false, 1});
+    cases.push_back({k, true, 1});
+    if (k >= 8 && o.pipeline > 1) cases.push_back({k, true, o.pipeline});
   }
   if (!o.json) {
     std::printf("navsafe-bench-dds: transport %s, %d server thread(s), %d rounds, obs %d floats\n",
@@ -496,48 +539,66 @@ int main(int argc, char** argv) {
                 "median", "p99", "median", "p99", "median", "p99", "us", "dds", "inproc", "");
   }
   int failures = 0;
+  Stats last_pp;  // a pipelined case reuses the ping-pong of its K
   for (const Case& cs : cases) {
     const std::string partition = "bench-" + std::to_string(getpid()) + "-" + std::to_string(cs.k) +
-                                  (cs.batched ? "b" : "s") + "-" + std::to_string(rd() % 10000);
+                                  (cs.batched ? "b" : "s") + std::to_string(cs.groups) + "-" +
+                                  std::to_string(rd() % 10000);
+    const std::string label = !cs.batched      ? "per-env"
+                              : cs.groups <= 1 ? "batch"
+                                               : "batch/" + std::to_string(cs.groups);
     double inproc_sps = 0;
     const Stats in = InProcess(o, cs.k, &inproc_sps);
     std::string err;
-    const Stats pp = PingPong(o, argv[0], cs.k, cs.batched, dim, domain, partition + "-pp", &err);
-    const LockstepResult ls = Lockstep(o, cs.k, cs.batched, domain, partition, &err);
+    const Stats pp = cs.groups > 1 ? last_pp
+                                   : PingPong(o, argv[0], cs.k, cs.batched, dim, domain,
+                                              partition + "-pp", &err);
+    last_pp = pp;
+    const LockstepResult ls = Lockstep(o, cs.k, cs.batched, cs.groups, domain, partition, &err);
     if (!err.empty()) {
-      std::fprintf(stderr, "K=%d %s: %s\n", cs.k, cs.batched ? "batch" : "single", err.c_str());
+      std::fprintf(stderr, "K=%d %s: %s\n", cs.k, label.c_str(), err.c_str());
       ++failures;
       continue;
     }
+    // The overhead is defined for one round trip at a time; a pipelined
+    // case reports throughput (its RTT includes the other group's turn).
+    const bool has_ovh = cs.groups <= 1 && pp.median_us > 0;
     const double overhead =
-        pp.median_us > 0 ? (ls.rtt.median_us - in.median_us - ls.compute.median_us) / pp.median_us
-                         : 0.0;
+        has_ovh ? (ls.rtt.median_us - in.median_us - ls.compute.median_us) / pp.median_us : 0.0;
     const double ratio = inproc_sps > 0 ? ls.steps_per_s / inproc_sps : 0.0;
     if (o.json) {
       std::printf(
-          "{\"k\": %d, \"topics\": \"%s\", \"transport\": \"%s\", \"server_threads\": %d, "
-          "\"rounds\": %d, \"obs_floats\": %d, \"inproc_step_median_us\": %.2f, "
-          "\"inproc_step_p99_us\": %.2f, \"pingpong_median_us\": %.2f, \"pingpong_p99_us\": %.2f, "
+          "{\"k\": %d, \"topics\": \"%s\", \"groups\": %d, \"transport\": \"%s\", "
+          "\"server_threads\": %d, \"rounds\": %d, \"obs_floats\": %d, "
+          "\"inproc_step_median_us\": %.2f, \"inproc_step_p99_us\": %.2f, "
+          "\"pingpong_median_us\": %.2f, \"pingpong_p99_us\": %.2f, "
           "\"lockstep_rtt_median_us\": %.2f, \"lockstep_rtt_p99_us\": %.2f, "
           "\"client_compute_median_us\": %.3f, \"dds_steps_per_s\": %.1f, "
           "\"inproc_steps_per_s\": %.1f, \"throughput_ratio\": %.3f, "
-          "\"protocol_overhead\": %.3f}\n",
-          cs.k, cs.batched ? "batch" : "per-env", o.transport.c_str(), o.threads, o.rounds, dim,
-          in.median_us, in.p99_us, pp.median_us, pp.p99_us, ls.rtt.median_us, ls.rtt.p99_us,
-          ls.compute.median_us, ls.steps_per_s, inproc_sps, ratio, overhead);
+          "\"protocol_overhead\": %s}\n",
+          cs.k, cs.batched ? "batch" : "per-env", cs.groups, o.transport.c_str(), o.threads,
+          o.rounds, dim, in.median_us, in.p99_us, pp.median_us, pp.p99_us, ls.rtt.median_us,
+          ls.rtt.p99_us, ls.compute.median_us, ls.steps_per_s, inproc_sps, ratio,
+          has_ovh ? std::to_string(overhead).c_str() : "null");
     } else {
+      char ovh[16];
+      if (has_ovh) {
+        std::snprintf(ovh, sizeof(ovh), "%6.2f", overhead);
+      } else {
+        std::snprintf(ovh, sizeof(ovh), "%6s", "-");
+      }
       std::printf(
-          "%-4d %-7s | %9.1f %9.1f | %9.1f %9.1f | %9.1f %9.1f | %7.2f | %11.0f %11.0f | %6.2f"
+          "%-4d %-7s | %9.1f %9.1f | %9.1f %9.1f | %9.1f %9.1f | %7.2f | %11.0f %11.0f | %s"
           "   (throughput %.0f%%)\n",
-          cs.k, cs.batched ? "batch" : "per-env", in.median_us, in.p99_us, pp.median_us, pp.p99_us,
-          ls.rtt.median_us, ls.rtt.p99_us, ls.compute.median_us, ls.steps_per_s, inproc_sps,
-          overhead, 100.0 * ratio);
+          cs.k, label.c_str(), in.median_us, in.p99_us, pp.median_us, pp.p99_us, ls.rtt.median_us,
+          ls.rtt.p99_us, ls.compute.median_us, ls.steps_per_s, inproc_sps, ovh, 100.0 * ratio);
     }
     std::fflush(stdout);
   }
   if (!o.json) {
     std::printf(
         "ovh = (lockstep RTT - in-process step - client compute) / ping-pong RTT (medians); "
+        "batch/G = G groups of slots in flight (pipelined, RTT per group); "
         "targets: ovh <= 1.3, K=16 throughput >= 70%%\n");
   }
   return failures == 0 ? 0 : 2;

@@ -828,13 +828,21 @@ const float* Client::final_obs(int slot) const {
 const SlotResult& Client::result(int slot) const { return impl_->results_[size_t(slot)]; }
 
 Status Client::SendActions(const Action* actions) {
+  return SendActions(impl_->AllSlots(), actions);
+}
+
+Status Client::SendActions(const std::vector<int>& slots, const Action* actions) {
   Impl& m = *impl_;
   std::vector<Impl::Link*> touched;
   std::vector<std::pair<int, Impl::Link*>> singles;
   {
     std::lock_guard<std::mutex> lock(m.mu_);
     for (auto& [id, l] : m.links_) l->action_batch.actions().clear();
-    for (size_t i = 0; i < m.slots_.size(); ++i) {
+    for (int slot : slots) {
+      if (slot < 0 || slot >= int(m.slots_.size())) {
+        return Status::InvalidArgument("bad slot " + std::to_string(slot));
+      }
+      const size_t i = size_t(slot);
       Impl::Slot& s = m.slots_[i];
       if (!s.have)
         return Status::InvalidArgument("slot " + std::to_string(i) + " has no observation");
@@ -882,10 +890,16 @@ Status Client::SendActions(const Action* actions) {
   return Status::Ok();
 }
 
-Status Client::AwaitStep(double timeout_s) {
-  const std::vector<int> all = impl_->AllSlots();
-  NAVSAFE_RETURN_IF_ERROR(impl_->WaitReady(all, Deadline(timeout_s), "step"));
-  impl_->CopyOut(all);
+Status Client::AwaitStep(double timeout_s) { return AwaitStep(impl_->AllSlots(), timeout_s); }
+
+Status Client::AwaitStep(const std::vector<int>& slots, double timeout_s) {
+  for (int slot : slots) {
+    if (slot < 0 || slot >= num_slots()) {
+      return Status::InvalidArgument("bad slot " + std::to_string(slot));
+    }
+  }
+  NAVSAFE_RETURN_IF_ERROR(impl_->WaitReady(slots, Deadline(timeout_s), "step"));
+  impl_->CopyOut(slots);
   return Status::Ok();
 }
 

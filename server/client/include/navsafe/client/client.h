@@ -124,6 +124,12 @@ class Client {
   // (Recover() re-attaches those slots).
   Status AwaitStep(double timeout_s);
   Status Step(const Action* actions, double timeout_s);
+  // The same for a subset of slots (actions still indexed by slot): groups
+  // of slots can be in flight at once (pipelining; the server steps each
+  // group as it arrives). obs()/result() of a slot change only when its
+  // group is awaited.
+  Status SendActions(const std::vector<int>& slots, const Action* actions);
+  Status AwaitStep(const std::vector<int>& slots, double timeout_s);
 
   // ----- single slot (external planners, real-time servers)
   // Waits for a row of `slot` newer than *seq (0 = any) and copies it.
