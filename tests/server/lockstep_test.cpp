@@ -121,3 +121,60 @@ TEST(LockstepTest, PerEnvTopicsMatchInProcessBitForBit) { RunLockstep("single2",
 
 }  // namespace
 }  // namespace navsafe
+
+namespace navsafe {
+namespace {
+
+// Two groups of slots in flight at once (SendActions/AwaitStep on subsets):
+// every env still gets exactly its own action sequence, so each env matches
+// the in-process env stepped alone (VecEnv::StepRange on its index).
+TEST(LockstepTest, PipelinedGroupsMatchInProcess) {
+  const int k = 4;
+  auto t = MakeTestDds("pipeline");
+  const std::string cfg =
+      WriteServerConfig(t, "server", "num_envs: 4\nbase_seed: 3\nstate_hash: true\n");
+  server::ChildProcess srv;
+  ASSERT_TRUE(StartServer(t, cfg, "server", &srv).ok());
+  std::unique_ptr<client::Client> c;
+  ASSERT_TRUE(client::Client::Create(ClientOpts(t), &c).ok());
+  const std::string id = testing::OnlyServerId(*c);
+  ASSERT_FALSE(id.empty());
+  ASSERT_TRUE(c->Attach({{id, 0}, {id, 1}, {id, 2}, {id, 3}}, client::AttachOptions()).ok());
+  auto model = PaperModel();
+  VecEnvOptions vo;
+  vo.num_envs = k;
+  vo.base_seed = 3;
+  VecEnv ref(model, vo);
+  ASSERT_TRUE(ref.ResetAll().ok());
+  const std::vector<std::vector<int>> groups = {{0, 2}, {1, 3}};
+  std::vector<Action> actions(static_cast<size_t>(k));
+  std::vector<int> steps(static_cast<size_t>(k), 0);
+  auto send = [&](const std::vector<int>& g) {
+    for (int i : g) actions[size_t(i)] = TestAction(i, steps[size_t(i)]++);
+    return c->SendActions(g, actions.data());
+  };
+  ASSERT_TRUE(send(groups[0]).ok());
+  ASSERT_TRUE(send(groups[1]).ok());
+  const int dim = ref.obs_dim();
+  for (int round = 0; round < 150; ++round) {
+    for (const auto& g : groups) {
+      Status st = c->AwaitStep(g, 10.0);
+      ASSERT_TRUE(st.ok()) << st.ToString();
+      for (int i : g) {
+        ref.StepRange(i, i + 1, actions.data());
+        ASSERT_EQ(c->result(i).episode_ended, ref.info(i).done);
+        ASSERT_EQ(std::memcmp(c->obs() + size_t(i) * dim, ref.obs() + size_t(i) * dim,
+                              sizeof(float) * size_t(dim)),
+                  0)
+            << "env " << i << " round " << round;
+        ASSERT_EQ(c->result(i).header.state_hash(), ref.env(i).StateHash());
+      }
+      ASSERT_TRUE(send(g).ok());
+    }
+  }
+  for (const auto& g : groups) ASSERT_TRUE(c->AwaitStep(g, 10.0).ok());
+  EXPECT_EQ(srv.Stop(5.0), 0);
+}
+
+}  // namespace
+}  // namespace navsafe
