@@ -322,6 +322,68 @@ TEST(RobustnessTest, ForeignDuplicatedLateAndMalformedSamplesAreDroppedAndCounte
   EXPECT_EQ(srv.Stop(5.0), 0) << srv.ReadLog();
 }
 
+// Lockstep timeouts: HOLD repeats the last applied command, ABORT ends the
+// episode (and auto-reset starts the next); both are counted and visible in
+// the header (action_source), so a learner can drop those transitions.
+TEST(RobustnessTest, LockstepTimeoutPoliciesApplyAndAreCounted) {
+  auto t = MakeTestDds("timeouts");
+  server::ChildProcess hold_srv, abort_srv;
+  ASSERT_TRUE(StartServer(t,
+                          WriteServerConfig(t, "hold",
+                                            "num_envs: 1\naction_timeout_s: 0.3\n"
+                                            "timeout_policy: TIMEOUT_HOLD\nserver_id: \"hold-" +
+                                                std::to_string(getpid()) + "\"\nid_check_s: 0"),
+                          "hold", &hold_srv)
+                  .ok());
+  ASSERT_TRUE(StartServer(t,
+                          WriteServerConfig(t, "abort",
+                                            "num_envs: 1\naction_timeout_s: 0.3\n"
+                                            "timeout_policy: TIMEOUT_ABORT\nserver_id: \"abort-" +
+                                                std::to_string(getpid()) + "\"\nid_check_s: 0"),
+                          "abort", &abort_srv)
+                  .ok());
+  auto c = NewClient(t);
+  const std::string hold = "hold-" + std::to_string(getpid());
+  const std::string abort = "abort-" + std::to_string(getpid());
+  ASSERT_TRUE(c->WaitForServer(hold, 20.0).ok());
+  ASSERT_TRUE(c->WaitForServer(abort, 20.0).ok());
+  client::AttachOptions ao;
+  ao.batched = false;
+  ASSERT_TRUE(c->Attach({{hold, 0}, {abort, 0}}, ao).ok());
+  const std::vector<Action> a(2, Action{0.4, 0.1});
+  ASSERT_TRUE(c->Step(a.data(), 5.0).ok());
+  const uint64_t abort_ep = c->result(1).header.episode_id();
+  // Now the client falls silent.
+  uint64_t seq = 0;
+  msg::StepHeader h;
+  ASSERT_TRUE(c->WaitObservation(0, 1.0, &seq, &h, nullptr).ok());  // the current one
+  ASSERT_TRUE(c->WaitObservation(0, 5.0, &seq, &h, nullptr).ok());  // after the timeout
+  EXPECT_EQ(h.action_source(), msg::ACTION_HOLD);
+  EXPECT_EQ(h.step(), 2u);
+  EXPECT_DOUBLE_EQ(h.applied_v_mps(), 0.4);  // the previous command, again
+  EXPECT_DOUBLE_EQ(h.applied_w_radps(), 0.1);
+  uint64_t seq1 = 0;
+  msg::StepHeader h1;
+  ASSERT_TRUE(c->WaitObservation(1, 1.0, &seq1, &h1, nullptr).ok());
+  ASSERT_TRUE(Eventually(5.0, [&] {
+    c->WaitObservation(1, 0.5, &seq1, &h1, nullptr);
+    return h1.episode_id() > abort_ep;
+  }));
+  EXPECT_EQ(h1.step(), 0u);  // the next episode's first observation
+  msg::ServerStatus s;
+  ASSERT_TRUE(StatusWhere(
+      *c, hold, 5.0, [](const msg::ServerStatus& x) { return x.counters().action_timeouts() >= 1; },
+      &s));
+  ASSERT_TRUE(StatusWhere(
+      *c, abort, 5.0,
+      [](const msg::ServerStatus& x) {
+        return x.counters().action_timeouts() >= 1 && x.counters().episodes() >= 1;
+      },
+      &s));
+  EXPECT_EQ(hold_srv.Stop(5.0), 0);
+  EXPECT_EQ(abort_srv.Stop(5.0), 0);
+}
+
 // A client process killed mid-episode: its env pauses after the lease
 // (3 s), the server keeps serving another client, and the paused episode
 // can be resumed by a new owner.
