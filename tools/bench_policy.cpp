@@ -156,7 +156,8 @@ int main(int argc, char** argv) {
     if (!st.ok()) return Usage(st.ToString());
   }
 
-  const int n = std::min(opt.num_envs, total);
+  // A record stream holds one episode after the other: record with one env.
+  const int n = opt.records.empty() ? std::min(opt.num_envs, total) : 1;
   std::vector<std::unique_ptr<navsafe::Env>> envs;
   std::vector<navsafe::eval::EpisodeAccumulator> accs(n);
   std::vector<int> episode_of(n, -1);
