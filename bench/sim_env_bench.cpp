@@ -12,8 +12,8 @@ namespace {
 
 std::shared_ptr<navsafe::Model> Table1() {
   auto m = std::make_shared<navsafe::Model>();
-  navsafe::Status st =
-      navsafe::LoadModel(std::string(NAVSAFE_SOURCE_DIR) + "/configs/profiles/table1.pbtxt", m.get());
+  navsafe::Status st = navsafe::LoadModel(
+      std::string(NAVSAFE_SOURCE_DIR) + "/configs/profiles/table1.pbtxt", m.get());
   if (!st.ok()) std::abort();
   m->cfg.mutable_reward()->set_variant(navsafe::config::REWARD_DYNAMIC);
   m->cfg.mutable_observation()->set_zone_model(navsafe::config::ZONE_DYNAMIC);

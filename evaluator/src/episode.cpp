@@ -53,23 +53,8 @@ std::string EpisodeKey::ToString() const {
   return o.str();
 }
 
-const char* OutcomeLabel(Outcome o) {
-  switch (o) {
-    case Outcome::kRunning:
-      return "running";
-    case Outcome::kSuccess:
-      return "success";
-    case Outcome::kCollision:
-      return "collision";
-    case Outcome::kTimeout:
-      return "timeout";
-    case Outcome::kError:
-      return "error";
-    case Outcome::kAborted:
-      return "aborted";
-  }
-  return "unknown";
-}
+// The core's names (navsafe::OutcomeName), one table for both.
+const char* OutcomeLabel(Outcome o) { return OutcomeName(o); }
 
 bool ParseOutcomeLabel(const std::string& s, Outcome* out) {
   for (Outcome o : {Outcome::kRunning, Outcome::kSuccess, Outcome::kCollision, Outcome::kTimeout,
