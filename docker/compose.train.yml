@@ -65,10 +65,14 @@ services:
         "$$@"
 
   # Two replicas unless --scale worker=M; each drives the envs the learner
-  # assigns it (a share of every server's envs).
+  # assigns it (a share of every server's envs). The learner listens on
+  # 127.0.0.1 only (never on a container network), so workers share the
+  # learner's network namespace: loopback reaches it, and DDS reaches the
+  # servers through the learner's interface.
   worker:
     <<: *navsafe
     scale: 2
+    network_mode: "service:learner"
     depends_on: [discovery, learner]
     command: ["navsafe-agent", "act", "--backend", "dds"]
 
