@@ -209,20 +209,24 @@ int RunEvaluation(const Args& a, const std::string& default_out, int default_epi
                sup.env().at("NAVSAFE_PARTITION").c_str());
   Status st = sup.Start("server", {FindProgram("navsafe-server"), "--config",
                                    root + "/configs/server/evaluation.pbtxt"});
-  if (st.ok()) {
-    if (planner == "agent") {
-      st = sup.Start("agent", {FindProgram("navsafe-agent"), "run", "--backend", "dds",
-                               "--checkpoint", policy, "--deterministic", "--reset"});
-    } else {
-      st = sup.Start("planner", {FindProgram("navsafe-example-planner")});
-    }
-  }
+  // The evaluator first, so that it has matched the server's world-state
+  // topic before the planner's reset starts the first episodes (otherwise
+  // their first steps are missed and they count as incomplete).
   if (st.ok()) {
     st = sup.Start("evaluator",
                    {FindProgram("navsafe-eval"), "benchmark", "--set", set, "--episodes", episodes,
                     "--label", label, "--variant", variant, "--port",
                     a.Get("port", demo ? "8080" : "0"), "--out-dir", out},
                    /*show=*/true);
+  }
+  if (st.ok()) {
+    std::this_thread::sleep_for(std::chrono::seconds(2));
+    if (planner == "agent") {
+      st = sup.Start("agent", {FindProgram("navsafe-agent"), "run", "--backend", "dds",
+                               "--checkpoint", policy, "--deterministic", "--reset"});
+    } else {
+      st = sup.Start("planner", {FindProgram("navsafe-example-planner")});
+    }
   }
   if (!st.ok()) return Fail(st.ToString());
   std::string who;
