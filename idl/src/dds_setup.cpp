@@ -2,6 +2,7 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <cctype>
 #include <chrono>
 #include <cstdio>
@@ -12,8 +13,6 @@
 #include <set>
 
 #include <fastdds/rtps/common/InstanceHandle.h>
-#include <fastdds/rtps/transport/UDPv4TransportDescriptor.h>
-#include <fastdds/rtps/transport/shared_mem/SharedMemTransportDescriptor.h>
 #include <fastrtps/utils/IPLocator.h>
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
 #include <fastdds/dds/domain/qos/DomainParticipantQos.hpp>
@@ -178,53 +177,43 @@ Status CreateParticipant(const DdsOptions& o, fdds::DomainParticipantListener* l
     dc.m_DiscoveryServers.clear();
     dc.m_DiscoveryServers.push_back(server);
   }
-  // User data on fresh, random ports (SHM and UDP): a restarted process
-  // never inherits the shared-memory port of the one it replaces — a peer
-  // that still has the dead process's segment mapped would keep writing
-  // into it (seen as a restarted server that never got its first control).
-  // Only for profiles with an explicit SHM transport; discovery stays on the
-  // well-known ports. A port already taken fails the creation: try a few.
-  bool shm = false;
-  std::vector<std::string> udp_addresses;  // one UDPv4 locator per entry ("" = any)
-  if (!qos.transport().use_builtin_transports) {
-    for (const auto& t : qos.transport().user_transports) {
-      if (std::dynamic_pointer_cast<eprosima::fastdds::rtps::SharedMemTransportDescriptor>(t)) {
-        shm = true;
-      } else if (auto u =
-                     std::dynamic_pointer_cast<eprosima::fastdds::rtps::UDPv4TransportDescriptor>(
-                         t)) {
-        if (u->interfaceWhiteList.empty()) {
-          udp_addresses.push_back("");
-        } else {
-          for (const auto& a : u->interfaceWhiteList) {
-            // Interface names are not addresses: fall back to "any" for them.
-            udp_addresses.push_back(eprosima::fastrtps::rtps::IPLocator::isIPv4(a) ? a : "");
-          }
-        }
-      }
-    }
-  }
+  // User data on a random port offset: a restarted process must not
+  // inherit the user-data ports (in particular the shared-memory port) of
+  // the process it replaces — a peer that still maps the dead process's
+  // segment would keep writing into it (seen as a restarted server that
+  // never got its first control). Fast DDS computes every locator itself
+  // (SHM locators carry a host id), only the offset moves: user unicast
+  // port = 7400 + 250·domain + offsetd3 + 2·participant id, offsetd3 odd in
+  // [13, 249] instead of 11 (odd, so it never meets a metatraffic port);
+  // discovery keeps the well-known ports.
   std::random_device rd;
+  auto& port = qos.wire_protocol().port;
+  const int base = int(port.portBase) + int(port.domainIDGain) * o.domain_id;
+  const int room = 65535 - base - int(port.participantIDGain) * 64;
+  const int max_offset = std::min(249, room);
+  // Discovery (metatraffic) over UDP only, on the well-known ports (port 0:
+  // Fast DDS fills it in): a restarted peer's shared-memory discovery port
+  // could be a dead process's segment that some peers still map, so the
+  // new process would never learn their endpoints; kernel sockets have no
+  // such state.
+  if (o.transport != Transport::kDiscovery) {
+    auto& meta = qos.wire_protocol().builtin.metatrafficUnicastLocatorList;
+    meta.clear();
+    eprosima::fastrtps::rtps::Locator_t udp;
+    udp.kind = LOCATOR_KIND_UDPv4;
+    udp.port = 0;
+    if (o.transport == Transport::kLoopback) {
+      eprosima::fastrtps::rtps::IPLocator::setIPv4(udp, "127.0.0.1");
+    }
+    meta.push_back(udp);
+  }
   fdds::DomainParticipant* p = nullptr;
-  for (int attempt = 0; attempt < 8 && p == nullptr; ++attempt) {
-    if (shm) {
-      const uint32_t port = 20000 + rd() % 40000;
-      auto& list = qos.wire_protocol().default_unicast_locator_list;
-      list.clear();
-      eprosima::fastrtps::rtps::Locator_t shm_loc;
-      shm_loc.kind = LOCATOR_KIND_SHM;
-      shm_loc.port = port;
-      list.push_back(shm_loc);
-      for (const auto& a : udp_addresses) {
-        eprosima::fastrtps::rtps::Locator_t udp;
-        udp.kind = LOCATOR_KIND_UDPv4;
-        udp.port = port;
-        if (!a.empty()) eprosima::fastrtps::rtps::IPLocator::setIPv4(udp, a);
-        list.push_back(udp);
-      }
+  for (int attempt = 0; attempt < 4 && p == nullptr; ++attempt) {
+    if (max_offset >= 13) {
+      const int span = (max_offset - 13) / 2 + 1;
+      port.offsetd3 = uint16_t(13 + 2 * int(rd() % unsigned(span)));
     }
     p = factory->create_participant(o.domain_id, qos, listener, mask);
-    if (!shm) break;
   }
   if (p == nullptr) {
     return Status::Unavailable("cannot create a DDS participant in domain " +

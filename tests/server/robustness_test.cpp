@@ -246,6 +246,8 @@ TEST(RobustnessTest, ForeignDuplicatedLateAndMalformedSamplesAreDroppedAndCounte
     RawPeer intruder;
     ASSERT_TRUE(intruder.Init(t, si.status).ok());
     intruder.Act(1, ep, 2, 0.3, 0.0);
+    // Delivered before the intruder's participant goes away.
+    intruder.act_w->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(2, 0));
   }
   // NaN and out-of-range commands are the core's business: stop / clamp.
   raw.Act(1, ep, 2, std::nan(""), 0.0);
