@@ -74,7 +74,7 @@ Stats Summarise(std::vector<double> v) {
 struct Options {
   std::vector<int> ks = {1, 4, 16};
   int rounds = 2000;
-  int threads = 2;
+  int threads = 1;
   std::string transport = "shm_udp";
   bool json = false;
   int pipeline = 1;  // > 1: also a pipelined case with this many groups (K >= 8)
