@@ -6,7 +6,9 @@
 // LiDAR scan (slow down and veer to the freer side when the front is close).
 //
 // Works in lockstep (answers every observation) and real time (answers the
-// newest observation). Prints one line per episode and a summary:
+// newest observation). Runs until SIGINT/SIGTERM, --episodes or --steps.
+// With --no-reset it joins the running episode and never resets (someone
+// else owns the episodes). Prints one line per episode and a summary:
 //   summary: episodes=E success=S collision=C timeout=T aborted=A steps=N
 // Exit codes: 0 done, 1 bad arguments, 2 no server / handshake failed,
 // 3 the server went away.
@@ -373,7 +375,7 @@ int Run(const Args& a) {
     last_seen = Clock::now();
     if (!fresh) {
       // An episode ended; without auto-reset the env waits for a RESET.
-      if (have && !server.auto_reset() && (a.episodes == 0 || episodes < a.episodes)) {
+      if (a.reset && have && !server.auto_reset() && (a.episodes == 0 || episodes < a.episodes)) {
         if (!reset()) break;
       }
       continue;
