@@ -8,7 +8,8 @@
 // checks, the class-shuffle ablation and unseen scenario files.
 //
 //   navsafe-bench-policy --checkpoint policies/table1/dz.ckpt [--episodes 500]
-//       [--set paper|hard] [--seed 1] [--scenario FILE]... [--class-shuffle 2,1,0]
+//       [--set paper|hard|encounter|gap] [--seed 1] [--scenario FILE]...
+//       [--class-shuffle 2,1,0|random]
 //       [--label NAME] [--out-dir DIR] [--records FILE] [--stochastic]
 #include <cstdio>
 #include <cstdlib>
@@ -39,6 +40,7 @@ struct Options {
   uint64_t seed = 1;
   std::vector<std::string> scenarios;
   std::vector<int> shuffle;
+  bool shuffle_random = false;
   std::string label;
   std::string out_dir;
   std::string records;
@@ -49,9 +51,14 @@ struct Options {
 int Usage(const std::string& err) {
   if (!err.empty()) std::fprintf(stderr, "navsafe-bench-policy: %s\n", err.c_str());
   std::fprintf(stderr,
-               "usage: navsafe-bench-policy --checkpoint CKPT [--episodes N] [--set paper|hard]\n"
-               "         [--seed S] [--scenario FILE]... [--class-shuffle 2,1,0] [--label L]\n"
-               "         [--out-dir DIR] [--records FILE] [--stochastic]\n");
+               "usage: navsafe-bench-policy --checkpoint CKPT [--episodes N]\n"
+               "         [--set paper|hard|encounter|gap] [--seed S] [--scenario FILE]...\n"
+               "         [--class-shuffle 2,1,0|random] [--label L] [--out-dir DIR]\n"
+               "         [--records FILE] [--stochastic]\n"
+               "  encounter: one standing human per episode on the robot's path, each\n"
+               "  seed's geometry once per class (paired); gap: two people side by side\n"
+               "  across the path, each ordered pair of classes per seed; random: a fresh class\n"
+               "  permutation per episode (the class-shuffle ablation)\n");
   return 2;
 }
 
@@ -76,8 +83,8 @@ bool Parse(int argc, char** argv, Options* o, std::string* err) {
         return false;
       }
     } else if (a == "--set") {
-      if (v != "paper" && v != "hard") {
-        *err = "--set must be paper or hard";
+      if (v != "paper" && v != "hard" && v != "encounter" && v != "gap") {
+        *err = "--set must be paper, hard, encounter or gap";
         return false;
       }
       o->set = v;
@@ -86,6 +93,10 @@ bool Parse(int argc, char** argv, Options* o, std::string* err) {
     } else if (a == "--scenario") {
       o->scenarios.push_back(v);
     } else if (a == "--class-shuffle") {
+      if (v == "random") {
+        o->shuffle_random = true;
+        continue;
+      }
       std::stringstream ss(v);
       std::string tok;
       while (std::getline(ss, tok, ',')) o->shuffle.push_back(std::atoi(tok.c_str()));
@@ -120,6 +131,7 @@ int main(int argc, char** argv) {
   navsafe::config::EnvConfig env_cfg = ckpt.env();
   env_cfg.mutable_observation()->clear_class_permutation();
   for (int k : opt.shuffle) env_cfg.mutable_observation()->add_class_permutation(k);
+  env_cfg.mutable_observation()->set_class_permutation_per_episode(opt.shuffle_random);
   auto model = std::make_shared<navsafe::Model>();
   st = navsafe::BuildModel(env_cfg, opt.checkpoint + " (env)", model.get());
   if (!st.ok()) return Usage(st.ToString());
@@ -148,7 +160,24 @@ int main(int argc, char** argv) {
   acfg.label = opt.label.empty() ? variant : opt.label;
   acfg.variant = variant;
   acfg.profile = model->cfg.profile();
-  acfg.set_name = files.empty() ? (opt.set == "hard" ? "hard-15" : "benchmark-7") : "scenarios";
+  acfg.set_name = !files.empty()           ? "scenarios"
+                  : opt.set == "hard"      ? "hard-15"
+                  : opt.set == "encounter" ? "encounter"
+                  : opt.set == "gap"       ? "encounter-gap"
+                                           : "benchmark-7";
+  const int num_classes = static_cast<int>(model->classes.size());
+  // The gap set's groups: every ordered pair of distinct classes.
+  std::vector<std::vector<int>> groups;
+  if (opt.set == "gap") {
+    for (int a = 0; a < num_classes; ++a) {
+      for (int b = 0; b < num_classes; ++b) {
+        if (a != b) groups.push_back({a, b});
+      }
+    }
+  } else {
+    for (int a = 0; a < num_classes; ++a) groups.push_back({a});
+  }
+  const bool encounter = files.empty() && (opt.set == "encounter" || opt.set == "gap");
   navsafe::eval::Aggregator agg(acfg);
   navsafe::RecordWriter rec;
   if (!opt.records.empty()) {
@@ -170,9 +199,16 @@ int main(int argc, char** argv) {
     }
     const int k = next++;
     std::shared_ptr<const navsafe::Scenario> sc;
-    const uint64_t seed = navsafe::EpisodeSeed(navsafe::SeedStream::kEvaluation, opt.seed, k);
+    // Encounter episodes come in groups of one per class sharing a seed.
+    const uint64_t index = encounter ? uint64_t(k) / groups.size() : uint64_t(k);
+    const uint64_t seed = navsafe::EpisodeSeed(navsafe::SeedStream::kEvaluation, opt.seed, index);
     if (!files.empty()) {
       sc = files[k];
+    } else if (encounter) {
+      auto gen = std::make_shared<navsafe::Scenario>();
+      NAVSAFE_RETURN_IF_ERROR(navsafe::GenerateEncounterScenario(
+          *model, world, groups[size_t(k) % groups.size()], seed, gen.get()));
+      sc = gen;
     } else {
       auto gen = std::make_shared<navsafe::Scenario>();
       NAVSAFE_RETURN_IF_ERROR(
@@ -232,7 +268,15 @@ int main(int argc, char** argv) {
   if (!opt.records.empty()) rec.Close();
 
   const navsafe::eval::AggregateResult res = agg.Compute();
-  const std::string table = navsafe::eval::TableOneMarkdown({res}, true);
+  std::string table = navsafe::eval::TableOneMarkdown({res}, true);
+  if (encounter) {
+    // The semantic-margin statistic: class gaps paired by geometry.
+    table += "\n**Paired class gaps** (" + acfg.set_name +
+             "): per seed, the difference of the classes' minimum distances over "
+             "the same geometry; mean over seeds with the t interval.\n\n" +
+             navsafe::eval::PairedGapsMarkdown(
+                 {{acfg.label, navsafe::eval::PairedClassGaps(agg.episodes())}});
+  }
   std::printf("%s\n", table.c_str());
   if (!opt.out_dir.empty()) {
     if (std::system(("mkdir -p '" + opt.out_dir + "'").c_str()) != 0) {

@@ -96,6 +96,12 @@ int32_t Env::max_steps() const {
                                                : model_->cfg.world().max_steps();
 }
 
+int32_t Env::told_class(int32_t class_index) const {
+  if (!class_view_.empty()) return class_view_[class_index];
+  const auto& perm = model_->cfg.observation().class_permutation();
+  return perm.empty() ? class_index : perm[class_index];
+}
+
 Status Env::Reset(std::shared_ptr<const Scenario> scenario, uint64_t seed, uint64_t episode_id) {
   if (!scenario || !scenario->world) return Status::InvalidArgument("Env::Reset: no scenario");
   for (const auto& h : scenario->humans) {
@@ -120,10 +126,25 @@ Status Env::Reset(std::shared_ptr<const Scenario> scenario, uint64_t seed, uint6
     h.pos = hs.start;
     h.radius_m = cls.radius_m;
     h.desired_speed_mps = cls.desired_speed_mps;
-    if (jitter > 0) h.desired_speed_mps = std::max(0.0, rng_.Normal(cls.desired_speed_mps, jitter));
+    if (hs.desired_speed_mps >= 0.0) {
+      h.desired_speed_mps = hs.desired_speed_mps;
+    } else if (jitter > 0) {
+      h.desired_speed_mps = std::max(0.0, rng_.Normal(cls.desired_speed_mps, jitter));
+    }
     h.waypoints = hs.waypoints;
     h.mode = hs.mode;
     state_.humans.push_back(std::move(h));
+  }
+  class_view_.clear();
+  if (model_->cfg.observation().class_permutation_per_episode()) {
+    // Its own stream: the physics and the sensor noise stay as without it.
+    Rng perm_rng(MixSeed(seed, 0xc1a55e5ULL));
+    for (int32_t k = 0; k < static_cast<int32_t>(model_->classes.size()); ++k) {
+      class_view_.push_back(k);
+    }
+    for (int32_t k = static_cast<int32_t>(class_view_.size()) - 1; k > 0; --k) {
+      std::swap(class_view_[k], class_view_[perm_rng.UniformInt(static_cast<uint32_t>(k) + 1)]);
+    }
   }
   state_.prev_goal_dist_m = (state_.goal - state_.robot.pos).Norm();
   derived_.resize(state_.humans.size());
@@ -155,7 +176,8 @@ void Env::Sense() {
   const bool noisy = m.lidar.noise_std_m > 0 || m.lidar.dropout_prob > 0;
   lidar_.Scan(state_.robot.pos, state_.robot.theta_rad, *scenario_->world, human_circles_,
               scan_.data(), noisy ? &rng_ : nullptr);
-  BuildObservation(m, layout_, state_, scan_.data(), derived_, obs_.data(), max_steps());
+  BuildObservation(m, layout_, state_, scan_.data(), derived_, obs_.data(), max_steps(),
+                   class_view_.empty() ? nullptr : class_view_.data());
 }
 
 StepInfo Env::Step(const Action& action) {

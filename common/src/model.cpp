@@ -7,6 +7,7 @@
 
 #include <cmath>
 #include <fstream>
+#include <memory>
 #include <set>
 #include <sstream>
 
@@ -177,6 +178,20 @@ Status Validate(const config::EnvConfig& c, const std::string& source) {
   v.Require(s.min_start_goal_m() >= 0, "scenario.min_start_goal_m", s.min_start_goal_m(),
             "must be >= 0");
   v.Require(s.goal_radius_m() > 0, "scenario.goal_radius_m", s.goal_radius_m(), "must be > 0");
+  v.Require(s.standing_fraction() >= 0 && s.standing_fraction() <= 1, "scenario.standing_fraction",
+            s.standing_fraction(), "must be in [0, 1]");
+  v.Require(s.encounter_start_goal_m() > 0, "scenario.encounter_start_goal_m",
+            s.encounter_start_goal_m(), "must be > 0");
+  v.Require(s.encounter_along_jitter() >= 0 && s.encounter_along_jitter() < 0.5,
+            "scenario.encounter_along_jitter", s.encounter_along_jitter(), "must be in [0, 0.5)");
+  v.Require(s.encounter_lateral_max_m() >= 0, "scenario.encounter_lateral_max_m",
+            s.encounter_lateral_max_m(), "must be >= 0");
+  v.Require(s.encounter_heading_noise_rad() >= 0, "scenario.encounter_heading_noise_rad",
+            s.encounter_heading_noise_rad(), "must be >= 0");
+  v.Require(s.encounter_gap_min_m() > 0, "scenario.encounter_gap_min_m", s.encounter_gap_min_m(),
+            "must be > 0");
+  v.Require(s.encounter_gap_max_m() >= s.encounter_gap_min_m(), "scenario.encounter_gap_max_m",
+            s.encounter_gap_max_m(), "must be >= scenario.encounter_gap_min_m");
   v.Require(s.spawn_clearance_factor() >= 0, "scenario.spawn_clearance_factor",
             s.spawn_clearance_factor(), "must be >= 0");
   v.Require(c.eval_goal_radius_m() >= 0, "eval_goal_radius_m", c.eval_goal_radius_m(),
@@ -253,7 +268,127 @@ Status BuildModel(const config::EnvConfig& cfg_in, const std::string& source, Mo
   return Status::Ok();
 }
 
+namespace {
+
+// Copies every field set in `src` into `dst`: scalars overwrite, messages
+// merge recursively, and a repeated field set in `src` replaces `dst`'s (an
+// overlay that lists curriculum stages means those stages, not more).
+void OverlayMessage(const Message& src, Message* dst) {
+  const Reflection* rs = src.GetReflection();
+  const Reflection* rd = dst->GetReflection();
+  std::vector<const FieldDescriptor*> fields;
+  rs->ListFields(src, &fields);
+  for (const FieldDescriptor* f : fields) {
+    if (f->is_repeated()) {
+      rd->ClearField(dst, f);
+      for (int i = 0; i < rs->FieldSize(src, f); ++i) {
+        if (f->cpp_type() == FieldDescriptor::CPPTYPE_MESSAGE) {
+          rd->AddMessage(dst, f)->CopyFrom(rs->GetRepeatedMessage(src, f, i));
+        } else {
+          switch (f->cpp_type()) {
+            case FieldDescriptor::CPPTYPE_INT32:
+              rd->AddInt32(dst, f, rs->GetRepeatedInt32(src, f, i));
+              break;
+            case FieldDescriptor::CPPTYPE_INT64:
+              rd->AddInt64(dst, f, rs->GetRepeatedInt64(src, f, i));
+              break;
+            case FieldDescriptor::CPPTYPE_UINT32:
+              rd->AddUInt32(dst, f, rs->GetRepeatedUInt32(src, f, i));
+              break;
+            case FieldDescriptor::CPPTYPE_UINT64:
+              rd->AddUInt64(dst, f, rs->GetRepeatedUInt64(src, f, i));
+              break;
+            case FieldDescriptor::CPPTYPE_DOUBLE:
+              rd->AddDouble(dst, f, rs->GetRepeatedDouble(src, f, i));
+              break;
+            case FieldDescriptor::CPPTYPE_FLOAT:
+              rd->AddFloat(dst, f, rs->GetRepeatedFloat(src, f, i));
+              break;
+            case FieldDescriptor::CPPTYPE_BOOL:
+              rd->AddBool(dst, f, rs->GetRepeatedBool(src, f, i));
+              break;
+            case FieldDescriptor::CPPTYPE_ENUM:
+              rd->AddEnumValue(dst, f, rs->GetRepeatedEnumValue(src, f, i));
+              break;
+            case FieldDescriptor::CPPTYPE_STRING:
+              rd->AddString(dst, f, rs->GetRepeatedString(src, f, i));
+              break;
+            case FieldDescriptor::CPPTYPE_MESSAGE:
+              break;
+          }
+        }
+      }
+    } else if (f->cpp_type() == FieldDescriptor::CPPTYPE_MESSAGE) {
+      OverlayMessage(rs->GetMessage(src, f), rd->MutableMessage(dst, f));
+    } else {
+      switch (f->cpp_type()) {
+        case FieldDescriptor::CPPTYPE_INT32:
+          rd->SetInt32(dst, f, rs->GetInt32(src, f));
+          break;
+        case FieldDescriptor::CPPTYPE_INT64:
+          rd->SetInt64(dst, f, rs->GetInt64(src, f));
+          break;
+        case FieldDescriptor::CPPTYPE_UINT32:
+          rd->SetUInt32(dst, f, rs->GetUInt32(src, f));
+          break;
+        case FieldDescriptor::CPPTYPE_UINT64:
+          rd->SetUInt64(dst, f, rs->GetUInt64(src, f));
+          break;
+        case FieldDescriptor::CPPTYPE_DOUBLE:
+          rd->SetDouble(dst, f, rs->GetDouble(src, f));
+          break;
+        case FieldDescriptor::CPPTYPE_FLOAT:
+          rd->SetFloat(dst, f, rs->GetFloat(src, f));
+          break;
+        case FieldDescriptor::CPPTYPE_BOOL:
+          rd->SetBool(dst, f, rs->GetBool(src, f));
+          break;
+        case FieldDescriptor::CPPTYPE_ENUM:
+          rd->SetEnumValue(dst, f, rs->GetEnumValue(src, f));
+          break;
+        case FieldDescriptor::CPPTYPE_STRING:
+          rd->SetString(dst, f, rs->GetString(src, f));
+          break;
+        case FieldDescriptor::CPPTYPE_MESSAGE:
+          break;
+      }
+    }
+  }
+}
+
+Status LoadOneEnvConfig(const std::string& path, config::EnvConfig* out);
+
+}  // namespace
+
 Status LoadEnvConfig(const std::string& path, config::EnvConfig* out) {
+  // "base.pbtxt,overlay.pbtxt,...": each later file overlays the earlier.
+  if (path.find(',') != std::string::npos) {
+    config::EnvConfig merged;
+    bool first = true;
+    for (size_t begin = 0; begin <= path.size();) {
+      size_t end = path.find(',', begin);
+      if (end == std::string::npos) end = path.size();
+      const std::string part = path.substr(begin, end - begin);
+      begin = end + 1;
+      if (part.empty()) return Status::InvalidArgument("'" + path + "': empty config file name");
+      config::EnvConfig one;
+      NAVSAFE_RETURN_IF_ERROR(LoadOneEnvConfig(part, &one));
+      if (first) {
+        merged = std::move(one);
+        first = false;
+      } else {
+        OverlayMessage(one, &merged);
+      }
+    }
+    *out = std::move(merged);
+    return Status::Ok();
+  }
+  return LoadOneEnvConfig(path, out);
+}
+
+namespace {
+
+Status LoadOneEnvConfig(const std::string& path, config::EnvConfig* out) {
   std::ifstream in(path, std::ios::binary);
   if (!in) return Status::NotFound(path + ": cannot open config file");
   std::stringstream ss;
@@ -278,6 +413,8 @@ Status LoadEnvConfig(const std::string& path, config::EnvConfig* out) {
   *out = std::move(cfg);
   return Status::Ok();
 }
+
+}  // namespace
 
 Status LoadModel(const std::string& path, Model* out) {
   config::EnvConfig cfg;

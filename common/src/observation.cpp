@@ -22,7 +22,7 @@ ObsLayout MakeObsLayout(const Model& m) {
 
 void BuildObservation(const Model& m, const ObsLayout& layout, const WorldState& s,
                       const float* scan, const std::vector<HumanDerived>& derived, float* out,
-                      int max_steps) {
+                      int max_steps, const int32_t* class_view) {
   std::memcpy(out + layout.scan_offset, scan, sizeof(float) * layout.num_beams);
   float* humans = out + layout.humans_offset;
   float* mask = out + layout.mask_offset;
@@ -51,7 +51,9 @@ void BuildObservation(const Model& m, const ObsLayout& layout, const WorldState&
     const HumanDerived& d = derived[order[k]];
     // The class the agent is told (the class-shuffle ablation permutes it).
     const auto& perm = m.cfg.observation().class_permutation();
-    const int told = perm.empty() ? h.class_index : perm[h.class_index];
+    const int told = class_view != nullptr ? class_view[h.class_index]
+                     : perm.empty()        ? h.class_index
+                                           : perm[h.class_index];
     const PedClass& cls = m.classes[told];
     const Vec2 rel = h.pos - s.robot.pos;
     float* f = humans + k * layout.human_dim;

@@ -16,6 +16,8 @@ namespace {
 
 constexpr double kPi = 3.14159265358979323846;
 constexpr int kMaxTries = 500;
+// Upper bound on a scenario file's per-human desired speed [m/s] (a runner).
+constexpr double kMaxHumanSpeedMps = 5.0;
 
 // Builds the config's static world (arena or map), plus `extra` random
 // obstacles drawn from `rng` when asked.
@@ -59,7 +61,8 @@ Status BuildWorld(const Model& m, int random_obstacles, Rng* rng,
 }
 
 Status GenerateImpl(const Model& m, const std::shared_ptr<const StaticWorld>& base_world,
-                    int num_humans, bool round_robin, uint64_t seed, Scenario* out) {
+                    int num_humans, bool round_robin, double standing_fraction, uint64_t seed,
+                    Scenario* out) {
   Rng rng(MixSeed(seed, 0x5ce7a210ULL));
   const auto& gen = m.cfg.scenario();
   const auto& ped = m.cfg.pedestrians();
@@ -132,6 +135,11 @@ Status GenerateImpl(const Model& m, const std::shared_ptr<const StaticWorld>& ba
       prev = wp;
     }
     h.mode = WaypointMode::kLoop;
+    // Drawn only when asked, so that the other generators stay as they were.
+    if (standing_fraction > 0.0 && rng.Uniform() < standing_fraction) {
+      h.desired_speed_mps = 0.0;
+      h.waypoints.assign(1, h.start);
+    }
     s.humans.push_back(std::move(h));
   }
   *out = std::move(s);
@@ -179,7 +187,8 @@ Status BuildConfigWorld(const Model& m, std::shared_ptr<const StaticWorld>* out)
 
 Status GenerateRandomScenario(const Model& m, const std::shared_ptr<const StaticWorld>& base_world,
                               int num_humans, uint64_t seed, Scenario* out) {
-  return GenerateImpl(m, base_world, num_humans, m.cfg.scenario().classes_round_robin(), seed, out);
+  return GenerateImpl(m, base_world, num_humans, m.cfg.scenario().classes_round_robin(),
+                      m.cfg.scenario().standing_fraction(), seed, out);
 }
 
 BenchmarkSet PaperBenchmarkSet() { return BenchmarkSet{7, true}; }
@@ -189,8 +198,76 @@ Status GenerateBenchmarkScenario(const Model& m,
                                  const std::shared_ptr<const StaticWorld>& base_world,
                                  const BenchmarkSet& set, uint64_t seed, Scenario* out) {
   NAVSAFE_RETURN_IF_ERROR(
-      GenerateImpl(m, base_world, set.num_humans, set.classes_round_robin, seed, out));
+      GenerateImpl(m, base_world, set.num_humans, set.classes_round_robin, 0.0, seed, out));
   out->name = set.num_humans == 7 && set.classes_round_robin ? "benchmark7" : "benchmark";
+  return Status::Ok();
+}
+
+Status GenerateEncounterScenario(const Model& m,
+                                 const std::shared_ptr<const StaticWorld>& base_world,
+                                 int class_index, uint64_t seed, Scenario* out) {
+  return GenerateEncounterScenario(m, base_world, std::vector<int>{class_index}, seed, out);
+}
+
+Status GenerateEncounterScenario(const Model& m,
+                                 const std::shared_ptr<const StaticWorld>& base_world,
+                                 const std::vector<int>& classes, uint64_t seed, Scenario* out) {
+  if (classes.empty() || classes.size() > 2) {
+    return Status::InvalidArgument("encounter scenario: needs one or two classes");
+  }
+  for (int c : classes) {
+    if (c < 0 || c >= static_cast<int>(m.classes.size())) {
+      return Status::InvalidArgument("encounter scenario: class index " + std::to_string(c) +
+                                     " out of range");
+    }
+  }
+  if (!base_world) return Status::InvalidArgument("encounter scenario: no world");
+  const auto& gen = m.cfg.scenario();
+  // The geometry depends on the seed only, never on the class: the episodes
+  // of one seed differ in the class of the standing human alone.
+  Rng rng(MixSeed(seed, 0xe7c0417eULL));
+  Scenario s;
+  s.name = "encounter";
+  for (int c : classes) s.name += "_" + m.classes[c].name;
+  s.world = base_world;
+  const double len = gen.encounter_start_goal_m();
+  const double margin = gen.wall_margin_m() + m.cfg.robot().radius_m();
+  bool ok = false;
+  Vec2 dir;
+  for (int t = 0; t < kMaxTries && !ok; ++t) {
+    if (!SampleFreePoint(*s.world, margin, &rng, &s.robot_start)) break;
+    const double a = rng.Uniform(-kPi, kPi);
+    dir = Vec2(std::cos(a), std::sin(a));
+    s.goal = s.robot_start + dir * len;
+    const Vec2 lo = s.world->min_corner() + Vec2(margin, margin);
+    const Vec2 hi = s.world->max_corner() - Vec2(margin, margin);
+    Vec2 away;
+    ok = s.goal.x > lo.x && s.goal.y > lo.y && s.goal.x < hi.x && s.goal.y < hi.y &&
+         !s.world->PointInsideSolid(s.goal) && s.world->NearestObstacle(s.goal, &away) >= margin;
+  }
+  if (!ok) {
+    return Status::InvalidArgument("encounter scenario: no start/goal pair of " +
+                                   std::to_string(len) + " m fits the world");
+  }
+  s.robot_heading_rad = std::atan2(dir.y, dir.x) + rng.Uniform(-gen.encounter_heading_noise_rad(),
+                                                               gen.encounter_heading_noise_rad());
+  const double along =
+      len * (0.5 + rng.Uniform(-gen.encounter_along_jitter(), gen.encounter_along_jitter()));
+  const double side = rng.Uniform(-gen.encounter_lateral_max_m(), gen.encounter_lateral_max_m());
+  // Two people stand side by side across the path, the gap between them
+  // centred on it: where the robot passes tells whom it gives more room.
+  const double gap = rng.Uniform(gen.encounter_gap_min_m(), gen.encounter_gap_max_m());
+  const Vec2 left(-dir.y, dir.x);
+  for (size_t i = 0; i < classes.size(); ++i) {
+    HumanSpec h;
+    h.class_index = classes[i];
+    const double offset = classes.size() == 1 ? side : (i == 0 ? 0.5 : -0.5) * gap;
+    h.start = s.robot_start + dir * along + left * offset;
+    h.waypoints.push_back(h.start);
+    h.desired_speed_mps = 0.0;
+    s.humans.push_back(std::move(h));
+  }
+  *out = std::move(s);
   return Status::Ok();
 }
 
@@ -279,6 +356,18 @@ Status LoadScenarioFile(const Model& m, const std::string& path, Scenario* out) 
       hs.waypoints.emplace_back(h.waypoints(k).x(), h.waypoints(k).y());
     }
     hs.mode = static_cast<WaypointMode>(h.mode());
+    if (h.has_desired_speed_mps()) {
+      const double v = h.desired_speed_mps();
+      if (!std::isfinite(v) || v < 0.0 || v > kMaxHumanSpeedMps) {
+        std::ostringstream os;
+        os << path << ": field '" << f << ".desired_speed_mps' = " << v << ": must be in [0, "
+           << kMaxHumanSpeedMps << "]";
+        return Status::InvalidArgument(os.str());
+      }
+      hs.desired_speed_mps = v;
+      // A person standing still needs no waypoints: its start is its target.
+      if (v == 0.0 && hs.waypoints.empty()) hs.waypoints.push_back(hs.start);
+    }
     if (hs.waypoints.empty() && hs.mode != WaypointMode::kRandom) {
       return Status::InvalidArgument(path + ": field '" + f +
                                      ".waypoints' is empty (needed unless mode is RANDOM)");

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <limits>
 #include <map>
+#include <sstream>
 
 namespace navsafe {
 namespace eval {
@@ -187,6 +188,53 @@ AggregateResult Aggregator::Compute() const {
       cfg_.bootstrap_resamples, cfg_.bootstrap_seed + 102);
   a.d_avg_m.n = a.t_avg_s.n = present_classes;
   return a;
+}
+
+std::vector<PairedGap> PairedClassGaps(const std::vector<EpisodeResult>& episodes) {
+  // seed -> per class: (sum of minimum distances, episodes).
+  std::map<uint64_t, std::vector<std::pair<double, int>>> groups;
+  std::vector<std::string> names;
+  for (const auto& e : episodes) {
+    if (!e.complete) continue;
+    if (e.class_names.size() > names.size()) names = e.class_names;
+    auto& g = groups[e.seed];
+    if (g.size() < e.classes.size()) g.resize(e.classes.size(), {0.0, 0});
+    for (size_t c = 0; c < e.classes.size(); ++c) {
+      if (!e.classes[c].present) continue;
+      g[c].first += e.classes[c].min_dist_m;
+      ++g[c].second;
+    }
+  }
+  std::vector<PairedGap> out;
+  // Each unordered pair once, the later class first (d_elder − d_adult):
+  // the other order is the negative.
+  for (size_t a = 0; a < names.size(); ++a) {
+    for (size_t b = 0; b < a; ++b) {
+      std::vector<double> d;
+      for (const auto& [seed, g] : groups) {
+        if (a >= g.size() || b >= g.size() || g[a].second == 0 || g[b].second == 0) continue;
+        d.push_back(g[a].first / g[a].second - g[b].first / g[b].second);
+      }
+      if (d.empty()) continue;
+      out.push_back({names[a], names[b], MeanEstimate(d)});
+    }
+  }
+  return out;
+}
+
+std::string PairedGapsMarkdown(
+    const std::vector<std::pair<std::string, std::vector<PairedGap>>>& runs) {
+  std::ostringstream os;
+  os << "| planner | gap | paired seeds | mean m | 95% interval m |\n|---|---|---|---|---|\n";
+  os.setf(std::ios::fixed);
+  os.precision(3);
+  for (const auto& [label, gaps] : runs) {
+    for (const auto& g : gaps) {
+      os << "| " << label << " | d_" << g.a << " − d_" << g.b << " | " << g.gap_m.n << " | "
+         << g.gap_m.value << " | [" << g.gap_m.lo << ", " << g.gap_m.hi << "] |\n";
+    }
+  }
+  return os.str();
 }
 
 }  // namespace eval

@@ -112,3 +112,56 @@ TEST(ConfigTest, MissingFileIsNotFound) {
 
 }  // namespace
 }  // namespace navsafe
+
+namespace navsafe {
+namespace {
+
+TEST(ConfigOverlayTest, LaterFilesOverrideScalarsAndReplaceLists) {
+  const std::string overlay = testing::WriteTemp("overlay.pbtxt",
+                                                 "scenario { standing_fraction: 0.25 }\n"
+                                                 "reward { progress_mode: PROGRESS_DISTANCE }\n"
+                                                 "curriculum { stage_humans: [3, 4] }\n");
+  const std::string base = testing::SourcePath("configs/profiles/table1.pbtxt");
+  config::EnvConfig plain, merged;
+  ASSERT_TRUE(LoadEnvConfig(base, &plain).ok());
+  Status st = LoadEnvConfig(base + "," + overlay, &merged);
+  ASSERT_TRUE(st.ok()) << st.ToString();
+  EXPECT_DOUBLE_EQ(merged.scenario().standing_fraction(), 0.25);
+  EXPECT_EQ(merged.reward().progress_mode(), config::PROGRESS_DISTANCE);
+  ASSERT_EQ(merged.curriculum().stage_humans_size(), 2);  // replaced, not appended
+  EXPECT_EQ(merged.curriculum().stage_humans(1), 4);
+  // Everything the overlay leaves alone is the profile's.
+  EXPECT_EQ(merged.pedestrians().classes_size(), plain.pedestrians().classes_size());
+  EXPECT_DOUBLE_EQ(merged.reward().near_obstacle_penalty(), plain.reward().near_obstacle_penalty());
+  EXPECT_EQ(merged.profile(), "table1");
+  EXPECT_TRUE(merged.curriculum().enabled());
+}
+
+TEST(ConfigOverlayTest, ErrorsNameTheOverlayFile) {
+  const std::string bad =
+      testing::WriteTemp("bad_overlay.pbtxt", "scenario { no_such_field: 1 }\n");
+  config::EnvConfig cfg;
+  Status st = LoadEnvConfig(testing::SourcePath("configs/profiles/table1.pbtxt") + "," + bad, &cfg);
+  ASSERT_FALSE(st.ok());
+  EXPECT_NE(st.message().find("bad_overlay.pbtxt"), std::string::npos) << st.ToString();
+  st = LoadEnvConfig(testing::SourcePath("configs/profiles/table1.pbtxt") + ",", &cfg);
+  EXPECT_FALSE(st.ok());
+}
+
+TEST(ConfigOverlayTest, ShippedTrainingOverlayValidates) {
+  Model m;
+  Status st = LoadModel(testing::SourcePath("configs/profiles/table1.pbtxt") + "," +
+                            testing::SourcePath("configs/training/semantic.pbtxt"),
+                        &m);
+  ASSERT_TRUE(st.ok()) << st.ToString();
+  EXPECT_GT(m.cfg.scenario().standing_fraction(), 0.0);
+  config::EnvConfig c = m.cfg;
+  c.mutable_scenario()->set_standing_fraction(1.5);
+  Model bad;
+  st = BuildModel(c, "x", &bad);
+  ASSERT_FALSE(st.ok());
+  EXPECT_NE(st.message().find("standing_fraction"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace navsafe

@@ -2,6 +2,10 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <set>
+#include <vector>
+
 #include <cmath>
 
 #include "navsafe/common/vec_env.h"
@@ -306,6 +310,52 @@ TEST(ObservationTest, ClassPermutationRelabelsOnlyWhatTheAgentIsTold) {
   Status st = BuildModel(bad, "perm.pbtxt", &out);
   EXPECT_FALSE(st.ok());
   EXPECT_NE(st.message().find("class_permutation"), std::string::npos);
+}
+
+TEST(ObservationTest, PerEpisodePermutationIsSeededAndLeavesTheWorldAlone) {
+  auto m = testing::LoadProfile("table1");
+  auto shuffled = std::make_shared<Model>();
+  config::EnvConfig c = m->cfg;
+  c.mutable_observation()->set_class_permutation_per_episode(true);
+  ASSERT_TRUE(BuildModel(c, "shuffle", shuffled.get()).ok());
+  std::shared_ptr<const StaticWorld> w;
+  ASSERT_TRUE(BuildConfigWorld(*m, &w).ok());
+  Env plain(m), a(shuffled), b(shuffled);
+  std::set<std::vector<int>> seen;
+  for (uint64_t seed = 1; seed <= 60; ++seed) {
+    auto sc = std::make_shared<Scenario>();
+    ASSERT_TRUE(GenerateBenchmarkScenario(*m, w, PaperBenchmarkSet(), seed, sc.get()).ok());
+    ASSERT_TRUE(plain.Reset(sc, seed, seed).ok());
+    ASSERT_TRUE(a.Reset(sc, seed, seed).ok());
+    ASSERT_TRUE(b.Reset(sc, seed, seed).ok());
+    std::vector<int> view;
+    for (int k = 0; k < 3; ++k) {
+      view.push_back(a.told_class(k));
+      EXPECT_EQ(a.told_class(k), b.told_class(k));  // the seed decides
+      EXPECT_EQ(plain.told_class(k), k);
+    }
+    std::vector<int> sorted = view;
+    std::sort(sorted.begin(), sorted.end());
+    EXPECT_EQ(sorted, (std::vector<int>{0, 1, 2}));
+    seen.insert(view);
+    // The slot of the nearest human carries the told class's one-hot.
+    const float* h = a.observation() + a.layout().humans_offset;
+    const int nearest_true = [&] {
+      int best = 0;
+      for (size_t i = 1; i < a.derived().size(); ++i) {
+        if (a.derived()[i].d_ah_m < a.derived()[best].d_ah_m) best = static_cast<int>(i);
+      }
+      return a.state().humans[best].class_index;
+    }();
+    EXPECT_FLOAT_EQ(h[ObsLayout::kHumanContinuous + a.told_class(nearest_true)], 1.0f);
+    // Physics and sensing are untouched: same trajectory under the same actions.
+    for (int t = 0; t < 20; ++t) {
+      plain.Step(Action{0.5, 0.1});
+      a.Step(Action{0.5, 0.1});
+    }
+    EXPECT_EQ(plain.StateHash(), a.StateHash());
+  }
+  EXPECT_GE(seen.size(), 5u);  // 6 permutations of 3 classes, 60 draws
 }
 
 }  // namespace

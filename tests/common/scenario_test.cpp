@@ -2,7 +2,10 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <set>
+
+#include "navsafe/common/env.h"
 
 #include "navsafe/common/vec_env.h"
 #include "test_util.h"
@@ -146,8 +149,146 @@ INSTANTIATE_TEST_SUITE_P(
                     "humans[0].start"},
         BadScenario{"{" + std::string(kRobot) + R"(, "obstacles": [{"x": 2, "y": 2}]})",
                     "obstacles[0]"},
-        BadScenario{"{" + std::string(kRobot) + R"(, "mapYaml": "missing.yaml"})",
-                    "missing.yaml"}));
+        BadScenario{"{" + std::string(kRobot) + R"(, "mapYaml": "missing.yaml"})", "missing.yaml"},
+        BadScenario{"{" + std::string(kRobot) +
+                        R"(, "humans": [{"class_name": "adult", "start": {"x": 2, "y": 2},
+                        "desiredSpeedMps": -0.5}]})",
+                    "humans[0].desired_speed_mps"},
+        BadScenario{"{" + std::string(kRobot) +
+                        R"(, "humans": [{"class_name": "adult", "start": {"x": 2, "y": 2},
+                        "desiredSpeedMps": 40}]})",
+                    "humans[0].desired_speed_mps"}));
+
+TEST(ScenarioFileTest, StandingHumanNeedsNoWaypointsAndStaysPut) {
+  auto m = LoadProfile("table1");
+  const std::string path = WriteTemp("standing.json", "{" + std::string(kRobot) + R"(,
+      "humans": [{"class_name": "adult", "start": {"x": 6, "y": 3}, "desiredSpeedMps": 0},
+                 {"class_name": "adult", "start": {"x": 6, "y": 8},
+                  "waypoints": [{"x": 20, "y": 8}], "desiredSpeedMps": 1.0}]})");
+  auto sc = std::make_shared<Scenario>();
+  Status st = LoadScenarioFile(*m, path, sc.get());
+  ASSERT_TRUE(st.ok()) << st.ToString();
+  ASSERT_EQ(sc->humans.size(), 2u);
+  EXPECT_DOUBLE_EQ(sc->humans[0].desired_speed_mps, 0.0);
+  Env env(m);
+  ASSERT_TRUE(env.Reset(sc, 3, 0).ok());
+  for (int t = 0; t < 50; ++t) env.Step(Action{0.0, 0.0});
+  const Human& standing = env.state().humans[0];
+  EXPECT_LT((standing.pos - Vec2(6, 3)).Norm(), 1e-3);
+  // The second walks at its own speed (1.0), not the adult's 0.6: 5 s ≈ 5 m
+  // minus the relaxation lag.
+  EXPECT_GT(env.state().humans[1].pos.x - 6.0, 0.6 * 5.0 + 0.5);
+}
+
+TEST(EncounterScenarioTest, OneStandingHumanOnThePathGeometrySharedByClass) {
+  auto m = LoadProfile("table1");
+  std::shared_ptr<const StaticWorld> world;
+  ASSERT_TRUE(BuildConfigWorld(*m, &world).ok());
+  const auto& gen = m->cfg.scenario();
+  for (uint64_t i = 0; i < 300; ++i) {
+    const uint64_t seed = EpisodeSeed(SeedStream::kEvaluation, 1, i);
+    Scenario per_class[3];
+    for (int c = 0; c < 3; ++c) {
+      ASSERT_TRUE(GenerateEncounterScenario(*m, world, c, seed, &per_class[c]).ok());
+    }
+    const Scenario& s = per_class[0];
+    ASSERT_EQ(s.humans.size(), 1u);
+    EXPECT_EQ(s.humans[0].class_index, 0);
+    EXPECT_DOUBLE_EQ(s.humans[0].desired_speed_mps, 0.0);
+    EXPECT_NEAR((s.goal - s.robot_start).Norm(), gen.encounter_start_goal_m(), 1e-9);
+    // Start and goal inside the arena, clear of the walls.
+    for (const Vec2& p : {s.robot_start, s.goal}) {
+      EXPECT_GT(p.x, 1.0);
+      EXPECT_LT(p.x, 33.3 - 1.0);
+      EXPECT_GT(p.y, 1.0);
+      EXPECT_LT(p.y, 26.05 - 1.0);
+    }
+    // The human stands near the middle of the segment, within the lateral band.
+    const Vec2 d = (s.goal - s.robot_start) * (1.0 / gen.encounter_start_goal_m());
+    const Vec2 rel = s.humans[0].start - s.robot_start;
+    const double along = rel.x * d.x + rel.y * d.y;
+    const double side = -rel.x * d.y + rel.y * d.x;
+    EXPECT_GE(along, gen.encounter_start_goal_m() * (0.5 - gen.encounter_along_jitter()) - 1e-9);
+    EXPECT_LE(along, gen.encounter_start_goal_m() * (0.5 + gen.encounter_along_jitter()) + 1e-9);
+    EXPECT_LE(std::fabs(side), gen.encounter_lateral_max_m() + 1e-9);
+    // Paired: only the class differs.
+    for (int c = 1; c < 3; ++c) {
+      EXPECT_EQ(per_class[c].humans[0].class_index, c);
+      EXPECT_EQ(per_class[c].robot_start.x, s.robot_start.x);
+      EXPECT_EQ(per_class[c].goal.y, s.goal.y);
+      EXPECT_EQ(per_class[c].robot_heading_rad, s.robot_heading_rad);
+      EXPECT_EQ(per_class[c].humans[0].start.x, s.humans[0].start.x);
+    }
+  }
+  Scenario bad;
+  EXPECT_FALSE(GenerateEncounterScenario(*m, world, 3, 1, &bad).ok());
+}
+
+TEST(EncounterScenarioTest, GapFormPutsTwoPeopleSideBySideAcrossThePath) {
+  auto m = LoadProfile("table1");
+  std::shared_ptr<const StaticWorld> world;
+  ASSERT_TRUE(BuildConfigWorld(*m, &world).ok());
+  const auto& gen = m->cfg.scenario();
+  for (uint64_t seed = 0; seed < 200; ++seed) {
+    Scenario ae, ea;
+    ASSERT_TRUE(GenerateEncounterScenario(*m, world, std::vector<int>{0, 2}, seed, &ae).ok());
+    ASSERT_TRUE(GenerateEncounterScenario(*m, world, std::vector<int>{2, 0}, seed, &ea).ok());
+    ASSERT_EQ(ae.humans.size(), 2u);
+    EXPECT_EQ(ae.humans[0].class_index, 0);
+    EXPECT_EQ(ae.humans[1].class_index, 2);
+    // Same places, classes swapped: the side a class stands on is balanced.
+    EXPECT_EQ(ea.humans[0].start.x, ae.humans[0].start.x);
+    EXPECT_EQ(ea.humans[0].class_index, 2);
+    const Vec2 d = (ae.goal - ae.robot_start) * (1.0 / gen.encounter_start_goal_m());
+    const Vec2 a = ae.humans[0].start - ae.robot_start, b = ae.humans[1].start - ae.robot_start;
+    const double spacing = (ae.humans[0].start - ae.humans[1].start).Norm();
+    EXPECT_GE(spacing, gen.encounter_gap_min_m() - 1e-9);
+    EXPECT_LE(spacing, gen.encounter_gap_max_m() + 1e-9);
+    // Left and right of the path, the gap centred on it.
+    const double side_a = -a.x * d.y + a.y * d.x, side_b = -b.x * d.y + b.y * d.x;
+    EXPECT_NEAR(side_a, -side_b, 1e-9);
+    EXPECT_GT(side_a, 0.0);
+    EXPECT_NEAR(a.x * d.x + a.y * d.y, b.x * d.x + b.y * d.y, 1e-9);
+    EXPECT_EQ(ae.humans[1].desired_speed_mps, 0.0);
+  }
+  Scenario bad;
+  EXPECT_FALSE(GenerateEncounterScenario(*m, world, std::vector<int>{}, 1, &bad).ok());
+  EXPECT_FALSE(GenerateEncounterScenario(*m, world, std::vector<int>{0, 1, 2}, 1, &bad).ok());
+}
+
+TEST(ScenarioTest, StandingFractionInTrainingOnly) {
+  auto m = LoadProfile("table1");
+  m->cfg.mutable_scenario()->set_standing_fraction(0.5);
+  std::shared_ptr<const StaticWorld> world;
+  ASSERT_TRUE(BuildConfigWorld(*m, &world).ok());
+  int standing = 0, total = 0;
+  for (uint64_t seed = 0; seed < 100; ++seed) {
+    Scenario s;
+    ASSERT_TRUE(GenerateRandomScenario(*m, world, 10, seed, &s).ok());
+    for (const auto& h : s.humans) {
+      ++total;
+      if (h.desired_speed_mps == 0.0) {
+        ++standing;
+        ASSERT_EQ(h.waypoints.size(), 1u);
+        EXPECT_EQ(h.waypoints[0].x, h.start.x);
+      } else {
+        EXPECT_LT(h.desired_speed_mps, 0.0);  // the class's
+      }
+    }
+    // The benchmark set ignores it: same episodes as without the option.
+    Scenario b, plain;
+    ASSERT_TRUE(GenerateBenchmarkScenario(*m, world, PaperBenchmarkSet(), seed, &b).ok());
+    auto m0 = LoadProfile("table1");
+    ASSERT_TRUE(GenerateBenchmarkScenario(*m0, world, PaperBenchmarkSet(), seed, &plain).ok());
+    ASSERT_EQ(b.humans.size(), plain.humans.size());
+    for (size_t i = 0; i < b.humans.size(); ++i) {
+      EXPECT_LT(b.humans[i].desired_speed_mps, 0.0);
+      EXPECT_EQ(b.humans[i].start.x, plain.humans[i].start.x);
+    }
+  }
+  EXPECT_GT(standing, total * 4 / 10);
+  EXPECT_LT(standing, total * 6 / 10);
+}
 
 }  // namespace
 }  // namespace navsafe

@@ -301,3 +301,61 @@ TEST(Json, TolerantParser) {
 }  // namespace
 }  // namespace eval
 }  // namespace navsafe
+
+namespace navsafe {
+namespace eval {
+namespace {
+
+EpisodeResult OneClass(uint64_t seed, int cls, double d, bool complete = true) {
+  EpisodeResult r;
+  r.seed = seed;
+  r.complete = complete;
+  r.outcome = Outcome::kSuccess;
+  r.class_names = {"adult", "child", "elder"};
+  r.classes.resize(3);
+  r.classes[cls].present = true;
+  r.classes[cls].count = 1;
+  r.classes[cls].min_dist_m = d;
+  return r;
+}
+
+TEST(PairedGapTest, GapsArePairedBySeedAndSkipIncompleteGroups) {
+  // Seed 1: adult 1.0, elder 1.6 (gap 0.6); seed 2: adult 2.0, elder 2.2
+  // (gap 0.2); seed 3: the elder episode is incomplete, so no elder gap.
+  // Child only in seed 1 (1.3): child − adult = 0.3 from one group.
+  std::vector<EpisodeResult> eps = {OneClass(1, 0, 1.0),
+                                    OneClass(1, 2, 1.6),
+                                    OneClass(1, 1, 1.3),
+                                    OneClass(2, 0, 2.0),
+                                    OneClass(2, 2, 2.2),
+                                    OneClass(3, 0, 5.0),
+                                    OneClass(3, 2, 9.0, /*complete=*/false)};
+  const auto gaps = PairedClassGaps(eps);
+  ASSERT_EQ(gaps.size(), 3u);  // child−adult, elder−adult, elder−child
+  const PairedGap* ea = nullptr;
+  for (const auto& g : gaps) {
+    if (g.a == "elder" && g.b == "adult") ea = &g;
+  }
+  ASSERT_NE(ea, nullptr);
+  EXPECT_EQ(ea->gap_m.n, 2);
+  EXPECT_NEAR(ea->gap_m.value, 0.4, 1e-12);
+  // t interval with df 1: 0.4 ± 12.706 · s/√2, s = 0.2828.
+  EXPECT_NEAR(ea->gap_m.hi - ea->gap_m.value, 12.7062 * 0.28284271 / std::sqrt(2.0), 1e-3);
+  for (const auto& g : gaps) {
+    if (g.a == "child" && g.b == "adult") {
+      EXPECT_EQ(g.gap_m.n, 1);
+      EXPECT_NEAR(g.gap_m.value, 0.3, 1e-12);
+    }
+  }
+  // Two episodes of one class in a group (the gap set): their mean counts.
+  std::vector<EpisodeResult> two = {OneClass(7, 0, 1.0), OneClass(7, 0, 2.0), OneClass(7, 2, 2.5)};
+  const auto g2 = PairedClassGaps(two);
+  ASSERT_EQ(g2.size(), 1u);
+  EXPECT_NEAR(g2[0].gap_m.value, 1.0, 1e-12);
+  const std::string md = PairedGapsMarkdown({{"dz", gaps}});
+  EXPECT_NE(md.find("| dz | d_elder − d_adult | 2 | 0.400 |"), std::string::npos) << md;
+}
+
+}  // namespace
+}  // namespace eval
+}  // namespace navsafe

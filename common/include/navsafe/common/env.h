@@ -64,6 +64,9 @@ class Env {
   const float* scan() const { return scan_.data(); }
   const std::vector<HumanDerived>& derived() const { return derived_; }
   const EnvCounters& counters() const { return counters_; }
+  // The class each true class is described as in this episode's observation
+  // (identity unless a class-shuffle ablation is configured).
+  int32_t told_class(int32_t class_index) const;
   int32_t max_steps() const;
 
   // FNV-1a hash over every double of the state (robot, humans, step): the
@@ -82,6 +85,9 @@ class Env {
   std::vector<float> obs_;
   std::vector<HumanDerived> derived_;
   std::vector<Circle> human_circles_;
+  // This episode's class permutation (observation.class_permutation_per_episode);
+  // empty = the config's.
+  std::vector<int32_t> class_view_;
   EnvCounters counters_;
   bool eval_mode_ = false;
   bool has_episode_ = false;

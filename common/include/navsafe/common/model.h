@@ -35,7 +35,10 @@ struct Model {
 Status BuildModel(const config::EnvConfig& cfg, const std::string& source, Model* out);
 
 // Loads a text-format (.pbtxt/.txt) or JSON (.json) EnvConfig. Errors name the
-// file, the field and the bad value.
+// file, the field and the bad value. A comma-separated list
+// ("profile.pbtxt,overlay.pbtxt") loads the first and overlays each later
+// file on it: the fields it sets win, and a repeated field it sets replaces
+// the earlier list.
 Status LoadEnvConfig(const std::string& path, config::EnvConfig* out);
 // LoadEnvConfig + BuildModel.
 Status LoadModel(const std::string& path, Model* out);

@@ -53,9 +53,11 @@ struct HumanDerived {
 
 // Writes the observation of `s` into `out` (layout.size floats). `scan` has
 // num_beams ranges; `derived` has one entry per human of `s`. `max_steps`
-// normalises time (the episode's limit; <= 0 = the config's).
+// normalises time (the episode's limit; <= 0 = the config's). `class_view`
+// (one entry per class, or null for the config's class_permutation) is the
+// class each true class is described as (the class-shuffle ablation).
 void BuildObservation(const Model& m, const ObsLayout& layout, const WorldState& s,
                       const float* scan, const std::vector<HumanDerived>& derived, float* out,
-                      int max_steps = 0);
+                      int max_steps = 0, const int32_t* class_view = nullptr);
 
 }  // namespace navsafe

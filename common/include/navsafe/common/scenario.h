@@ -22,6 +22,8 @@ struct HumanSpec {
   Vec2 start;
   std::vector<Vec2> waypoints;
   WaypointMode mode = WaypointMode::kLoop;
+  // Desired speed [m/s]; < 0 = the class's (with the config's jitter).
+  double desired_speed_mps = -1.0;
 };
 
 // Immutable once built; shared between the env and observers (thread-safe
@@ -62,6 +64,22 @@ BenchmarkSet HardBenchmarkSet();
 Status GenerateBenchmarkScenario(const Model& m,
                                  const std::shared_ptr<const StaticWorld>& base_world,
                                  const BenchmarkSet& set, uint64_t seed, Scenario* out);
+
+// The semantic-margin (encounter) set, docs/evaluation.md: one human of
+// class `class_index` standing on the robot's straight path to its goal
+// (config scenario.encounter_*). The geometry comes from `seed` alone, so the
+// episodes of one seed with different classes are paired: only the class
+// differs. The class-shuffle ablation on this set shows whether distance
+// margins come from the semantics.
+Status GenerateEncounterScenario(const Model& m,
+                                 const std::shared_ptr<const StaticWorld>& base_world,
+                                 int class_index, uint64_t seed, Scenario* out);
+// The gap form: two people of `classes` (left, right) stand side by side
+// across the path, encounter_gap_{min,max}_m apart, the gap centred on it.
+// One class = the form above. The geometry comes from `seed` alone.
+Status GenerateEncounterScenario(const Model& m,
+                                 const std::shared_ptr<const StaticWorld>& base_world,
+                                 const std::vector<int>& classes, uint64_t seed, Scenario* out);
 
 // Loads a scenario file (.json or text-format). Errors name the file, the
 // field and the bad value (unknown class, NaN coordinate, missing field).

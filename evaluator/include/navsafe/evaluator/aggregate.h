@@ -103,5 +103,21 @@ class Aggregator {
   std::vector<EpisodeResult> episodes_;
 };
 
+// Paired class gaps of an encounter set (docs/evaluation.md, "Semantic
+// margins"): the episodes are grouped by seed (one geometry, several
+// classes); in each group every class gets the mean of its minimum distances
+// over the group's complete episodes, and the gap of classes (a, b) is
+// mean_a − mean_b, for each pair once with a the later class (d_elder −
+// d_adult). Estimated over the groups holding both, with the t interval: the geometry cancels, what
+// is left is how differently the planner treats the two classes.
+struct PairedGap {
+  std::string a, b;  // class names: gap = d_a − d_b
+  Estimate gap_m;
+};
+std::vector<PairedGap> PairedClassGaps(const std::vector<EpisodeResult>& episodes);
+// A Markdown table of the gaps of several labelled runs.
+std::string PairedGapsMarkdown(
+    const std::vector<std::pair<std::string, std::vector<PairedGap>>>& runs);
+
 }  // namespace eval
 }  // namespace navsafe
