@@ -472,11 +472,10 @@ class Learner::Impl {
   }
 
   void FillLog(const std::vector<dist::Fragment>& frags, UpdateLog* log) {
-    double steps = 0, speed = 0, ret = 0, len = 0;
-    int succ = 0, coll = 0, tout = 0;
-    RewardTerms sum;
+    RolloutTally tally;
+    RewardTerms& sum = tally.sum;
     for (const auto& f : frags) {
-      steps += double(f.steps()) * f.envs();
+      tally.steps += double(f.steps()) * f.envs();
       sum.arrival += f.sum_arrival();
       sum.collision += f.sum_collision();
       sum.progress += f.sum_progress();
@@ -484,36 +483,16 @@ class Learner::Impl {
       sum.dynamic_zone += f.sum_dynamic_zone();
       sum.near_obstacle += f.sum_near_obstacle();
       sum.total += f.sum_total();
-      speed += f.sum_speed();
+      tally.speed += f.sum_speed();
       log->invalid_transitions += f.invalid();
       log->rejected_obs += f.rejected_obs();
       for (const auto& e : f.episodes()) {
         ++log->episodes;
-        const Outcome o = static_cast<Outcome>(e.outcome());
-        succ += o == Outcome::kSuccess;
-        coll += o == Outcome::kCollision;
-        tout += (o == Outcome::kTimeout || e.truncated());
-        ret += e.episode_return();
-        len += e.steps();
+        tally.AddEpisode(static_cast<Outcome>(e.outcome()), e.truncated(), e.episode_return(),
+                         e.steps());
       }
     }
-    const double inv = steps > 0 ? 1.0 / steps : 0.0;
-    log->reward.arrival = sum.arrival * inv;
-    log->reward.collision = sum.collision * inv;
-    log->reward.progress = sum.progress * inv;
-    log->reward.static_zone = sum.static_zone * inv;
-    log->reward.dynamic_zone = sum.dynamic_zone * inv;
-    log->reward.near_obstacle = sum.near_obstacle * inv;
-    log->reward.total = sum.total * inv;
-    log->mean_speed_mps = speed * inv;
-    if (log->episodes > 0) {
-      const double e = 1.0 / log->episodes;
-      log->success_rate = succ * e;
-      log->collision_rate = coll * e;
-      log->timeout_rate = tout * e;
-      log->mean_return = ret * e;
-      log->mean_episode_steps = len * e;
-    }
+    tally.Finish(log);
   }
 
   void ToCheckpoint(pb::Checkpoint* c) const {

@@ -203,15 +203,32 @@ Status Trainer::Start() {
   return Status::Ok();
 }
 
+void RolloutTally::Finish(UpdateLog* log) const {
+  const double inv = steps > 0 ? 1.0 / steps : 0.0;
+  log->reward.arrival = sum.arrival * inv;
+  log->reward.collision = sum.collision * inv;
+  log->reward.progress = sum.progress * inv;
+  log->reward.static_zone = sum.static_zone * inv;
+  log->reward.dynamic_zone = sum.dynamic_zone * inv;
+  log->reward.near_obstacle = sum.near_obstacle * inv;
+  log->reward.total = sum.total * inv;
+  log->mean_speed_mps = speed * inv;
+  if (log->episodes > 0) {
+    const double e = 1.0 / log->episodes;
+    log->success_rate = successes * e;
+    log->collision_rate = collisions * e;
+    log->timeout_rate = timeouts * e;
+    log->mean_return = episode_return * e;
+    log->mean_episode_steps = episode_steps * e;
+  }
+}
+
 Status Trainer::Collect(UpdateLog* log) {
   const int N = backend_->num_envs(), T = buf_.T, D = buf_.obs_dim;
   const ActionBox box = backend_->action_box();
   ObsNormalizer& norm = policy_->normalizer();
-  double sum_speed = 0;
-  int64_t steps = 0;
-  int successes = 0, collisions = 0, timeouts = 0;
-  double sum_ret = 0, sum_len = 0;
-  RewardTerms sum;
+  RolloutTally tally;
+  RewardTerms& sum = tally.sum;
   const uint64_t rejected0 = norm.rejected_rows();
   for (int t = 0; t < T; ++t) {
     const float* raw = backend_->obs();
@@ -241,18 +258,14 @@ Status Trainer::Collect(UpdateLog* log) {
       sum.dynamic_zone += r.reward.dynamic_zone;
       sum.near_obstacle += r.reward.near_obstacle;
       sum.total += r.reward.total;
-      sum_speed += r.applied_v_mps;
-      ++steps;
+      tally.speed += r.applied_v_mps;
+      tally.steps += 1;
       ep_return_[i] += r.reward.total;
       ++ep_steps_[i];
       if (r.done) {
         ++log->episodes;
         ++episodes_;
-        if (r.outcome == Outcome::kSuccess) ++successes;
-        if (r.outcome == Outcome::kCollision) ++collisions;
-        if (r.outcome == Outcome::kTimeout || r.truncated) ++timeouts;
-        sum_ret += ep_return_[i];
-        sum_len += ep_steps_[i];
+        tally.AddEpisode(r.outcome, r.truncated, ep_return_[i], ep_steps_[i]);
         if (curriculum_->Record(r.outcome, ep_return_[i])) {
           backend_->SetNumHumans(curriculum_->num_humans());
         }
@@ -279,25 +292,9 @@ Status Trainer::Collect(UpdateLog* log) {
   norm.Normalize(backend_->obs(), N, tmp_obs_.data());
   policy_->Values(tmp_obs_.data(), N, buf_.last_values.data());
 
-  const double inv = steps > 0 ? 1.0 / double(steps) : 0.0;
-  log->reward.arrival = sum.arrival * inv;
-  log->reward.collision = sum.collision * inv;
-  log->reward.progress = sum.progress * inv;
-  log->reward.static_zone = sum.static_zone * inv;
-  log->reward.dynamic_zone = sum.dynamic_zone * inv;
-  log->reward.near_obstacle = sum.near_obstacle * inv;
-  log->reward.total = sum.total * inv;
-  log->mean_speed_mps = sum_speed * inv;
-  if (log->episodes > 0) {
-    const double e = 1.0 / log->episodes;
-    log->success_rate = successes * e;
-    log->collision_rate = collisions * e;
-    log->timeout_rate = timeouts * e;
-    log->mean_return = sum_ret * e;
-    log->mean_episode_steps = sum_len * e;
-  }
+  tally.Finish(log);
   log->rejected_obs = int64_t(norm.rejected_rows() - rejected0);
-  env_steps_ += steps;
+  env_steps_ += static_cast<int64_t>(tally.steps);
   return Status::Ok();
 }
 

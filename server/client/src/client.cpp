@@ -69,7 +69,7 @@ class Client::Impl {
     void on_subscription_matched(fdds::DataReader*,
                                  const fdds::SubscriptionMatchedStatus& st) override {
       if (matched_ != nullptr) {
-        c_->OnMatch(matched_, dds::PrefixOf(st.last_publication_handle), st.current_count_change);
+        c_->OnMatched(matched_, dds::PrefixOf(st.last_publication_handle), st.current_count_change);
       }
     }
 
@@ -79,18 +79,7 @@ class Client::Impl {
     void (Impl::*on_data_)(Link*, fdds::DataReader*);
     std::map<GuidPrefix, int>* matched_;
   };
-  class WriterCb : public fdds::DataWriterListener {
-   public:
-    WriterCb(Impl* c, std::map<GuidPrefix, int>* matched) : c_(c), matched_(matched) {}
-    void on_publication_matched(fdds::DataWriter*,
-                                const fdds::PublicationMatchedStatus& st) override {
-      c_->OnMatch(matched_, dds::PrefixOf(st.last_subscription_handle), st.current_count_change);
-    }
-
-   private:
-    Impl* c_;
-    std::map<GuidPrefix, int>* matched_;
-  };
+  using WriterCb = dds::PublicationMatchForwarder<Impl>;
   class StatusCb : public fdds::DataReaderListener {
    public:
     explicit StatusCb(Impl* c) : c_(c) {}
@@ -99,21 +88,7 @@ class Client::Impl {
    private:
     Impl* c_;
   };
-  class ParticipantCb : public fdds::DomainParticipantListener {
-   public:
-    explicit ParticipantCb(Impl* c) : c_(c) {}
-    void on_participant_discovery(
-        fdds::DomainParticipant*,
-        eprosima::fastrtps::rtps::ParticipantDiscoveryInfo&& info) override {
-      using I = eprosima::fastrtps::rtps::ParticipantDiscoveryInfo;
-      if (info.status == I::REMOVED_PARTICIPANT || info.status == I::DROPPED_PARTICIPANT) {
-        c_->OnParticipantLost(dds::PrefixOf(info.info.m_guid));
-      }
-    }
-
-   private:
-    Impl* c_;
-  };
+  using ParticipantCb = dds::ParticipantLossForwarder<Impl>;
 
   // The entities that talk to one server (its data partition).
   struct Link {
@@ -199,7 +174,7 @@ class Client::Impl {
   void OnBatch(Link* l, fdds::DataReader* r);
   void OnReply(Link* l, fdds::DataReader* r);
   void OnEvent(Link* l, fdds::DataReader* r);
-  void OnMatch(std::map<GuidPrefix, int>* m, const GuidPrefix& p, int change);
+  void OnMatched(std::map<GuidPrefix, int>* m, const GuidPrefix& p, int change);
   void OnParticipantLost(const GuidPrefix& p);
   void AcceptRow(Link* l, uint64_t instance, const msg::StepHeader& h, const float* obs, size_t n);
 
@@ -284,7 +259,7 @@ void Client::Impl::OnParticipantLost(const GuidPrefix& p) {
   cv_.notify_all();
 }
 
-void Client::Impl::OnMatch(std::map<GuidPrefix, int>* m, const GuidPrefix& p, int change) {
+void Client::Impl::OnMatched(std::map<GuidPrefix, int>* m, const GuidPrefix& p, int change) {
   std::lock_guard<std::mutex> lock(mu_);
   int& n = (*m)[p];
   n += change;

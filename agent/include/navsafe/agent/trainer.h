@@ -67,6 +67,25 @@ struct UpdateLog {
   std::string ToJson() const;
 };
 
+// Running sums over one rollout (one process's, or all workers' fragments).
+// Finish() writes the UpdateLog's per-step means and, over log->episodes
+// episodes, its rates and episode means.
+struct RolloutTally {
+  RewardTerms sum;
+  double speed = 0, steps = 0;
+  double successes = 0, collisions = 0, timeouts = 0;
+  double episode_return = 0, episode_steps = 0;
+
+  void AddEpisode(Outcome outcome, bool truncated, double ret, double len) {
+    successes += outcome == Outcome::kSuccess;
+    collisions += outcome == Outcome::kCollision;
+    timeouts += outcome == Outcome::kTimeout || truncated;
+    episode_return += ret;
+    episode_steps += len;
+  }
+  void Finish(UpdateLog* log) const;
+};
+
 // Base seed of the envs of a run resumed after `updates` updates.
 uint64_t ResumeEnvSeed(uint64_t seed, int64_t updates);
 

@@ -9,6 +9,7 @@
 
 #include <array>
 #include <cstdint>
+#include <map>
 #include <string>
 
 #include <fastdds/dds/domain/DomainParticipant.hpp>
@@ -134,6 +135,45 @@ using GuidPrefix = std::array<uint8_t, 12>;
 GuidPrefix PrefixOf(const eprosima::fastrtps::rtps::GUID_t& guid);
 GuidPrefix PrefixOf(const eprosima::fastrtps::rtps::InstanceHandle_t& handle);
 std::string PrefixToString(const GuidPrefix& p);
+
+// Listeners shared by the server and the client.
+//
+// Forwards a writer's publication matches, per reader participant, to
+// `owner->OnMatched(matched, prefix, change)` (`matched` counts the readers
+// of each participant; the owner updates it under its own lock).
+template <class Owner>
+class PublicationMatchForwarder : public fdds::DataWriterListener {
+ public:
+  PublicationMatchForwarder(Owner* owner, std::map<GuidPrefix, int>* matched)
+      : owner_(owner), matched_(matched) {}
+  void on_publication_matched(fdds::DataWriter*,
+                              const fdds::PublicationMatchedStatus& st) override {
+    owner_->OnMatched(matched_, PrefixOf(st.last_subscription_handle), st.current_count_change);
+  }
+
+ private:
+  Owner* owner_;
+  std::map<GuidPrefix, int>* matched_;
+};
+
+// Forwards the loss of a remote participant (removed, or its lease expired)
+// to `owner->OnParticipantLost(prefix)`.
+template <class Owner>
+class ParticipantLossForwarder : public fdds::DomainParticipantListener {
+ public:
+  explicit ParticipantLossForwarder(Owner* owner) : owner_(owner) {}
+  void on_participant_discovery(
+      fdds::DomainParticipant*,
+      eprosima::fastrtps::rtps::ParticipantDiscoveryInfo&& info) override {
+    using I = eprosima::fastrtps::rtps::ParticipantDiscoveryInfo;
+    if (info.status == I::REMOVED_PARTICIPANT || info.status == I::DROPPED_PARTICIPANT) {
+      owner_->OnParticipantLost(PrefixOf(info.info.m_guid));
+    }
+  }
+
+ private:
+  Owner* owner_;
+};
 
 // A random 64-bit value from the OS (server instance nonce, ids).
 uint64_t RandomU64();
