@@ -37,7 +37,10 @@ services:
   server:
     <<: *navsafe
     depends_on: [discovery]
-    command: ["navsafe-server", "--config", "/opt/navsafe/configs/server/evaluation.pbtxt"]
+    # The env the dz policy was trained on (its dynamic zone radii in the
+    # observation); navsafe-agent run refuses a server that observes otherwise.
+    command: ["navsafe-server", "--config", "/opt/navsafe/configs/server/evaluation.pbtxt",
+              "--env-config", "/opt/navsafe/policies/table1/dz.env_config.pbtxt"]
 
   agent:
     <<: *navsafe

@@ -42,7 +42,12 @@ services:
     <<: *navsafe
     scale: 2
     depends_on: [discovery]
-    command: ["navsafe-server", "--config", "/opt/navsafe/configs/docker/server-train.pbtxt"]
+    # The learner's env: the table1 profile with dz's rewards and observation
+    # (what `navsafe-agent env-config --env table1.pbtxt --variant dz` writes;
+    # the shipped dz policy's env is exactly that). A learner refuses servers
+    # whose reward variant or zone model differ from its own.
+    command: ["navsafe-server", "--config", "/opt/navsafe/configs/docker/server-train.pbtxt",
+              "--env-config", "/opt/navsafe/policies/table1/dz.env_config.pbtxt"]
 
   learner:
     <<: *navsafe

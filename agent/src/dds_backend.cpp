@@ -79,6 +79,17 @@ std::string Incompatible(const client::ServerInfo& si, const Model& m, const Obs
     return "has max_steps " + std::to_string(s.max_steps()) + ", the learner " +
            std::to_string(c.world().max_steps());
   }
+  if (s.observation_zone_model() != int32_t(c.observation().zone_model())) {
+    return "observes zone model " + std::to_string(s.observation_zone_model()) +
+           " (observation.zone_model), the learner " +
+           std::to_string(int(c.observation().zone_model())) +
+           ": start it with the learner's env (navsafe-agent env-config)";
+  }
+  if (s.reward_variant() != int32_t(c.reward().variant())) {
+    return "computes reward variant " + std::to_string(s.reward_variant()) +
+           " (reward.variant), the learner " + std::to_string(int(c.reward().variant())) +
+           ": start it with the learner's env (navsafe-agent env-config)";
+  }
   const config::RobotConfig& r = c.robot();
   if (!Same(s.v_min_mps(), r.v_min_mps()) || !Same(s.v_max_mps(), r.v_max_mps()) ||
       !Same(s.w_min_radps(), r.w_min_radps()) || !Same(s.w_max_radps(), r.w_max_radps())) {

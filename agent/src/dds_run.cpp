@@ -106,6 +106,15 @@ Status RunPolicyOverDds(const pb::Checkpoint& ckpt, const DdsRunOptions& opt, Dd
           "actions are clamped by the server",
           si.server_id);
     }
+    const int want = int(ckpt.env().observation().zone_model());
+    if (s.observation_zone_model() != want) {
+      return Status::InvalidArgument(
+          "server '" + si.server_id + "' observes zone model " +
+          std::to_string(s.observation_zone_model()) + " but the policy was trained on " +
+          std::to_string(want) +
+          " (observation.zone_model): start the server with the policy's env, "
+          "navsafe-server --env-config <policy>.env_config.pbtxt");
+    }
     auto_reset[si.server_id] = s.auto_reset();
     for (uint32_t e = 0; e < s.num_envs(); ++e) refs.push_back({si.server_id, int(e)});
   }

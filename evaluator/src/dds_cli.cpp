@@ -15,6 +15,7 @@
 #include <unordered_map>
 #include <vector>
 
+#include "navsafe/client/client.h"
 #include "navsafe/common/model.h"
 #include "navsafe/common/scenario.h"
 #include "navsafe/evaluator/dds_source.h"
@@ -264,6 +265,7 @@ int CmdBenchmark(int argc, char** argv, std::atomic<bool>* stop) {
   int64_t episodes = 500;
   uint64_t base_seed = 1;
   double timeout_s = 0.0;
+  bool schedule = false;
   for (int i = 0; i < argc; ++i) {
     std::string err;
     const int r = ParseCommon(argc, argv, &i, &c, &err);
@@ -290,17 +292,24 @@ int CmdBenchmark(int argc, char** argv, std::atomic<bool>* stop) {
       planner_cmd = argv[++i];
     } else if (a == "--timeout" && has) {
       timeout_s = std::atof(argv[++i]);
+    } else if (a == "--schedule") {
+      schedule = true;
     } else {
       std::fprintf(
           stderr,
           "usage: navsafe-eval benchmark [--set paper|hard] [--episodes 500] [--base-seed S]\n"
           "                              [--server-cmd CMD] [--planner-cmd CMD] [--timeout S]\n"
-          "                              [options]\n%s"
-          "The servers must play the benchmark stream (server config: evaluation_stream,\n"
+          "                              [--schedule] [options]\n%s"
+          "The set: EpisodeSeed(evaluation, base_seed, 0..episodes-1).\n"
+          "--schedule: the evaluator starts every episode itself (a keep_owner RESET_BENCHMARK\n"
+          "through the control topic, to each env as soon as it is free), so the planner only\n"
+          "drives; the servers run lockstep without auto_reset (configs/server/benchmark.pbtxt;\n"
+          "benchmark_hard for --set hard).\n"
+          "Without it the servers play the benchmark stream (server config: evaluation_stream,\n"
           "stream_benchmark [, benchmark_hard], base_seed = --base-seed; the planner resets\n"
-          "with the stream). The set: EpisodeSeed(evaluation, base_seed, 0..episodes-1) when\n"
-          "every env plays (or one env); else the first episodes of the envs that play, in\n"
-          "VecEnv's order. CMDs are split on spaces (no shell).\n",
+          "with the stream): the set as above when every env plays (or one env); else the\n"
+          "first episodes of the envs that play, in VecEnv's order. CMDs are split on spaces\n"
+          "(no shell).\n",
           kCommonHelp);
       return a == "--help" ? 0 : 2;
     }
@@ -342,6 +351,53 @@ int CmdBenchmark(int argc, char** argv, std::atomic<bool>* stop) {
   std::unique_ptr<DdsSource> src;
   st = DdsSource::Create(c.src, &ev, mon ? &mon->state() : nullptr, &src);
   if (!st.ok()) return Fail(st);
+
+  // --schedule: a control-only client (it attaches to nothing).
+  std::unique_ptr<client::Client> ctl;
+  if (schedule) {
+    client::ClientOptions co;
+    co.dds = c.src.dds;
+    co.apply_environment = c.src.apply_environment;
+    co.client_id = "navsafe-eval-" + std::to_string(dds::RandomU64() % 1000000);
+    st = client::Client::Create(co, &ctl);
+    if (!st.ok()) return Fail(st);
+  }
+  // Per env: the seed scheduled on it last (0 = none yet).
+  std::map<std::pair<std::string, uint32_t>, uint64_t> scheduled;
+  int64_t next_k = 0;
+  int64_t refused = 0;
+  auto schedule_free_envs = [&] {
+    std::set<std::pair<std::string, uint64_t>> ended;  // (server id, seed)
+    for (const EpisodeResult& r : ev.Episodes())
+      ended.insert({r.key.server.substr(0, r.key.server.find('@')), r.seed});
+    for (const DdsServerView& v : src->Servers()) {
+      if (!v.alive) continue;
+      for (uint32_t e = 0; e < v.num_envs && next_k < episodes; ++e) {
+        auto it = scheduled.find({v.server_id, e});
+        if (it != scheduled.end() && !ended.count({v.server_id, it->second})) continue;
+        const uint64_t seed = EpisodeSeed(SeedStream::kEvaluation, base_seed, uint64_t(next_k));
+        msg::Control ctrl;
+        ctrl.command(msg::CONTROL_RESET);
+        ctrl.env_ids().push_back(e);
+        ctrl.reset_source(msg::RESET_BENCHMARK);
+        ctrl.seed(seed);
+        ctrl.num_humans(-1);
+        ctrl.evaluation(true);
+        ctrl.keep_owner(true);
+        msg::ControlReply reply;
+        Status cs = ctl->SendControl(v.server_id, ctrl, 2.0, &reply);
+        if (!cs.ok()) {
+          // Busy (its owner's episode still running) or not reachable yet:
+          // the next poll tries again.
+          ++refused;
+          spdlog::debug("schedule: env {} of {}: {}", e, v.server_id, cs.ToString());
+          continue;
+        }
+        scheduled[{v.server_id, e}] = seed;
+        ++next_k;
+      }
+    }
+  };
 
   server::ChildProcess server_p, planner_p;
   if (!server_cmd.empty()) {
@@ -415,6 +471,32 @@ int CmdBenchmark(int argc, char** argv, std::atomic<bool>* stop) {
       *complete += cd.r->complete;
     }
   };
+  // --schedule: the set is exactly the scheduled seeds 0..episodes-1, done
+  // when each has a result (complete or not).
+  auto scheduled_results = [&](std::vector<EpisodeResult>* chosen, int64_t* complete,
+                               int64_t* wrong, bool* done) {
+    std::map<int64_t, EpisodeResult> by_index;
+    *wrong = 0;
+    for (const EpisodeResult& r : ev.Episodes()) {
+      auto it = index_of.find(r.seed);
+      if (it == index_of.end() || it->second >= episodes) continue;
+      size_t humans = 0;
+      for (const ClassEpisodeStats& cs : r.classes) humans += size_t(cs.count);
+      if (humans != set_humans) {
+        ++*wrong;
+        continue;
+      }
+      auto b = by_index.find(it->second);
+      if (b == by_index.end() || (!b->second.complete && r.complete)) by_index[it->second] = r;
+    }
+    chosen->clear();
+    *complete = 0;
+    for (const auto& kv : by_index) {
+      chosen->push_back(kv.second);
+      *complete += kv.second.complete;
+    }
+    *done = int64_t(by_index.size()) >= episodes;
+  };
   const double t0 = DdsSource::Now();
   double last_print = t0;
   std::vector<EpisodeResult> chosen;
@@ -424,7 +506,12 @@ int CmdBenchmark(int argc, char** argv, std::atomic<bool>* stop) {
   while (!*stop) {
     std::this_thread::sleep_for(std::chrono::milliseconds(100));
     src->Poll();
-    covered(&chosen, &complete, &wrong, &done);
+    if (schedule) {
+      schedule_free_envs();
+      scheduled_results(&chosen, &complete, &wrong, &done);
+    } else {
+      covered(&chosen, &complete, &wrong, &done);
+    }
     const double now = DdsSource::Now();
     if (done) {
       end_reason = "every episode of the set finished";
@@ -463,7 +550,12 @@ int CmdBenchmark(int argc, char** argv, std::atomic<bool>* stop) {
   if (!planner_cmd.empty()) planner_p.Stop(5.0);
   if (!server_cmd.empty()) server_p.Stop(5.0);
   ev.Flush("benchmark ended", DdsSource::Now());
-  covered(&chosen, &complete, &wrong, &done);
+  if (schedule) {
+    scheduled_results(&chosen, &complete, &wrong, &done);
+    ctl.reset();
+  } else {
+    covered(&chosen, &complete, &wrong, &done);
+  }
   src.reset();
   Aggregator agg(c.agg);
   for (const EpisodeResult& r : chosen) agg.Add(r);
@@ -480,6 +572,12 @@ int CmdBenchmark(int argc, char** argv, std::atomic<bool>* stop) {
       "in %s\n",
       end_reason.c_str(), chosen.size(), (long long)episodes, (long long)complete,
       rejected.empty() ? " none" : rejected.c_str(), c.out_dir.c_str());
+  if (schedule) {
+    std::printf(
+        "scheduled %lld episode(s) through the control topic (%lld reset(s) refused and "
+        "retried: env busy or not reachable yet)\n",
+        (long long)next_k, (long long)refused);
+  }
   if (!st.ok()) return Fail(st);
   return done ? 0 : 1;
 }

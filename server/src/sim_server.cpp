@@ -118,33 +118,10 @@ class SimServer::Impl {
   };
   // Tracks which participants' readers a writer is matched with (Fast DDS
   // 2.9 does not implement get_matched_subscriptions()).
-  class MatchListener : public fdds::DataWriterListener {
-   public:
-    MatchListener(Impl* s, std::map<GuidPrefix, int>* m) : s_(s), m_(m) {}
-    void on_publication_matched(fdds::DataWriter*,
-                                const fdds::PublicationMatchedStatus& st) override {
-      s_->OnMatched(m_, dds::PrefixOf(st.last_subscription_handle), st.current_count_change);
-    }
-
-   private:
-    Impl* s_;
-    std::map<GuidPrefix, int>* m_;
-  };
-  class ParticipantWatcher : public fdds::DomainParticipantListener {
-   public:
-    explicit ParticipantWatcher(Impl* s) : s_(s) {}
-    void on_participant_discovery(
-        fdds::DomainParticipant*,
-        eprosima::fastrtps::rtps::ParticipantDiscoveryInfo&& info) override {
-      using I = eprosima::fastrtps::rtps::ParticipantDiscoveryInfo;
-      if (info.status == I::REMOVED_PARTICIPANT || info.status == I::DROPPED_PARTICIPANT) {
-        s_->OnParticipantLost(dds::PrefixOf(info.info.m_guid));
-      }
-    }
-
-   private:
-    Impl* s_;
-  };
+  using MatchListener = dds::PublicationMatchForwarder<Impl>;
+  using ParticipantWatcher = dds::ParticipantLossForwarder<Impl>;
+  friend MatchListener;
+  friend ParticipantWatcher;
 
   // Listener side (DDS threads).
   void OnActions(fdds::DataReader* r);
@@ -739,7 +716,20 @@ void SimServer::Impl::HandleControl(const ControlIn& in) {
   }
   const bool owned_cmd = c.command() == msg::CONTROL_RESET || c.command() == msg::CONTROL_PAUSE ||
                          c.command() == msg::CONTROL_RESUME || c.command() == msg::CONTROL_RELEASE;
-  if (owned_cmd && !c.takeover()) {
+  // A scheduling reset leaves the owner in place: it may start the next
+  // episode of an env someone else drives, but not cut a running one short.
+  const bool keep_owner = c.command() == msg::CONTROL_RESET && c.keep_owner();
+  if (keep_owner && !c.takeover()) {
+    for (uint32_t e : envs) {
+      const Owner& o = host_->owner(int(e));
+      if (o.set && o.prefix != in.sender && host_->phase(int(e)) == msg::PHASE_RUNNING) {
+        return Reply(c, false,
+                     "env " + std::to_string(e) + " is running an episode of client '" +
+                         o.client_id + "' (a keep_owner reset waits for its end, or set takeover)",
+                     {});
+      }
+    }
+  } else if (owned_cmd && !c.takeover()) {
     for (uint32_t e : envs) {
       const Owner& o = host_->owner(int(e));
       if (o.set && o.prefix != in.sender) {
@@ -773,12 +763,18 @@ void SimServer::Impl::HandleControl(const ControlIn& in) {
           gated_[i] = false;
           Publish(i, gated_out_[i], now);
         }
-        host_->SetOwner(i, owner);
-        host_->SetBatched(i, c.batched());
+        if (!keep_owner) {
+          host_->SetOwner(i, owner);
+          host_->SetBatched(i, c.batched());
+        }
         PrepareOutput(i);
         st = host_->Reset(i, r, &out_[i]);
         if (!st.ok()) errors += "env " + std::to_string(i) + ": " + st.message() + "; ";
-        Emit(i, &in.sender, now);
+        // The first observation waits for the reader of whoever drives the
+        // env: the sender, or under keep_owner the owner (none: nobody to
+        // wait for).
+        const Owner& drv = host_->owner(i);
+        Emit(i, !keep_owner ? &in.sender : (drv.set ? &drv.prefix : nullptr), now);
       }
       return Reply(c, errors.empty(), errors, envs);
     }
@@ -929,6 +925,8 @@ void SimServer::Impl::PublishStatus(msg::ServerState state) {
   s.w_max_radps(m.cfg.robot().w_max_radps());
   s.robot_radius_m(m.cfg.robot().radius_m());
   s.goal_radius_m(m.cfg.scenario().goal_radius_m());
+  s.observation_zone_model(int32_t(m.cfg.observation().zone_model()));
+  s.reward_variant(int32_t(m.cfg.reward().variant()));
   s.lidar_first_beam_rad(m.cfg.lidar().first_beam_rad());
   s.lidar_range_max_m(m.cfg.lidar().range_max_m());
   s.realtime_rate_hz(realtime_ ? double(kNsPerS) / double(tick_ns_ > 0 ? tick_ns_ : kNsPerS) : 0.0);

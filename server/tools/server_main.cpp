@@ -28,6 +28,7 @@ struct Args {
   std::string transport;
   int num_envs = -1;
   std::string mode;
+  std::string env_config;
   std::string log_level = "info";
 };
 
@@ -35,9 +36,11 @@ void Usage() {
   std::printf(
       "usage: navsafe-server --config FILE [--server-id ID] [--domain N] [--partition P]\n"
       "                      [--transport shm_udp|udp|loopback|discovery] [--num-envs K]\n"
-      "                      [--mode lockstep|realtime] [--log-level debug|info|warn]\n"
+      "                      [--mode lockstep|realtime] [--env-config ENV.pbtxt]\n"
+      "                      [--log-level debug|info|warn]\n"
       "Command-line values override NAVSAFE_* environment variables, which override\n"
-      "the config file.\n");
+      "the config file. --env-config replaces the file's env_config (e.g. a policy's\n"
+      "<policy>.env_config.pbtxt, so the server observes as the policy was trained).\n");
 }
 
 bool ParseArgs(int argc, char** argv, Args* a, std::string* err) {
@@ -78,6 +81,8 @@ bool ParseArgs(int argc, char** argv, Args* a, std::string* err) {
       ok = int_value(&a->num_envs);
     else if (k == "--mode")
       ok = value(&a->mode);
+    else if (k == "--env-config")
+      ok = value(&a->env_config);
     else if (k == "--log-level")
       ok = value(&a->log_level);
     else if (k == "--help" || k == "-h") {
@@ -155,6 +160,9 @@ int main(int argc, char** argv) {
         st = Status::InvalidArgument("--mode '" + args.mode + "' is not lockstep or realtime");
     }
     if (st.ok()) st = server::ResolveServerConfig(file, server::DirName(args.config), &cfg);
+    // The env of a policy's checkpoint (<policy>.env_config.pbtxt): the
+    // observation it was trained on (e.g. dz's dynamic zone radii).
+    if (st.ok() && !args.env_config.empty()) cfg.env_config_path = args.env_config;
     if (st.ok() && !args.server_id.empty()) {
       st = navsafe::dds::ValidateServerId(args.server_id);
       cfg.server_id = args.server_id;

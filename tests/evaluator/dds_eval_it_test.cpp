@@ -15,6 +15,7 @@
 #include <string>
 #include <thread>
 
+#include "navsafe/common/scenario.h"
 #include "navsafe/evaluator/json.h"
 #include "navsafe/evaluator/results_io.h"
 #include "navsafe/server/child_process.h"
@@ -196,6 +197,64 @@ TEST(DdsEval, RestartedEvaluatorResumesWithoutDoubleCounting) {
   for (const auto& r : lines) EXPECT_TRUE(keys.insert(r.key.ToString()).second) << r.key.ToString();
   planner.Stop(5.0);
   srv.Stop(5.0);
+}
+
+TEST(DdsEval, ScheduledBenchmarkStartsEveryEpisodeWhileThePlannerDrives) {
+  // The evaluator schedules the seeded set itself (keep_owner resets through
+  // the control topic) on a server that never starts an episode by itself;
+  // our agent follows without resetting and keeps the envs.
+  const Rig rig = MakeRig(4);
+  const std::string cfg = rig.dir + "/sched_server.pbtxt";
+  WriteTextFile(cfg, "env_config: \"" + kSrc +
+                         "/configs/profiles/table1.pbtxt\"\n"
+                         "num_envs: 2\nmode: MODE_LOCKSTEP\nthreads: 1\nauto_reset: false\n"
+                         "action_timeout_s: 5.0\ntimeout_policy: TIMEOUT_STOP\n"
+                         "client_lost_policy: CLIENT_LOST_RESET\nstatus_period_s: 0.5\n");
+  std::vector<std::string> server = {kBin + "/server/navsafe-server", "--config", cfg,
+                                     "--server-id", rig.server_id};
+  std::vector<std::string> planner = {
+      kBin + "/agent/navsafe-agent",     "run",        "--backend", "dds", "--checkpoint",
+      kSrc + "/policies/table1/dz.ckpt", "--episodes", "100000"};
+  for (const auto& d : rig.Dds()) {
+    server.push_back(d);
+    planner.push_back(d);
+  }
+  std::vector<std::string> args = {"benchmark",
+                                   "--schedule",
+                                   "--episodes",
+                                   "6",
+                                   "--variant",
+                                   "dz",
+                                   "--config",
+                                   kSrc + "/configs/profiles/table1.pbtxt",
+                                   "--out-dir",
+                                   rig.dir,
+                                   "--no-monitor",
+                                   "--timeout",
+                                   "90",
+                                   "--server-cmd",
+                                   rig.Join(server),
+                                   "--planner-cmd",
+                                   rig.Join(planner)};
+  for (const auto& d : rig.Dds()) args.push_back(d);
+  ASSERT_EQ(RunEval(rig, args, "sched.log", 120), 0);
+  const AggregateResult a = LoadResult(rig.dir + "/result.json");
+  EXPECT_EQ(a.episodes, 6);
+  EXPECT_EQ(a.complete, 6);
+  // Exactly the set's seeds 0..5, whatever env played them.
+  std::string csv;
+  ASSERT_TRUE(ReadTextFile(rig.dir + "/episodes.csv", &csv).ok());
+  std::set<std::string> want;
+  for (uint64_t k = 0; k < 6; ++k)
+    want.insert("," + std::to_string(EpisodeSeed(SeedStream::kEvaluation, 1, k)) + ",");
+  for (const auto& w : want) EXPECT_NE(csv.find(w), std::string::npos) << w << "\n" << csv;
+  // The planner drove them: it counts only episodes it acted in.
+  std::string log;
+  ASSERT_TRUE(ReadTextFile(rig.dir + "/sched.log", &log).ok());
+  EXPECT_NE(log.find("scheduled 6 episode(s)"), std::string::npos) << log;
+  std::string plog;
+  ASSERT_TRUE(ReadTextFile(rig.dir + "/planner.log", &plog).ok());
+  EXPECT_NE(plog.find("episode 6:"), std::string::npos) << plog;
 }
 
 TEST(DdsEval, DeadServerLeavesItsEpisodeIncomplete) {

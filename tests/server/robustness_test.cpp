@@ -16,6 +16,7 @@
 #include <fastdds/dds/subscriber/DataReaderListener.hpp>
 #include <fastdds/dds/subscriber/SampleInfo.hpp>
 
+#include "navsafe/common/scenario.h"
 #include "navsafe/msg/protocolPubSubTypes.h"
 #include "test_support.h"
 
@@ -444,6 +445,87 @@ TEST(RobustnessTest, ClientKilledMidEpisodePausesItsEnvOnly) {
   EXPECT_EQ(c2->result(0).header.step(), paused_step);
   ASSERT_TRUE(c2->Step(a.data(), 5.0).ok());
   EXPECT_EQ(c2->result(0).header.step(), paused_step + 1);
+  EXPECT_EQ(srv.Stop(5.0), 0);
+}
+
+TEST(RobustnessTest, KeepOwnerResetSchedulesEpisodesWithoutTakingTheEnv) {
+  auto t = MakeTestDds("keepowner");
+  server::ChildProcess srv;
+  ASSERT_TRUE(
+      StartServer(t, WriteServerConfig(t, "s", "num_envs: 1\nauto_reset: false"), "server", &srv)
+          .ok());
+  auto sched = NewClient(t, "scheduler");
+  const std::string id = testing::OnlyServerId(*sched);
+  ASSERT_FALSE(id.empty());
+  auto reset = [&](bool takeover, msg::ControlReply* reply) {
+    msg::Control c;
+    c.command(msg::CONTROL_RESET);
+    c.env_ids().push_back(0);
+    c.reset_source(msg::RESET_BENCHMARK);
+    c.seed(EpisodeSeed(SeedStream::kEvaluation, 1, 0));
+    c.num_humans(-1);
+    c.evaluation(true);
+    c.keep_owner(true);
+    c.takeover(takeover);
+    return sched->SendControl(id, c, 10.0, reply);
+  };
+  // 1. An idle env without an owner: the episode starts, nobody owns it.
+  msg::ControlReply reply;
+  Status st = reset(false, &reply);
+  ASSERT_TRUE(st.ok()) << st.ToString();
+  msg::ServerStatus s;
+  ASSERT_TRUE(StatusWhere(
+      *sched, id, 5.0,
+      [](const msg::ServerStatus& x) {
+        return x.envs().size() == 1 && x.envs()[0].phase() == msg::PHASE_RUNNING;
+      },
+      &s));
+  EXPECT_EQ(std::string(s.envs()[0].owner().c_str()), "");
+  // 2. A driver takes the env with its own reset.
+  auto driver = NewClient(t, "driver");
+  ASSERT_TRUE(driver->WaitForServers(1, 20.0).ok());
+  client::AttachOptions ao;
+  ASSERT_TRUE(driver->Attach({{id, 0}}, ao).ok());
+  const auto a = Forward(1);
+  ASSERT_TRUE(driver->Step(a.data(), 5.0).ok());
+  const uint64_t driven_ep = driver->result(0).header.episode_id();
+  // 3. Its running episode is not the scheduler's to cut short ...
+  st = reset(false, &reply);
+  ASSERT_FALSE(st.ok());
+  EXPECT_NE(st.message().find("keep_owner"), std::string::npos) << st.ToString();
+  ASSERT_TRUE(driver->Step(a.data(), 5.0).ok());
+  EXPECT_EQ(driver->result(0).header.episode_id(), driven_ep);
+  // 4. ... unless it insists; even then the driver keeps the env and drives
+  // the new episode.
+  st = reset(true, &reply);
+  ASSERT_TRUE(st.ok()) << st.ToString();
+  ASSERT_TRUE(StatusWhere(
+      *sched, id, 5.0,
+      [&](const msg::ServerStatus& x) {
+        return x.envs().size() == 1 && x.envs()[0].episode_id() > driven_ep;
+      },
+      &s));
+  EXPECT_EQ(std::string(s.envs()[0].owner().c_str()), "driver") << srv.ReadLog();
+  // The driver follows it through the single-slot API (as navsafe-agent run
+  // does): the new episode's first observation reaches it, and its action
+  // is applied.
+  uint64_t seq = 0;
+  msg::StepHeader h;
+  std::vector<float> row;
+  const bool got_new = Eventually(10.0, [&] {
+    return driver->WaitObservation(0, 0.5, &seq, &h, &row).ok() && h.episode_id() > driven_ep;
+  });
+  ASSERT_TRUE(got_new) << srv.ReadLog();
+  EXPECT_EQ(h.step(), 0u);
+  ASSERT_TRUE(driver->SendAction(0, Action{0.5, 0.0}).ok());
+  ASSERT_TRUE(driver->WaitObservation(0, 5.0, &seq, &h, &row).ok());
+  EXPECT_EQ(h.step(), 1u);
+  EXPECT_EQ(h.action_source(), msg::ACTION_CLIENT);
+  ASSERT_TRUE(StatusWhere(
+      *sched, id, 5.0,
+      [](const msg::ServerStatus& x) { return x.envs().size() == 1 && x.envs()[0].step() >= 1; },
+      &s));
+  EXPECT_EQ(s.counters().actions_foreign(), 0u);
   EXPECT_EQ(srv.Stop(5.0), 0);
 }
 

@@ -182,6 +182,23 @@ void PrintFile(const std::string& path) {
   std::cout << in.rdbuf() << std::flush;
 }
 
+// The env config a checkpoint was trained with, as written beside it:
+// policies/table1/dz.ckpt -> dz.env_config.pbtxt; runs/x/latest.ckpt ->
+// runs/x/env_config.pbtxt. Empty when neither exists.
+std::string PolicyEnvConfig(const std::string& ckpt) {
+  std::string stem = ckpt;
+  if (stem.size() > 5 && stem.compare(stem.size() - 5, 5, ".ckpt") == 0) {
+    stem.resize(stem.size() - 5);
+  }
+  const std::string sibling = stem + ".env_config.pbtxt";
+  if (::access(sibling.c_str(), R_OK) == 0) return sibling;
+  const auto slash = ckpt.find_last_of('/');
+  const std::string dir = slash == std::string::npos ? "." : ckpt.substr(0, slash);
+  const std::string run = dir + "/env_config.pbtxt";
+  if (::access(run.c_str(), R_OK) == 0) return run;
+  return "";
+}
+
 // Server + planner + evaluator in benchmark mode; then the report.
 int RunEvaluation(const Args& a, const std::string& default_out, int default_episodes, bool demo) {
   const std::string root = SourceRoot();
@@ -207,8 +224,22 @@ int RunEvaluation(const Args& a, const std::string& default_out, int default_epi
   std::fprintf(stderr, "[navsafe] DDS domain %s, partition %s\n",
                sup.env().at("NAVSAFE_DOMAIN_ID").c_str(),
                sup.env().at("NAVSAFE_PARTITION").c_str());
-  Status st = sup.Start("server", {FindProgram("navsafe-server"), "--config",
-                                   root + "/configs/server/evaluation.pbtxt"});
+  // Our agent needs the server to observe as its policy was trained (dz:
+  // dynamic zone radii): the checkpoint's env config beside it.
+  std::vector<std::string> server = {FindProgram("navsafe-server"), "--config",
+                                     root + "/configs/server/evaluation.pbtxt"};
+  if (planner == "agent") {
+    const std::string env = PolicyEnvConfig(policy);
+    if (env.empty()) {
+      std::fprintf(stderr,
+                   "[navsafe] no env config beside %s (<name>.env_config.pbtxt or "
+                   "env_config.pbtxt): the server uses the table1 profile\n",
+                   policy.c_str());
+    } else {
+      server.insert(server.end(), {"--env-config", env});
+    }
+  }
+  Status st = sup.Start("server", server);
   // The evaluator first, so that it has matched the server's world-state
   // topic before the planner's reset starts the first episodes (otherwise
   // their first steps are missed and they count as incomplete).
@@ -304,9 +335,25 @@ int CmdTrain(const Args& a) {
     train.push_back("--resume");
     train.push_back(out + "/latest.ckpt");
   }
+  // The servers run the learner's env (the profile with the variant's
+  // rewards and observation), written by navsafe-agent env-config.
+  const std::string server_env = out + "/server_env_config.pbtxt";
+  if (servers > 0) {
+    ChildProcess gen;
+    int code = -1;
+    Status st = gen.Start({FindProgram("navsafe-agent"), "env-config", "--env",
+                           root + "/configs/profiles/" + profile + ".pbtxt", "--variant", variant,
+                           "--out", server_env},
+                          {}, out + "/env-config.log");
+    if (!st.ok() || !gen.Wait(30.0, &code) || code != 0) {
+      gen.Kill();
+      return Fail("navsafe-agent env-config failed:\n" + gen.ReadLog());
+    }
+  }
   for (int i = 0; i < servers; ++i) {
-    Status st = sup.Start("server" + std::to_string(i), {FindProgram("navsafe-server"), "--config",
-                                                         root + "/configs/server/lockstep.pbtxt"});
+    Status st = sup.Start("server" + std::to_string(i),
+                          {FindProgram("navsafe-server"), "--config",
+                           root + "/configs/server/lockstep.pbtxt", "--env-config", server_env});
     if (!st.ok()) return Fail(st.ToString());
   }
   if (servers > 0) {
