@@ -161,7 +161,8 @@ TEST(DdsBackendTest, MismatchedServersAreRefused) {
   }
   {
     // A dz learner (REWARD_DYNAMIC) against a server whose env config
-    // computes R_static.
+    // computes R_static (the learner also checks the reward terms it gets,
+    // for a server that reports otherwise).
     config::EnvConfig ec = LoadTestModel(env)->cfg;
     ec.mutable_reward()->set_variant(config::REWARD_STATIC);
     // Wide zones that humans may spawn around the robot: the static-zone
@@ -180,14 +181,11 @@ TEST(DdsBackendTest, MismatchedServersAreRefused) {
     auto learner = std::make_shared<Model>(*LoadTestModel(env));
     learner->cfg.mutable_reward()->set_variant(config::REWARD_DYNAMIC);
     std::unique_ptr<DdsBackend> remote;
+    // Its status names its reward variant: refused before any step.
     Status st = DdsBackend::Create(Options(t2), learner, &remote);
-    ASSERT_TRUE(st.ok()) << st.ToString();
-    st = remote->Reset();
-    ASSERT_TRUE(st.ok()) << st.ToString() << "\n" << sz.ReadLog();
-    std::vector<Action> act(4, Action{0.3, 0.0});
-    for (int k = 0; k < 300 && st.ok(); ++k) st = remote->Step(act.data());
-    EXPECT_EQ(st.code(), Status::kInvalidArgument) << st.ToString();
-    EXPECT_NE(st.message().find("static-zone"), std::string::npos) << st.message();
+    if (st.ok()) st = remote->Reset();
+    EXPECT_FALSE(st.ok());
+    EXPECT_NE(st.message().find("reward variant"), std::string::npos) << st.message();
     EXPECT_EQ(sz.Stop(5.0), 0);
   }
   EXPECT_EQ(srv.Stop(5.0), 0);

@@ -8,6 +8,7 @@
 #include <signal.h>
 
 #include <filesystem>
+#include <functional>
 
 #include "agent_dds_support.h"
 #include "navsafe/agent/checkpoint.h"
@@ -127,13 +128,16 @@ TEST(LearnActTest, DdsWorkersShareOneServer) {
   EXPECT_EQ(srv.Stop(5.0), 0) << srv.ReadLog();
 }
 
-// A checkpoint of an untrained tiny raw policy for the paper layout.
-std::string WriteCheckpoint(const TestDds& t, const std::string& env_path) {
+// A checkpoint of an untrained tiny raw policy for the paper layout; `edit`
+// may change the env it records.
+std::string WriteCheckpoint(const TestDds& t, const std::string& env_path,
+                            const std::function<void(config::EnvConfig*)>& edit = nullptr) {
   Model m;
   EXPECT_TRUE(LoadModel(env_path, &m).ok());
   agent::pb::AgentConfig a = testing::TinyAgent(4);
   config::EnvConfig ec = m.cfg;
   agent::ApplyVariant(a.variant(), &a, &ec);
+  if (edit) edit(&ec);
   agent::Policy p(a, MakeObsLayout(m));
   p.Init(3);
   agent::pb::Checkpoint c;
@@ -165,6 +169,33 @@ TEST(RunDdsTest, ResetsItsEnvsAndStopsAfterTheEpisodes) {
   EXPECT_NE(log.find("5 episodes"), std::string::npos) << log;
   EXPECT_NE(log.find("own resets"), std::string::npos) << log;
   EXPECT_EQ(srv.Stop(5.0), 0) << srv.ReadLog();
+}
+
+TEST(RunDdsTest, RefusesAServerThatObservesOtherZones) {
+  // The policy was trained with dynamic zone radii in its observation; the
+  // server's env describes static ones: same layout, wrong numbers.
+  auto t = MakeTestDds("run-zones");
+  const std::string env = testing::WriteEnvConfig(t, "env", 40);
+  const std::string ckpt = WriteCheckpoint(t, env, [](config::EnvConfig* ec) {
+    ec->mutable_observation()->set_zone_model(config::ZONE_DYNAMIC);
+  });
+  server::ChildProcess srv, run;
+  ASSERT_TRUE(StartServer(t, testing::WriteTrainServerConfig(t, "s", env, 1, "auto_reset: false"),
+                          "s", &srv)
+                  .ok());
+  ASSERT_TRUE(StartAgent(t,
+                         {"run", "--backend", "dds", "--checkpoint", ckpt, "--reset", "--episodes",
+                          "1", "--discovery-timeout", "30"},
+                         "run", &run)
+                  .ok());
+  int code = -1;
+  ASSERT_TRUE(run.Wait(60.0, &code)) << run.ReadLog();
+  EXPECT_NE(code, 0);
+  const std::string log = run.ReadLog();
+  EXPECT_NE(log.find("observes zone model 0 but the policy was trained on 1"), std::string::npos)
+      << log;
+  EXPECT_NE(log.find("--env-config"), std::string::npos) << log;
+  EXPECT_EQ(srv.Stop(5.0), 0);
 }
 
 TEST(RunDdsTest, FollowsAnEnvResetElsewhereAndClaimsItWithTakeover) {

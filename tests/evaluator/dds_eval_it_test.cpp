@@ -205,8 +205,9 @@ TEST(DdsEval, ScheduledBenchmarkStartsEveryEpisodeWhileThePlannerDrives) {
   // our agent follows without resetting and keeps the envs.
   const Rig rig = MakeRig(4);
   const std::string cfg = rig.dir + "/sched_server.pbtxt";
+  // The env the dz policy was trained on (its observation's zone model).
   WriteTextFile(cfg, "env_config: \"" + kSrc +
-                         "/configs/profiles/table1.pbtxt\"\n"
+                         "/policies/table1/dz.env_config.pbtxt\"\n"
                          "num_envs: 2\nmode: MODE_LOCKSTEP\nthreads: 1\nauto_reset: false\n"
                          "action_timeout_s: 5.0\ntimeout_policy: TIMEOUT_STOP\n"
                          "client_lost_policy: CLIENT_LOST_RESET\nstatus_period_s: 0.5\n");
