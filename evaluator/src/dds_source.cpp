@@ -93,20 +93,9 @@ class DdsSource::Impl {
     Impl* s_;
     void (Impl::*fn_)(fdds::DataReader*);
   };
-  class ParticipantCb : public fdds::DomainParticipantListener {
-   public:
-    explicit ParticipantCb(Impl* s) : s_(s) {}
-    void on_participant_discovery(
-        fdds::DomainParticipant*,
-        eprosima::fastrtps::rtps::ParticipantDiscoveryInfo&& info) override {
-      using I = eprosima::fastrtps::rtps::ParticipantDiscoveryInfo;
-      if (info.status == I::REMOVED_PARTICIPANT || info.status == I::DROPPED_PARTICIPANT)
-        s_->OnParticipantLost(dds::PrefixOf(info.info.m_guid));
-    }
+  using ParticipantCb = dds::ParticipantLossForwarder<Impl>;
+  friend ParticipantCb;
 
-   private:
-    Impl* s_;
-  };
 
   bool Wanted(const std::string& id) const { return filter_.empty() || filter_.count(id); }
   void OnStatus(fdds::DataReader* r);
