@@ -178,6 +178,31 @@ const char* kCommonHelp =
 
 }  // namespace
 
+// What live and benchmark run on: the evaluator (its persisted records
+// reloaded), the monitor when asked (its address printed), the DDS source.
+struct Session {
+  std::unique_ptr<Evaluator> ev;
+  std::unique_ptr<Monitor> mon;
+  std::unique_ptr<DdsSource> src;
+};
+
+Status OpenSession(const Common& c, Session* s) {
+  EvaluatorConfig ec;
+  ec.aggregate = c.agg;
+  ec.persist_path = c.persist;
+  s->ev = std::make_unique<Evaluator>(ec);
+  NAVSAFE_RETURN_IF_ERROR(s->ev->Open());
+  if (c.monitor) {
+    s->mon = std::make_unique<Monitor>(c.mon);
+    NAVSAFE_RETURN_IF_ERROR(s->mon->Start());
+    s->ev->SetMonitor(&s->mon->state());
+    std::printf("navsafe-eval live page: %s  (Prometheus: %smetrics)\n", s->mon->url().c_str(),
+                s->mon->url().c_str());
+    std::fflush(stdout);
+  }
+  return DdsSource::Create(c.src, s->ev.get(), s->mon ? &s->mon->state() : nullptr, &s->src);
+}
+
 int CmdLive(int argc, char** argv, std::atomic<bool>* stop) {
   Common c;
   c.src.scans = true;
@@ -210,25 +235,12 @@ int CmdLive(int argc, char** argv, std::atomic<bool>* stop) {
   if (c.agg.label.empty()) c.agg.label = "live-" + c.agg.variant;
   Status st = ApplyProfile(&c);
   if (!st.ok()) return Fail(st);
-  EvaluatorConfig ec;
-  ec.aggregate = c.agg;
-  ec.persist_path = c.persist;
-  Evaluator ev(ec);
-  st = ev.Open();
+  Session session;
+  st = OpenSession(c, &session);
   if (!st.ok()) return Fail(st);
-  std::unique_ptr<Monitor> mon;
-  if (c.monitor) {
-    mon.reset(new Monitor(c.mon));
-    st = mon->Start();
-    if (!st.ok()) return Fail(st);
-    ev.SetMonitor(&mon->state());
-    std::printf("navsafe-eval live page: %s  (Prometheus: %smetrics)\n", mon->url().c_str(),
-                mon->url().c_str());
-    std::fflush(stdout);
-  }
-  std::unique_ptr<DdsSource> src;
-  st = DdsSource::Create(c.src, &ev, mon ? &mon->state() : nullptr, &src);
-  if (!st.ok()) return Fail(st);
+  Evaluator& ev = *session.ev;
+  std::unique_ptr<Monitor>& mon = session.mon;
+  std::unique_ptr<DdsSource>& src = session.src;
   const double t0 = DdsSource::Now();
   while (!*stop) {
     std::this_thread::sleep_for(std::chrono::milliseconds(100));
@@ -333,24 +345,12 @@ int CmdBenchmark(int argc, char** argv, std::atomic<bool>* stop) {
   for (int64_t j = 0; j < episodes * int64_t(msg::BOUND_ENVS); ++j)
     index_of[EpisodeSeed(SeedStream::kEvaluation, base_seed, uint64_t(j))] = j;
 
-  EvaluatorConfig ec;
-  ec.aggregate = c.agg;
-  ec.persist_path = c.persist;
-  Evaluator ev(ec);
-  st = ev.Open();
+  Session session;
+  st = OpenSession(c, &session);
   if (!st.ok()) return Fail(st);
-  std::unique_ptr<Monitor> mon;
-  if (c.monitor) {
-    mon.reset(new Monitor(c.mon));
-    st = mon->Start();
-    if (!st.ok()) return Fail(st);
-    ev.SetMonitor(&mon->state());
-    std::printf("navsafe-eval live page: %s\n", mon->url().c_str());
-    std::fflush(stdout);
-  }
-  std::unique_ptr<DdsSource> src;
-  st = DdsSource::Create(c.src, &ev, mon ? &mon->state() : nullptr, &src);
-  if (!st.ok()) return Fail(st);
+  Evaluator& ev = *session.ev;
+  std::unique_ptr<Monitor>& mon = session.mon;
+  std::unique_ptr<DdsSource>& src = session.src;
 
   // --schedule: a control-only client (it attaches to nothing).
   std::unique_ptr<client::Client> ctl;

@@ -19,6 +19,8 @@
 #include <fastdds/dds/publisher/qos/PublisherQos.hpp>
 #include <fastdds/dds/subscriber/qos/SubscriberQos.hpp>
 
+#include "navsafe/msg/protocolPubSubTypes.h"
+
 namespace navsafe {
 namespace dds {
 
@@ -364,6 +366,22 @@ int64_t MonotonicNs() {
   return int64_t(std::chrono::duration_cast<std::chrono::nanoseconds>(
                      std::chrono::steady_clock::now().time_since_epoch())
                      .count());
+}
+
+Status GetDataTopics(fdds::DomainParticipant* p, DataTopics* t) {
+  NAVSAFE_RETURN_IF_ERROR(
+      GetTopicOf<msg::ObservationPubSubType>(p, kTopicObservation, &t->observation));
+  NAVSAFE_RETURN_IF_ERROR(GetTopicOf<msg::ObservationBatchPubSubType>(p, kTopicObservationBatch,
+                                                                      &t->observation_batch));
+  NAVSAFE_RETURN_IF_ERROR(GetTopicOf<msg::ActionPubSubType>(p, kTopicAction, &t->action));
+  NAVSAFE_RETURN_IF_ERROR(
+      GetTopicOf<msg::ActionBatchPubSubType>(p, kTopicActionBatch, &t->action_batch));
+  NAVSAFE_RETURN_IF_ERROR(
+      GetTopicOf<msg::WorldStatePubSubType>(p, kTopicWorldState, &t->world_state));
+  NAVSAFE_RETURN_IF_ERROR(
+      GetTopicOf<msg::EpisodeEventPubSubType>(p, kTopicEpisodeEvent, &t->episode_event));
+  NAVSAFE_RETURN_IF_ERROR(GetTopicOf<msg::ControlPubSubType>(p, kTopicControl, &t->control));
+  return GetTopicOf<msg::ControlReplyPubSubType>(p, kTopicControlReply, &t->control_reply);
 }
 
 }  // namespace dds

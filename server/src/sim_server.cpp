@@ -414,8 +414,8 @@ Status SimServer::Impl::Init() {
   o.participant_name = "navsafe-server " + cfg_.server_id;
   NAVSAFE_RETURN_IF_ERROR(
       dds::CreateParticipant(o, &participant_listener_, fdds::StatusMask::none(), &participant_));
-  fdds::Topic *t_status, *t_obs, *t_batch, *t_act, *t_act_batch, *t_world, *t_event, *t_ctrl,
-      *t_reply;
+  fdds::Topic* t_status;
+  dds::DataTopics topics;
   NAVSAFE_RETURN_IF_ERROR(dds::GetTopicOf<msg::ServerStatusPubSubType>(
       participant_, dds::kTopicServerStatus, &t_status));
   NAVSAFE_RETURN_IF_ERROR(dds::CreatePublisher(participant_, o.partition, &status_pub_));
@@ -434,41 +434,28 @@ Status SimServer::Impl::Init() {
 
   // Data topics in the server's own partition.
   data_partition_ = dds::DataPartition(o.partition, cfg_.server_id);
-  NAVSAFE_RETURN_IF_ERROR(
-      dds::GetTopicOf<msg::ObservationPubSubType>(participant_, dds::kTopicObservation, &t_obs));
-  NAVSAFE_RETURN_IF_ERROR(dds::GetTopicOf<msg::ObservationBatchPubSubType>(
-      participant_, dds::kTopicObservationBatch, &t_batch));
-  NAVSAFE_RETURN_IF_ERROR(
-      dds::GetTopicOf<msg::ActionPubSubType>(participant_, dds::kTopicAction, &t_act));
-  NAVSAFE_RETURN_IF_ERROR(dds::GetTopicOf<msg::ActionBatchPubSubType>(
-      participant_, dds::kTopicActionBatch, &t_act_batch));
-  NAVSAFE_RETURN_IF_ERROR(
-      dds::GetTopicOf<msg::WorldStatePubSubType>(participant_, dds::kTopicWorldState, &t_world));
-  NAVSAFE_RETURN_IF_ERROR(dds::GetTopicOf<msg::EpisodeEventPubSubType>(
-      participant_, dds::kTopicEpisodeEvent, &t_event));
-  NAVSAFE_RETURN_IF_ERROR(
-      dds::GetTopicOf<msg::ControlPubSubType>(participant_, dds::kTopicControl, &t_ctrl));
-  NAVSAFE_RETURN_IF_ERROR(dds::GetTopicOf<msg::ControlReplyPubSubType>(
-      participant_, dds::kTopicControlReply, &t_reply));
+  NAVSAFE_RETURN_IF_ERROR(dds::GetDataTopics(participant_, &topics));
   NAVSAFE_RETURN_IF_ERROR(dds::CreatePublisher(participant_, data_partition_, &data_pub_));
   NAVSAFE_RETURN_IF_ERROR(dds::CreateSubscriber(participant_, data_partition_, &data_sub_));
   const auto matched = fdds::StatusMask::publication_matched();
-  NAVSAFE_RETURN_IF_ERROR(dds::CreateWriter(data_pub_, t_obs, dds::kQosObservationWriter,
-                                            &obs_match_, matched, &obs_w_));
-  NAVSAFE_RETURN_IF_ERROR(dds::CreateWriter(data_pub_, t_batch, dds::kQosBatchWriter, &batch_match_,
-                                            matched, &batch_w_));
-  NAVSAFE_RETURN_IF_ERROR(dds::CreateWriter(data_pub_, t_world, dds::kQosWorldStateWriter,
-                                            &world_match_, matched, &world_w_));
-  NAVSAFE_RETURN_IF_ERROR(dds::CreateWriter(data_pub_, t_event, dds::kQosEpisodeEventWriter,
-                                            nullptr, fdds::StatusMask::none(), &event_w_));
-  NAVSAFE_RETURN_IF_ERROR(dds::CreateWriter(data_pub_, t_reply, dds::kQosControlWriter, nullptr,
-                                            fdds::StatusMask::none(), &reply_w_));
+  NAVSAFE_RETURN_IF_ERROR(dds::CreateWriter(
+      data_pub_, topics.observation, dds::kQosObservationWriter, &obs_match_, matched, &obs_w_));
+  NAVSAFE_RETURN_IF_ERROR(dds::CreateWriter(data_pub_, topics.observation_batch,
+                                            dds::kQosBatchWriter, &batch_match_, matched,
+                                            &batch_w_));
+  NAVSAFE_RETURN_IF_ERROR(dds::CreateWriter(
+      data_pub_, topics.world_state, dds::kQosWorldStateWriter, &world_match_, matched, &world_w_));
+  NAVSAFE_RETURN_IF_ERROR(dds::CreateWriter(data_pub_, topics.episode_event,
+                                            dds::kQosEpisodeEventWriter, nullptr,
+                                            fdds::StatusMask::none(), &event_w_));
+  NAVSAFE_RETURN_IF_ERROR(dds::CreateWriter(data_pub_, topics.control_reply, dds::kQosControlWriter,
+                                            nullptr, fdds::StatusMask::none(), &reply_w_));
   const auto data = fdds::StatusMask::data_available() << fdds::StatusMask::sample_lost();
-  NAVSAFE_RETURN_IF_ERROR(dds::CreateReader(data_sub_, t_act, dds::kQosActionReader,
+  NAVSAFE_RETURN_IF_ERROR(dds::CreateReader(data_sub_, topics.action, dds::kQosActionReader,
                                             &action_listener_, data, &action_r_));
-  NAVSAFE_RETURN_IF_ERROR(dds::CreateReader(data_sub_, t_act_batch, dds::kQosBatchReader,
+  NAVSAFE_RETURN_IF_ERROR(dds::CreateReader(data_sub_, topics.action_batch, dds::kQosBatchReader,
                                             &batch_listener_, data, &action_batch_r_));
-  NAVSAFE_RETURN_IF_ERROR(dds::CreateReader(data_sub_, t_ctrl, dds::kQosControlReader,
+  NAVSAFE_RETURN_IF_ERROR(dds::CreateReader(data_sub_, topics.control, dds::kQosControlReader,
                                             &control_listener_, fdds::StatusMask::data_available(),
                                             &control_r_));
 

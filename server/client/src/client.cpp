@@ -432,41 +432,29 @@ Status Client::Impl::GetLink(const std::string& id, Link** out) {
   }
   if (partition.empty()) partition = dds::DataPartition(opt_.dds.partition, id);
   auto l = std::make_unique<Link>(this, id);
-  fdds::Topic *t_obs, *t_batch, *t_act, *t_act_batch, *t_ctrl, *t_reply, *t_event;
-  NAVSAFE_RETURN_IF_ERROR(
-      dds::GetTopicOf<msg::ObservationPubSubType>(participant_, dds::kTopicObservation, &t_obs));
-  NAVSAFE_RETURN_IF_ERROR(dds::GetTopicOf<msg::ObservationBatchPubSubType>(
-      participant_, dds::kTopicObservationBatch, &t_batch));
-  NAVSAFE_RETURN_IF_ERROR(
-      dds::GetTopicOf<msg::ActionPubSubType>(participant_, dds::kTopicAction, &t_act));
-  NAVSAFE_RETURN_IF_ERROR(dds::GetTopicOf<msg::ActionBatchPubSubType>(
-      participant_, dds::kTopicActionBatch, &t_act_batch));
-  NAVSAFE_RETURN_IF_ERROR(
-      dds::GetTopicOf<msg::ControlPubSubType>(participant_, dds::kTopicControl, &t_ctrl));
-  NAVSAFE_RETURN_IF_ERROR(dds::GetTopicOf<msg::ControlReplyPubSubType>(
-      participant_, dds::kTopicControlReply, &t_reply));
-  NAVSAFE_RETURN_IF_ERROR(dds::GetTopicOf<msg::EpisodeEventPubSubType>(
-      participant_, dds::kTopicEpisodeEvent, &t_event));
+  dds::DataTopics topics;
+  NAVSAFE_RETURN_IF_ERROR(dds::GetDataTopics(participant_, &topics));
   NAVSAFE_RETURN_IF_ERROR(dds::CreatePublisher(participant_, partition, &l->pub));
   NAVSAFE_RETURN_IF_ERROR(dds::CreateSubscriber(participant_, partition, &l->sub));
   const auto wm = fdds::StatusMask::publication_matched();
   const auto rm = fdds::StatusMask::data_available() << fdds::StatusMask::subscription_matched();
-  NAVSAFE_RETURN_IF_ERROR(
-      dds::CreateWriter(l->pub, t_act, dds::kQosActionWriter, &l->action_cb, wm, &l->action_w));
-  NAVSAFE_RETURN_IF_ERROR(
-      dds::CreateWriter(l->pub, t_act_batch, dds::kQosBatchWriter, &l->batchw_cb, wm, &l->batch_w));
-  NAVSAFE_RETURN_IF_ERROR(
-      dds::CreateWriter(l->pub, t_ctrl, dds::kQosControlWriter, &l->control_cb, wm, &l->control_w));
-  NAVSAFE_RETURN_IF_ERROR(
-      dds::CreateReader(l->sub, t_obs, dds::kQosObservationReader, &l->obs_cb, rm, &l->obs_r));
-  NAVSAFE_RETURN_IF_ERROR(
-      dds::CreateReader(l->sub, t_batch, dds::kQosBatchReader, &l->batch_cb, rm, &l->batch_r));
-  NAVSAFE_RETURN_IF_ERROR(dds::CreateReader(l->sub, t_reply, dds::kQosControlReader, &l->reply_cb,
-                                            fdds::StatusMask::data_available(), &l->reply_r));
+  NAVSAFE_RETURN_IF_ERROR(dds::CreateWriter(l->pub, topics.action, dds::kQosActionWriter,
+                                            &l->action_cb, wm, &l->action_w));
+  NAVSAFE_RETURN_IF_ERROR(dds::CreateWriter(l->pub, topics.action_batch, dds::kQosBatchWriter,
+                                            &l->batchw_cb, wm, &l->batch_w));
+  NAVSAFE_RETURN_IF_ERROR(dds::CreateWriter(l->pub, topics.control, dds::kQosControlWriter,
+                                            &l->control_cb, wm, &l->control_w));
+  NAVSAFE_RETURN_IF_ERROR(dds::CreateReader(l->sub, topics.observation, dds::kQosObservationReader,
+                                            &l->obs_cb, rm, &l->obs_r));
+  NAVSAFE_RETURN_IF_ERROR(dds::CreateReader(l->sub, topics.observation_batch, dds::kQosBatchReader,
+                                            &l->batch_cb, rm, &l->batch_r));
+  NAVSAFE_RETURN_IF_ERROR(dds::CreateReader(l->sub, topics.control_reply, dds::kQosControlReader,
+                                            &l->reply_cb, fdds::StatusMask::data_available(),
+                                            &l->reply_r));
   if (opt_.subscribe_events) {
-    NAVSAFE_RETURN_IF_ERROR(dds::CreateReader(l->sub, t_event, dds::kQosEpisodeEventReader,
-                                              &l->event_cb, fdds::StatusMask::data_available(),
-                                              &l->event_r));
+    NAVSAFE_RETURN_IF_ERROR(dds::CreateReader(l->sub, topics.episode_event,
+                                              dds::kQosEpisodeEventReader, &l->event_cb,
+                                              fdds::StatusMask::data_available(), &l->event_r));
   }
   l->action_batch.server_id(id);
   l->batch_handle = l->batch_w->register_instance(&l->action_batch);

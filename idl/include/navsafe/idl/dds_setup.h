@@ -136,6 +136,20 @@ GuidPrefix PrefixOf(const eprosima::fastrtps::rtps::GUID_t& guid);
 GuidPrefix PrefixOf(const eprosima::fastrtps::rtps::InstanceHandle_t& handle);
 std::string PrefixToString(const GuidPrefix& p);
 
+// The per-server data topics (docs/protocol.md §2), created or found on `p`
+// with their types registered. Server and client use the same set.
+struct DataTopics {
+  fdds::Topic* observation = nullptr;
+  fdds::Topic* observation_batch = nullptr;
+  fdds::Topic* action = nullptr;
+  fdds::Topic* action_batch = nullptr;
+  fdds::Topic* world_state = nullptr;
+  fdds::Topic* episode_event = nullptr;
+  fdds::Topic* control = nullptr;
+  fdds::Topic* control_reply = nullptr;
+};
+Status GetDataTopics(fdds::DomainParticipant* p, DataTopics* out);
+
 // Listeners shared by the server and the client.
 //
 // Forwards a writer's publication matches, per reader participant, to
