@@ -5,7 +5,9 @@
 #include "navsafe/agent/dds_backend.h"
 
 #include <gtest/gtest.h>
+
 #include <signal.h>
+#include <atomic>
 
 #include <chrono>
 #include <cstring>
@@ -286,6 +288,7 @@ TEST(DdsBackendTest, StepWaitsWhenEveryServerIsGone) {
   o.server_ids = {id};
   o.step_timeout_s = 4.0;
   o.rejoin_poll_s = 0.1;
+  o.all_lost_timeout_s = 30.0;  // a server that never returns fails the test, not hangs it
   std::unique_ptr<DdsBackend> backend;
   Status st = DdsBackend::Create(o, model, &backend);
   ASSERT_TRUE(st.ok()) << st.ToString();
@@ -293,17 +296,27 @@ TEST(DdsBackendTest, StepWaitsWhenEveryServerIsGone) {
   std::vector<Action> act(2, Action{0.2, 0.0});
   for (int k = 0; k < 5; ++k) ASSERT_TRUE(backend->Step(act.data()).ok());
   s1.Kill();
-  // The restart comes while Step() waits.
+  // The restart comes while Step() waits. A child dies with the thread that
+  // started it (PR_SET_PDEATHSIG): this thread lives until the test ends.
+  std::atomic<bool> finished{false};
   std::thread restart([&] {
     std::this_thread::sleep_for(std::chrono::seconds(2));
     EXPECT_TRUE(StartServer(t, cfg, "s2", &s2).ok());
+    while (!finished) std::this_thread::sleep_for(std::chrono::milliseconds(20));
   });
+  struct Joiner {
+    std::atomic<bool>* finished;
+    std::thread* thread;
+    ~Joiner() {
+      *finished = true;
+      thread->join();
+    }
+  } joiner{&finished, &restart};
   const auto t0 = std::chrono::steady_clock::now();
   st = backend->Step(act.data());
   const double waited =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  restart.join();
-  ASSERT_TRUE(st.ok()) << st.ToString();
+  ASSERT_TRUE(st.ok()) << st.ToString() << "\n" << s2.ReadLog();
   EXPECT_GE(waited, 2.0);
   EXPECT_EQ(backend->active_envs(), 2);
   for (int i = 0; i < 2; ++i) {

@@ -1,7 +1,10 @@
 // ChildProcess: starts a program (fork + exec) for tools, tests and
 // benchmarks that drive navsafe-server processes. The child's stdout and
 // stderr go to a log file; it is killed (SIGKILL) if the parent dies
-// (PR_SET_PDEATHSIG) and, unless Detach()ed, by the destructor.
+// (PR_SET_PDEATHSIG) and, unless Detach()ed, by the destructor. The death
+// signal follows the parent *thread*: a child started from a thread dies
+// when that thread exits, so start long-lived children from a thread that
+// outlives them.
 // Thread-safety: one owner thread per object.
 #pragma once
 
