@@ -10,7 +10,8 @@
 // - r_sz is reported only for REWARD_STATIC and r_dz only for REWARD_DYNAMIC;
 //   the other variant's zone term stays 0.
 // - PROGRESS_DISTANCE pays progress_distance_gain · d, plus w_n when the
-//   robot moved away (d < −ε), as the config comment states.
+//   robot moved away (d < −ε), as the config comment states, minus
+//   |distance_step_cost| on every step (the sign is ignored, as above).
 #include "navsafe/common/rewards.h"
 
 #include <cmath>
@@ -22,7 +23,7 @@ double ProgressReward(const config::RewardConfig& r, double prev_goal_dist_m, do
   const double d = prev_goal_dist_m - goal_dist_m;
   const double eps = r.progress_epsilon_m();
   if (r.progress_mode() == config::PROGRESS_DISTANCE) {
-    double reward = r.progress_distance_gain() * d;
+    double reward = r.progress_distance_gain() * d - std::fabs(r.distance_step_cost());
     if (d < -eps) reward += r.progress_negative();
     return reward;
   }

@@ -61,6 +61,16 @@ TEST(RewardsTest, ProgressDistanceOption) {
   EXPECT_NEAR(ProgressReward(r, 5.0, 4.95, 0.7), 0.3 * 0.05, 1e-12);
   EXPECT_NEAR(ProgressReward(r, 5.0, 5.05, 0.7), -0.3 * 0.05 - 0.14, 1e-12);
   EXPECT_NEAR(ProgressReward(r, 5.0, 5.0, 0.7), 0.0, 1e-12);
+  // A step cost: paid on every step, whatever the sign of its value.
+  r.set_distance_step_cost(0.02);
+  EXPECT_NEAR(ProgressReward(r, 5.0, 5.0, 0.7), -0.02, 1e-12);
+  EXPECT_NEAR(ProgressReward(r, 5.0, 4.95, 0.7), 0.3 * 0.05 - 0.02, 1e-12);
+  EXPECT_NEAR(ProgressReward(r, 5.0, 5.05, 0.7), -0.3 * 0.05 - 0.14 - 0.02, 1e-12);
+  r.set_distance_step_cost(-0.02);
+  EXPECT_NEAR(ProgressReward(r, 5.0, 5.0, 0.7), -0.02, 1e-12);
+  // The sign rule (the paper's) ignores it.
+  r.set_progress_mode(config::PROGRESS_SIGN);
+  EXPECT_DOUBLE_EQ(ProgressReward(r, 5.0, 5.0, 0.7), -0.03);
 }
 
 TEST(RewardsTest, StaticZoneTerm) {
