@@ -97,9 +97,7 @@ int32_t Env::max_steps() const {
 }
 
 int32_t Env::told_class(int32_t class_index) const {
-  if (!class_view_.empty()) return class_view_[class_index];
-  const auto& perm = model_->cfg.observation().class_permutation();
-  return perm.empty() ? class_index : perm[class_index];
+  return ToldClass(*model_, class_view_.empty() ? nullptr : class_view_.data(), class_index);
 }
 
 Status Env::Reset(std::shared_ptr<const Scenario> scenario, uint64_t seed, uint64_t episode_id) {

@@ -20,6 +20,12 @@ ObsLayout MakeObsLayout(const Model& m) {
   return l;
 }
 
+int32_t ToldClass(const Model& m, const int32_t* class_view, int32_t class_index) {
+  if (class_view != nullptr) return class_view[class_index];
+  const auto& perm = m.cfg.observation().class_permutation();
+  return perm.empty() ? class_index : perm[class_index];
+}
+
 void BuildObservation(const Model& m, const ObsLayout& layout, const WorldState& s,
                       const float* scan, const std::vector<HumanDerived>& derived, float* out,
                       int max_steps, const int32_t* class_view) {
@@ -50,10 +56,7 @@ void BuildObservation(const Model& m, const ObsLayout& layout, const WorldState&
     const Human& h = s.humans[order[k]];
     const HumanDerived& d = derived[order[k]];
     // The class the agent is told (the class-shuffle ablation permutes it).
-    const auto& perm = m.cfg.observation().class_permutation();
-    const int told = class_view != nullptr ? class_view[h.class_index]
-                     : perm.empty()        ? h.class_index
-                                           : perm[h.class_index];
+    const int told = ToldClass(m, class_view, h.class_index);
     const PedClass& cls = m.classes[told];
     const Vec2 rel = h.pos - s.robot.pos;
     float* f = humans + k * layout.human_dim;

@@ -6,6 +6,7 @@
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
+#include <limits>
 #include <map>
 #include <set>
 #include <sstream>
@@ -416,25 +417,33 @@ int CmdBenchmark(int argc, char** argv, std::atomic<bool>* stop) {
   // servers' env counts and the envs played. It is finished when every
   // playing env has passed its share; holes (episodes never seen) stay
   // missing. The first complete result per seed counts.
-  auto covered = [&](std::vector<EpisodeResult>* chosen, int64_t* complete, int64_t* wrong,
-                     bool* done) {
-    std::map<std::string, uint32_t> k_of;  // by server id (any instance)
-    for (const DdsServerView& v : src->Servers())
-      if (v.num_envs > 0) k_of[v.server_id] = v.num_envs;
+  // The results of the set's seeds with stream index below `max_index`, one
+  // per seed (a complete one over an incomplete one); episodes with another
+  // human count than the set's are counted in *wrong and left out.
+  auto best_per_seed = [&](int64_t max_index, int64_t* wrong) {
+    std::map<uint64_t, EpisodeResult> best;
     *wrong = 0;
-    const std::vector<EpisodeResult> all = ev.Episodes();
-    std::map<uint64_t, const EpisodeResult*> best;
-    for (const EpisodeResult& r : all) {
-      if (!index_of.count(r.seed)) continue;
+    for (const EpisodeResult& r : ev.Episodes()) {
+      auto it = index_of.find(r.seed);
+      if (it == index_of.end() || it->second >= max_index) continue;
       size_t humans = 0;
       for (const ClassEpisodeStats& cs : r.classes) humans += size_t(cs.count);
       if (humans != set_humans) {
         ++*wrong;
         continue;
       }
-      auto it = best.find(r.seed);
-      if (it == best.end() || (!it->second->complete && r.complete)) best[r.seed] = &r;
+      auto b = best.find(r.seed);
+      if (b == best.end() || (!b->second.complete && r.complete)) best[r.seed] = r;
     }
+    return best;
+  };
+  auto covered = [&](std::vector<EpisodeResult>* chosen, int64_t* complete, int64_t* wrong,
+                     bool* done) {
+    std::map<std::string, uint32_t> k_of;  // by server id (any instance)
+    for (const DdsServerView& v : src->Servers())
+      if (v.num_envs > 0) k_of[v.server_id] = v.num_envs;
+    const std::map<uint64_t, EpisodeResult> best =
+        best_per_seed(std::numeric_limits<int64_t>::max(), wrong);
     struct Cand {
       int64_t k;
       std::string server;
@@ -447,7 +456,7 @@ int CmdBenchmark(int argc, char** argv, std::atomic<bool>* stop) {
     std::vector<Cand> cands;
     std::map<std::pair<std::string, int64_t>, int64_t> max_k;  // per playing env
     for (const auto& kv : best) {
-      const EpisodeResult* r = kv.second;
+      const EpisodeResult* r = &kv.second;
       const std::string id = r->key.server.substr(0, r->key.server.find('@'));
       auto kit = k_of.find(id);
       if (kit == k_of.end()) continue;  // its server's env count is not known yet
@@ -475,20 +484,8 @@ int CmdBenchmark(int argc, char** argv, std::atomic<bool>* stop) {
   // when each has a result (complete or not).
   auto scheduled_results = [&](std::vector<EpisodeResult>* chosen, int64_t* complete,
                                int64_t* wrong, bool* done) {
-    std::map<int64_t, EpisodeResult> by_index;
-    *wrong = 0;
-    for (const EpisodeResult& r : ev.Episodes()) {
-      auto it = index_of.find(r.seed);
-      if (it == index_of.end() || it->second >= episodes) continue;
-      size_t humans = 0;
-      for (const ClassEpisodeStats& cs : r.classes) humans += size_t(cs.count);
-      if (humans != set_humans) {
-        ++*wrong;
-        continue;
-      }
-      auto b = by_index.find(it->second);
-      if (b == by_index.end() || (!b->second.complete && r.complete)) by_index[it->second] = r;
-    }
+    std::map<int64_t, EpisodeResult> by_index;  // in the set's order
+    for (auto& kv : best_per_seed(episodes, wrong)) by_index[index_of.at(kv.first)] = kv.second;
     chosen->clear();
     *complete = 0;
     for (const auto& kv : by_index) {

@@ -51,6 +51,11 @@ struct HumanDerived {
   double dz_heading_rad = 0.0;
 };
 
+// The class a human of true class `class_index` is described as: through
+// `class_view` when given (one entry per class), else the config's
+// observation.class_permutation, else itself.
+int32_t ToldClass(const Model& m, const int32_t* class_view, int32_t class_index);
+
 // Writes the observation of `s` into `out` (layout.size floats). `scan` has
 // num_beams ranges; `derived` has one entry per human of `s`. `max_steps`
 // normalises time (the episode's limit; <= 0 = the config's). `class_view`
