@@ -270,90 +270,26 @@ Status BuildModel(const config::EnvConfig& cfg_in, const std::string& source, Mo
 
 namespace {
 
-// Copies every field set in `src` into `dst`: scalars overwrite, messages
-// merge recursively, and a repeated field set in `src` replaces `dst`'s (an
-// overlay that lists curriculum stages means those stages, not more).
-void OverlayMessage(const Message& src, Message* dst) {
+// Clears in `dst` every repeated field that `src` sets, at any depth.
+void ClearListsSetIn(const Message& src, Message* dst) {
   const Reflection* rs = src.GetReflection();
-  const Reflection* rd = dst->GetReflection();
   std::vector<const FieldDescriptor*> fields;
   rs->ListFields(src, &fields);
   for (const FieldDescriptor* f : fields) {
     if (f->is_repeated()) {
-      rd->ClearField(dst, f);
-      for (int i = 0; i < rs->FieldSize(src, f); ++i) {
-        if (f->cpp_type() == FieldDescriptor::CPPTYPE_MESSAGE) {
-          rd->AddMessage(dst, f)->CopyFrom(rs->GetRepeatedMessage(src, f, i));
-        } else {
-          switch (f->cpp_type()) {
-            case FieldDescriptor::CPPTYPE_INT32:
-              rd->AddInt32(dst, f, rs->GetRepeatedInt32(src, f, i));
-              break;
-            case FieldDescriptor::CPPTYPE_INT64:
-              rd->AddInt64(dst, f, rs->GetRepeatedInt64(src, f, i));
-              break;
-            case FieldDescriptor::CPPTYPE_UINT32:
-              rd->AddUInt32(dst, f, rs->GetRepeatedUInt32(src, f, i));
-              break;
-            case FieldDescriptor::CPPTYPE_UINT64:
-              rd->AddUInt64(dst, f, rs->GetRepeatedUInt64(src, f, i));
-              break;
-            case FieldDescriptor::CPPTYPE_DOUBLE:
-              rd->AddDouble(dst, f, rs->GetRepeatedDouble(src, f, i));
-              break;
-            case FieldDescriptor::CPPTYPE_FLOAT:
-              rd->AddFloat(dst, f, rs->GetRepeatedFloat(src, f, i));
-              break;
-            case FieldDescriptor::CPPTYPE_BOOL:
-              rd->AddBool(dst, f, rs->GetRepeatedBool(src, f, i));
-              break;
-            case FieldDescriptor::CPPTYPE_ENUM:
-              rd->AddEnumValue(dst, f, rs->GetRepeatedEnumValue(src, f, i));
-              break;
-            case FieldDescriptor::CPPTYPE_STRING:
-              rd->AddString(dst, f, rs->GetRepeatedString(src, f, i));
-              break;
-            case FieldDescriptor::CPPTYPE_MESSAGE:
-              break;
-          }
-        }
-      }
+      dst->GetReflection()->ClearField(dst, f);
     } else if (f->cpp_type() == FieldDescriptor::CPPTYPE_MESSAGE) {
-      OverlayMessage(rs->GetMessage(src, f), rd->MutableMessage(dst, f));
-    } else {
-      switch (f->cpp_type()) {
-        case FieldDescriptor::CPPTYPE_INT32:
-          rd->SetInt32(dst, f, rs->GetInt32(src, f));
-          break;
-        case FieldDescriptor::CPPTYPE_INT64:
-          rd->SetInt64(dst, f, rs->GetInt64(src, f));
-          break;
-        case FieldDescriptor::CPPTYPE_UINT32:
-          rd->SetUInt32(dst, f, rs->GetUInt32(src, f));
-          break;
-        case FieldDescriptor::CPPTYPE_UINT64:
-          rd->SetUInt64(dst, f, rs->GetUInt64(src, f));
-          break;
-        case FieldDescriptor::CPPTYPE_DOUBLE:
-          rd->SetDouble(dst, f, rs->GetDouble(src, f));
-          break;
-        case FieldDescriptor::CPPTYPE_FLOAT:
-          rd->SetFloat(dst, f, rs->GetFloat(src, f));
-          break;
-        case FieldDescriptor::CPPTYPE_BOOL:
-          rd->SetBool(dst, f, rs->GetBool(src, f));
-          break;
-        case FieldDescriptor::CPPTYPE_ENUM:
-          rd->SetEnumValue(dst, f, rs->GetEnumValue(src, f));
-          break;
-        case FieldDescriptor::CPPTYPE_STRING:
-          rd->SetString(dst, f, rs->GetString(src, f));
-          break;
-        case FieldDescriptor::CPPTYPE_MESSAGE:
-          break;
-      }
+      ClearListsSetIn(rs->GetMessage(src, f), dst->GetReflection()->MutableMessage(dst, f));
     }
   }
+}
+
+// Copies every field set in `src` into `dst`: scalars overwrite, messages
+// merge recursively, and a repeated field set in `src` replaces `dst`'s (an
+// overlay that lists curriculum stages means those stages, not more).
+void OverlayMessage(const Message& src, Message* dst) {
+  ClearListsSetIn(src, dst);
+  dst->MergeFrom(src);
 }
 
 Status LoadOneEnvConfig(const std::string& path, config::EnvConfig* out);
