@@ -7,7 +7,6 @@
 
 #include <cmath>
 #include <fstream>
-#include <memory>
 #include <set>
 #include <sstream>
 
