@@ -96,7 +96,6 @@ class DdsSource::Impl {
   using ParticipantCb = dds::ParticipantLossForwarder<Impl>;
   friend ParticipantCb;
 
-
   bool Wanted(const std::string& id) const { return filter_.empty() || filter_.count(id); }
   void OnStatus(fdds::DataReader* r);
   void OnWorld(fdds::DataReader* r);
