@@ -9,6 +9,8 @@
 #include <fstream>
 #include <sstream>
 
+#include "navsafe/agent/agent_config.h"
+
 namespace navsafe {
 namespace agent {
 
@@ -233,6 +235,50 @@ Status AdamFromCheckpoint(const pb::Checkpoint& ckpt, Adam* adam) {
   adam->m() = std::move(m);
   adam->v() = std::move(v);
   adam->set_step(ckpt.adam_step());
+  return Status::Ok();
+}
+
+Status RestoreTraining(const pb::Checkpoint& c, const std::string& path,
+                       const pb::AgentConfig& agent, const config::EnvConfig& env, Policy* policy,
+                       Adam* adam, TrainingState* out) {
+  auto mismatch = [&](const std::string& what) {
+    return Status::InvalidArgument(path + ": mismatched checkpoint: " + what);
+  };
+  if (c.agent().variant() != agent.variant()) {
+    return mismatch(std::string("variant ") + VariantName(c.agent().variant()) + ", this run " +
+                    VariantName(agent.variant()));
+  }
+  if (EffectiveEncoder(c.agent()) != EffectiveEncoder(agent)) {
+    return mismatch("network.encoder " + pb::HumanEncoder_Name(EffectiveEncoder(c.agent())) +
+                    ", this run " + pb::HumanEncoder_Name(EffectiveEncoder(agent)));
+  }
+  if (c.env().reward().variant() != env.reward().variant()) {
+    return mismatch("env reward.variant " + config::RewardVariant_Name(c.env().reward().variant()) +
+                    ", this run " + config::RewardVariant_Name(env.reward().variant()));
+  }
+  if (c.env().observation().zone_model() != env.observation().zone_model()) {
+    return mismatch("env observation.zone_model " +
+                    config::ZoneModel_Name(c.env().observation().zone_model()) + ", this run " +
+                    config::ZoneModel_Name(env.observation().zone_model()));
+  }
+  Status st = PolicyFromCheckpoint(c, policy);
+  if (!st.ok()) return mismatch(st.message());
+  st = AdamFromCheckpoint(c, adam);
+  if (!st.ok()) return Status::Corrupt(path + ": " + st.message());
+  if (c.env_steps() < 0 || c.updates() < 0 || c.episodes() < 0) {
+    return Status::Corrupt(path + ": negative step counters");
+  }
+  if (c.rng().s_size() != 4) {
+    return Status::Corrupt(path + ": rng state has " + std::to_string(c.rng().s_size()) +
+                           " words, expected 4");
+  }
+  for (int i = 0; i < 4; ++i) out->rng.s[i] = c.rng().s(i);
+  out->rng.spare = c.rng().spare_normal();
+  out->rng.has_spare = c.rng().spare_valid();
+  out->env_steps = c.env_steps();
+  out->updates = c.updates();
+  out->episodes = c.episodes();
+  out->curriculum_stage = c.curriculum_stage();
   return Status::Ok();
 }
 

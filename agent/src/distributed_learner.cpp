@@ -522,44 +522,14 @@ class Learner::Impl {
   Status Resume(const std::string& path) {
     pb::Checkpoint c;
     NAVSAFE_RETURN_IF_ERROR(ReadCheckpointFile(path, &c));
-    auto mismatch = [&](const std::string& what) {
-      return Status::InvalidArgument(path + ": mismatched checkpoint: " + what);
-    };
-    if (c.agent().variant() != opt.agent.variant()) {
-      return mismatch(std::string("variant ") + VariantName(c.agent().variant()) + ", this run " +
-                      VariantName(opt.agent.variant()));
-    }
-    if (EffectiveEncoder(c.agent()) != EffectiveEncoder(opt.agent)) {
-      return mismatch("network.encoder " + pb::HumanEncoder_Name(EffectiveEncoder(c.agent())) +
-                      ", this run " + pb::HumanEncoder_Name(EffectiveEncoder(opt.agent)));
-    }
-    if (c.env().reward().variant() != model->cfg.reward().variant()) {
-      return mismatch("env reward.variant " +
-                      config::RewardVariant_Name(c.env().reward().variant()) + ", this run " +
-                      config::RewardVariant_Name(model->cfg.reward().variant()));
-    }
-    if (c.env().observation().zone_model() != model->cfg.observation().zone_model()) {
-      return mismatch("env observation.zone_model " +
-                      config::ZoneModel_Name(c.env().observation().zone_model()) + ", this run " +
-                      config::ZoneModel_Name(model->cfg.observation().zone_model()));
-    }
-    Status st = PolicyFromCheckpoint(c, policy.get());
-    if (!st.ok()) return mismatch(st.message());
-    st = AdamFromCheckpoint(c, &updater->adam());
-    if (!st.ok()) return Status::Corrupt(path + ": " + st.message());
-    if (c.env_steps() < 0 || c.updates() < 0 || c.episodes() < 0) {
-      return Status::Corrupt(path + ": negative step counters");
-    }
-    if (c.rng().s_size() != 4) return Status::Corrupt(path + ": rng state is not 4 words");
-    Rng::State rs;
-    for (int i = 0; i < 4; ++i) rs.s[i] = c.rng().s(i);
-    rs.spare = c.rng().spare_normal();
-    rs.has_spare = c.rng().spare_valid();
-    rng.SetState(rs);
-    stats.env_steps = c.env_steps();
-    stats.updates = c.updates();
-    episodes = c.episodes();
-    curriculum->SetStage(c.curriculum_stage());
+    TrainingState ts;
+    NAVSAFE_RETURN_IF_ERROR(
+        RestoreTraining(c, path, opt.agent, model->cfg, policy.get(), &updater->adam(), &ts));
+    rng.SetState(ts.rng);
+    stats.env_steps = ts.env_steps;
+    stats.updates = ts.updates;
+    episodes = ts.episodes;
+    curriculum->SetStage(ts.curriculum_stage);
     return Status::Ok();
   }
 

@@ -140,45 +140,14 @@ Status Trainer::Resume(const std::string& path) {
   if (started_) return Status::Internal("Trainer::Resume after training started");
   pb::Checkpoint c;
   NAVSAFE_RETURN_IF_ERROR(ReadCheckpointFile(path, &c));
-  auto mismatch = [&](const std::string& what) {
-    return Status::InvalidArgument(path + ": mismatched checkpoint: " + what);
-  };
-  if (c.agent().variant() != opt_.agent.variant()) {
-    return mismatch(std::string("variant ") + VariantName(c.agent().variant()) + ", this run " +
-                    VariantName(opt_.agent.variant()));
-  }
-  if (EffectiveEncoder(c.agent()) != EffectiveEncoder(opt_.agent)) {
-    return mismatch("network.encoder " + pb::HumanEncoder_Name(EffectiveEncoder(c.agent())) +
-                    ", this run " + pb::HumanEncoder_Name(EffectiveEncoder(opt_.agent)));
-  }
-  if (c.env().reward().variant() != opt_.env.reward().variant()) {
-    return mismatch("env reward.variant " + config::RewardVariant_Name(c.env().reward().variant()) +
-                    ", this run " + config::RewardVariant_Name(opt_.env.reward().variant()));
-  }
-  if (c.env().observation().zone_model() != opt_.env.observation().zone_model()) {
-    return mismatch("env observation.zone_model " +
-                    config::ZoneModel_Name(c.env().observation().zone_model()) + ", this run " +
-                    config::ZoneModel_Name(opt_.env.observation().zone_model()));
-  }
-  Status st = PolicyFromCheckpoint(c, policy_.get());
-  if (!st.ok()) return mismatch(st.message());
-  st = AdamFromCheckpoint(c, &updater_->adam());
-  if (!st.ok()) return Status::Corrupt(path + ": " + st.message());
-  if (c.env_steps() < 0 || c.updates() < 0 || c.episodes() < 0) {
-    return Status::Corrupt(path + ": negative step counters");
-  }
-  if (c.rng().s_size() != 4)
-    return Status::Corrupt(path + ": rng state has " + std::to_string(c.rng().s_size()) +
-                           " words, expected 4");
-  Rng::State rs;
-  for (int i = 0; i < 4; ++i) rs.s[i] = c.rng().s(i);
-  rs.spare = c.rng().spare_normal();
-  rs.has_spare = c.rng().spare_valid();
-  rng_.SetState(rs);
-  env_steps_ = c.env_steps();
-  updates_ = c.updates();
-  episodes_ = c.episodes();
-  curriculum_->SetStage(c.curriculum_stage());
+  TrainingState ts;
+  NAVSAFE_RETURN_IF_ERROR(
+      RestoreTraining(c, path, opt_.agent, opt_.env, policy_.get(), &updater_->adam(), &ts));
+  rng_.SetState(ts.rng);
+  env_steps_ = ts.env_steps;
+  updates_ = ts.updates;
+  episodes_ = ts.episodes;
+  curriculum_->SetStage(ts.curriculum_stage);
   return Status::Ok();
 }
 

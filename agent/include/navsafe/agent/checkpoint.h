@@ -17,7 +17,9 @@
 #include "navsafe/agent.pb.h"
 #include "navsafe/agent/adam.h"
 #include "navsafe/agent/policy.h"
+#include "navsafe/common/rng.h"
 #include "navsafe/common/status.h"
+#include "navsafe/config.pb.h"
 
 namespace navsafe {
 namespace agent {
@@ -39,6 +41,22 @@ Status MakePolicyFromCheckpoint(const pb::Checkpoint& ckpt, const ObsLayout& lay
 
 void AdamToCheckpoint(const Adam& adam, pb::Checkpoint* ckpt);
 Status AdamFromCheckpoint(const pb::Checkpoint& ckpt, Adam* adam);
+
+// What a resumed training run takes from its checkpoint besides the weights.
+struct TrainingState {
+  int64_t env_steps = 0;
+  int64_t updates = 0;
+  int64_t episodes = 0;
+  int curriculum_stage = 0;
+  Rng::State rng{};
+};
+// Resuming a run of `agent` on `env` from `ckpt` (read from `path`): checks
+// that the checkpoint was written by such a run (variant, encoder, reward
+// variant, zone model; errors say "<path>: mismatched checkpoint: ..."),
+// restores the policy and the optimiser, and returns counters and RNG.
+Status RestoreTraining(const pb::Checkpoint& ckpt, const std::string& path,
+                       const pb::AgentConfig& agent, const config::EnvConfig& env, Policy* policy,
+                       Adam* adam, TrainingState* out);
 
 // Differences that make a checkpoint unusable for `layout` (empty = none).
 std::string LayoutMismatch(const pb::ObsLayoutProto& saved, const ObsLayout& layout);
