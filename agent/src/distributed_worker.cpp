@@ -82,13 +82,7 @@ class Collector {
         term_[k] = r.done && !r.truncated;
         valid_[k] = r.valid;
         invalid += r.valid ? 0 : 1;
-        sum.arrival += r.reward.arrival;
-        sum.collision += r.reward.collision;
-        sum.progress += r.reward.progress;
-        sum.static_zone += r.reward.static_zone;
-        sum.dynamic_zone += r.reward.dynamic_zone;
-        sum.near_obstacle += r.reward.near_obstacle;
-        sum.total += r.reward.total;
+        sum += r.reward;
         speed += r.applied_v_mps;
         ep_return_[i] += r.reward.total;
         ++ep_steps_[i];

@@ -220,13 +220,7 @@ Status Trainer::Collect(UpdateLog* log) {
       buf_.valid[k] = r.valid;
       buf_.bootstrap[k] = 0.0f;
       if (!r.valid) ++log->invalid_transitions;
-      sum.arrival += r.reward.arrival;
-      sum.collision += r.reward.collision;
-      sum.progress += r.reward.progress;
-      sum.static_zone += r.reward.static_zone;
-      sum.dynamic_zone += r.reward.dynamic_zone;
-      sum.near_obstacle += r.reward.near_obstacle;
-      sum.total += r.reward.total;
+      sum += r.reward;
       tally.speed += r.applied_v_mps;
       tally.steps += 1;
       ep_return_[i] += r.reward.total;

@@ -75,6 +75,18 @@ struct RewardTerms {
   double dynamic_zone = 0.0;   // r_dz (summed over humans; 0 unless variant dz)
   double near_obstacle = 0.0;  // table1's near-obstacle penalty
   double total = 0.0;          // the variant's sum
+
+  // Term-wise sum (rollout statistics).
+  RewardTerms& operator+=(const RewardTerms& o) {
+    arrival += o.arrival;
+    collision += o.collision;
+    progress += o.progress;
+    static_zone += o.static_zone;
+    dynamic_zone += o.dynamic_zone;
+    near_obstacle += o.near_obstacle;
+    total += o.total;
+    return *this;
+  }
 };
 
 // Counters of rejected or corrected input and numerical trouble. Never reset
