@@ -328,6 +328,55 @@
       <historyMemoryPolicy>PREALLOCATED_WITH_REALLOC</historyMemoryPolicy>
     </data_reader>
 
+    <!-- World-state batch: every world state of one server round in one
+         sample (the evaluator's stream). RELIABLE (a lost sample would make
+         its episodes incomplete; RELIABLE also takes the shared-memory
+         transport on one host), KEEP_LAST 64 batches (a writer never blocks
+         on a slow reader: the oldest unacknowledged batch is dropped and the
+         reader counts the gap), one instance per server, sized per sample
+         (DYNAMIC_REUSABLE) like the observation batch. -->
+    <data_writer profile_name="navsafe.world_state_batch.writer">
+      <topic>
+        <historyQos><kind>KEEP_LAST</kind><depth>64</depth></historyQos>
+        <resourceLimitsQos>
+          <max_samples>4096</max_samples>
+          <max_instances>64</max_instances>
+          <max_samples_per_instance>64</max_samples_per_instance>
+          <allocated_samples>4</allocated_samples>
+        </resourceLimitsQos>
+      </topic>
+      <qos>
+        <reliability>
+          <kind>RELIABLE</kind>
+          <max_blocking_time><sec>0</sec><nanosec>100000000</nanosec></max_blocking_time>
+        </reliability>
+        <durability><kind>VOLATILE</kind></durability>
+        <publishMode><kind>SYNCHRONOUS</kind></publishMode>
+        <data_sharing><kind>OFF</kind></data_sharing>
+      </qos>
+      <times>
+        <heartbeatPeriod><sec>0</sec><nanosec>100000000</nanosec></heartbeatPeriod>
+      </times>
+      <historyMemoryPolicy>DYNAMIC_REUSABLE</historyMemoryPolicy>
+    </data_writer>
+    <data_reader profile_name="navsafe.world_state_batch.reader">
+      <topic>
+        <historyQos><kind>KEEP_LAST</kind><depth>64</depth></historyQos>
+        <resourceLimitsQos>
+          <max_samples>4096</max_samples>
+          <max_instances>64</max_instances>
+          <max_samples_per_instance>64</max_samples_per_instance>
+          <allocated_samples>4</allocated_samples>
+        </resourceLimitsQos>
+      </topic>
+      <qos>
+        <reliability><kind>RELIABLE</kind></reliability>
+        <durability><kind>VOLATILE</kind></durability>
+        <data_sharing><kind>OFF</kind></data_sharing>
+      </qos>
+      <historyMemoryPolicy>DYNAMIC_REUSABLE</historyMemoryPolicy>
+    </data_reader>
+
     <!-- Episode events: RELIABLE, KEEP_LAST 32 per env, TRANSIENT_LOCAL (a
          late evaluator sees the last events of every env). -->
     <data_writer profile_name="navsafe.episode_event.writer">

@@ -90,6 +90,16 @@ int ParseCommon(int argc, char** argv, int* i, Common* c, std::string* err) {
       *err = "--transport: unknown transport '" + v + "'";
       return -1;
     }
+  } else if (a == "--world-topic") {
+    if (!val(&v)) return -1;
+    if (v == "batch") {
+      c->src.world_topic = DdsSourceOptions::WorldTopic::kBatch;
+    } else if (v == "per-env") {
+      c->src.world_topic = DdsSourceOptions::WorldTopic::kPerEnv;
+    } else {
+      *err = "--world-topic must be batch or per-env, got '" + v + "'";
+      return -1;
+    }
   } else if (a == "--reliable") {
     c->src.world_reliable = true;
   } else if (a == "--history") {
@@ -167,8 +177,10 @@ int Fail(const Status& st) {
 const char* kCommonHelp =
     "  --servers ID,...     only these servers (default: every server of the partition)\n"
     "  --domain D --partition P --transport shm_udp|udp|loopback|discovery\n"
-    "  --reliable           RELIABLE world-state reader (needs RELIABLE writers)\n"
-    "  --history N          world-state samples kept per env (default 512)\n"
+    "  --world-topic batch|per-env  world states from navsafe/world_state_batch (default:\n"
+    "                       one sample per server round) or navsafe/world_state\n"
+    "  --reliable           per-env topic: RELIABLE reader (needs RELIABLE writers)\n"
+    "  --history N          per-env topic: samples kept per env (default 512)\n"
     "  --no-scans           do not subscribe to observations (the live page's scan)\n"
     "  --label L --variant raw|sz|dz --config PROFILE.pbtxt\n"
     "  --out-dir DIR        episodes.csv, result.json, table.md (default .)\n"

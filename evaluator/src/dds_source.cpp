@@ -99,6 +99,10 @@ class DdsSource::Impl {
   bool Wanted(const std::string& id) const { return filter_.empty() || filter_.count(id); }
   void OnStatus(fdds::DataReader* r);
   void OnWorld(fdds::DataReader* r);
+  void OnWorldBatch(fdds::DataReader* r);
+  Status CreatePerEnvWorldReader(fdds::Subscriber* data_sub, fdds::Topic* t_world);
+  // One world state of the server instance `key` (InstanceKey).
+  void HandleWorld(const msg::WorldState& w, const std::string& key);
   void OnEvent(fdds::DataReader* r);
   void OnObservation(fdds::DataReader* r);
   void OnParticipantLost(const dds::GuidPrefix& p);
@@ -112,6 +116,7 @@ class DdsSource::Impl {
   ParticipantCb participant_cb_{this};
   Listener status_l_{this, &Impl::OnStatus};
   Listener world_l_{this, &Impl::OnWorld};
+  Listener world_batch_l_{this, &Impl::OnWorldBatch};
   Listener event_l_{this, &Impl::OnEvent};
   Listener obs_l_{this, &Impl::OnObservation};
   fdds::DomainParticipant* participant_ = nullptr;
@@ -126,10 +131,14 @@ class DdsSource::Impl {
   std::vector<std::pair<std::string, std::string>> to_abort_;  // (key, why), under mu_
   DdsSourceStats stats_;
 
-  // Reused samples (one reader thread each; Fast DDS calls a reader's
-  // listener from one thread at a time).
+  // Reused samples. Fast DDS may call one reader's listener from two receive
+  // threads (SHM and UDP): the world samples are taken and handled under
+  // world_take_mu_.
+  std::mutex world_take_mu_;
   msg::ServerStatus status_s_;
   msg::WorldState world_s_;
+  msg::WorldStateBatch world_batch_s_;
+  std::map<std::string, uint64_t> last_batch_seq_;  // by instance key
   msg::EpisodeEvent event_s_;
   msg::Observation obs_s_;
   WorldSample sample_;
@@ -145,11 +154,13 @@ Status DdsSource::Impl::Init() {
   o.participant_name = "navsafe-eval";
   NAVSAFE_RETURN_IF_ERROR(
       dds::CreateParticipant(o, &participant_cb_, fdds::StatusMask::none(), &participant_));
-  fdds::Topic *t_status, *t_world, *t_event, *t_obs;
+  fdds::Topic *t_status, *t_world, *t_world_batch, *t_event, *t_obs;
   NAVSAFE_RETURN_IF_ERROR(dds::GetTopicOf<msg::ServerStatusPubSubType>(
       participant_, dds::kTopicServerStatus, &t_status));
   NAVSAFE_RETURN_IF_ERROR(
       dds::GetTopicOf<msg::WorldStatePubSubType>(participant_, dds::kTopicWorldState, &t_world));
+  NAVSAFE_RETURN_IF_ERROR(dds::GetTopicOf<msg::WorldStateBatchPubSubType>(
+      participant_, dds::kTopicWorldStateBatch, &t_world_batch));
   NAVSAFE_RETURN_IF_ERROR(dds::GetTopicOf<msg::EpisodeEventPubSubType>(
       participant_, dds::kTopicEpisodeEvent, &t_event));
   NAVSAFE_RETURN_IF_ERROR(
@@ -175,7 +186,29 @@ Status DdsSource::Impl::Init() {
       dds::CreateReader(status_sub, t_status, dds::kQosStatusReader, &status_l_, data, &status_r_));
   NAVSAFE_RETURN_IF_ERROR(dds::CreateReader(data_sub, t_event, dds::kQosEpisodeEventReader,
                                             &event_l_, data, &event_r_));
-  // World state: the profile, deeper history, optionally RELIABLE.
+  const bool batch = opt_.world_topic == DdsSourceOptions::WorldTopic::kBatch;
+  if (batch) {
+    NAVSAFE_RETURN_IF_ERROR(dds::CreateReader(data_sub, t_world_batch, dds::kQosWorldBatchReader,
+                                              &world_batch_l_, data, &world_r_));
+  } else {
+    NAVSAFE_RETURN_IF_ERROR(CreatePerEnvWorldReader(data_sub, t_world));
+  }
+  if (opt_.scans)
+    NAVSAFE_RETURN_IF_ERROR(
+        dds::CreateReader(data_sub, t_obs, dds::kQosObservationReader, &obs_l_, data, &obs_r_));
+  spdlog::info("navsafe-eval: DDS domain {}, partition '{}', servers {}, world states from {}",
+               o.domain_id, o.partition,
+               opt_.servers.empty() ? std::string("all") : std::to_string(opt_.servers.size()),
+               batch ? std::string(dds::kTopicWorldStateBatch)
+                     : std::string(dds::kTopicWorldState) +
+                           (opt_.world_reliable ? " (RELIABLE" : " (as profiled") + ", depth " +
+                           std::to_string(opt_.world_history_depth) + ")");
+  return Status::Ok();
+}
+
+// The per-env world-state reader: the profile, deeper history, optionally
+// RELIABLE.
+Status DdsSource::Impl::CreatePerEnvWorldReader(fdds::Subscriber* data_sub, fdds::Topic* t_world) {
   fdds::DataReaderQos wq;
   if (data_sub->get_datareader_qos_from_profile(dds::kQosWorldStateReader, wq) !=
       ReturnCode_t::RETCODE_OK)
@@ -191,15 +224,9 @@ Status DdsSource::Impl::Init() {
       int32_t(std::min<int64_t>(int64_t(depth) * 1024, int64_t(INT32_MAX)));
   wq.resource_limits().allocated_samples = std::min<int32_t>(depth, 256);
   if (opt_.world_reliable) wq.reliability().kind = fdds::RELIABLE_RELIABILITY_QOS;
-  world_r_ = data_sub->create_datareader(t_world, wq, &world_l_, data);
+  world_r_ =
+      data_sub->create_datareader(t_world, wq, &world_l_, fdds::StatusMask::data_available());
   if (!world_r_) return Status::Internal("dds: cannot create the world-state reader");
-  if (opt_.scans)
-    NAVSAFE_RETURN_IF_ERROR(
-        dds::CreateReader(data_sub, t_obs, dds::kQosObservationReader, &obs_l_, data, &obs_r_));
-  spdlog::info("navsafe-eval: DDS domain {}, partition '{}', servers {}, world-state {} depth {}",
-               o.domain_id, o.partition,
-               opt_.servers.empty() ? std::string("all") : std::to_string(opt_.servers.size()),
-               opt_.world_reliable ? "RELIABLE" : "as profiled", depth);
   return Status::Ok();
 }
 
@@ -281,12 +308,11 @@ void DdsSource::Impl::OnParticipantLost(const dds::GuidPrefix& p) {
 }
 
 void DdsSource::Impl::OnWorld(fdds::DataReader* r) {
+  std::lock_guard<std::mutex> take(world_take_mu_);
   fdds::SampleInfo info;
   while (r->take_next_sample(&world_s_, &info) == ReturnCode_t::RETCODE_OK) {
     if (!info.valid_data) continue;
-    const msg::WorldState& w = world_s_;
-    const std::string id = w.server_id().c_str();
-    std::string key;
+    const std::string id = world_s_.server_id().c_str();
     {
       std::lock_guard<std::mutex> l(mu_);
       ++stats_.world_samples;
@@ -294,30 +320,74 @@ void DdsSource::Impl::OnWorld(fdds::DataReader* r) {
         ++stats_.filtered;
         continue;
       }
-      key = InstanceKey(id, w.server_instance());
     }
-    WorldSample& s = sample_;
-    s.step = int32_t(std::min<uint32_t>(w.step(), uint32_t(INT32_MAX)));
-    s.robot_pos = Vec2(w.robot().x_m(), w.robot().y_m());
-    s.robot_theta_rad = w.robot().theta_rad();
-    s.robot_v_mps = w.robot().v_mps();
-    s.robot_w_radps = w.robot().w_radps();
-    s.humans.resize(w.humans().size());
-    for (size_t i = 0; i < w.humans().size(); ++i) {
-      const msg::HumanState& h = w.humans()[i];
-      HumanSample& o = s.humans[i];
-      o.class_index = h.class_index();
-      o.pos = Vec2(h.x_m(), h.y_m());
-      o.vel = Vec2(h.vx_mps(), h.vy_mps());
-      o.radius_m = h.radius_m();
-      o.in_static = h.in_static_zone();
-      o.in_dynamic = h.in_dynamic_zone();
-    }
-    s.min_scan_m = std::numeric_limits<double>::quiet_NaN();
-    s.server_contact = -1;
-    s.scan.clear();
-    ev_->OnSample(EpisodeKey{key, w.env_id(), w.episode_id()}, s, DdsSource::Now());
+    HandleWorld(world_s_, InstanceKey(id, world_s_.server_instance()));
   }
+}
+
+void DdsSource::Impl::OnWorldBatch(fdds::DataReader* r) {
+  std::lock_guard<std::mutex> take(world_take_mu_);
+  fdds::SampleInfo info;
+  while (r->take_next_sample(&world_batch_s_, &info) == ReturnCode_t::RETCODE_OK) {
+    if (!info.valid_data) continue;
+    const msg::WorldStateBatch& b = world_batch_s_;
+    const std::string id = b.server_id().c_str();
+    const std::string key = InstanceKey(id, b.server_instance());
+    uint64_t lost = 0;
+    {
+      std::lock_guard<std::mutex> l(mu_);
+      ++stats_.world_batches;
+      stats_.world_samples += int64_t(b.states().size());
+      if (!Wanted(id)) {
+        stats_.filtered += int64_t(b.states().size());
+        continue;
+      }
+      uint64_t& last = last_batch_seq_[key];
+      if (last != 0 && b.batch_seq() > last + 1) lost = b.batch_seq() - last - 1;
+      stats_.world_batch_gaps += int64_t(lost);
+      last = std::max(last, b.batch_seq());
+    }
+    // The episodes of a lost batch show the gap themselves (incomplete).
+    // (Counted one by one, up to a bound a corrupt batch_seq cannot exceed.)
+    for (uint64_t k = 0; k < std::min<uint64_t>(lost, 4096); ++k)
+      ev_->OnRejected(key, "world_state_batch_lost");
+    for (const msg::WorldState& w : b.states()) {
+      // A row must be its batch's: a foreign one is malformed.
+      if (w.server_id() != b.server_id() || w.server_instance() != b.server_instance()) {
+        {
+          std::lock_guard<std::mutex> l(mu_);
+          ++stats_.malformed;
+        }
+        ev_->OnRejected(key, "world_state_batch_foreign_row");
+        continue;
+      }
+      HandleWorld(w, key);
+    }
+  }
+}
+
+void DdsSource::Impl::HandleWorld(const msg::WorldState& w, const std::string& key) {
+  WorldSample& s = sample_;
+  s.step = int32_t(std::min<uint32_t>(w.step(), uint32_t(INT32_MAX)));
+  s.robot_pos = Vec2(w.robot().x_m(), w.robot().y_m());
+  s.robot_theta_rad = w.robot().theta_rad();
+  s.robot_v_mps = w.robot().v_mps();
+  s.robot_w_radps = w.robot().w_radps();
+  s.humans.resize(w.humans().size());
+  for (size_t i = 0; i < w.humans().size(); ++i) {
+    const msg::HumanState& h = w.humans()[i];
+    HumanSample& o = s.humans[i];
+    o.class_index = h.class_index();
+    o.pos = Vec2(h.x_m(), h.y_m());
+    o.vel = Vec2(h.vx_mps(), h.vy_mps());
+    o.radius_m = h.radius_m();
+    o.in_static = h.in_static_zone();
+    o.in_dynamic = h.in_dynamic_zone();
+  }
+  s.min_scan_m = std::numeric_limits<double>::quiet_NaN();
+  s.server_contact = -1;
+  s.scan.clear();
+  ev_->OnSample(EpisodeKey{key, w.env_id(), w.episode_id()}, s, DdsSource::Now());
 }
 
 void DdsSource::Impl::OnEvent(fdds::DataReader* r) {

@@ -379,6 +379,8 @@ Status GetDataTopics(fdds::DomainParticipant* p, DataTopics* t) {
   NAVSAFE_RETURN_IF_ERROR(
       GetTopicOf<msg::WorldStatePubSubType>(p, kTopicWorldState, &t->world_state));
   NAVSAFE_RETURN_IF_ERROR(
+      GetTopicOf<msg::WorldStateBatchPubSubType>(p, kTopicWorldStateBatch, &t->world_state_batch));
+  NAVSAFE_RETURN_IF_ERROR(
       GetTopicOf<msg::EpisodeEventPubSubType>(p, kTopicEpisodeEvent, &t->episode_event));
   NAVSAFE_RETURN_IF_ERROR(GetTopicOf<msg::ControlPubSubType>(p, kTopicControl, &t->control));
   return GetTopicOf<msg::ControlReplyPubSubType>(p, kTopicControlReply, &t->control_reply);

@@ -149,7 +149,8 @@ class SimServer::Impl {
   void Emit(int i, const GuidPrefix* gate, int64_t now);
   void Publish(int i, EnvOutput& o, int64_t now);
   void PublishRow(int i, EnvOutput& o, int r);
-  void FlushBatch();
+  void FlushBatch();  // the observation and world-state batches of the round
+  void FlushWorldBatch();
   void CheckGates(int64_t now, bool force);
   void PublishStatus(msg::ServerState state);
   int64_t NextDeadline(int64_t now) const;
@@ -179,6 +180,7 @@ class SimServer::Impl {
   fdds::DataWriter* obs_w_ = nullptr;
   fdds::DataWriter* batch_w_ = nullptr;
   fdds::DataWriter* world_w_ = nullptr;
+  fdds::DataWriter* world_batch_w_ = nullptr;
   fdds::DataWriter* event_w_ = nullptr;
   fdds::DataWriter* reply_w_ = nullptr;
   fdds::DataReader* action_r_ = nullptr;
@@ -187,13 +189,14 @@ class SimServer::Impl {
   ActionListener action_listener_{this};
   BatchListener batch_listener_{this};
   ControlListener control_listener_{this};
-  std::map<GuidPrefix, int> obs_matched_, batch_matched_, world_matched_;
+  std::map<GuidPrefix, int> obs_matched_, batch_matched_, world_matched_, world_batch_matched_;
   MatchListener obs_match_{this, &obs_matched_};
   MatchListener batch_match_{this, &batch_matched_};
   MatchListener world_match_{this, &world_matched_};
+  MatchListener world_batch_match_{this, &world_batch_matched_};
   std::vector<eprosima::fastrtps::rtps::InstanceHandle_t> obs_handles_, world_handles_,
       event_handles_;
-  eprosima::fastrtps::rtps::InstanceHandle_t batch_handle_, status_handle_;
+  eprosima::fastrtps::rtps::InstanceHandle_t batch_handle_, world_batch_handle_, status_handle_;
 
   // Listener samples. Fast DDS may call one reader's listener from two
   // receive threads (SHM and UDP), hence a mutex per sample.
@@ -235,6 +238,13 @@ class SimServer::Impl {
   uint64_t batch_seq_ = 0;
   msg::Observation obs_sample_;
   msg::ObservationBatch batch_sample_;
+  // World states of this round for the batch topic: rows [0, world_rows_)
+  // are this round's (the vector keeps its elements' capacity across rounds).
+  msg::WorldStateBatch world_batch_;
+  size_t world_rows_ = 0;
+  uint64_t world_batch_seq_ = 0;
+  // Per env, decided in PrepareOutput: where its world states go.
+  std::vector<uint8_t> world_to_env_, world_to_batch_;
   msg::ControlReply reply_sample_;
   msg::ServerStatus status_sample_;
   std::map<std::string, std::pair<uint64_t, msg::ControlReply>> last_reply_;  // per client id
@@ -445,6 +455,9 @@ Status SimServer::Impl::Init() {
                                             &batch_w_));
   NAVSAFE_RETURN_IF_ERROR(dds::CreateWriter(
       data_pub_, topics.world_state, dds::kQosWorldStateWriter, &world_match_, matched, &world_w_));
+  NAVSAFE_RETURN_IF_ERROR(dds::CreateWriter(data_pub_, topics.world_state_batch,
+                                            dds::kQosWorldBatchWriter, &world_batch_match_, matched,
+                                            &world_batch_w_));
   NAVSAFE_RETURN_IF_ERROR(dds::CreateWriter(data_pub_, topics.episode_event,
                                             dds::kQosEpisodeEventWriter, nullptr,
                                             fdds::StatusMask::none(), &event_w_));
@@ -477,6 +490,11 @@ Status SimServer::Impl::Init() {
   }
   batch_sample_.server_id(cfg_.server_id);
   batch_handle_ = batch_w_->register_instance(&batch_sample_);
+  world_batch_.server_id(cfg_.server_id);
+  world_batch_handle_ = world_batch_w_->register_instance(&world_batch_);
+  world_batch_.server_instance(instance_);
+  world_to_env_.assign(size_t(k), 0);
+  world_to_batch_.assign(size_t(k), 0);
   obs_sample_.server_id(cfg_.server_id);
   obs_sample_.server_instance(instance_);
   batch_sample_.server_instance(instance_);
@@ -527,12 +545,15 @@ void SimServer::Impl::PrepareOutput(int i) {
   EnvOutput& o = out_[i];
   o.Clear();
   const int every = cfg_.cfg.world_state_every();
-  bool world = false;
+  bool to_env = false, to_batch = false;
   if (every > 0) {
     std::lock_guard<std::mutex> lock(match_mu_);
-    world = !world_matched_.empty();
+    to_env = !world_matched_.empty();
+    to_batch = !world_batch_matched_.empty();
   }
-  o.want_world = world && (world_count_[i]++ % uint64_t(every) == 0);
+  o.want_world = (to_env || to_batch) && (world_count_[i]++ % uint64_t(every) == 0);
+  world_to_env_[i] = to_env;
+  world_to_batch_[i] = to_batch;
 }
 
 void SimServer::Impl::Emit(int i, const GuidPrefix* gate, int64_t now) {
@@ -575,7 +596,18 @@ void SimServer::Impl::PublishRow(int i, EnvOutput& o, int r) {
     msg::WorldState& w = o.world[r];
     w.server_id(cfg_.server_id);
     w.server_instance(instance_);
-    world_w_->write(&w, world_handles_[i]);
+    if (world_to_env_[i]) world_w_->write(&w, world_handles_[i]);
+    if (world_to_batch_[i]) {
+      if (world_rows_ == size_t(msg::BOUND_BATCH_ROWS)) FlushWorldBatch();
+      auto& states = world_batch_.states();
+      // Moved, not copied: o.world[r] is refilled before its next use.
+      if (world_rows_ < states.size()) {
+        std::swap(states[world_rows_], w);
+      } else {
+        states.push_back(std::move(w));
+      }
+      ++world_rows_;
+    }
   }
   if (host_->batched(i)) {
     batch_sample_.headers().push_back(o.header[r]);
@@ -610,7 +642,18 @@ void SimServer::Impl::Publish(int i, EnvOutput& o, int64_t now) {
   o.Clear();
 }
 
+void SimServer::Impl::FlushWorldBatch() {
+  if (world_rows_ == 0) return;
+  world_batch_.states().resize(world_rows_);
+  world_batch_.batch_seq(++world_batch_seq_);
+  if (world_batch_w_->write(&world_batch_, world_batch_handle_) != ReturnCode_t::RETCODE_OK) {
+    spdlog::warn("world-state batch write failed");
+  }
+  world_rows_ = 0;
+}
+
 void SimServer::Impl::FlushBatch() {
+  FlushWorldBatch();
   if (batch_sample_.headers().empty()) return;
   batch_sample_.batch_seq(++batch_seq_);
   if (batch_w_->write(&batch_sample_, batch_handle_) != ReturnCode_t::RETCODE_OK) {
@@ -1080,7 +1123,7 @@ void SimServer::Impl::Shutdown() {
   // Give readers up to 1.5 s in all to acknowledge the final samples (a
   // crashed client still matched until its lease ends must not hold us).
   const int64_t until = dds::MonotonicNs() + SecondsToNs(1.5);
-  for (fdds::DataWriter* w : {obs_w_, batch_w_, event_w_, reply_w_, status_w_}) {
+  for (fdds::DataWriter* w : {obs_w_, batch_w_, world_batch_w_, event_w_, reply_w_, status_w_}) {
     const int64_t left = until - dds::MonotonicNs();
     if (w == nullptr || left <= 0) continue;
     w->wait_for_acknowledgments(

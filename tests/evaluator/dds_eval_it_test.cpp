@@ -118,11 +118,12 @@ AggregateResult LoadResult(const std::string& path) {
   return a;
 }
 
-TEST(DdsEval, BenchmarkProducesOutputsAndReport) {
-  const Rig rig = MakeRig(1);
+// navsafe-eval benchmark over `episodes` of the seeded set, driven by the
+// example planner on a server the evaluator starts.
+std::vector<std::string> BenchmarkArgs(const Rig& rig, int episodes) {
   std::vector<std::string> args = {"benchmark",
                                    "--episodes",
-                                   "8",
+                                   std::to_string(episodes),
                                    "--label",
                                    "example",
                                    "--variant",
@@ -139,7 +140,30 @@ TEST(DdsEval, BenchmarkProducesOutputsAndReport) {
                                    "--planner-cmd",
                                    rig.Join(rig.PlannerArgv())};
   for (const auto& s : rig.Dds()) args.push_back(s);
-  ASSERT_EQ(RunEval(rig, args, "bench.log", 90), 0);
+  return args;
+}
+
+// episodes.csv without its first column (the server key, which holds the
+// server's random instance).
+std::vector<std::string> CsvRowsWithoutServer(const std::string& path) {
+  std::string csv;
+  EXPECT_TRUE(ReadTextFile(path, &csv).ok()) << path;
+  std::vector<std::string> rows;
+  size_t at = 0;
+  while (at < csv.size()) {
+    size_t end = csv.find('\n', at);
+    if (end == std::string::npos) end = csv.size();
+    const std::string line = csv.substr(at, end - at);
+    const size_t comma = line.find(',');
+    rows.push_back(comma == std::string::npos ? line : line.substr(comma));
+    at = end + 1;
+  }
+  return rows;
+}
+
+TEST(DdsEval, BenchmarkProducesOutputsAndReport) {
+  const Rig rig = MakeRig(1);
+  ASSERT_EQ(RunEval(rig, BenchmarkArgs(rig, 8), "bench.log", 90), 0);
   const AggregateResult a = LoadResult(rig.dir + "/result.json");
   EXPECT_EQ(a.episodes, 8);
   EXPECT_EQ(a.complete, 8);
@@ -164,6 +188,32 @@ TEST(DdsEval, BenchmarkProducesOutputsAndReport) {
   ASSERT_TRUE(ReadTextFile(rig.dir + "/report.html", &html).ok());
   EXPECT_NE(html.find("example"), std::string::npos);
   EXPECT_NE(html.find("<svg "), std::string::npos);
+}
+
+TEST(DdsEval, BatchAndPerEnvWorldTopicsGiveTheSameEpisodes) {
+  // The world-state batch topic (the default) carries exactly the states of
+  // the per-env topic: the same seeded episodes, measured from either, give
+  // identical per-episode rows (samples, distances, zone times).
+  std::vector<std::string> rows[2];
+  const char* topics[2] = {"batch", "per-env"};
+  for (int t = 0; t < 2; ++t) {
+    const Rig rig = MakeRig(10 + t);
+    std::vector<std::string> args = BenchmarkArgs(rig, 4);
+    args.push_back("--world-topic");
+    args.push_back(topics[t]);
+    ASSERT_EQ(RunEval(rig, args, "bench.log", 90), 0) << topics[t];
+    const AggregateResult a = LoadResult(rig.dir + "/result.json");
+    EXPECT_EQ(a.complete, 4) << topics[t];
+    rows[t] = CsvRowsWithoutServer(rig.dir + "/episodes.csv");
+    std::string log;
+    ASSERT_TRUE(ReadTextFile(rig.dir + "/bench.log", &log).ok());
+    EXPECT_NE(
+        log.find(std::string("world states from navsafe/world_state") + (t == 0 ? "_batch" : " (")),
+        std::string::npos)
+        << log;
+  }
+  ASSERT_EQ(rows[0].size(), 5u);  // header and 4 episodes
+  EXPECT_EQ(rows[0], rows[1]);
 }
 
 TEST(DdsEval, RestartedEvaluatorResumesWithoutDoubleCounting) {

@@ -2,14 +2,17 @@
 // partition, to the server status (which servers exist, their dt, robot
 // radius, class names, scan layout; heartbeats), and in every server's data
 // partition ("<experiment>/*", or the listed servers only) to the world
-// state and the episode events, optionally to the observations (the scan of
-// the env the live page follows). Samples are converted to the plain
+// states and the episode events, optionally to the observations (the scan of
+// the env the live page follows). World states come from the batch topic
+// (one sample per server round, RELIABLE: the default, and what keeps a live
+// evaluator cheap beside training) or from the per-env topic. Samples are converted to the plain
 // evaluator types and handed to an Evaluator; nothing else happens on the
 // DDS threads.
 //
-// QoS: the profiles of configs/qos/navsafe_qos.xml (kQosWorldStateReader,
-// kQosEpisodeEventReader, kQosStatusReader) with the world-state reader's
-// history deepened to world_history_depth per env (so a burst is not
+// QoS: the profiles of configs/qos/navsafe_qos.xml (kQosWorldBatchReader or
+// kQosWorldStateReader, kQosEpisodeEventReader, kQosStatusReader); a missing
+// batch (batch_seq gap) is counted in world_batch_gaps. The per-env reader's
+// history is deepened to world_history_depth per env (so a burst is not
 // overwritten before it is taken) and, with world_reliable, its reliability
 // set to RELIABLE — which only matches servers whose world-state writer is
 // RELIABLE too. Whatever is lost shows up as a gap: the episode is then
@@ -38,8 +41,10 @@ struct DdsSourceOptions {
   dds::DdsOptions dds;
   bool apply_environment = true;     // NAVSAFE_* variables override `dds`
   std::vector<std::string> servers;  // empty: every server of the partition
-  int world_history_depth = 512;     // world-state samples kept per env
-  bool world_reliable = false;       // RELIABLE world-state reader
+  enum class WorldTopic { kBatch, kPerEnv };
+  WorldTopic world_topic = WorldTopic::kBatch;
+  int world_history_depth = 512;     // per-env topic: world-state samples kept per env
+  bool world_reliable = false;       // per-env topic: RELIABLE world-state reader
   bool scans = false;                // subscribe to observations for the scene's scan
   double heartbeat_timeout_s = 5.0;  // no status for this long: server lost
   double lost_grace_s = 1.0;         // let in-flight samples land before aborting
@@ -61,11 +66,14 @@ struct DdsServerView {
 };
 
 struct DdsSourceStats {
-  int64_t world_samples = 0;
+  int64_t world_samples = 0;     // world states (per-env samples or batch rows)
+  int64_t world_batches = 0;     // batch samples
+  int64_t world_batch_gaps = 0;  // batches never received (batch_seq gaps)
   int64_t episode_events = 0;
   int64_t status_samples = 0;
   int64_t observations = 0;
-  int64_t filtered = 0;  // samples of servers not listed in `servers`
+  int64_t filtered = 0;   // samples of servers not listed in `servers`
+  int64_t malformed = 0;  // batch rows of another server than their batch
   int64_t servers_lost = 0;
 };
 

@@ -24,6 +24,7 @@
 #include <mutex>
 #include <set>
 #include <string>
+#include <unordered_set>
 #include <vector>
 
 #include "navsafe/common/status.h"
@@ -108,7 +109,7 @@ class Evaluator {
   EvaluatorConfig cfg_;
   mutable std::mutex mu_;
   std::map<EpisodeKey, Open_> open_;
-  std::set<EpisodeKey> finalised_;
+  std::unordered_set<EpisodeKey, EpisodeKeyHash> finalised_;  // checked per sample
   std::vector<EpisodeResult> results_;
   EvaluatorCounters counters_;
   std::function<void(const EpisodeResult&)> on_result_;

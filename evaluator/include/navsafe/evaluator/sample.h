@@ -7,6 +7,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <limits>
 #include <string>
 #include <vector>
@@ -96,6 +97,12 @@ struct EpisodeKey {
     return episode < o.episode;
   }
   std::string ToString() const;
+};
+
+struct EpisodeKeyHash {
+  size_t operator()(const EpisodeKey& k) const {
+    return std::hash<std::string>()(k.server) ^ (std::hash<uint64_t>()(k.episode) * 31u + k.env);
+  }
 };
 
 // Outcome names used in every output ("success", "collision", ...).
