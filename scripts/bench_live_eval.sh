@@ -47,18 +47,24 @@ for rep in $(seq 1 "$REPS"); do
       { for (i = 1; i < NF; i++) { if ($i ~ /"env_steps"/) s = $(i+1); if ($i ~ /"elapsed_s"/) e = $(i+1) } }
       NR == 1 { s0 = s; e0 = e } END { printf "%.0f", (s - s0) / (e - e0) }' \
       "$TMP/run-$rep-$mode/train_log.jsonl")
-    if [ -n "$ev" ]; then
-      kill "$ev" 2>/dev/null || true
-      wait "$ev" 2>/dev/null || true
-    fi
+    # The server first: the evaluator sees it stop and closes its episodes.
     kill "$srv" 2>/dev/null || true
     wait "$srv" 2>/dev/null || true
-    echo "$rep $mode $sps" >> "$ROWS"
+    kept="-"
+    if [ -n "$ev" ]; then
+      sleep 2
+      kill "$ev" 2>/dev/null || true
+      wait "$ev" 2>/dev/null || true
+      # Did it keep up? Episodes it measured completely / all it saw.
+      kept=$(python3 -c 'import json,sys; a=json.load(open(sys.argv[1])); print("%d/%d" % (a["complete"], a["episodes"]))' \
+        "$TMP/eval-$rep/result.json" 2>/dev/null || echo "?")
+    fi
+    echo "$rep $mode $sps $kept" >> "$ROWS"
   done
 done
-echo "| rep | beside DDS training | env steps/s |"
-echo "|---|---|---|"
-awk '{ printf "| %d | %s | %d |\n", $1, ($2 == "live" ? "live evaluator" : "nothing"), $3 }' "$ROWS"
+echo "| rep | beside DDS training | env steps/s | episodes measured completely |"
+echo "|---|---|---|---|"
+awk '{ printf "| %d | %s | %d | %s |\n", $1, ($2 == "live" ? "live evaluator" : "nothing"), $3, $4 }' "$ROWS"
 awk '{ s[$2] += $3; n[$2]++ }
   END { printf "\nmean: %.0f steps/s alone, %.0f with the live evaluator: %.1f %% cost (target <= 5 %%)\n",
         s["none"] / n["none"], s["live"] / n["live"], 100 * (1 - (s["live"] / n["live"]) / (s["none"] / n["none"])) }' "$ROWS"

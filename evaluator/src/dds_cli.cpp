@@ -1,11 +1,16 @@
 #include "navsafe/evaluator/dds_cli.h"
 
+#include <sys/resource.h>
+
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
+#include <cerrno>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
+#include <filesystem>
 #include <limits>
 #include <map>
 #include <set>
@@ -42,6 +47,9 @@ struct Common {
   bool monitor = true;
   MonitorConfig mon;
   double duration_s = 0.0;  // 0 = until stopped
+  // Scheduling niceness of the evaluator's threads (set before any starts):
+  // live mode yields the CPU to the training it watches.
+  int nice = 0;
 };
 
 std::vector<std::string> SplitList(const std::string& s, char sep) {
@@ -105,6 +113,13 @@ int ParseCommon(int argc, char** argv, int* i, Common* c, std::string* err) {
   } else if (a == "--history") {
     if (!val(&v)) return -1;
     c->src.world_history_depth = std::atoi(v.c_str());
+  } else if (a == "--nice") {
+    if (!val(&v)) return -1;
+    c->nice = std::atoi(v.c_str());
+    if (c->nice < 0 || c->nice > 19) {
+      *err = "--nice must be in [0, 19], got '" + v + "'";
+      return -1;
+    }
   } else if (a == "--no-scans") {
     c->src.scans = false;
   } else if (a == "--label") {
@@ -160,8 +175,17 @@ Status ApplyProfile(Common* c) {
   return Status::Ok();
 }
 
+// The output folder (and its parents), made before anything writes there.
+Status MakeOutDir(const std::string& dir) {
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  if (ec) return Status::IoError(dir + ": cannot create the output folder: " + ec.message());
+  return Status::Ok();
+}
+
 Status WriteOutputs(const std::string& dir, const std::vector<EpisodeResult>& eps,
                     const AggregateResult& a) {
+  NAVSAFE_RETURN_IF_ERROR(MakeOutDir(dir));
   NAVSAFE_RETURN_IF_ERROR(WriteTextFile(dir + "/episodes.csv", EpisodesCsv(eps)));
   NAVSAFE_RETURN_IF_ERROR(WriteTextFile(dir + "/result.json", AggregateJson(a)));
   const std::string md = TableOneMarkdown(std::vector<AggregateResult>{a});
@@ -182,6 +206,7 @@ const char* kCommonHelp =
     "  --reliable           per-env topic: RELIABLE reader (needs RELIABLE writers)\n"
     "  --history N          per-env topic: samples kept per env (default 512)\n"
     "  --no-scans           do not subscribe to observations (the live page's scan)\n"
+    "  --nice N             scheduling niceness 0..19 (default: live 10, benchmark 0)\n"
     "  --label L --variant raw|sz|dz --config PROFILE.pbtxt\n"
     "  --out-dir DIR        episodes.csv, result.json, table.md (default .)\n"
     "  --persist FILE       JSON lines of finished episodes; reloaded on restart\n"
@@ -200,6 +225,10 @@ struct Session {
 };
 
 Status OpenSession(const Common& c, Session* s) {
+  NAVSAFE_RETURN_IF_ERROR(MakeOutDir(c.out_dir));
+  // Linux keeps a niceness per thread; threads started later inherit it.
+  if (c.nice > 0 && setpriority(PRIO_PROCESS, 0, c.nice) != 0)
+    spdlog::warn("navsafe-eval: cannot set niceness {}: {}", c.nice, std::strerror(errno));
   EvaluatorConfig ec;
   ec.aggregate = c.agg;
   ec.persist_path = c.persist;
@@ -219,6 +248,7 @@ Status OpenSession(const Common& c, Session* s) {
 int CmdLive(int argc, char** argv, std::atomic<bool>* stop) {
   Common c;
   c.src.scans = true;
+  c.nice = 10;  // beside training: take CPU only when training leaves some
   c.agg.label = "";
   int64_t max_episodes = 0;
   bool until_servers_gone = false;

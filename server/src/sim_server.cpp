@@ -653,14 +653,17 @@ void SimServer::Impl::FlushWorldBatch() {
 }
 
 void SimServer::Impl::FlushBatch() {
-  FlushWorldBatch();
-  if (batch_sample_.headers().empty()) return;
-  batch_sample_.batch_seq(++batch_seq_);
-  if (batch_w_->write(&batch_sample_, batch_handle_) != ReturnCode_t::RETCODE_OK) {
-    spdlog::warn("observation batch write failed");
+  // Observations first: the client computes its next actions while the
+  // world states go out (they are off the lockstep's critical path).
+  if (!batch_sample_.headers().empty()) {
+    batch_sample_.batch_seq(++batch_seq_);
+    if (batch_w_->write(&batch_sample_, batch_handle_) != ReturnCode_t::RETCODE_OK) {
+      spdlog::warn("observation batch write failed");
+    }
+    batch_sample_.headers().clear();
+    batch_sample_.obs().clear();
   }
-  batch_sample_.headers().clear();
-  batch_sample_.obs().clear();
+  FlushWorldBatch();
 }
 
 void SimServer::Impl::HandleLost(const GuidPrefix& p) {

@@ -120,7 +120,7 @@ AggregateResult LoadResult(const std::string& path) {
 
 // navsafe-eval benchmark over `episodes` of the seeded set, driven by the
 // example planner on a server the evaluator starts.
-std::vector<std::string> BenchmarkArgs(const Rig& rig, int episodes) {
+std::vector<std::string> BenchmarkArgs(const Rig& rig, int episodes, const std::string& out_dir) {
   std::vector<std::string> args = {"benchmark",
                                    "--episodes",
                                    std::to_string(episodes),
@@ -131,7 +131,7 @@ std::vector<std::string> BenchmarkArgs(const Rig& rig, int episodes) {
                                    "--config",
                                    kSrc + "/configs/profiles/table1.pbtxt",
                                    "--out-dir",
-                                   rig.dir,
+                                   out_dir,
                                    "--no-monitor",
                                    "--timeout",
                                    "60",
@@ -163,7 +163,7 @@ std::vector<std::string> CsvRowsWithoutServer(const std::string& path) {
 
 TEST(DdsEval, BenchmarkProducesOutputsAndReport) {
   const Rig rig = MakeRig(1);
-  ASSERT_EQ(RunEval(rig, BenchmarkArgs(rig, 8), "bench.log", 90), 0);
+  ASSERT_EQ(RunEval(rig, BenchmarkArgs(rig, 8, rig.dir), "bench.log", 90), 0);
   const AggregateResult a = LoadResult(rig.dir + "/result.json");
   EXPECT_EQ(a.episodes, 8);
   EXPECT_EQ(a.complete, 8);
@@ -198,13 +198,15 @@ TEST(DdsEval, BatchAndPerEnvWorldTopicsGiveTheSameEpisodes) {
   const char* topics[2] = {"batch", "per-env"};
   for (int t = 0; t < 2; ++t) {
     const Rig rig = MakeRig(10 + t);
-    std::vector<std::string> args = BenchmarkArgs(rig, 4);
+    // (An output folder that does not exist yet is created.)
+    const std::string out = rig.dir + "/results/" + topics[t];
+    std::vector<std::string> args = BenchmarkArgs(rig, 4, out);
     args.push_back("--world-topic");
     args.push_back(topics[t]);
     ASSERT_EQ(RunEval(rig, args, "bench.log", 90), 0) << topics[t];
-    const AggregateResult a = LoadResult(rig.dir + "/result.json");
+    const AggregateResult a = LoadResult(out + "/result.json");
     EXPECT_EQ(a.complete, 4) << topics[t];
-    rows[t] = CsvRowsWithoutServer(rig.dir + "/episodes.csv");
+    rows[t] = CsvRowsWithoutServer(out + "/episodes.csv");
     std::string log;
     ASSERT_TRUE(ReadTextFile(rig.dir + "/bench.log", &log).ok());
     EXPECT_NE(
