@@ -105,7 +105,8 @@ TEST(DockerConfigs, DemoAndPlannerServersPlayTheEvaluationBenchmarkStream) {
   ASSERT_TRUE(
       navsafe::server::LoadServerConfig((img.docker_dir() / "server-train.pbtxt").string(), &train)
           .ok());
-  EXPECT_TRUE(train.auto_reset());
+  // The learner starts every training episode itself (its own seeds).
+  EXPECT_FALSE(train.auto_reset());
   EXPECT_FALSE(train.evaluation_stream());
 }
 
