@@ -179,6 +179,9 @@ Status Validate(const config::EnvConfig& c, const std::string& source) {
   v.Require(s.goal_radius_m() > 0, "scenario.goal_radius_m", s.goal_radius_m(), "must be > 0");
   v.Require(s.standing_fraction() >= 0 && s.standing_fraction() <= 1, "scenario.standing_fraction",
             s.standing_fraction(), "must be in [0, 1]");
+  v.Require(s.standing_on_path_fraction() >= 0 && s.standing_on_path_fraction() <= 1,
+            "scenario.standing_on_path_fraction", s.standing_on_path_fraction(),
+            "must be in [0, 1]");
   v.Require(s.encounter_start_goal_m() > 0, "scenario.encounter_start_goal_m",
             s.encounter_start_goal_m(), "must be > 0");
   v.Require(s.encounter_along_jitter() >= 0 && s.encounter_along_jitter() < 0.5,

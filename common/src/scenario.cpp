@@ -60,6 +60,40 @@ Status BuildWorld(const Model& m, int random_obstacles, Rng* rng,
   return Status::Ok();
 }
 
+// A free spot for a standing human of class `cls` in the robot's way: on
+// the start–goal segment at 30–70 % of its length, up to 0.5 m to either
+// side, clear of the robot's start (spawn clearance), the goal and the
+// humans placed before it (the last of `placed` is this human itself).
+bool SpotOnPath(const Model& m, const Scenario& s, const PedClass& cls, double hmargin,
+                const std::vector<Vec2>& placed, const std::vector<double>& radii, Rng* rng,
+                Vec2* out) {
+  const auto& gen = m.cfg.scenario();
+  const Vec2 d = s.goal - s.robot_start;
+  const double len = d.Norm();
+  if (len <= 0.0) return false;
+  const Vec2 dir = d * (1.0 / len);
+  const Vec2 left(-dir.y, dir.x);
+  for (int t = 0; t < 20; ++t) {
+    const Vec2 p =
+        s.robot_start + dir * (len * rng->Uniform(0.3, 0.7)) + left * rng->Uniform(-0.5, 0.5);
+    Vec2 away;
+    if (s.world->PointInsideSolid(p) || s.world->NearestObstacle(p, &away) < hmargin) continue;
+    if ((p - s.robot_start).Norm() <
+        gen.spawn_clearance_factor() * cls.static_zone_m + m.cfg.robot().radius_m()) {
+      continue;
+    }
+    if ((p - s.goal).Norm() < cls.static_zone_m) continue;
+    bool clear = true;
+    for (size_t j = 0; j + 1 < placed.size() && clear; ++j) {
+      clear = (p - placed[j]).Norm() > cls.radius_m + radii[j] + 0.1;
+    }
+    if (!clear) continue;
+    *out = p;
+    return true;
+  }
+  return false;
+}
+
 Status GenerateImpl(const Model& m, const std::shared_ptr<const StaticWorld>& base_world,
                     int num_humans, bool round_robin, double standing_fraction, uint64_t seed,
                     Scenario* out) {
@@ -138,6 +172,14 @@ Status GenerateImpl(const Model& m, const std::shared_ptr<const StaticWorld>& ba
     // Drawn only when asked, so that the other generators stay as they were.
     if (standing_fraction > 0.0 && rng.Uniform() < standing_fraction) {
       h.desired_speed_mps = 0.0;
+      const double on_path = gen.standing_on_path_fraction();
+      if (on_path > 0.0 && rng.Uniform() < on_path) {
+        Vec2 p;
+        if (SpotOnPath(m, s, cls, hmargin, placed, radii, &rng, &p)) {
+          h.start = p;
+          placed.back() = p;
+        }
+      }
       h.waypoints.assign(1, h.start);
     }
     s.humans.push_back(std::move(h));

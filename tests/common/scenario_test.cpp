@@ -290,5 +290,43 @@ TEST(ScenarioTest, StandingFractionInTrainingOnly) {
   EXPECT_LT(standing, total * 6 / 10);
 }
 
+// Standing humans placed in the robot's way (standing_on_path_fraction):
+// on the start–goal segment at 30–70 % of its length, within 0.5 m of it,
+// clear of the start by the spawn clearance; with the option off, random
+// spawns almost never are.
+TEST(ScenarioTest, StandingOnPathPutsStandingHumansInTheRobotsWay) {
+  std::shared_ptr<const StaticWorld> world;
+  int on_path[2] = {0, 0}, total[2] = {0, 0};
+  for (int opt = 0; opt < 2; ++opt) {
+    auto m = LoadProfile("table1");
+    m->cfg.mutable_scenario()->set_standing_fraction(1.0);
+    m->cfg.mutable_scenario()->set_standing_on_path_fraction(opt == 1 ? 1.0 : 0.0);
+    ASSERT_TRUE(BuildConfigWorld(*m, &world).ok());
+    for (uint64_t seed = 0; seed < 60; ++seed) {
+      Scenario s;
+      ASSERT_TRUE(GenerateRandomScenario(*m, world, 3, seed, &s).ok());
+      const Vec2 d = s.goal - s.robot_start;
+      const double len = d.Norm();
+      const Vec2 dir = d * (1.0 / len);
+      for (const auto& h : s.humans) {
+        ++total[opt];
+        ASSERT_EQ(h.desired_speed_mps, 0.0);
+        ASSERT_EQ(h.waypoints.size(), 1u);
+        EXPECT_EQ(h.waypoints[0].x, h.start.x);  // stands where it was put
+        const Vec2 r = h.start - s.robot_start;
+        const double along = r.x * dir.x + r.y * dir.y;
+        const double lateral = std::abs(r.x * dir.y - r.y * dir.x);
+        const PedClass& c = m->classes[h.class_index];
+        EXPECT_GE(r.Norm(), m->cfg.scenario().spawn_clearance_factor() * c.static_zone_m +
+                                m->cfg.robot().radius_m() - 1e-9);
+        if (along >= 0.3 * len - 1e-9 && along <= 0.7 * len + 1e-9 && lateral <= 0.5 + 1e-9)
+          ++on_path[opt];
+      }
+    }
+  }
+  EXPECT_GT(on_path[1], total[1] * 8 / 10) << on_path[1] << " of " << total[1];
+  EXPECT_LT(on_path[0], total[0] / 10) << on_path[0] << " of " << total[0];
+}
+
 }  // namespace
 }  // namespace navsafe
