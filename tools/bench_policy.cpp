@@ -45,6 +45,7 @@ struct Options {
   std::string out_dir;
   std::string records;
   bool deterministic = true;
+  bool expected_action = false;  // --action expected
   int num_envs = 16;
 };
 
@@ -54,11 +55,13 @@ int Usage(const std::string& err) {
                "usage: navsafe-bench-policy --checkpoint CKPT [--episodes N]\n"
                "         [--set paper|hard|encounter|gap] [--seed S] [--scenario FILE]...\n"
                "         [--class-shuffle 2,1,0|random] [--label L] [--out-dir DIR]\n"
-               "         [--records FILE] [--stochastic]\n"
+               "         [--records FILE] [--stochastic | --action mean|expected]\n"
                "  encounter: one standing human per episode on the robot's path, each\n"
                "  seed's geometry once per class (paired); gap: two people side by side\n"
                "  across the path, each ordered pair of classes per seed; random: a fresh class\n"
-               "  permutation per episode (the class-shuffle ablation)\n");
+               "  permutation per episode (the class-shuffle ablation)\n"
+               "  --action expected: the deterministic action is E[clip(u)] under the\n"
+               "  policy's Gaussian instead of its clipped mean (docs/evaluation.md)\n");
   return 2;
 }
 
@@ -106,6 +109,12 @@ bool Parse(int argc, char** argv, Options* o, std::string* err) {
       o->out_dir = v;
     } else if (a == "--records") {
       o->records = v;
+    } else if (a == "--action") {
+      if (v != "mean" && v != "expected") {
+        *err = "--action must be mean or expected";
+        return false;
+      }
+      o->expected_action = v == "expected";
     } else {
       *err = "unknown flag " + a;
       return false;
@@ -138,6 +147,8 @@ int main(int argc, char** argv) {
   std::unique_ptr<navsafe::agent::Policy> policy;
   st = navsafe::agent::MakePolicyFromCheckpoint(ckpt, navsafe::MakeObsLayout(*model), &policy);
   if (!st.ok()) return Usage(st.ToString());
+  if (opt.expected_action)
+    policy->set_deterministic_action(navsafe::agent::Policy::DeterministicAction::kExpected);
   const navsafe::agent::ActionBox box = navsafe::agent::ActionBoxFrom(model->cfg.robot());
   const std::string variant = navsafe::agent::VariantName(ckpt.agent().variant());
 

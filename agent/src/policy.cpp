@@ -73,6 +73,18 @@ void Policy::Act(const float* raw_obs, int n, bool deterministic, Rng* rng, cons
   ActNormalized(norm_buf_.data(), n, deterministic, rng, box, actions, out);
 }
 
+double ExpectedClipped(double mu, double sigma) {
+  if (!(sigma > 0.0)) return std::clamp(mu, -1.0, 1.0);
+  // E[clip(X, a, b)], X ~ N(mu, sigma²): a·Φ(α) + b·(1 − Φ(β)) +
+  // mu·(Φ(β) − Φ(α)) + sigma·(φ(α) − φ(β)), α = (a − mu)/sigma, β = (b − mu)/sigma.
+  const double kInvSqrt2 = 0.70710678118654752440, kInvSqrt2Pi = 0.39894228040143267794;
+  const double al = (-1.0 - mu) / sigma, be = (1.0 - mu) / sigma;
+  const double cdf_a = 0.5 * std::erfc(-al * kInvSqrt2), cdf_b = 0.5 * std::erfc(-be * kInvSqrt2);
+  const double pdf_a = kInvSqrt2Pi * std::exp(-0.5 * al * al);
+  const double pdf_b = kInvSqrt2Pi * std::exp(-0.5 * be * be);
+  return -cdf_a + (1.0 - cdf_b) + mu * (cdf_b - cdf_a) + sigma * (pdf_a - pdf_b);
+}
+
 void Policy::ActNormalized(const float* x, int n, bool deterministic, Rng* rng,
                            const ActionBox& box, Action* actions, PolicyOutput* out) {
   ForwardSplit(x, n);
@@ -89,7 +101,13 @@ void Policy::ActNormalized(const float* x, int n, bool deterministic, Rng* rng,
     float mean[kActionDim] = {ws.mean(0, c), ws.mean(1, c)};
     float u[kActionDim];
     for (int j = 0; j < kActionDim; ++j) {
-      u[j] = deterministic ? mean[j] : mean[j] + sd[j] * static_cast<float>(rng->Normal());
+      if (!deterministic) {
+        u[j] = mean[j] + sd[j] * static_cast<float>(rng->Normal());
+      } else if (det_action_ == DeterministicAction::kExpected) {
+        u[j] = static_cast<float>(ExpectedClipped(mean[j], sd[j]));
+      } else {
+        u[j] = mean[j];
+      }
     }
     actions[b] = MapAction(box, u[0], u[1]);
     if (out != nullptr) {

@@ -6,8 +6,10 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 
+#include "navsafe/agent/policy.h"
 #include "navsafe/agent/trainer.h"
 #include "toy_backend.h"
 
@@ -82,6 +84,25 @@ TEST(ActionMapTest, ClipsAndMapsAffinely) {
   a = MapAction(box, 0.5f, -0.5f);
   EXPECT_DOUBLE_EQ(a.v_mps, 0.9);
   EXPECT_DOUBLE_EQ(a.w_radps, -0.25);
+}
+
+// The expected executed action E[clip(u, −1, 1)], u ~ N(mu, sigma²),
+// against a Monte Carlo estimate; a mean past the bound still moves when
+// the spread reaches inside; no spread gives the clipped mean.
+TEST(ActionMapTest, ExpectedClippedActionMatchesMonteCarlo) {
+  Rng rng(5);
+  for (const double mu : {-2.0, -1.3, -0.4, 0.0, 0.7, 1.5}) {
+    for (const double sigma : {0.1, 0.65, 2.0}) {
+      const int n = 200000;
+      double sum = 0.0;
+      for (int i = 0; i < n; ++i) sum += std::clamp(mu + sigma * rng.Normal(), -1.0, 1.0);
+      EXPECT_NEAR(ExpectedClipped(mu, sigma), sum / n, 0.01) << mu << " " << sigma;
+    }
+  }
+  EXPECT_GT(ExpectedClipped(-1.3, 0.65), -0.95);  // v > 0: a creep, not a standstill
+  EXPECT_NEAR(ExpectedClipped(0.3, 0.65), -ExpectedClipped(-0.3, 0.65), 1e-12);
+  EXPECT_DOUBLE_EQ(ExpectedClipped(-1.3, 0.0), -1.0);
+  EXPECT_DOUBLE_EQ(ExpectedClipped(0.4, 0.0), 0.4);
 }
 
 TEST(PpoUpdaterTest, InvalidTransitionsAreLeftOut) {

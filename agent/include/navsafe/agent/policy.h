@@ -8,6 +8,12 @@
 // mapped affinely onto the action box: v = v_min + (u₀+1)/2·(v_max − v_min),
 // w likewise. PPO's log-probability is that of the unclipped u.
 //
+// The deterministic action is, by default, the clipped mean (SPEC §8). With
+// DeterministicAction::kExpected it is the expected *executed* action
+// E[clip(u, −1, 1)] under the Gaussian: a mean below −1 (v = 0) with the
+// spread of a sampled policy that still moves now and then gives a slow
+// creep instead of a standstill (docs/evaluation.md).
+//
 // Thread-safety: not thread-safe; one Policy per acting thread (the batch
 // is split across Parallel2's two threads internally when one is set).
 #pragma once
@@ -35,6 +41,8 @@ struct ActionBox {
 ActionBox ActionBoxFrom(const config::RobotConfig& robot);
 // clip(u, −1, 1) mapped affinely onto the box.
 Action MapAction(const ActionBox& box, float u0, float u1);
+// E[clip(u, −1, 1)] for u ~ N(mu, sigma²) (sigma ≤ 0: the clipped mu).
+double ExpectedClipped(double mu, double sigma);
 
 // Per-sample outputs of one Act() call (sized by Act()).
 struct PolicyOutput {
@@ -60,6 +68,10 @@ class Policy {
   ObsNormalizer& normalizer() { return norm_; }
   const ObsNormalizer& normalizer() const { return norm_; }
 
+  enum class DeterministicAction { kMean, kExpected };
+  void set_deterministic_action(DeterministicAction a) { det_action_ = a; }
+  DeterministicAction deterministic_action() const { return det_action_; }
+
   // Raw observations rows [n × obs_dim]: normalises with the current
   // (frozen) statistics, then ActNormalized(). `rng` may be null when
   // deterministic. `out` may be null.
@@ -78,6 +90,7 @@ class Policy {
   pb::AgentConfig cfg_;
   PolicyNet<float> net_;
   ObsNormalizer norm_;
+  DeterministicAction det_action_ = DeterministicAction::kMean;
   Parallel2* par_ = nullptr;
   typename PolicyNet<float>::Workspace ws_[2];
   std::vector<float> norm_buf_;
