@@ -271,7 +271,11 @@ Status EnvHost::StartEpisode(int i, const ResetRequest& r, EnvOutput* out) {
       return Status::InvalidArgument("bad reset source");
   }
   if (!st.ok()) return st;
-  s.env->SetEvaluationMode(r.evaluation);
+  // The evaluation goal radius when asked for, and for every episode of an
+  // evaluation stream (a benchmark played by auto-reset or RESET_STREAM is
+  // judged as in process: SPEC §0, 0.6 m on table1).
+  s.env->SetEvaluationMode(
+      r.evaluation || (r.source == msg::RESET_STREAM && opt_.stream == SeedStream::kEvaluation));
   std::shared_ptr<const Scenario> scen =
       r.source == msg::RESET_SCENARIO ? r.loaded : std::shared_ptr<const Scenario>(sc);
   NAVSAFE_RETURN_IF_ERROR(s.env->Reset(scen, seed, index));

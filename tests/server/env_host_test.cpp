@@ -87,6 +87,35 @@ TEST_F(EnvHostTest, StreamResetsReproduceVecEnvSeedsAndEpisodeIds) {
   }
 }
 
+// Episodes of an evaluation stream are judged with the evaluation goal
+// radius, as navsafe-bench-policy judges them; training-stream episodes use
+// the training one unless a RESET asks for evaluation.
+TEST_F(EnvHostTest, EvaluationStreamUsesTheEvaluationGoalRadius) {
+  config::EnvConfig cfg;
+  cfg.mutable_scenario()->set_goal_radius_m(0.5);
+  cfg.set_eval_goal_radius_m(0.6);
+  auto m = std::make_shared<Model>();
+  ASSERT_TRUE(BuildModel(cfg, "test", m.get()).ok());
+  for (const SeedStream stream : {SeedStream::kTraining, SeedStream::kEvaluation}) {
+    HostOptions o = Options(1);
+    o.stream = stream;
+    Make(m, o);
+    host_->SetOwner(0, OwnerOf(kAlice));
+    out_[0].Clear();
+    out_[0].want_world = true;
+    ASSERT_TRUE(host_->Reset(0, ResetRequest(), &out_[0]).ok());
+    EXPECT_DOUBLE_EQ(out_[0].world[0].goal_radius_m(),
+                     stream == SeedStream::kEvaluation ? 0.6 : 0.5);
+    ResetRequest eval;
+    eval.source = msg::RESET_SEED;
+    eval.seed = 3;
+    eval.evaluation = true;
+    out_[0].Clear();
+    ASSERT_TRUE(host_->Reset(0, eval, &out_[0]).ok());
+    EXPECT_DOUBLE_EQ(out_[0].world[out_[0].rows - 1].goal_radius_m(), 0.6);
+  }
+}
+
 TEST_F(EnvHostTest, ClassifiesActions) {
   ResetAll();
   const uint64_t ep = host_->episode_id(0);
