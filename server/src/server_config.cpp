@@ -109,6 +109,14 @@ Status ResolveServerConfig(const server_config::ServerConfig& cfg_in, const std:
   if (c.world_state_every() < 0) {
     return Field("world_state_every", std::to_string(c.world_state_every()), "must be >= 0");
   }
+  if (c.world_batch_rows() < 1 || c.world_batch_rows() > 1024) {
+    return Field("world_batch_rows", std::to_string(c.world_batch_rows()), "must be in [1, 1024]");
+  }
+  if (!std::isfinite(c.world_batch_max_age_s()) || c.world_batch_max_age_s() < 0 ||
+      c.world_batch_max_age_s() > 1.0) {
+    return Field("world_batch_max_age_s", Num(c.world_batch_max_age_s()),
+                 "must be in [0, 1] (the evaluator waits 2 s for an episode's last states)");
+  }
   if (c.env_config().empty()) return Field("env_config", "\"\"", "must name an EnvConfig file");
   r.env_config_path = Join(config_dir, c.env_config());
   r.scenario_dir = Join(config_dir, c.scenario_dir());

@@ -150,7 +150,8 @@ class SimServer::Impl {
   void Publish(int i, EnvOutput& o, int64_t now);
   void PublishRow(int i, EnvOutput& o, int r);
   void FlushBatch();  // the observation and world-state batches of the round
-  void FlushWorldBatch();
+  // Sends the world-state batch when it is full or old enough, or now.
+  void FlushWorldBatch(bool force);
   void CheckGates(int64_t now, bool force);
   void PublishStatus(msg::ServerState state);
   int64_t NextDeadline(int64_t now) const;
@@ -210,7 +211,7 @@ class SimServer::Impl {
   std::condition_variable cv_;
   Inbox inbox_;
   bool stop_ = false;
-  std::mutex match_mu_;  // guards the *_matched_ maps
+  mutable std::mutex match_mu_;  // guards the *_matched_ maps
   // Serialises rounds (all control-thread state below). Inline rounds save
   // the hand-over to the control thread: a thread wake, 20-30 us on the
   // paravirtualised 2-vCPU machines this runs on (docs/performance.md).
@@ -242,6 +243,7 @@ class SimServer::Impl {
   // are this round's (the vector keeps its elements' capacity across rounds).
   msg::WorldStateBatch world_batch_;
   size_t world_rows_ = 0;
+  int64_t world_first_ns_ = 0;  // when its first row came
   uint64_t world_batch_seq_ = 0;
   // Per env, decided in PrepareOutput: where its world states go.
   std::vector<uint8_t> world_to_env_, world_to_batch_;
@@ -598,7 +600,8 @@ void SimServer::Impl::PublishRow(int i, EnvOutput& o, int r) {
     w.server_instance(instance_);
     if (world_to_env_[i]) world_w_->write(&w, world_handles_[i]);
     if (world_to_batch_[i]) {
-      if (world_rows_ == size_t(msg::BOUND_BATCH_ROWS)) FlushWorldBatch();
+      if (world_rows_ == size_t(msg::BOUND_WORLD_BATCH_ROWS)) FlushWorldBatch(true);
+      if (world_rows_ == 0) world_first_ns_ = dds::MonotonicNs();
       auto& states = world_batch_.states();
       // Moved, not copied: o.world[r] is refilled before its next use.
       if (world_rows_ < states.size()) {
@@ -642,8 +645,11 @@ void SimServer::Impl::Publish(int i, EnvOutput& o, int64_t now) {
   o.Clear();
 }
 
-void SimServer::Impl::FlushWorldBatch() {
+void SimServer::Impl::FlushWorldBatch(bool force) {
   if (world_rows_ == 0) return;
+  if (!force && world_rows_ < size_t(cfg_.cfg.world_batch_rows()) &&
+      dds::MonotonicNs() - world_first_ns_ < SecondsToNs(cfg_.cfg.world_batch_max_age_s()))
+    return;
   world_batch_.states().resize(world_rows_);
   world_batch_.batch_seq(++world_batch_seq_);
   if (world_batch_w_->write(&world_batch_, world_batch_handle_) != ReturnCode_t::RETCODE_OK) {
@@ -663,7 +669,7 @@ void SimServer::Impl::FlushBatch() {
     batch_sample_.headers().clear();
     batch_sample_.obs().clear();
   }
-  FlushWorldBatch();
+  FlushWorldBatch(false);
 }
 
 void SimServer::Impl::HandleLost(const GuidPrefix& p) {
@@ -1015,6 +1021,18 @@ void SimServer::Impl::PublishStatus(msg::ServerState state) {
 
 int64_t SimServer::Impl::NextDeadline(int64_t now) const {
   int64_t d = next_status_ns_;
+  // Pending world states go out by their age even when no round comes. An
+  // inline round may start a batch while this thread sleeps: with a reader
+  // matched, wake at least every max(age, 10 ms) (a batch is then at most
+  // two ages late).
+  const int64_t age_ns = SecondsToNs(cfg_.cfg.world_batch_max_age_s());
+  if (world_rows_ > 0) {
+    d = std::min(d, world_first_ns_ + age_ns);
+  } else {
+    std::lock_guard<std::mutex> lock(match_mu_);
+    if (!world_batch_matched_.empty())
+      d = std::min(d, now + std::max<int64_t>(age_ns, 10 * 1000 * 1000));
+  }
   if (realtime_) d = std::min(d, next_tick_ns_);
   const double t = cfg_.cfg.action_timeout_s();
   if (!realtime_ && t > 0.0) {
@@ -1122,6 +1140,7 @@ void SimServer::Impl::Shutdown() {
     ++ended;
   }
   FlushBatch();
+  FlushWorldBatch(true);
   PublishStatus(msg::SERVER_STOPPING);
   // Give readers up to 1.5 s in all to acknowledge the final samples (a
   // crashed client still matched until its lease ends must not hold us).
