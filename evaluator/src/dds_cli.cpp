@@ -1,5 +1,6 @@
 #include "navsafe/evaluator/dds_cli.h"
 
+#include <sched.h>
 #include <sys/resource.h>
 
 #include <spdlog/spdlog.h>
@@ -47,9 +48,10 @@ struct Common {
   bool monitor = true;
   MonitorConfig mon;
   double duration_s = 0.0;  // 0 = until stopped
-  // Scheduling niceness of the evaluator's threads (set before any starts):
-  // live mode yields the CPU to the training it watches.
-  int nice = 0;
+  // CPU priority of the evaluator's threads (set before any starts): live
+  // mode yields the CPU to the training it watches. "idle" = SCHED_IDLE
+  // (runs only on CPU time nothing else wants), "low" = nice 10.
+  std::string priority = "normal";
 };
 
 std::vector<std::string> SplitList(const std::string& s, char sep) {
@@ -113,13 +115,13 @@ int ParseCommon(int argc, char** argv, int* i, Common* c, std::string* err) {
   } else if (a == "--history") {
     if (!val(&v)) return -1;
     c->src.world_history_depth = std::atoi(v.c_str());
-  } else if (a == "--nice") {
+  } else if (a == "--priority") {
     if (!val(&v)) return -1;
-    c->nice = std::atoi(v.c_str());
-    if (c->nice < 0 || c->nice > 19) {
-      *err = "--nice must be in [0, 19], got '" + v + "'";
+    if (v != "idle" && v != "low" && v != "normal") {
+      *err = "--priority must be idle, low or normal, got '" + v + "'";
       return -1;
     }
+    c->priority = v;
   } else if (a == "--no-scans") {
     c->src.scans = false;
   } else if (a == "--label") {
@@ -206,7 +208,8 @@ const char* kCommonHelp =
     "  --reliable           per-env topic: RELIABLE reader (needs RELIABLE writers)\n"
     "  --history N          per-env topic: samples kept per env (default 512)\n"
     "  --no-scans           do not subscribe to observations (the live page's scan)\n"
-    "  --nice N             scheduling niceness 0..19 (default: live 10, benchmark 0)\n"
+    "  --priority idle|low|normal  CPU priority: idle = SCHED_IDLE, low = nice 10\n"
+    "                       (default: live idle, benchmark normal)\n"
     "  --label L --variant raw|sz|dz --config PROFILE.pbtxt\n"
     "  --out-dir DIR        episodes.csv, result.json, table.md (default .)\n"
     "  --persist FILE       JSON lines of finished episodes; reloaded on restart\n"
@@ -226,9 +229,15 @@ struct Session {
 
 Status OpenSession(const Common& c, Session* s) {
   NAVSAFE_RETURN_IF_ERROR(MakeOutDir(c.out_dir));
-  // Linux keeps a niceness per thread; threads started later inherit it.
-  if (c.nice > 0 && setpriority(PRIO_PROCESS, 0, c.nice) != 0)
-    spdlog::warn("navsafe-eval: cannot set niceness {}: {}", c.nice, std::strerror(errno));
+  // Linux keeps the policy and niceness per thread; threads started later
+  // inherit them.
+  if (c.priority == "idle") {
+    sched_param sp{};
+    if (sched_setscheduler(0, SCHED_IDLE, &sp) != 0)
+      spdlog::warn("navsafe-eval: cannot switch to SCHED_IDLE: {}", std::strerror(errno));
+  } else if (c.priority == "low" && setpriority(PRIO_PROCESS, 0, 10) != 0) {
+    spdlog::warn("navsafe-eval: cannot set niceness 10: {}", std::strerror(errno));
+  }
   EvaluatorConfig ec;
   ec.aggregate = c.agg;
   ec.persist_path = c.persist;
@@ -248,7 +257,7 @@ Status OpenSession(const Common& c, Session* s) {
 int CmdLive(int argc, char** argv, std::atomic<bool>* stop) {
   Common c;
   c.src.scans = true;
-  c.nice = 10;  // beside training: take CPU only when training leaves some
+  c.priority = "idle";  // beside training: take CPU only when training leaves some
   c.agg.label = "";
   int64_t max_episodes = 0;
   bool until_servers_gone = false;

@@ -315,6 +315,8 @@ TEST(DdsEval, DeadServerLeavesItsEpisodeIncomplete) {
   server::ChildProcess srv, planner, ev;
   std::vector<std::string> args = {kBin + "/evaluator/navsafe-eval",
                                    "live",
+                                   "--priority",
+                                   "normal",  // not SCHED_IDLE beside parallel tests
                                    "--duration",
                                    "60",
                                    "--until-servers-gone",
