@@ -45,7 +45,8 @@ struct Options {
   std::string out_dir;
   std::string records;
   bool deterministic = true;
-  bool expected_action = false;  // --action expected
+  navsafe::agent::Policy::DeterministicAction action =
+      navsafe::agent::Policy::DeterministicAction::kMean;  // --action
   int num_envs = 16;
 };
 
@@ -110,11 +111,11 @@ bool Parse(int argc, char** argv, Options* o, std::string* err) {
     } else if (a == "--records") {
       o->records = v;
     } else if (a == "--action") {
-      if (v != "mean" && v != "expected") {
-        *err = "--action must be mean or expected";
+      const navsafe::Status st = navsafe::agent::ParseDeterministicAction(v, &o->action);
+      if (!st.ok()) {
+        *err = st.message();
         return false;
       }
-      o->expected_action = v == "expected";
     } else {
       *err = "unknown flag " + a;
       return false;
@@ -147,8 +148,7 @@ int main(int argc, char** argv) {
   std::unique_ptr<navsafe::agent::Policy> policy;
   st = navsafe::agent::MakePolicyFromCheckpoint(ckpt, navsafe::MakeObsLayout(*model), &policy);
   if (!st.ok()) return Usage(st.ToString());
-  if (opt.expected_action)
-    policy->set_deterministic_action(navsafe::agent::Policy::DeterministicAction::kExpected);
+  policy->set_deterministic_action(opt.action);
   const navsafe::agent::ActionBox box = navsafe::agent::ActionBoxFrom(model->cfg.robot());
   const std::string variant = navsafe::agent::VariantName(ckpt.agent().variant());
 

@@ -23,6 +23,7 @@ namespace cli {
 const char* const kDdsUsage =
     "  navsafe-agent train --backend dds ... [DDS flags]   (envs of navsafe-servers)\n"
     "  navsafe-agent run --backend dds --checkpoint CKPT [--deterministic|--stochastic]\n"
+    "                    [--action mean|expected]\n"
     "                    [--episodes N] [--reset] [--takeover] [--seed S] [--threads 1|2]\n"
     "                    [--idle-timeout S] [--quiet] [DDS flags]\n"
     "  navsafe-agent learn --env PROFILE --variant raw|sz|dz [--agent AGENT_CFG] --out DIR\n"
@@ -223,8 +224,8 @@ Status DdsBackendOptionsFromFlags(const std::map<std::string, std::string>& kv,
 int RunDdsMain(int argc, char** argv, const std::atomic<bool>* stop) {
   Flags a;
   std::string err;
-  std::vector<std::string> valued = {"--backend", "--checkpoint", "--episodes",
-                                     "--seed",    "--threads",    "--idle-timeout"};
+  std::vector<std::string> valued = {"--backend", "--checkpoint",   "--episodes", "--seed",
+                                     "--threads", "--idle-timeout", "--action"};
   valued.insert(valued.end(), kDdsValued.begin(), kDdsValued.end());
   if (!Parse(argc, argv, valued,
              {"--deterministic", "--stochastic", "--reset", "--takeover", "--quiet"}, &a, &err)) {
@@ -243,6 +244,10 @@ int RunDdsMain(int argc, char** argv, const std::atomic<bool>* stop) {
   ro.num_servers = bo.num_servers;
   ro.discovery_timeout_s = bo.discovery_timeout_s;
   ro.deterministic = !a.On("--stochastic");
+  if (a.Has("--action")) {
+    st = ParseDeterministicAction(a.kv["--action"], &ro.action);
+    if (!st.ok()) return Usage(st.message());
+  }
   ro.reset = a.On("--reset");
   ro.takeover = a.On("--takeover");
   ro.print_episodes = !a.On("--quiet");

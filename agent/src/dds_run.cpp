@@ -94,6 +94,7 @@ Status RunPolicyOverDds(const pb::Checkpoint& ckpt, const DdsRunOptions& opt, Dd
   }
   Parallel2 par(opt.threads == 2);
   policy->SetParallel(&par);
+  policy->set_deterministic_action(opt.action);
   const ActionBox box = ActionBoxFrom(ckpt.env().robot());
   std::vector<client::EnvRef> refs;
   std::map<std::string, bool> auto_reset;

@@ -73,6 +73,17 @@ void Policy::Act(const float* raw_obs, int n, bool deterministic, Rng* rng, cons
   ActNormalized(norm_buf_.data(), n, deterministic, rng, box, actions, out);
 }
 
+Status ParseDeterministicAction(const std::string& name, Policy::DeterministicAction* out) {
+  if (name == "mean") {
+    *out = Policy::DeterministicAction::kMean;
+  } else if (name == "expected") {
+    *out = Policy::DeterministicAction::kExpected;
+  } else {
+    return Status::InvalidArgument("--action must be mean or expected, got '" + name + "'");
+  }
+  return Status::Ok();
+}
+
 double ExpectedClipped(double mu, double sigma) {
   if (!(sigma > 0.0)) return std::clamp(mu, -1.0, 1.0);
   // E[clip(X, a, b)], X ~ N(mu, sigma²): a·Φ(α) + b·(1 − Φ(β)) +

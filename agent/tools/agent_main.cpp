@@ -51,6 +51,7 @@ const char* kUsage =
     "                      [--total-steps N] [--seed S] [--resume CKPT] [--threads 1|2]\n"
     "                      [--num-envs N] [--quiet] [--backend inprocess|dds]\n"
     "  navsafe-agent run --checkpoint CKPT [--episodes N] [--deterministic|--stochastic]\n"
+    "                    [--action mean|expected]\n"
     "                    [--set paper|hard|random] [--humans N] [--env PROFILE] [--seed S]\n"
     "                    [--threads 1|2] [--num-envs N]\n";
 
@@ -244,7 +245,7 @@ int Run(int argc, char** argv) {
   std::string err;
   if (!ParseArgs(argc, argv,
                  {"--checkpoint", "--episodes", "--set", "--humans", "--env", "--seed", "--threads",
-                  "--num-envs"},
+                  "--num-envs", "--action"},
                  {"--deterministic", "--stochastic"}, &a, &err))
     return Usage(err);
   if (!a.Has("--checkpoint")) return Usage("run needs --checkpoint");
@@ -307,6 +308,12 @@ int Run(int argc, char** argv) {
   if (!st.ok()) return Fail(Status::InvalidArgument(a.kv["--checkpoint"] + ": " + st.message()));
   Parallel2 par(threads == 2);
   policy->SetParallel(&par);
+  if (a.Has("--action")) {
+    Policy::DeterministicAction act;
+    st = ParseDeterministicAction(a.kv["--action"], &act);
+    if (!st.ok()) return Usage(st.message());
+    policy->set_deterministic_action(act);
+  }
   EvalResult r;
   st = Evaluate(policy.get(), model, eo, &par, &r);
   if (!st.ok()) return Fail(st);
@@ -315,9 +322,13 @@ int Run(int argc, char** argv) {
       "timeout %d (%.2f%%), other %d\n"
       "mean return %.3f, mean steps %.1f, successful: time to goal %.2f s (sim), path %.2f m\n",
       VariantName(ckpt.agent().variant()), set.c_str(), r.episodes,
-      eo.deterministic ? "deterministic" : "stochastic", r.success, 100.0 * r.success / r.episodes,
-      r.collision, 100.0 * r.collision / r.episodes, r.timeout, 100.0 * r.timeout / r.episodes,
-      r.other, r.mean_return, r.mean_steps, r.mean_time_to_goal_s, r.mean_path_length_m);
+      !eo.deterministic ? "stochastic"
+      : policy->deterministic_action() == Policy::DeterministicAction::kExpected
+          ? "deterministic, expected action"
+          : "deterministic",
+      r.success, 100.0 * r.success / r.episodes, r.collision, 100.0 * r.collision / r.episodes,
+      r.timeout, 100.0 * r.timeout / r.episodes, r.other, r.mean_return, r.mean_steps,
+      r.mean_time_to_goal_s, r.mean_path_length_m);
   return 0;
 }
 

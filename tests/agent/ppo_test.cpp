@@ -11,6 +11,7 @@
 
 #include "navsafe/agent/policy.h"
 #include "navsafe/agent/trainer.h"
+#include "test_util.h"
 #include "toy_backend.h"
 
 namespace navsafe {
@@ -103,6 +104,48 @@ TEST(ActionMapTest, ExpectedClippedActionMatchesMonteCarlo) {
   EXPECT_NEAR(ExpectedClipped(0.3, 0.65), -ExpectedClipped(-0.3, 0.65), 1e-12);
   EXPECT_DOUBLE_EQ(ExpectedClipped(-1.3, 0.0), -1.0);
   EXPECT_DOUBLE_EQ(ExpectedClipped(0.4, 0.0), 0.4);
+}
+
+// The policy's "expected" deterministic action is E[clip(u)] of each
+// sample's Gaussian, mapped onto the box; "mean" is the clipped mean.
+TEST(ActionMapTest, PolicyExpectedActionIsTheExpectedClippedMean) {
+  pb::AgentConfig cfg;
+  cfg.set_variant(pb::VARIANT_DZ);
+  cfg.mutable_network()->set_lstm_hidden(6);
+  cfg.mutable_network()->add_lidar_sizes(8);
+  cfg.mutable_network()->add_shared_sizes(8);
+  const ObsLayout layout = testing::MakeLayout(12, 4, 3);
+  Policy p(cfg, layout);
+  p.Init(5);
+  Rng rng(2);
+  const int n = 16;
+  std::vector<float> obs(size_t(n) * layout.size);
+  for (int r = 0; r < n; ++r) testing::RandomObs(layout, r % 4, &rng, obs.data() + r * layout.size);
+  ActionBox box;
+  box.v_min_mps = 0.0;
+  box.v_max_mps = 1.2;
+  box.w_min_radps = -0.5;
+  box.w_max_radps = 0.5;
+  std::vector<Action> mean_act(n), exp_act(n);
+  PolicyOutput out;
+  p.Act(obs.data(), n, true, nullptr, box, mean_act.data(), &out);  // out.u = the means
+  p.set_deterministic_action(Policy::DeterministicAction::kExpected);
+  p.Act(obs.data(), n, true, nullptr, box, exp_act.data(), nullptr);
+  const auto log_std = p.net().log_std();
+  int differ = 0;
+  for (int b = 0; b < n; ++b) {
+    const double u0 = ExpectedClipped(out.u[size_t(b) * 2], std::exp(log_std[0]));
+    const double u1 = ExpectedClipped(out.u[size_t(b) * 2 + 1], std::exp(log_std[1]));
+    const Action want = MapAction(box, float(u0), float(u1));
+    EXPECT_NEAR(exp_act[b].v_mps, want.v_mps, 1e-5);
+    EXPECT_NEAR(exp_act[b].w_radps, want.w_radps, 1e-5);
+    differ += std::abs(exp_act[b].v_mps - mean_act[b].v_mps) > 1e-4;
+  }
+  EXPECT_GT(differ, 0);  // the two modes are not the same action
+  Policy::DeterministicAction a;
+  EXPECT_TRUE(ParseDeterministicAction("expected", &a).ok());
+  EXPECT_EQ(a, Policy::DeterministicAction::kExpected);
+  EXPECT_FALSE(ParseDeterministicAction("median", &a).ok());
 }
 
 TEST(PpoUpdaterTest, InvalidTransitionsAreLeftOut) {

@@ -30,6 +30,7 @@
 #include <vector>
 
 #include "navsafe/agent.pb.h"
+#include "navsafe/agent/policy.h"
 #include "navsafe/common/status.h"
 #include "navsafe/idl/dds_setup.h"
 
@@ -42,6 +43,8 @@ struct DdsRunOptions {
   std::vector<std::string> server_ids;  // empty: discover
   int num_servers = 1;                  // discover: wait for this many, then use every server found
   bool deterministic = true;
+  // Deterministic action: the clipped mean or E[clip(u)] (policy.h).
+  Policy::DeterministicAction action = Policy::DeterministicAction::kMean;
   uint64_t seed = 1;  // action sampling (stochastic)
   int episodes = 0;   // stop after this many episodes ended (0 = until stopped)
   bool reset = false;

@@ -19,6 +19,7 @@
 #pragma once
 
 #include <memory>
+#include <string>
 #include <vector>
 
 #include "navsafe/agent.pb.h"
@@ -26,6 +27,7 @@
 #include "navsafe/agent/parallel.h"
 #include "navsafe/agent/policy_net.h"
 #include "navsafe/common/rng.h"
+#include "navsafe/common/status.h"
 #include "navsafe/common/types.h"
 #include "navsafe/config.pb.h"
 
@@ -96,6 +98,10 @@ class Policy {
   std::vector<float> norm_buf_;
   int split_ = 0;  // samples in ws_[0] after ForwardSplit (the rest in ws_[1])
 };
+
+// "mean" or "expected" (the --action flag of navsafe-agent run and
+// navsafe-bench-policy).
+Status ParseDeterministicAction(const std::string& name, Policy::DeterministicAction* out);
 
 }  // namespace agent
 }  // namespace navsafe
