@@ -29,15 +29,17 @@ const char* const kDdsUsage =
     "  navsafe-agent learn --env PROFILE --variant raw|sz|dz [--agent AGENT_CFG] --out DIR\n"
     "                      [--total-steps N] [--seed S] [--resume CKPT] [--threads 1|2]\n"
     "                      [--num-envs N] [--port P] [--port-file F] [--workers W]\n"
+    "                      [--bind ADDR]\n"
     "                      [--fragments-per-update K] [--worker-timeout S] [--quiet]\n"
-    "  navsafe-agent act [--port P | --port-file F] [--backend inprocess|dds]\n"
+    "  navsafe-agent act [--port P | --port-file F] [--host HOST] [--backend inprocess|dds]\n"
     "                    [--threads 1|2] [--name NAME] [--connect-timeout S] [DDS flags]\n"
     "  navsafe-agent env-config --env PROFILE --variant raw|sz|dz [--out FILE]\n"
     "DDS flags: [--servers N] [--server-ids ID,ID] [--domain D] [--partition P]\n"
     "           [--transport shm_udp|udp|loopback|discovery] [--seeding backend|server]\n"
     "           [--step-timeout S] [--discovery-timeout S]\n"
     "(flags override NAVSAFE_DOMAIN_ID / NAVSAFE_PARTITION / NAVSAFE_TRANSPORT; the learner's\n"
-    " port: --port, else NAVSAFE_LEARNER_PORT, else 17017, on 127.0.0.1 only)\n";
+    " port: --port, else NAVSAFE_LEARNER_PORT, else 17017; it listens on --bind, default\n"
+    " 127.0.0.1: another address exposes an unauthenticated port, for trusted networks only)\n";
 
 namespace {
 
@@ -287,7 +289,7 @@ int LearnMain(int argc, char** argv, const std::atomic<bool>* stop) {
   std::string err;
   if (!Parse(argc, argv,
              {"--env", "--variant", "--agent", "--out", "--total-steps", "--seed", "--resume",
-              "--threads", "--num-envs", "--port", "--port-file", "--workers",
+              "--threads", "--num-envs", "--port", "--port-file", "--workers", "--bind",
               "--fragments-per-update", "--worker-timeout"},
              {"--quiet"}, &a, &err)) {
     return Usage(err);
@@ -312,6 +314,7 @@ int LearnMain(int argc, char** argv, const std::atomic<bool>* stop) {
   lo.env_source = a.Get("--env");
   lo.out_dir = a.Get("--out");
   lo.port_file = a.Get("--port-file");
+  lo.bind = a.Get("--bind", "127.0.0.1");
   lo.progress = !a.On("--quiet");
   lo.resume = a.Get("--resume");
   lo.stop = stop;
@@ -332,8 +335,8 @@ int LearnMain(int argc, char** argv, const std::atomic<bool>* stop) {
 int ActMain(int argc, char** argv, const std::atomic<bool>* stop) {
   Flags a;
   std::string err;
-  std::vector<std::string> valued = {"--port",    "--port-file", "--backend",
-                                     "--threads", "--name",      "--connect-timeout"};
+  std::vector<std::string> valued = {"--port", "--port-file", "--backend",        "--threads",
+                                     "--name", "--host",      "--connect-timeout"};
   valued.insert(valued.end(), kDdsValued.begin(), kDdsValued.end());
   if (!Parse(argc, argv, valued, {}, &a, &err)) return Usage(err);
   WorkerOptions wo;
@@ -356,6 +359,7 @@ int ActMain(int argc, char** argv, const std::atomic<bool>* stop) {
   wo.threads = int(v);
   if (!Seconds(a, "--connect-timeout", &wo.connect_timeout_s, &err)) return Usage(err);
   wo.name = a.Get("--name", "act");
+  wo.host = a.Get("--host", "127.0.0.1");
   if (wo.backend == "dds") {
     Status st = DdsBackendOptionsFromFlags(a.kv, &wo.dds);
     if (!st.ok()) return Usage(st.message());

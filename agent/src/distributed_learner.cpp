@@ -577,11 +577,11 @@ class Learner::Impl {
       google::protobuf::TextFormat::PrintToString(model->cfg, &text);
       std::ofstream(opt.out_dir + "/env_config.pbtxt") << text;
     }
-    NAVSAFE_RETURN_IF_ERROR(wire::Listen(opt.port, &listen_fd, &port));
+    NAVSAFE_RETURN_IF_ERROR(wire::Listen(opt.bind, opt.port, &listen_fd, &port));
     if (!opt.port_file.empty()) NAVSAFE_RETURN_IF_ERROR(wire::WritePortFile(opt.port_file, port));
     acceptor = std::thread([this] { AcceptLoop(); });
-    spdlog::info("learner: listening on 127.0.0.1:{} ({} fragment(s) per update, {} env(s) each)",
-                 port, K(), opt.agent.ppo().num_envs() / K());
+    spdlog::info("learner: listening on {}:{} ({} fragment(s) per update, {} env(s) each)",
+                 opt.bind, port, K(), opt.agent.ppo().num_envs() / K());
     return Status::Ok();
   }
 

@@ -2,6 +2,7 @@
 
 #include <arpa/inet.h>
 #include <fcntl.h>
+#include <netdb.h>
 #include <netinet/in.h>
 #include <netinet/tcp.h>
 #include <poll.h>
@@ -73,28 +74,47 @@ Status WriteAll(int fd, const char* buf, size_t n) {
   return Status::Ok();
 }
 
-sockaddr_in Loopback(int port) {
+sockaddr_in Address(const in_addr& ip, int port) {
   sockaddr_in a{};
   a.sin_family = AF_INET;
   a.sin_port = htons(uint16_t(port));
-  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  a.sin_addr = ip;
   return a;
 }
 
 }  // namespace
 
-Status Listen(int port, int* fd_out, int* bound_port) {
+Status ResolveIpv4(const std::string& host, in_addr* out) {
+  if (host.empty()) return Status::InvalidArgument("empty host name");
+  if (::inet_pton(AF_INET, host.c_str(), out) == 1) return Status::Ok();
+  addrinfo hints{};
+  hints.ai_family = AF_INET;
+  hints.ai_socktype = SOCK_STREAM;
+  addrinfo* res = nullptr;
+  const int rc = ::getaddrinfo(host.c_str(), nullptr, &hints, &res);
+  if (rc != 0 || res == nullptr) {
+    return Status::InvalidArgument("host '" + host + "' has no IPv4 address (" +
+                                   ::gai_strerror(rc) + ")");
+  }
+  *out = reinterpret_cast<const sockaddr_in*>(res->ai_addr)->sin_addr;
+  ::freeaddrinfo(res);
+  return Status::Ok();
+}
+
+Status Listen(const std::string& bind_addr, int port, int* fd_out, int* bound_port) {
   if (port < 0 || port > 65535) {
     return Status::InvalidArgument("port " + std::to_string(port) + " is out of [0, 65535]");
   }
+  in_addr ip{};
+  NAVSAFE_RETURN_IF_ERROR(ResolveIpv4(bind_addr, &ip));
   const int fd = ::socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
   if (fd < 0) return Status::IoError(Errno("socket"));
   const int one = 1;
   ::setsockopt(fd, SOL_SOCKET, SO_REUSEADDR, &one, sizeof(one));
-  sockaddr_in a = Loopback(port);
+  sockaddr_in a = Address(ip, port);
   if (::bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof(a)) != 0) {
     const Status st =
-        Status::Unavailable(Errno(("bind 127.0.0.1:" + std::to_string(port)).c_str()));
+        Status::Unavailable(Errno(("bind " + bind_addr + ":" + std::to_string(port)).c_str()));
     ::close(fd);
     return st;
   }
@@ -122,13 +142,15 @@ Status Accept(int listen_fd, double timeout_s, int* fd) {
   return Status::Ok();
 }
 
-Status Connect(int port, double timeout_s, int* fd_out) {
+Status Connect(const std::string& host, int port, double timeout_s, int* fd_out) {
+  in_addr ip{};
+  NAVSAFE_RETURN_IF_ERROR(ResolveIpv4(host, &ip));
   const auto deadline = Clock::now() + std::chrono::milliseconds(int64_t(timeout_s * 1000));
   std::string last = "no attempt";
   do {
     const int fd = ::socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
     if (fd < 0) return Status::IoError(Errno("socket"));
-    sockaddr_in a = Loopback(port);
+    sockaddr_in a = Address(ip, port);
     if (::connect(fd, reinterpret_cast<sockaddr*>(&a), sizeof(a)) == 0) {
       const int one = 1;
       ::setsockopt(fd, IPPROTO_TCP, TCP_NODELAY, &one, sizeof(one));
@@ -139,8 +161,8 @@ Status Connect(int port, double timeout_s, int* fd_out) {
     ::close(fd);
     std::this_thread::sleep_for(std::chrono::milliseconds(100));
   } while (Clock::now() < deadline);
-  return Status::Unavailable("cannot connect to the learner at 127.0.0.1:" + std::to_string(port) +
-                             " (" + last + ")");
+  return Status::Unavailable("cannot connect to the learner at " + host + ":" +
+                             std::to_string(port) + " (" + last + ")");
 }
 
 void Close(int fd) {

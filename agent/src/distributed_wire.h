@@ -16,7 +16,11 @@
 #include <string>
 #include <vector>
 
+#include <netinet/in.h>
 #include "navsafe/common/status.h"
+
+#include <string>
+
 #include "navsafe/distributed.pb.h"
 
 namespace navsafe {
@@ -25,12 +29,17 @@ namespace wire {
 
 inline constexpr uint64_t kMaxFrame = uint64_t(1) << 30;  // 1 GiB
 
-// Listens on 127.0.0.1:port (0 = any free port); *bound_port gets the port.
-Status Listen(int port, int* fd, int* bound_port);
+// The IPv4 address of `host`: a dotted quad, or a name resolved once
+// (getaddrinfo). InvalidArgument names the host when it has none.
+Status ResolveIpv4(const std::string& host, in_addr* out);
+// Listens on bind_addr:port (0 = any free port); *bound_port gets the port.
+// The default address is loopback; another one exposes an unauthenticated
+// port (trusted networks only: docs/deployment.md).
+Status Listen(const std::string& bind_addr, int port, int* fd, int* bound_port);
 // Waits up to timeout_s for a connection; Unavailable on timeout.
 Status Accept(int listen_fd, double timeout_s, int* fd);
-// Connects to 127.0.0.1:port, retrying until timeout_s.
-Status Connect(int port, double timeout_s, int* fd);
+// Connects to host:port, retrying until timeout_s.
+Status Connect(const std::string& host, int port, double timeout_s, int* fd);
 void Close(int fd);
 
 Status Send(int fd, const dist::Message& m);

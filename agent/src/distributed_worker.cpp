@@ -176,7 +176,7 @@ Status RunWorker(const WorkerOptions& opt, WorkerStats* stats) {
     NAVSAFE_RETURN_IF_ERROR(wire::ReadPortFile(opt.port_file, opt.connect_timeout_s, &port));
   }
   int fd = -1;
-  NAVSAFE_RETURN_IF_ERROR(wire::Connect(port, opt.connect_timeout_s, &fd));
+  NAVSAFE_RETURN_IF_ERROR(wire::Connect(opt.host, port, opt.connect_timeout_s, &fd));
   struct Closer {
     int fd;
     ~Closer() { wire::Close(fd); }
@@ -228,8 +228,8 @@ Status RunWorker(const WorkerOptions& opt, WorkerStats* stats) {
   policy.SetParallel(&par);
   Rng rng(w.rng_seed());
   Collector col(backend.get(), &policy, &rng, w.rollout_steps());
-  spdlog::info("act: worker {} with {} {} env(s), learner 127.0.0.1:{}", w.worker_index(),
-               backend->num_envs(), opt.backend, port);
+  spdlog::info("act: worker {} with {} {} env(s), learner {}:{}", w.worker_index(),
+               backend->num_envs(), opt.backend, opt.host, port);
 
   bool started = false;
   dist::Message latest;  // the newest weights received, not yet used

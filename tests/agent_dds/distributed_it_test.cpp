@@ -53,14 +53,16 @@ TEST(LearnActTest, TwoWorkersOneFragmentPerUpdateDropsStaleOnes) {
                                           port_file, "--workers",
                                           "2",       "--fragments-per-update",
                                           "1",       "--worker-timeout",
-                                          "60",      "--quiet"};
+                                          "60",      "--quiet",
+                                          "--bind",  "127.0.0.1"};
   ASSERT_TRUE(StartAgent(t, learn, "learner", &learner).ok());
   for (auto* w : {&w0, &w1}) {
-    ASSERT_TRUE(StartAgent(t,
-                           {"act", "--port-file", port_file, "--threads", "1", "--name",
-                            w == &w0 ? "w0" : "w1", "--connect-timeout", "60"},
-                           w == &w0 ? "w0" : "w1", w)
-                    .ok());
+    std::vector<std::string> act = {
+        "act",    "--port-file",          port_file,           "--threads", "1",
+        "--name", w == &w0 ? "w0" : "w1", "--connect-timeout", "60"};
+    // One worker names the learner's host (by name), the other takes the default.
+    if (w == &w1) act.insert(act.end(), {"--host", "localhost"});
+    ASSERT_TRUE(StartAgent(t, act, w == &w0 ? "w0" : "w1", w).ok());
   }
   ExpectExitsOk(&learner, 120, "learn");
   ExpectExitsOk(&w0, 20, "act w0");

@@ -58,6 +58,34 @@ TEST(MergeNormalizerStateTest, RejectsMismatchedOrNonFiniteDeltas) {
   EXPECT_EQ(MergeNormalizerState(delta, &into).code(), Status::kInvalidArgument);
 }
 
+// Listen and Connect on a named address: a dotted quad and a host name
+// (localhost, from /etc/hosts) reach the same loopback listener; a host
+// without an address is a clear error, not a crash or a hang.
+TEST(WireAddressTest, ListensAndConnectsByAddressOrName) {
+  int lfd = -1, port = 0;
+  ASSERT_TRUE(wire::Listen("127.0.0.1", 0, &lfd, &port).ok());
+  ASSERT_GT(port, 0);
+  for (const char* host : {"127.0.0.1", "localhost"}) {
+    int c = -1, s = -1;
+    ASSERT_TRUE(wire::Connect(host, port, 5.0, &c).ok()) << host;
+    ASSERT_TRUE(wire::Accept(lfd, 5.0, &s).ok()) << host;
+    dist::Message m;
+    m.mutable_fragment()->set_version(7);
+    ASSERT_TRUE(wire::Send(c, m).ok());
+    dist::Message got;
+    ASSERT_TRUE(wire::Recv(s, 5.0, &got).ok());
+    EXPECT_EQ(got.fragment().version(), 7);
+    wire::Close(c);
+    wire::Close(s);
+  }
+  wire::Close(lfd);
+  in_addr ip{};
+  const Status st = wire::ResolveIpv4("", &ip);
+  EXPECT_EQ(st.code(), Status::kInvalidArgument);
+  int fd = -1;
+  EXPECT_EQ(wire::Listen("", 0, &fd, &port).code(), Status::kInvalidArgument);
+}
+
 class WireTest : public ::testing::Test {
  protected:
   void SetUp() override { ASSERT_EQ(::socketpair(AF_UNIX, SOCK_STREAM, 0, fd_), 0); }

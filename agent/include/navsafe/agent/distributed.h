@@ -44,12 +44,13 @@ namespace navsafe {
 namespace agent {
 
 struct LearnerOptions {
-  pb::AgentConfig agent;   // variant applied and validated
-  config::EnvConfig env;   // the model's config (sent to the workers)
-  std::string env_source;  // file it came from (workers resolve relative paths against it)
-  std::string out_dir;     // logs and checkpoints; empty = write nothing
-  int port = 0;            // 127.0.0.1 port; 0 = any free one
-  std::string port_file;   // the bound port is written here (empty = not written)
+  pb::AgentConfig agent;           // variant applied and validated
+  config::EnvConfig env;           // the model's config (sent to the workers)
+  std::string env_source;          // file it came from (workers resolve relative paths against it)
+  std::string out_dir;             // logs and checkpoints; empty = write nothing
+  std::string bind = "127.0.0.1";  // listen address (another exposes the port)
+  int port = 0;                    // 0 = any free one
+  std::string port_file;           // the bound port is written here (empty = not written)
   // Expected workers: the first update waits until this many joined (up to
   // worker_timeout_s); env shares of DDS workers; the default fragments.
   int workers = 1;
@@ -91,6 +92,7 @@ class Learner {
 };
 
 struct WorkerOptions {
+  std::string host = "127.0.0.1";     // the learner's address
   int port = 0;                       // the learner's port, or
   std::string port_file;              // read from this file (waited for)
   std::string backend = "inprocess";  // "inprocess" | "dds"
