@@ -60,6 +60,22 @@ Status BuildWorld(const Model& m, int random_obstacles, Rng* rng,
   return Status::Ok();
 }
 
+// Whether a human of class `cls` may spawn at `p`: clear of the robot's
+// start by spawn_clearance_factor × its zone, of the goal by its zone, and
+// of the first `n` humans placed (`placed`, `radii`) by their radii.
+bool SpawnClear(const Model& m, const Scenario& s, const PedClass& cls, const Vec2& p,
+                const std::vector<Vec2>& placed, const std::vector<double>& radii, size_t n) {
+  if ((p - s.robot_start).Norm() <
+      m.cfg.scenario().spawn_clearance_factor() * cls.static_zone_m + m.cfg.robot().radius_m()) {
+    return false;
+  }
+  if ((p - s.goal).Norm() < cls.static_zone_m) return false;
+  for (size_t j = 0; j < n; ++j) {
+    if ((p - placed[j]).Norm() <= cls.radius_m + radii[j] + 0.1) return false;
+  }
+  return true;
+}
+
 // A free spot for a standing human of class `cls` in the robot's way: on
 // the start–goal segment at 30–70 % of its length, up to 0.5 m to either
 // side, clear of the robot's start (spawn clearance), the goal and the
@@ -67,7 +83,6 @@ Status BuildWorld(const Model& m, int random_obstacles, Rng* rng,
 bool SpotOnPath(const Model& m, const Scenario& s, const PedClass& cls, double hmargin,
                 const std::vector<Vec2>& placed, const std::vector<double>& radii, Rng* rng,
                 Vec2* out) {
-  const auto& gen = m.cfg.scenario();
   const Vec2 d = s.goal - s.robot_start;
   const double len = d.Norm();
   if (len <= 0.0) return false;
@@ -78,16 +93,7 @@ bool SpotOnPath(const Model& m, const Scenario& s, const PedClass& cls, double h
         s.robot_start + dir * (len * rng->Uniform(0.3, 0.7)) + left * rng->Uniform(-0.5, 0.5);
     Vec2 away;
     if (s.world->PointInsideSolid(p) || s.world->NearestObstacle(p, &away) < hmargin) continue;
-    if ((p - s.robot_start).Norm() <
-        gen.spawn_clearance_factor() * cls.static_zone_m + m.cfg.robot().radius_m()) {
-      continue;
-    }
-    if ((p - s.goal).Norm() < cls.static_zone_m) continue;
-    bool clear = true;
-    for (size_t j = 0; j + 1 < placed.size() && clear; ++j) {
-      clear = (p - placed[j]).Norm() > cls.radius_m + radii[j] + 0.1;
-    }
-    if (!clear) continue;
+    if (!SpawnClear(m, s, cls, p, placed, radii, placed.size() - 1)) continue;
     *out = p;
     return true;
   }
@@ -138,16 +144,7 @@ Status GenerateImpl(const Model& m, const std::shared_ptr<const StaticWorld>& ba
     for (int t = 0; t < kMaxTries && !placed_ok; ++t) {
       Vec2 p;
       if (!SampleFreePoint(world, hmargin, &rng, &p)) break;
-      if ((p - s.robot_start).Norm() <
-          gen.spawn_clearance_factor() * cls.static_zone_m + m.cfg.robot().radius_m()) {
-        continue;
-      }
-      if ((p - s.goal).Norm() < cls.static_zone_m) continue;
-      bool clear = true;
-      for (size_t j = 0; j < placed.size() && clear; ++j) {
-        clear = (p - placed[j]).Norm() > cls.radius_m + radii[j] + 0.1;
-      }
-      if (!clear) continue;
+      if (!SpawnClear(m, s, cls, p, placed, radii, placed.size())) continue;
       h.start = p;
       placed_ok = true;
     }
