@@ -343,14 +343,13 @@ void DdsSource::Impl::OnWorldBatch(fdds::DataReader* r) {
         continue;
       }
       uint64_t& last = last_batch_seq_[key];
-      if (last != 0 && b.batch_seq() > last + 1) lost = b.batch_seq() - last - 1;
+      if (last != 0 && b.batch_seq() > last + 1)
+        lost = std::min<uint64_t>(b.batch_seq() - last - 1, uint64_t(INT64_MAX));
       stats_.world_batch_gaps += int64_t(lost);
       last = std::max(last, b.batch_seq());
     }
     // The episodes of a lost batch show the gap themselves (incomplete).
-    // (Counted one by one, up to a bound a corrupt batch_seq cannot exceed.)
-    for (uint64_t k = 0; k < std::min<uint64_t>(lost, 4096); ++k)
-      ev_->OnRejected(key, "world_state_batch_lost");
+    if (lost > 0) ev_->OnRejected(key, "world_state_batch_lost", int64_t(lost));
     for (const msg::WorldState& w : b.states()) {
       // A row must be its batch's: a foreign one is malformed.
       if (w.server_id() != b.server_id() || w.server_instance() != b.server_instance()) {

@@ -42,14 +42,14 @@ void Evaluator::SetMonitor(MonitorState* m) {
     for (const EpisodeResult& r : results_) m->OnEpisodeEnd(r);
 }
 
-void Evaluator::Reject(const std::string& server, const std::string& reason) {
-  ++counters_.rejected[reason];
-  if (monitor_) monitor_->OnRejected(server, reason);
+void Evaluator::Reject(const std::string& server, const std::string& reason, int64_t n) {
+  counters_.rejected[reason] += n;
+  if (monitor_) monitor_->OnRejected(server, reason, n);
 }
 
-void Evaluator::OnRejected(const std::string& server, const std::string& reason) {
+void Evaluator::OnRejected(const std::string& server, const std::string& reason, int64_t n) {
   std::lock_guard<std::mutex> l(mu_);
-  Reject(server, reason);
+  Reject(server, reason, n);
 }
 
 void Evaluator::Feed(const EpisodeKey& key, Open_* o, const WorldSample& s) {

@@ -69,7 +69,7 @@ class Evaluator {
   void OnEpisodeEnd(const EpisodeKey& key, const EpisodeEnd& end, double now);
   // A sample that could not even be attributed to an episode (undecodable,
   // foreign server, bad identity).
-  void OnRejected(const std::string& server, const std::string& reason);
+  void OnRejected(const std::string& server, const std::string& reason, int64_t n = 1);
   // Every open episode of `server` (all its instances when `server` is a
   // prefix ending in '@') is aborted.
   void OnServerLost(const std::string& server, const std::string& why, double now);
@@ -100,7 +100,7 @@ class Evaluator {
     EpisodeEnd end;
     double end_deadline = 0.0;
   };
-  void Reject(const std::string& server, const std::string& reason);
+  void Reject(const std::string& server, const std::string& reason, int64_t n = 1);
   void Feed(const EpisodeKey& key, Open_* o, const WorldSample& s);
   // Moves a finished result out (persist, aggregate, callback list).
   void Finalise(const EpisodeKey& key, const EpisodeResult& r, std::vector<EpisodeResult>* notify);
