@@ -7,6 +7,7 @@
 #include <cmath>
 #include <fstream>
 #include <sstream>
+#include <tuple>
 
 namespace navsafe {
 namespace agent {
@@ -109,6 +110,15 @@ Status ValidateAgentConfig(const pb::AgentConfig& cfg, const std::string& src) {
     return Bad(src, "ppo.adam_beta2", Num(p.adam_beta2()), "must be in [0, 1)");
   if (!std::isfinite(p.adam_eps()) || p.adam_eps() <= 0)
     return Bad(src, "ppo.adam_eps", Num(p.adam_eps()), "must be finite and > 0");
+  for (auto [has, v, name] :
+       {std::tuple<bool, double, const char*>{p.has_log_std_cap(), p.log_std_cap(), "log_std_cap"},
+        {p.has_log_std_cap_final(), p.log_std_cap_final(), "log_std_cap_final"}}) {
+    if (has && (!std::isfinite(v) || v < -20 || v > 2))
+      return Bad(src, std::string("ppo.") + name, Num(v), "must be in [-20, 2]");
+  }
+  if (p.has_log_std_cap_final() && !p.has_log_std_cap())
+    return Bad(src, "ppo.log_std_cap_final", Num(p.log_std_cap_final()),
+               "needs ppo.log_std_cap (where the cap starts)");
 
   const pb::TrainerConfig& t = cfg.trainer();
   if (t.total_steps() < 1)

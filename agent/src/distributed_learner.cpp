@@ -603,9 +603,9 @@ class Learner::Impl {
     }
     const pb::PpoConfig& p = opt.agent.ppo();
     ComputeGae(p.gamma(), p.gae_lambda(), &buf);
-    const double frac = 1.0 - double(stats.env_steps) / double(std::max<int64_t>(1, total));
-    const double lr = p.anneal_lr() ? p.learning_rate() * std::max(0.0, frac) : p.learning_rate();
-    log.ppo = updater->Update(buf, lr, &rng);
+    const PpoSchedule sched =
+        ScheduleAt(p, double(stats.env_steps) / double(std::max<int64_t>(1, total)));
+    log.ppo = updater->Update(buf, sched.learning_rate, &rng, sched.log_std_cap);
     const double t2 = NowS();
     ++stats.updates;
     stats.env_steps += buf.size();

@@ -247,10 +247,27 @@ PpoLossStats PpoUpdater::Minibatch(const RolloutBuffer& buf, const int* idx, int
   const double norm = ClipGradNorm(ps.grads().data(), ps.size(), cfg_.max_grad_norm());
   if (grad_norm != nullptr) *grad_norm = norm;
   adam_.Step(ps.values().data(), ps.grads().data(), lr);
+  if (std::isfinite(log_std_cap_)) {
+    float* ls = ps.value(net_->log_std_handle());
+    for (int j = 0; j < kActionDim; ++j) ls[j] = std::min(ls[j], static_cast<float>(log_std_cap_));
+  }
   return st;
 }
 
-PpoUpdateStats PpoUpdater::Update(const RolloutBuffer& buf, double lr, Rng* rng) {
+PpoSchedule ScheduleAt(const pb::PpoConfig& p, double done) {
+  done = std::clamp(done, 0.0, 1.0);
+  PpoSchedule s;
+  s.learning_rate = p.anneal_lr() ? p.learning_rate() * (1.0 - done) : p.learning_rate();
+  if (p.has_log_std_cap()) {
+    const double end = p.has_log_std_cap_final() ? p.log_std_cap_final() : p.log_std_cap();
+    s.log_std_cap = p.log_std_cap() + (end - p.log_std_cap()) * done;
+  }
+  return s;
+}
+
+PpoUpdateStats PpoUpdater::Update(const RolloutBuffer& buf, double lr, Rng* rng,
+                                  double log_std_cap) {
+  log_std_cap_ = log_std_cap;
   PpoUpdateStats out;
   out.learning_rate = lr;
   order_.clear();

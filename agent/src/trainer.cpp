@@ -275,11 +275,10 @@ Status Trainer::RunUpdate(UpdateLog* log) {
   const double t1 = NowS();
   const pb::PpoConfig& p = opt_.agent.ppo();
   ComputeGae(p.gamma(), p.gae_lambda(), &buf_);
-  // Linear anneal over the run, from the progress at the start of the update.
-  const double frac =
-      1.0 - double(env_steps_ - buf_.size()) / double(std::max<int64_t>(1, total_steps_));
-  const double lr = p.anneal_lr() ? p.learning_rate() * std::max(0.0, frac) : p.learning_rate();
-  log->ppo = updater_->Update(buf_, lr, &rng_);
+  // Schedules run over the whole run, from the progress at the start of the update.
+  const PpoSchedule sched =
+      ScheduleAt(p, double(env_steps_ - buf_.size()) / double(std::max<int64_t>(1, total_steps_)));
+  log->ppo = updater_->Update(buf_, sched.learning_rate, &rng_, sched.log_std_cap);
   const double t2 = NowS();
   ++updates_;
   for (size_t j = 0; j < buf_.values.size(); ++j) {

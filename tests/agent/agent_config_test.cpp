@@ -82,8 +82,15 @@ TEST(AgentConfigTest, ErrorsNameFileFieldAndValue) {
   st = LoadAgentConfig(sizes, &c);
   EXPECT_NE(st.message().find("network.lidar_sizes[1]"), std::string::npos) << st.message();
 
+  const std::string cap = Write("cap.pbtxt", "ppo { log_std_cap: 5 }\n");
+  st = LoadAgentConfig(cap, &c);
+  EXPECT_NE(st.message().find("ppo.log_std_cap"), std::string::npos) << st.message();
+  const std::string cap_end = Write("cap_end.pbtxt", "ppo { log_std_cap_final: -2 }\n");
+  st = LoadAgentConfig(cap_end, &c);
+  EXPECT_NE(st.message().find("needs ppo.log_std_cap"), std::string::npos) << st.message();
+
   EXPECT_EQ(LoadAgentConfig("/nonexistent/agent.pbtxt", &c).code(), Status::kNotFound);
-  for (const auto& p : {bad, syntax, nan, sizes}) std::remove(p.c_str());
+  for (const auto& p : {bad, syntax, nan, sizes, cap, cap_end}) std::remove(p.c_str());
 }
 
 TEST(AgentConfigTest, VariantSetsRewardZoneAndEncoder) {

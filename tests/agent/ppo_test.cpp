@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 
 #include "navsafe/agent/policy.h"
@@ -191,6 +192,60 @@ TEST(PpoUpdaterTest, OneThreadAndTwoThreadsAgree) {
   for (size_t j = 0; j < a.size(); ++j)
     max_diff = std::max(max_diff, double(std::abs(a[j] - b[j])));
   EXPECT_LT(max_diff, 1e-4);
+}
+
+TEST(PpoScheduleTest, LearningRateAndLogStdCapFollowTheRunsProgress) {
+  pb::PpoConfig p;
+  p.set_learning_rate(1e-3);
+  PpoSchedule s = ScheduleAt(p, 0.25);
+  EXPECT_DOUBLE_EQ(s.learning_rate, 0.75e-3);
+  EXPECT_TRUE(std::isinf(s.log_std_cap));  // no cap unless configured
+  p.set_anneal_lr(false);
+  p.set_log_std_cap(-1.0);
+  s = ScheduleAt(p, 0.25);
+  EXPECT_DOUBLE_EQ(s.learning_rate, 1e-3);
+  EXPECT_DOUBLE_EQ(s.log_std_cap, -1.0);  // constant without a final value
+  p.set_log_std_cap_final(-2.0);
+  EXPECT_DOUBLE_EQ(ScheduleAt(p, 0.25).log_std_cap, -1.25);
+  EXPECT_DOUBLE_EQ(ScheduleAt(p, 1.5).log_std_cap, -2.0);  // progress clamped to [0, 1]
+  EXPECT_DOUBLE_EQ(ScheduleAt(p, -1.0).log_std_cap, -1.0);
+}
+
+TEST(PpoUpdaterTest, LogStdCapHoldsTheLogStdDownAlongTheRun) {
+  // Two updates of a run: the first at progress 0 (cap -1), the second at
+  // progress 0.5 (cap -1.5). The net starts at log-std 0, above both.
+  auto run = [](bool capped) {
+    testing::ToyBackend::Options o;
+    o.num_envs = 4;
+    testing::ToyBackend env(o);
+    pb::AgentConfig cfg = testing::ToyAgentConfig(4);
+    cfg.mutable_ppo()->set_rollout_steps(16);
+    cfg.mutable_network()->set_init_log_std(0.0);
+    cfg.mutable_trainer()->set_total_steps(128);
+    if (capped) {
+      cfg.mutable_ppo()->set_log_std_cap(-1.0);
+      cfg.mutable_ppo()->set_log_std_cap_final(-2.0);
+    }
+    TrainerOptions to;
+    to.agent = cfg;
+    to.progress = false;
+    Trainer tr(to, &env, nullptr);
+    EXPECT_TRUE(tr.Init().ok());
+    std::vector<std::array<float, 2>> ls;
+    for (int u = 0; u < 2; ++u) {
+      UpdateLog log;
+      EXPECT_TRUE(tr.RunUpdate(&log).ok());
+      const auto v = tr.policy().net().log_std();
+      ls.push_back({v[0], v[1]});
+    }
+    return ls;
+  };
+  const auto capped = run(true), free = run(false);
+  for (int j = 0; j < 2; ++j) {
+    EXPECT_FLOAT_EQ(capped[0][j], -1.0f);
+    EXPECT_FLOAT_EQ(capped[1][j], -1.5f);
+    EXPECT_GT(free[1][j], -0.5f);  // uncapped it stays near its start
+  }
 }
 
 TEST(PpoLearningTest, SolvesPointReaching) {

@@ -8,6 +8,7 @@
 #pragma once
 
 #include <cstdint>
+#include <limits>
 #include <memory>
 #include <vector>
 
@@ -114,7 +115,10 @@ class PpoUpdater {
   // `par` may be null (one thread); not owned.
   PpoUpdater(const pb::PpoConfig& cfg, PolicyNet<float>* net, Parallel2* par = nullptr);
 
-  PpoUpdateStats Update(const RolloutBuffer& buf, double lr, Rng* rng);
+  // `log_std_cap`: after every Adam step the policy's log-std is clamped to
+  // at most this (see ScheduleAt; +inf = no cap).
+  PpoUpdateStats Update(const RolloutBuffer& buf, double lr, Rng* rng,
+                        double log_std_cap = std::numeric_limits<double>::infinity());
   // One minibatch (forward, loss, backward, clip, Adam) on buffer samples
   // `idx[0..m)`; exposed for the benchmark.
   PpoLossStats Minibatch(const RolloutBuffer& buf, const int* idx, int m, double lr,
@@ -133,7 +137,20 @@ class PpoUpdater {
   MatX<float> obs_, act_;
   VecX<float> old_logp_, adv_, ret_, old_v_;
   std::vector<int> order_;
+  double log_std_cap_ = std::numeric_limits<double>::infinity();
 };
+
+// The optimiser schedule of one update at run progress `done` = env steps
+// before the update ÷ the run's total steps (clamped to [0, 1]): the learning
+// rate, linearly annealed to 0 when anneal_lr, and the log-std cap, +inf when
+// ppo.log_std_cap is unset, else moving linearly from log_std_cap (done = 0)
+// to log_std_cap_final (done = 1; equal to log_std_cap when unset). The
+// in-process trainer and the distributed learner share it.
+struct PpoSchedule {
+  double learning_rate = 0;
+  double log_std_cap = std::numeric_limits<double>::infinity();
+};
+PpoSchedule ScheduleAt(const pb::PpoConfig& p, double done);
 
 }  // namespace agent
 }  // namespace navsafe
