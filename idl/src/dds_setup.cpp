@@ -1,5 +1,8 @@
 #include "navsafe/idl/dds_setup.h"
 
+#include <fcntl.h>
+#include <sys/file.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -7,10 +10,13 @@
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
+#include <ctime>
+#include <filesystem>
 #include <fstream>
 #include <mutex>
 #include <random>
 #include <set>
+#include <vector>
 
 #include <fastdds/rtps/common/InstanceHandle.h>
 #include <fastrtps/utils/IPLocator.h>
@@ -18,6 +24,8 @@
 #include <fastdds/dds/domain/qos/DomainParticipantQos.hpp>
 #include <fastdds/dds/publisher/qos/PublisherQos.hpp>
 #include <fastdds/dds/subscriber/qos/SubscriberQos.hpp>
+
+#include <spdlog/spdlog.h>
 
 #include "navsafe/msg/protocolPubSubTypes.h"
 
@@ -117,6 +125,13 @@ Status ApplyEnvironment(DdsOptions* o) {
   if (const char* v = std::getenv("NAVSAFE_DISCOVERY_SERVER"); v != nullptr && *v != '\0') {
     o->discovery_server = v;
   }
+  if (const char* v = std::getenv("NAVSAFE_CLEAN_ZOMBIE_SHM"); v != nullptr && *v != '\0') {
+    const std::string b = v;
+    if (b != "0" && b != "1") {
+      return Status::InvalidArgument("NAVSAFE_CLEAN_ZOMBIE_SHM='" + b + "': must be 0 or 1");
+    }
+    o->clean_zombie_shm = b == "1";
+  }
   return ValidateDdsOptions(*o);
 }
 
@@ -155,11 +170,87 @@ Status LoadQosProfiles(const std::string& path_in) {
   return Status::Ok();
 }
 
+namespace {
+
+bool AllHex(const std::string& s) {
+  return !s.empty() &&
+         std::all_of(s.begin(), s.end(), [](char c) { return std::isxdigit(uint8_t(c)); });
+}
+
+bool AllDigits(const std::string& s) {
+  return !s.empty() && s.size() <= 5 &&
+         std::all_of(s.begin(), s.end(), [](char c) { return std::isdigit(uint8_t(c)); });
+}
+
+// True when `lock` (an "_el" file) exists, is old enough and no process
+// holds its lock; the lock is released on return.
+bool IsZombieLock(const std::string& lock, double min_age_s) {
+  struct stat st {};
+  if (::stat(lock.c_str(), &st) != 0 || !S_ISREG(st.st_mode)) return false;
+  const double age = double(std::time(nullptr)) - double(st.st_mtime);
+  if (age < min_age_s) return false;
+  const int fd = ::open(lock.c_str(), O_RDONLY | O_CLOEXEC | O_NOFOLLOW);
+  if (fd < 0) return false;
+  const bool free = ::flock(fd, LOCK_EX | LOCK_NB) == 0;
+  ::close(fd);
+  return free;
+}
+
+uint64_t RemoveFile(const std::string& path) {
+  struct stat st {};
+  const uint64_t size = ::lstat(path.c_str(), &st) == 0 ? uint64_t(st.st_size) : 0;
+  return ::unlink(path.c_str()) == 0 ? size : 0;
+}
+
+}  // namespace
+
+ShmCleanResult CleanZombieShm(const std::string& dir, double min_age_s) {
+  ShmCleanResult r;
+  std::error_code ec;
+  std::vector<std::string> locks;
+  for (std::filesystem::directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec)) {
+    const std::string name = it->path().filename().string();
+    if (name.size() > 12 && name.rfind("fastrtps_", 0) == 0 &&
+        name.compare(name.size() - 3, 3, "_el") == 0) {
+      locks.push_back(name);
+    }
+  }
+  for (const std::string& lock : locks) {
+    const std::string base = lock.substr(0, lock.size() - 3);  // fastrtps_<id>
+    const std::string id = base.substr(9);
+    const bool port = id.rfind("port", 0) == 0 && AllDigits(id.substr(4));
+    const bool segment = id.size() == 16 && AllHex(id);
+    if (!port && !segment) continue;
+    if (!IsZombieLock(dir + "/" + lock, min_age_s)) {
+      struct stat st {};
+      if (::stat((dir + "/" + lock).c_str(), &st) == 0) ++r.in_use;
+      continue;
+    }
+    r.bytes_freed += RemoveFile(dir + "/" + base);
+    if (port) r.bytes_freed += RemoveFile(dir + "/sem." + base + "_mutex");
+    RemoveFile(dir + "/" + lock);
+    ++(port ? r.ports_removed : r.segments_removed);
+  }
+  return r;
+}
+
 Status CreateParticipant(const DdsOptions& o, fdds::DomainParticipantListener* listener,
                          const fdds::StatusMask& mask, fdds::DomainParticipant** out) {
   *out = nullptr;
   NAVSAFE_RETURN_IF_ERROR(ValidateDdsOptions(o));
   NAVSAFE_RETURN_IF_ERROR(LoadQosProfiles(o.qos_file));
+  if (o.clean_zombie_shm && o.transport != Transport::kUdp) {
+    static std::once_flag once;
+    std::call_once(once, [] {
+      const ShmCleanResult c = CleanZombieShm();
+      if (c.segments_removed + c.ports_removed > 0) {
+        spdlog::info(
+            "removed {} shared-memory segment(s) and {} port(s) ({:.1f} MB) left by dead DDS "
+            "processes",
+            c.segments_removed, c.ports_removed, double(c.bytes_freed) / 1e6);
+      }
+    });
+  }
   auto* factory = fdds::DomainParticipantFactory::get_instance();
   fdds::DomainParticipantQos qos;
   const std::string profile = ParticipantProfile(o.transport);

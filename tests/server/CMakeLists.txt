@@ -26,6 +26,7 @@ endfunction()
 
 navsafe_server_test(env_host_test unit 60)
 navsafe_server_test(server_config_test unit 60)
+navsafe_server_test(shm_clean_test unit 60)
 navsafe_server_test(lockstep_test integration 90)
 navsafe_server_test(robustness_test integration 90)
 navsafe_server_test(realtime_test integration 90)

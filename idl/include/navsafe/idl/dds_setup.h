@@ -80,11 +80,15 @@ struct DdsOptions {
   // GUID prefix (`fast-discovery-server -i 0`).
   std::string discovery_server = "127.0.0.1:11811";
   std::string participant_name = "navsafe";
+  // Before this process's first shared-memory participant: remove the
+  // shared-memory files that dead DDS processes left (CleanZombieShm).
+  bool clean_zombie_shm = true;
 };
 
 // Overrides `o` from the environment where set: NAVSAFE_DOMAIN_ID,
 // NAVSAFE_PARTITION, NAVSAFE_QOS_FILE, NAVSAFE_TRANSPORT,
-// NAVSAFE_DISCOVERY_SERVER. Errors name the variable and the bad value.
+// NAVSAFE_DISCOVERY_SERVER, NAVSAFE_CLEAN_ZOMBIE_SHM (0 or 1). Errors name
+// the variable and the bad value.
 Status ApplyEnvironment(DdsOptions* o);
 // Range and syntax checks (domain id, partition characters, transport).
 Status ValidateDdsOptions(const DdsOptions& o);
@@ -97,6 +101,22 @@ Status LoadQosProfiles(const std::string& path);
 // name (and discovery server). The listener (may be null) gets `mask`.
 Status CreateParticipant(const DdsOptions& o, fdds::DomainParticipantListener* listener,
                          const fdds::StatusMask& mask, fdds::DomainParticipant** out);
+// Shared-memory files of Fast DDS processes that died without deleting their
+// participants (SIGKILL, a crash): each participant's segment
+// ("fastrtps_<16 hex>", ~2 MB of RAM in tmpfs) and its listening ports
+// ("fastrtps_port<N>" with its mutex). A live owner holds an exclusive flock
+// on the "_el" file beside each; a lock that can be taken marks a zombie,
+// the same test as `fastdds shm clean`. Files younger than `min_age_s` are
+// left alone (an owner between creating its lock file and locking it).
+// Never touches other files; errors on single files are skipped.
+struct ShmCleanResult {
+  int segments_removed = 0;
+  int ports_removed = 0;
+  int in_use = 0;  // locks held by live processes
+  uint64_t bytes_freed = 0;
+};
+ShmCleanResult CleanZombieShm(const std::string& dir = "/dev/shm", double min_age_s = 10.0);
+
 // Deletes every entity of `p` and `p` itself; null is a no-op.
 void DeleteParticipant(fdds::DomainParticipant* p);
 
