@@ -182,6 +182,8 @@ Status Validate(const config::EnvConfig& c, const std::string& source) {
   v.Require(s.standing_on_path_fraction() >= 0 && s.standing_on_path_fraction() <= 1,
             "scenario.standing_on_path_fraction", s.standing_on_path_fraction(),
             "must be in [0, 1]");
+  v.Require(s.num_humans_min() >= 0 && s.num_humans_min() <= 200, "scenario.num_humans_min",
+            s.num_humans_min(), "must be in [0, 200]");
   v.Require(s.encounter_start_goal_m() > 0, "scenario.encounter_start_goal_m",
             s.encounter_start_goal_m(), "must be > 0");
   v.Require(s.encounter_along_jitter() >= 0 && s.encounter_along_jitter() < 0.5,

@@ -226,6 +226,12 @@ Status BuildConfigWorld(const Model& m, std::shared_ptr<const StaticWorld>* out)
 
 Status GenerateRandomScenario(const Model& m, const std::shared_ptr<const StaticWorld>& base_world,
                               int num_humans, uint64_t seed, Scenario* out) {
+  const int lo = m.cfg.scenario().num_humans_min();
+  if (lo > 0 && lo < num_humans) {
+    // Its own stream: with the option off every scenario stays as it was.
+    Rng count_rng(MixSeed(seed, 0xc0a27ULL));
+    num_humans = lo + static_cast<int>(count_rng.UniformInt(uint32_t(num_humans - lo + 1)));
+  }
   return GenerateImpl(m, base_world, num_humans, m.cfg.scenario().classes_round_robin(),
                       m.cfg.scenario().standing_fraction(), seed, out);
 }

@@ -294,6 +294,30 @@ TEST(ScenarioTest, StandingFractionInTrainingOnly) {
 // on the start–goal segment at 30–70 % of its length, within 0.5 m of it,
 // clear of the start by the spawn clearance; with the option off, random
 // spawns almost never are.
+TEST(ScenarioTest, NumHumansMinDrawsTheCountPerSeed) {
+  std::shared_ptr<const StaticWorld> world;
+  auto m = LoadProfile("table1");
+  ASSERT_TRUE(BuildConfigWorld(*m, &world).ok());
+  Scenario s, again;
+  for (uint64_t seed = 0; seed < 20; ++seed) {  // off: always the count asked for
+    ASSERT_TRUE(GenerateRandomScenario(*m, world, 9, seed, &s).ok());
+    EXPECT_EQ(s.humans.size(), 9u);
+  }
+  m->cfg.mutable_scenario()->set_num_humans_min(2);
+  std::set<size_t> counts;
+  for (uint64_t seed = 0; seed < 300; ++seed) {
+    ASSERT_TRUE(GenerateRandomScenario(*m, world, 9, seed, &s).ok());
+    ASSERT_TRUE(GenerateRandomScenario(*m, world, 9, seed, &again).ok());
+    EXPECT_EQ(s.humans.size(), again.humans.size());  // deterministic in the seed
+    EXPECT_GE(s.humans.size(), 2u);
+    EXPECT_LE(s.humans.size(), 9u);
+    counts.insert(s.humans.size());
+  }
+  EXPECT_EQ(counts.size(), 8u);  // every count of [2, 9] drawn
+  ASSERT_TRUE(GenerateRandomScenario(*m, world, 1, 5, &s).ok());
+  EXPECT_EQ(s.humans.size(), 1u);  // a stage below the minimum keeps its count
+}
+
 TEST(ScenarioTest, StandingOnPathPutsStandingHumansInTheRobotsWay) {
   std::shared_ptr<const StaticWorld> world;
   int on_path[2] = {0, 0}, total[2] = {0, 0};

@@ -47,7 +47,8 @@ SeedStream StreamOfSeed(uint64_t seed);
 // The empty arena / config map world, built once and shared.
 Status BuildConfigWorld(const Model& m, std::shared_ptr<const StaticWorld>* out);
 
-// A random episode: `num_humans` humans (class round-robin or uniform per
+// A random episode: `num_humans` humans (or a count drawn per seed in
+// [scenario.num_humans_min, num_humans] when that is set; class round-robin or uniform per
 // config), random waypoints, start–goal ≥ min distance, spawn clearance,
 // random static obstacles when configured (then a fresh world; otherwise
 // `base_world` is shared). Deterministic in the seed.
