@@ -110,6 +110,26 @@ TEST(ConfigTest, MissingFileIsNotFound) {
   EXPECT_NE(st.message().find("/nonexistent/navsafe.pbtxt"), std::string::npos);
 }
 
+TEST(ConfigOverlayTest, ShippedOverlaysStackAsDzCrowdsWasTrained) {
+  // dz_crowds' last run (docs/reproducing.md): every shipped overlay on table1.
+  std::string stack = testing::SourcePath("configs/profiles/table1.pbtxt");
+  for (const char* o : {"semantic", "standing_on_path", "varied_crowds", "step_cost"})
+    stack += "," + testing::SourcePath(std::string("configs/training/") + o + ".pbtxt");
+  Model m;
+  const Status st = LoadModel(stack, &m);
+  ASSERT_TRUE(st.ok()) << st.ToString();
+  EXPECT_EQ(m.cfg.scenario().num_humans_min(), 1);
+  EXPECT_DOUBLE_EQ(m.cfg.reward().distance_step_cost(), 0.02);
+  EXPECT_DOUBLE_EQ(m.cfg.scenario().standing_on_path_fraction(), 0.5);
+  EXPECT_EQ(m.cfg.reward().progress_mode(), config::PROGRESS_DISTANCE);  // semantic's stays
+  config::EnvConfig c = m.cfg;
+  c.mutable_scenario()->set_num_humans_min(-1);
+  Model bad;
+  const Status b = BuildModel(c, "x", &bad);
+  ASSERT_FALSE(b.ok());
+  EXPECT_NE(b.message().find("num_humans_min"), std::string::npos) << b.ToString();
+}
+
 }  // namespace
 }  // namespace navsafe
 
