@@ -182,18 +182,22 @@ bool AllDigits(const std::string& s) {
          std::all_of(s.begin(), s.end(), [](char c) { return std::isdigit(uint8_t(c)); });
 }
 
-// True when `lock` (an "_el" file) exists, is old enough and no process
-// holds its lock; the lock is released on return.
-bool IsZombieLock(const std::string& lock, double min_age_s) {
+// Opens `lock` (an "_el" file) and takes its exclusive lock when the file
+// is old enough and no process holds the lock: returns the descriptor that
+// holds it, or -1. The caller removes the files, then closes it, so no new
+// owner can lock the files between the test and their removal.
+int LockZombie(const std::string& lock, double min_age_s) {
   struct stat st {};
-  if (::stat(lock.c_str(), &st) != 0 || !S_ISREG(st.st_mode)) return false;
+  if (::stat(lock.c_str(), &st) != 0 || !S_ISREG(st.st_mode)) return -1;
   const double age = double(std::time(nullptr)) - double(st.st_mtime);
-  if (age < min_age_s) return false;
+  if (age < min_age_s) return -1;
   const int fd = ::open(lock.c_str(), O_RDONLY | O_CLOEXEC | O_NOFOLLOW);
-  if (fd < 0) return false;
-  const bool free = ::flock(fd, LOCK_EX | LOCK_NB) == 0;
-  ::close(fd);
-  return free;
+  if (fd < 0) return -1;
+  if (::flock(fd, LOCK_EX | LOCK_NB) != 0) {
+    ::close(fd);
+    return -1;
+  }
+  return fd;
 }
 
 uint64_t RemoveFile(const std::string& path) {
@@ -221,7 +225,8 @@ ShmCleanResult CleanZombieShm(const std::string& dir, double min_age_s) {
     const bool port = id.rfind("port", 0) == 0 && AllDigits(id.substr(4));
     const bool segment = id.size() == 16 && AllHex(id);
     if (!port && !segment) continue;
-    if (!IsZombieLock(dir + "/" + lock, min_age_s)) {
+    const int fd = LockZombie(dir + "/" + lock, min_age_s);
+    if (fd < 0) {
       struct stat st {};
       if (::stat((dir + "/" + lock).c_str(), &st) == 0) ++r.in_use;
       continue;
@@ -229,6 +234,7 @@ ShmCleanResult CleanZombieShm(const std::string& dir, double min_age_s) {
     r.bytes_freed += RemoveFile(dir + "/" + base);
     if (port) r.bytes_freed += RemoveFile(dir + "/sem." + base + "_mutex");
     RemoveFile(dir + "/" + lock);
+    ::close(fd);  // releases the lock of the now nameless file
     ++(port ? r.ports_removed : r.segments_removed);
   }
   return r;
