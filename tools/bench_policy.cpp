@@ -11,6 +11,7 @@
 //       [--set paper|hard|encounter|gap] [--seed 1] [--scenario FILE]...
 //       [--class-shuffle 2,1,0|random]
 //       [--label NAME] [--out-dir DIR] [--records FILE] [--stochastic]
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <memory>
@@ -48,6 +49,7 @@ struct Options {
   navsafe::agent::Policy::DeterministicAction action =
       navsafe::agent::Policy::DeterministicAction::kMean;  // --action
   int num_envs = 16;
+  double human_range_m = 0;  // --human-range; 0 = the checkpoint's
 };
 
 int Usage(const std::string& err) {
@@ -57,12 +59,16 @@ int Usage(const std::string& err) {
                "         [--set paper|hard|encounter|gap] [--seed S] [--scenario FILE]...\n"
                "         [--class-shuffle 2,1,0|random] [--label L] [--out-dir DIR]\n"
                "         [--records FILE] [--stochastic | --action mean|expected]\n"
+               "         [--human-range M]\n"
                "  encounter: one standing human per episode on the robot's path, each\n"
                "  seed's geometry once per class (paired); gap: two people side by side\n"
                "  across the path, each ordered pair of classes per seed; random: a fresh class\n"
                "  permutation per episode (the class-shuffle ablation)\n"
                "  --action expected: the deterministic action is E[clip(u)] under the\n"
-               "  policy's Gaussian instead of its clipped mean (docs/evaluation.md)\n");
+               "  policy's Gaussian instead of its clipped mean (docs/evaluation.md)\n"
+               "  --human-range M: the semantic stream sees only the people within M m\n"
+               "  (observation.human_range_m; a tiny M hides them all: the scan still\n"
+               "  shows them; the rewards and the statistics are unchanged)\n");
   return 2;
 }
 
@@ -110,6 +116,12 @@ bool Parse(int argc, char** argv, Options* o, std::string* err) {
       o->out_dir = v;
     } else if (a == "--records") {
       o->records = v;
+    } else if (a == "--human-range") {
+      o->human_range_m = std::strtod(v.c_str(), nullptr);
+      if (!(o->human_range_m > 0) || !std::isfinite(o->human_range_m)) {
+        *err = "--human-range must be a finite distance > 0";
+        return false;
+      }
     } else if (a == "--action") {
       const navsafe::Status st = navsafe::agent::ParseDeterministicAction(v, &o->action);
       if (!st.ok()) {
@@ -142,6 +154,7 @@ int main(int argc, char** argv) {
   env_cfg.mutable_observation()->clear_class_permutation();
   for (int k : opt.shuffle) env_cfg.mutable_observation()->add_class_permutation(k);
   env_cfg.mutable_observation()->set_class_permutation_per_episode(opt.shuffle_random);
+  if (opt.human_range_m > 0) env_cfg.mutable_observation()->set_human_range_m(opt.human_range_m);
   auto model = std::make_shared<navsafe::Model>();
   st = navsafe::BuildModel(env_cfg, opt.checkpoint + " (env)", model.get());
   if (!st.ok()) return Usage(st.ToString());

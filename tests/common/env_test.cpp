@@ -240,6 +240,29 @@ TEST(EnvTest, ObservationLayout) {
   EXPECT_NEAR(o[0], 1.7, 1e-3);
 }
 
+TEST(ObservationTest, HumanRangeHidesFartherPeopleFromTheSemanticStreamOnly) {
+  // The semantic-stream ablation of navsafe-bench-policy --human-range.
+  std::vector<float> full;
+  for (double range : {15.0, 3.0, 0.001}) {
+    auto m = LoadProfile("paper");
+    m->cfg.mutable_observation()->set_human_range_m(range);
+    Env env(m);
+    auto sc = EmptyScenario(*m, {10, 10}, M_PI / 2, {10, 20});
+    sc->humans = {HumanSpec{1, {10, 14}, {{10, 14.001}}, WaypointMode::kLoop},   // 4 m
+                  HumanSpec{2, {12, 10}, {{12, 10.001}}, WaypointMode::kLoop}};  // 2 m
+    ASSERT_TRUE(env.Reset(sc, 1, 0).ok());
+    const ObsLayout& l = env.layout();
+    const float* o = env.observation();
+    const int seen = int(o[l.mask_offset]) + int(o[l.mask_offset + 1]);
+    EXPECT_EQ(seen, range > 10 ? 2 : range > 1 ? 1 : 0) << range;
+    if (range > 1) {
+      EXPECT_NEAR(o[l.humans_offset + 5], 2.0, 1e-5);  // the elder stays
+    }
+    if (full.empty()) full.assign(o, o + l.num_beams);
+    for (int b = 0; b < l.num_beams; ++b) ASSERT_EQ(o[b], full[b]);  // the scan still shows them
+  }
+}
+
 constexpr uint64_t kGoldenHash = 9566063637843983899ULL;
 
 uint64_t RunHash(const std::shared_ptr<Model>& m, uint64_t seed, int steps) {
