@@ -5,12 +5,14 @@
 // per-class distances and zone times in both conventions, Fig. 4), writing
 // result.json, episodes.csv and table1.md. The DDS path (navsafe eval)
 // gives the same statistics through the service; this one is for quick
-// checks, the class-shuffle ablation and unseen scenario files.
+// checks, the class-shuffle and semantic-stream ablations and unseen
+// scenario files.
 //
 //   navsafe-bench-policy --checkpoint policies/table1/dz.ckpt [--episodes 500]
 //       [--set paper|hard|encounter|gap] [--seed 1] [--scenario FILE]...
-//       [--class-shuffle 2,1,0|random]
-//       [--label NAME] [--out-dir DIR] [--records FILE] [--stochastic]
+//       [--class-shuffle 2,1,0|random] [--human-range M]
+//       [--label NAME] [--out-dir DIR] [--records FILE]
+//       [--stochastic | --action mean|expected]
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
