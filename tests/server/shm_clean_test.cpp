@@ -81,17 +81,23 @@ TEST(ShmCleanTest, RemovesZombieSegmentsAndPortsKeepsLiveYoungAndForeignFiles) {
 TEST(ShmCleanTest, ALiveParticipantsFilesSurviveInDevShm) {
   // Fast DDS must hold the lock the cleaner tests: the files a real
   // shared-memory participant of this process creates are all kept.
-  auto locks = [] {
+  // This process's lock files: the "_el" files it holds open (Fast DDS keeps
+  // the descriptor of every lock it holds). Other test processes create and
+  // delete theirs meanwhile, so a before/after listing of /dev/shm is no guide.
+  auto my_locks = [] {
     std::set<std::string> s;
     std::error_code ec;
-    for (fs::directory_iterator it("/dev/shm", ec), end; !ec && it != end; it.increment(ec)) {
-      const std::string n = it->path().filename().string();
+    for (fs::directory_iterator it("/proc/self/fd", ec), end; !ec && it != end; it.increment(ec)) {
+      std::error_code lec;
+      const fs::path target = fs::read_symlink(it->path(), lec);
+      if (lec || target.parent_path() != "/dev/shm") continue;
+      const std::string n = target.filename().string();
       if (n.rfind("fastrtps_", 0) == 0 && n.size() > 3 && n.substr(n.size() - 3) == "_el")
         s.insert(n);
     }
     return s;
   };
-  const std::set<std::string> before = locks();
+  ASSERT_TRUE(my_locks().empty());
   const navsafe::testing::TestDds t = navsafe::testing::MakeTestDds("shm-live");
   DdsOptions o;
   o.domain_id = t.domain;
@@ -100,10 +106,7 @@ TEST(ShmCleanTest, ALiveParticipantsFilesSurviveInDevShm) {
   o.clean_zombie_shm = false;
   fdds::DomainParticipant* p = nullptr;
   ASSERT_TRUE(CreateParticipant(o, nullptr, fdds::StatusMask::none(), &p).ok());
-  std::set<std::string> mine;
-  for (const std::string& n : locks()) {
-    if (!before.count(n)) mine.insert(n);
-  }
+  const std::set<std::string> mine = my_locks();
   ASSERT_FALSE(mine.empty()) << "the participant made no shared-memory files";
   // Old enough for the cleaner (2 s), while another test's brand-new files
   // (younger than 2 s) stay protected.
