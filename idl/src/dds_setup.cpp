@@ -184,11 +184,13 @@ bool AllDigits(const std::string& s) {
 
 // Opens `lock` (an "_el" file) and takes its exclusive lock when the file
 // is old enough and no process holds the lock: returns the descriptor that
-// holds it, or -1. The caller removes the files, then closes it, so no new
-// owner can lock the files between the test and their removal.
+// holds it; -1 when the file is kept (in use, too young, not a plain file),
+// -2 when it is gone. The caller removes the files, then closes it, so no
+// new owner can lock the files between the test and their removal.
 int LockZombie(const std::string& lock, double min_age_s) {
   struct stat st {};
-  if (::stat(lock.c_str(), &st) != 0 || !S_ISREG(st.st_mode)) return -1;
+  if (::stat(lock.c_str(), &st) != 0) return -2;
+  if (!S_ISREG(st.st_mode)) return -1;
   const double age = double(std::time(nullptr)) - double(st.st_mtime);
   if (age < min_age_s) return -1;
   const int fd = ::open(lock.c_str(), O_RDONLY | O_CLOEXEC | O_NOFOLLOW);
@@ -227,8 +229,7 @@ ShmCleanResult CleanZombieShm(const std::string& dir, double min_age_s) {
     if (!port && !segment) continue;
     const int fd = LockZombie(dir + "/" + lock, min_age_s);
     if (fd < 0) {
-      struct stat st {};
-      if (::stat((dir + "/" + lock).c_str(), &st) == 0) ++r.in_use;
+      if (fd == -1) ++r.in_use;
       continue;
     }
     r.bytes_freed += RemoveFile(dir + "/" + base);
