@@ -10,7 +10,7 @@
 //
 //   navsafe-bench-policy --checkpoint policies/table1/dz.ckpt [--episodes 500]
 //       [--set paper|hard|encounter|gap] [--seed 1] [--scenario FILE]...
-//       [--class-shuffle 2,1,0|random] [--human-range M]
+//       [--class-shuffle 2,1,0|random] [--shuffle-keeps-radius] [--human-range M]
 //       [--label NAME] [--out-dir DIR] [--records FILE]
 //       [--stochastic | --action mean|expected]
 #include <cmath>
@@ -44,6 +44,7 @@ struct Options {
   std::vector<std::string> scenarios;
   std::vector<int> shuffle;
   bool shuffle_random = false;
+  bool shuffle_keeps_radius = false;  // --shuffle-keeps-radius
   std::string label;
   std::string out_dir;
   std::string records;
@@ -61,11 +62,12 @@ int Usage(const std::string& err) {
                "         [--set paper|hard|encounter|gap] [--seed S] [--scenario FILE]...\n"
                "         [--class-shuffle 2,1,0|random] [--label L] [--out-dir DIR]\n"
                "         [--records FILE] [--stochastic | --action mean|expected]\n"
-               "         [--human-range M]\n"
+               "         [--human-range M] [--shuffle-keeps-radius]\n"
                "  encounter: one standing human per episode on the robot's path, each\n"
                "  seed's geometry once per class (paired); gap: two people side by side\n"
                "  across the path, each ordered pair of classes per seed; random: a fresh class\n"
-               "  permutation per episode (the class-shuffle ablation)\n"
+               "  permutation per episode (the class-shuffle ablation); it relabels the\n"
+               "  one-hot id, r_z and the body radius r_h, --shuffle-keeps-radius all but r_h\n"
                "  --action expected: the deterministic action is E[clip(u)] under the\n"
                "  policy's Gaussian instead of its clipped mean (docs/evaluation.md)\n"
                "  --human-range M: the semantic stream sees only the people within M m\n"
@@ -79,6 +81,10 @@ bool Parse(int argc, char** argv, Options* o, std::string* err) {
     const std::string a = argv[i];
     if (a == "--stochastic") {
       o->deterministic = false;
+      continue;
+    }
+    if (a == "--shuffle-keeps-radius") {
+      o->shuffle_keeps_radius = true;
       continue;
     }
     if (i + 1 >= argc) {
@@ -156,6 +162,9 @@ int main(int argc, char** argv) {
   env_cfg.mutable_observation()->clear_class_permutation();
   for (int k : opt.shuffle) env_cfg.mutable_observation()->add_class_permutation(k);
   env_cfg.mutable_observation()->set_class_permutation_per_episode(opt.shuffle_random);
+  if (opt.shuffle_keeps_radius) {
+    env_cfg.mutable_observation()->set_class_permutation_keeps_radius(true);
+  }
   if (opt.human_range_m > 0) env_cfg.mutable_observation()->set_human_range_m(opt.human_range_m);
   auto model = std::make_shared<navsafe::Model>();
   st = navsafe::BuildModel(env_cfg, opt.checkpoint + " (env)", model.get());

@@ -184,6 +184,15 @@ Status Validate(const config::EnvConfig& c, const std::string& source) {
             "must be in [0, 1]");
   v.Require(s.num_humans_min() >= 0 && s.num_humans_min() <= 200, "scenario.num_humans_min",
             s.num_humans_min(), "must be in [0, 200]");
+  v.Require(s.standing_pair_fraction() >= 0 && s.standing_pair_fraction() <= 1,
+            "scenario.standing_pair_fraction", s.standing_pair_fraction(), "must be in [0, 1]");
+  v.Require(s.standing_pair_gap_min_m() > 0, "scenario.standing_pair_gap_min_m",
+            s.standing_pair_gap_min_m(), "must be > 0");
+  v.Require(s.standing_pair_gap_max_m() >= s.standing_pair_gap_min_m(),
+            "scenario.standing_pair_gap_max_m", s.standing_pair_gap_max_m(),
+            "must be >= scenario.standing_pair_gap_min_m");
+  v.Require(s.standing_pair_lateral_max_m() >= 0, "scenario.standing_pair_lateral_max_m",
+            s.standing_pair_lateral_max_m(), "must be >= 0");
   v.Require(s.encounter_start_goal_m() > 0, "scenario.encounter_start_goal_m",
             s.encounter_start_goal_m(), "must be > 0");
   v.Require(s.encounter_along_jitter() >= 0 && s.encounter_along_jitter() < 0.5,

@@ -65,7 +65,12 @@ void BuildObservation(const Model& m, const ObsLayout& layout, const WorldState&
     f[1] = static_cast<float>(-st * rel.x + ct * rel.y);
     f[2] = static_cast<float>(ct * h.vel.x + st * h.vel.y);
     f[3] = static_cast<float>(-st * h.vel.x + ct * h.vel.y);
-    f[4] = static_cast<float>(h.radius_m);
+    // The told class's body radius as well (class_permutation_keeps_radius).
+    const bool relabel_radius =
+        told != h.class_index && !m.cfg.observation().class_permutation_keeps_radius();
+    f[4] = static_cast<float>(relabel_radius
+                                  ? h.radius_m - m.classes[h.class_index].radius_m + cls.radius_m
+                                  : h.radius_m);
     f[5] = static_cast<float>(d.d_ah_m);
     double rz = cls.static_zone_m;
     if (dynamic) {

@@ -100,6 +100,64 @@ bool SpotOnPath(const Model& m, const Scenario& s, const PedClass& cls, double h
   return false;
 }
 
+// With probability standing_pair_fraction (its own stream of the episode
+// seed), makes two humans of different classes stand side by side across
+// the robot's start–goal segment, the gap between them near the path. Each
+// spot must be free and clear of the robot's start, the goal and the other
+// humans; after a few tries that fail the humans stay as they were.
+void MaybeStandPairOnPath(const Model& m, uint64_t seed, Scenario* s) {
+  const auto& gen = m.cfg.scenario();
+  if (!(gen.standing_pair_fraction() > 0.0) || s->humans.size() < 2) return;
+  Rng rng(MixSeed(seed, 0x9a17ULL));
+  if (rng.Uniform() >= gen.standing_pair_fraction()) return;
+  const size_t n = s->humans.size();
+  const size_t a = rng.UniformInt(uint32_t(n));
+  std::vector<size_t> others;
+  for (size_t k = 0; k < n; ++k) {
+    if (s->humans[k].class_index != s->humans[a].class_index) others.push_back(k);
+  }
+  if (others.empty()) return;  // one class only: no choice to teach
+  const size_t b = others[rng.UniformInt(uint32_t(others.size()))];
+  const Vec2 d = s->goal - s->robot_start;
+  const double len = d.Norm();
+  if (len <= 0.0) return;
+  const Vec2 dir = d * (1.0 / len);
+  const Vec2 left(-dir.y, dir.x);
+  std::vector<Vec2> placed;
+  std::vector<double> radii;
+  for (size_t k = 0; k < n; ++k) {
+    if (k == a || k == b) continue;
+    placed.push_back(s->humans[k].start);
+    radii.push_back(m.classes[s->humans[k].class_index].radius_m);
+  }
+  const PedClass& ca = m.classes[s->humans[a].class_index];
+  const PedClass& cb = m.classes[s->humans[b].class_index];
+  for (int t = 0; t < 20; ++t) {
+    const Vec2 mid =
+        s->robot_start + dir * (len * rng.Uniform(0.3, 0.7)) +
+        left * rng.Uniform(-gen.standing_pair_lateral_max_m(), gen.standing_pair_lateral_max_m());
+    const double half =
+        0.5 * rng.Uniform(gen.standing_pair_gap_min_m(), gen.standing_pair_gap_max_m());
+    const double side = rng.Uniform() < 0.5 ? 1.0 : -1.0;
+    const Vec2 pa = mid + left * (side * half), pb = mid - left * (side * half);
+    bool ok = true;
+    for (const auto& [p, cls] : {std::pair{pa, &ca}, std::pair{pb, &cb}}) {
+      Vec2 away;
+      const double hmargin = gen.wall_margin_m() * 0.5 + cls->radius_m;
+      ok = ok && !s->world->PointInsideSolid(p) && s->world->NearestObstacle(p, &away) >= hmargin &&
+           SpawnClear(m, *s, *cls, p, placed, radii, placed.size());
+    }
+    if (!ok) continue;
+    for (const auto& [k, p] : {std::pair{a, pa}, std::pair{b, pb}}) {
+      HumanSpec& h = s->humans[k];
+      h.start = p;
+      h.waypoints.assign(1, p);
+      h.desired_speed_mps = 0.0;
+    }
+    return;
+  }
+}
+
 Status GenerateImpl(const Model& m, const std::shared_ptr<const StaticWorld>& base_world,
                     int num_humans, bool round_robin, double standing_fraction, uint64_t seed,
                     Scenario* out) {
@@ -232,8 +290,11 @@ Status GenerateRandomScenario(const Model& m, const std::shared_ptr<const Static
     Rng count_rng(MixSeed(seed, 0xc0a27ULL));
     num_humans = lo + static_cast<int>(count_rng.UniformInt(uint32_t(num_humans - lo + 1)));
   }
-  return GenerateImpl(m, base_world, num_humans, m.cfg.scenario().classes_round_robin(),
-                      m.cfg.scenario().standing_fraction(), seed, out);
+  NAVSAFE_RETURN_IF_ERROR(GenerateImpl(m, base_world, num_humans,
+                                       m.cfg.scenario().classes_round_robin(),
+                                       m.cfg.scenario().standing_fraction(), seed, out));
+  MaybeStandPairOnPath(m, seed, out);
+  return Status::Ok();
 }
 
 BenchmarkSet PaperBenchmarkSet() { return BenchmarkSet{7, true}; }

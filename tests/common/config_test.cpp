@@ -101,7 +101,11 @@ INSTANTIATE_TEST_SUITE_P(
                       BadCase{"pedestrians { classes { name: \"a\" id: 0 radius_m: 0.3 "
                               "static_zone_m: 1 } }",
                               "desired_speed_mps"},
-                      BadCase{"lidar { dropout_prob: 1.5 }", "dropout_prob' = 1.5"}));
+                      BadCase{"lidar { dropout_prob: 1.5 }", "dropout_prob' = 1.5"},
+                      BadCase{"scenario { standing_pair_fraction: -0.1 }",
+                              "standing_pair_fraction' = -0.1"},
+                      BadCase{"scenario { standing_pair_gap_min_m: 3 standing_pair_gap_max_m: 2 }",
+                              "standing_pair_gap_max_m' = 2"}));
 
 TEST(ConfigTest, MissingFileIsNotFound) {
   Model m;

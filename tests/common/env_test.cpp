@@ -323,6 +323,18 @@ TEST(ObservationTest, ClassPermutationRelabelsOnlyWhatTheAgentIsTold) {
   EXPECT_FLOAT_EQ(s0[8 + 0], 1.0f);  // told: adult
   EXPECT_FLOAT_EQ(s0[8 + 2], 0.0f);
   EXPECT_NEAR(s0[6], 1.0, 1e-6);  // the adult's zone radius
+  // and the adult's body radius: a per-class radius would name the elder.
+  EXPECT_NEAR(s0[4], m->classes[0].radius_m, 1e-6);
+  ASSERT_NE(m->classes[0].radius_m, m->classes[2].radius_m);
+  {
+    auto keep = std::make_shared<Model>(*m);
+    keep->cfg.mutable_observation()->set_class_permutation_keeps_radius(true);
+    Env kept(keep);
+    ASSERT_TRUE(kept.Reset(sc, 1, 0).ok());
+    const float* k0 = kept.observation() + kept.layout().humans_offset;
+    EXPECT_NEAR(k0[4], m->classes[2].radius_m, 1e-6);  // the true body
+    EXPECT_FLOAT_EQ(k0[8 + 0], 1.0f);                  // still told: adult
+  }
   // The world keeps the truth: the elder's 1.5 m static zone.
   EXPECT_TRUE(env.derived()[0].in_static == (2.0 < 1.5));
   EXPECT_EQ(env.state().humans[0].class_index, 2);

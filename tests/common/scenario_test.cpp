@@ -290,10 +290,6 @@ TEST(ScenarioTest, StandingFractionInTrainingOnly) {
   EXPECT_LT(standing, total * 6 / 10);
 }
 
-// Standing humans placed in the robot's way (standing_on_path_fraction):
-// on the start–goal segment at 30–70 % of its length, within 0.5 m of it,
-// clear of the start by the spawn clearance; with the option off, random
-// spawns almost never are.
 TEST(ScenarioTest, NumHumansMinDrawsTheCountPerSeed) {
   std::shared_ptr<const StaticWorld> world;
   auto m = LoadProfile("table1");
@@ -318,6 +314,10 @@ TEST(ScenarioTest, NumHumansMinDrawsTheCountPerSeed) {
   EXPECT_EQ(s.humans.size(), 1u);  // a stage below the minimum keeps its count
 }
 
+// Standing humans placed in the robot's way (standing_on_path_fraction):
+// on the start–goal segment at 30–70 % of its length, within 0.5 m of it,
+// clear of the start by the spawn clearance; with the option off, random
+// spawns almost never are.
 TEST(ScenarioTest, StandingOnPathPutsStandingHumansInTheRobotsWay) {
   std::shared_ptr<const StaticWorld> world;
   int on_path[2] = {0, 0}, total[2] = {0, 0};
@@ -350,6 +350,82 @@ TEST(ScenarioTest, StandingOnPathPutsStandingHumansInTheRobotsWay) {
   }
   EXPECT_GT(on_path[1], total[1] * 8 / 10) << on_path[1] << " of " << total[1];
   EXPECT_LT(on_path[0], total[0] / 10) << on_path[0] << " of " << total[0];
+}
+
+// standing_pair_fraction: in that share of episodes exactly two people of
+// different classes stand across the start–goal segment, on opposite sides
+// of it, their spacing in the configured range and every spot clear of the
+// start and the other humans; the rest of the scenario is as without the
+// option, and the benchmark set ignores it.
+TEST(ScenarioTest, StandingPairStandsTwoClassesAcrossThePath) {
+  std::shared_ptr<const StaticWorld> world;
+  auto plain = LoadProfile("table1");
+  auto m = LoadProfile("table1");
+  auto* g = m->cfg.mutable_scenario();
+  g->set_standing_pair_fraction(0.5);
+  g->set_standing_pair_gap_min_m(2.5);
+  g->set_standing_pair_gap_max_m(3.5);
+  g->set_standing_pair_lateral_max_m(0.3);
+  ASSERT_TRUE(BuildConfigWorld(*m, &world).ok());
+  int pairs = 0;
+  const int kSeeds = 200;
+  for (uint64_t seed = 0; seed < kSeeds; ++seed) {
+    Scenario s, p, again;
+    ASSERT_TRUE(GenerateRandomScenario(*m, world, 7, seed, &s).ok());
+    ASSERT_TRUE(GenerateRandomScenario(*m, world, 7, seed, &again).ok());
+    ASSERT_TRUE(GenerateRandomScenario(*plain, world, 7, seed, &p).ok());
+    ASSERT_EQ(s.humans.size(), p.humans.size());
+    std::vector<size_t> moved;
+    for (size_t i = 0; i < s.humans.size(); ++i) {
+      EXPECT_EQ(s.humans[i].start.x, again.humans[i].start.x);  // deterministic in the seed
+      EXPECT_EQ(s.humans[i].class_index, p.humans[i].class_index);
+      if (s.humans[i].start.x != p.humans[i].start.x || s.humans[i].start.y != p.humans[i].start.y)
+        moved.push_back(i);
+    }
+    if (moved.empty()) continue;
+    ASSERT_EQ(moved.size(), 2u) << "seed " << seed;
+    ++pairs;
+    const HumanSpec &a = s.humans[moved[0]], &b = s.humans[moved[1]];
+    EXPECT_NE(a.class_index, b.class_index);
+    const Vec2 d = s.goal - s.robot_start;
+    const double len = d.Norm();
+    const Vec2 dir = d * (1.0 / len);
+    const Vec2 left(-dir.y, dir.x);
+    const auto along = [&](const Vec2& q) { return (q - s.robot_start).Dot(dir); };
+    const auto lateral = [&](const Vec2& q) { return (q - s.robot_start).Dot(left); };
+    for (const HumanSpec* h : {&a, &b}) {
+      EXPECT_EQ(h->desired_speed_mps, 0.0);
+      ASSERT_EQ(h->waypoints.size(), 1u);
+      EXPECT_EQ(h->waypoints[0].x, h->start.x);
+      EXPECT_GE(along(h->start), 0.3 * len - 1e-9);
+      EXPECT_LE(along(h->start), 0.7 * len + 1e-9);
+      const PedClass& c = m->classes[h->class_index];
+      EXPECT_GE((h->start - s.robot_start).Norm(),
+                g->spawn_clearance_factor() * c.static_zone_m + m->cfg.robot().radius_m() - 1e-9);
+      for (size_t k = 0; k < s.humans.size(); ++k) {
+        if (&s.humans[k] == h) continue;
+        EXPECT_GT((h->start - s.humans[k].start).Norm(),
+                  c.radius_m + m->classes[s.humans[k].class_index].radius_m);
+      }
+    }
+    EXPECT_NEAR(along(a.start), along(b.start), 1e-9);    // side by side across the path
+    EXPECT_LT(lateral(a.start) * lateral(b.start), 0.0);  // one on each side
+    const double spacing = (a.start - b.start).Norm();
+    EXPECT_GE(spacing, 2.5 - 1e-9);
+    EXPECT_LE(spacing, 3.5 + 1e-9);
+    EXPECT_LE(std::abs(0.5 * (lateral(a.start) + lateral(b.start))), 0.3 + 1e-9);
+  }
+  EXPECT_GT(pairs, kSeeds * 3 / 10);
+  EXPECT_LT(pairs, kSeeds * 6 / 10);
+  for (uint64_t seed = 0; seed < 20; ++seed) {
+    Scenario b, pb;
+    ASSERT_TRUE(GenerateBenchmarkScenario(*m, world, PaperBenchmarkSet(), seed, &b).ok());
+    ASSERT_TRUE(GenerateBenchmarkScenario(*plain, world, PaperBenchmarkSet(), seed, &pb).ok());
+    for (size_t i = 0; i < b.humans.size(); ++i) {
+      EXPECT_EQ(b.humans[i].start.x, pb.humans[i].start.x);
+      EXPECT_LT(b.humans[i].desired_speed_mps, 0.0);
+    }
+  }
 }
 
 }  // namespace
