@@ -444,6 +444,28 @@ Status LoadScenarioFile(const Model& m, const std::string& path, Scenario* out) 
   }
   world->Build();
   s.world = world;
+  // Positions the geometry makes impossible: a robot that starts in contact
+  // with a wall or an obstacle (a collision at its first step), a goal or a
+  // person inside a solid or outside the world.
+  const auto where = [](const Vec2& p) {
+    std::ostringstream os;
+    os << "(" << p.x << ", " << p.y << ")";
+    return os.str();
+  };
+  const auto outside = [&](const Vec2& p) {
+    const Vec2 lo = world->min_corner(), hi = world->max_corner();
+    return p.x < lo.x || p.y < lo.y || p.x > hi.x || p.y > hi.y;
+  };
+  if (outside(s.robot_start) || world->DiscOverlaps(s.robot_start, m.cfg.robot().radius_m())) {
+    return Status::InvalidArgument(path + ": field 'robot.start' = " + where(s.robot_start) +
+                                   ": the robot (radius " +
+                                   std::to_string(m.cfg.robot().radius_m()) +
+                                   " m) would start outside the world or touching its geometry");
+  }
+  if (outside(s.goal) || world->PointInsideSolid(s.goal)) {
+    return Status::InvalidArgument(path + ": field 'robot.goal' = " + where(s.goal) +
+                                   ": outside the world or inside an obstacle");
+  }
 
   for (int i = 0; i < pb.humans_size(); ++i) {
     const auto& h = pb.humans(i);
@@ -456,6 +478,10 @@ Status LoadScenarioFile(const Model& m, const std::string& path, Scenario* out) 
     }
     NAVSAFE_RETURN_IF_ERROR(CheckPoint(path, f + ".start", h.has_start(), h.start()));
     hs.start = Vec2(h.start().x(), h.start().y());
+    if (outside(hs.start) || world->PointInsideSolid(hs.start)) {
+      return Status::InvalidArgument(path + ": field '" + f + ".start' = " + where(hs.start) +
+                                     ": outside the world or inside an obstacle");
+    }
     for (int k = 0; k < h.waypoints_size(); ++k) {
       NAVSAFE_RETURN_IF_ERROR(
           CheckPoint(path, f + ".waypoints[" + std::to_string(k) + "]", true, h.waypoints(k)));

@@ -157,7 +157,25 @@ INSTANTIATE_TEST_SUITE_P(
         BadScenario{"{" + std::string(kRobot) +
                         R"(, "humans": [{"class_name": "adult", "start": {"x": 2, "y": 2},
                         "desiredSpeedMps": 40}]})",
-                    "humans[0].desired_speed_mps"}));
+                    "humans[0].desired_speed_mps"},
+        // Geometry that makes the episode impossible.
+        BadScenario{R"({"robot": {"start": {"x": 0.1, "y": 5}, "goal": {"x": 9, "y": 9}}})",
+                    "'robot.start' = (0.1, 5)"},
+        BadScenario{R"({"robot": {"start": {"x": -3, "y": 5}, "goal": {"x": 9, "y": 9}}})",
+                    "'robot.start' = (-3, 5)"},
+        BadScenario{
+            "{" + std::string(kRobot) + R"(, "obstacles": [{"x": 1.2, "y": 1, "radius_m": 0.5}]})",
+            "'robot.start' = (1, 1)"},
+        BadScenario{R"({"robot": {"start": {"x": 1, "y": 1}, "goal": {"x": 50, "y": 9}}})",
+                    "'robot.goal' = (50, 9)"},
+        BadScenario{"{" + std::string(kRobot) +
+                        R"(, "obstacles": [{"x": 9, "y": 9, "size_x_m": 1, "size_y_m": 1}]})",
+                    "'robot.goal' = (9, 9)"},
+        BadScenario{"{" + std::string(kRobot) +
+                        R"(, "obstacles": [{"x": 5, "y": 5, "radius_m": 1}],
+                        "humans": [{"class_name": "adult", "start": {"x": 5.2, "y": 5},
+                        "waypoints": [{"x": 3, "y": 3}]}]})",
+                    "'humans[0].start' = (5.2, 5)"}));
 
 TEST(ScenarioFileTest, StandingHumanNeedsNoWaypointsAndStaysPut) {
   auto m = LoadProfile("table1");
