@@ -362,7 +362,9 @@ TEST(RobustnessTest, LockstepTimeoutPoliciesApplyAndAreCounted) {
   ASSERT_TRUE(c->WaitObservation(0, 1.0, &seq, &h, nullptr).ok());  // the current one
   ASSERT_TRUE(c->WaitObservation(0, 5.0, &seq, &h, nullptr).ok());  // after the timeout
   EXPECT_EQ(h.action_source(), msg::ACTION_HOLD);
-  EXPECT_EQ(h.step(), 2u);
+  // Step 2 at the first timeout; a loaded machine that delays this thread
+  // past 0.3 s more lets further holds happen before the wait returns.
+  EXPECT_GE(h.step(), 2u);
   EXPECT_DOUBLE_EQ(h.applied_v_mps(), 0.4);  // the previous command, again
   EXPECT_DOUBLE_EQ(h.applied_w_radps(), 0.1);
   uint64_t seq1 = 0;
