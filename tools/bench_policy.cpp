@@ -11,6 +11,7 @@
 //   navsafe-bench-policy --checkpoint policies/table1/dz.ckpt [--episodes 500]
 //       [--set paper|hard|encounter|gap] [--seed 1] [--scenario FILE]...
 //       [--class-shuffle 2,1,0|random] [--shuffle-keeps-radius] [--human-range M]
+//       [--env-overlay FILE[,FILE...]]
 //       [--label NAME] [--out-dir DIR] [--records FILE]
 //       [--stochastic | --action mean|expected]
 #include <cmath>
@@ -53,6 +54,7 @@ struct Options {
       navsafe::agent::Policy::DeterministicAction::kMean;  // --action
   int num_envs = 16;
   double human_range_m = 0;  // --human-range; 0 = the checkpoint's
+  std::string env_overlay;   // --env-overlay
 };
 
 int Usage(const std::string& err) {
@@ -63,6 +65,7 @@ int Usage(const std::string& err) {
                "         [--class-shuffle 2,1,0|random] [--label L] [--out-dir DIR]\n"
                "         [--records FILE] [--stochastic | --action mean|expected]\n"
                "         [--human-range M] [--shuffle-keeps-radius]\n"
+               "         [--env-overlay FILE[,FILE...]]\n"
                "  encounter: one standing human per episode on the robot's path, each\n"
                "  seed's geometry once per class (paired); gap: two people side by side\n"
                "  across the path, each ordered pair of classes per seed; random: a fresh class\n"
@@ -72,7 +75,10 @@ int Usage(const std::string& err) {
                "  policy's Gaussian instead of its clipped mean (docs/evaluation.md)\n"
                "  --human-range M: the semantic stream sees only the people within M m\n"
                "  (observation.human_range_m; a tiny M hides them all: the scan still\n"
-               "  shows them; the rewards and the statistics are unchanged)\n");
+               "  shows them; the rewards and the statistics are unchanged)\n"
+               "  --env-overlay: env config files laid over the checkpoint's (random\n"
+               "  obstacles, sensor noise, a map: world, lidar, pedestrians...); a change\n"
+               "  to the observation's layout is refused by the policy\n");
   return 2;
 }
 
@@ -124,6 +130,8 @@ bool Parse(int argc, char** argv, Options* o, std::string* err) {
       o->out_dir = v;
     } else if (a == "--records") {
       o->records = v;
+    } else if (a == "--env-overlay") {
+      o->env_overlay = v;
     } else if (a == "--human-range") {
       o->human_range_m = std::strtod(v.c_str(), nullptr);
       if (!(o->human_range_m > 0) || !std::isfinite(o->human_range_m)) {
@@ -159,6 +167,12 @@ int main(int argc, char** argv) {
   Status st = navsafe::agent::ReadCheckpointFile(opt.checkpoint, &ckpt);
   if (!st.ok()) return Usage(st.ToString());
   navsafe::config::EnvConfig env_cfg = ckpt.env();
+  if (!opt.env_overlay.empty()) {
+    navsafe::config::EnvConfig overlay;
+    st = navsafe::LoadEnvConfig(opt.env_overlay, &overlay);
+    if (!st.ok()) return Usage(st.ToString());
+    navsafe::OverlayEnvConfig(overlay, &env_cfg);
+  }
   env_cfg.mutable_observation()->clear_class_permutation();
   for (int k : opt.shuffle) env_cfg.mutable_observation()->add_class_permutation(k);
   env_cfg.mutable_observation()->set_class_permutation_per_episode(opt.shuffle_random);

@@ -97,6 +97,8 @@ Status Validate(const config::EnvConfig& c, const std::string& source) {
   v.Require(w.arena_height_m() > 2, "world.arena_height_m", w.arena_height_m(), "must be > 2 m");
   v.Require(w.num_static_obstacles() >= 0 && w.num_static_obstacles() <= 1000,
             "world.num_static_obstacles", w.num_static_obstacles(), "must be in [0, 1000]");
+  v.Require(w.num_static_obstacles_min() >= 0 && w.num_static_obstacles_min() <= 1000,
+            "world.num_static_obstacles_min", w.num_static_obstacles_min(), "must be in [0, 1000]");
   v.Require(w.obstacle_min_size_m() > 0, "world.obstacle_min_size_m", w.obstacle_min_size_m(),
             "must be > 0");
   v.Require(w.obstacle_max_size_m() >= w.obstacle_min_size_m(), "world.obstacle_max_size_m",
@@ -308,6 +310,10 @@ void OverlayMessage(const Message& src, Message* dst) {
 Status LoadOneEnvConfig(const std::string& path, config::EnvConfig* out);
 
 }  // namespace
+
+void OverlayEnvConfig(const config::EnvConfig& overlay, config::EnvConfig* dst) {
+  OverlayMessage(overlay, dst);
+}
 
 Status LoadEnvConfig(const std::string& path, config::EnvConfig* out) {
   // "base.pbtxt,overlay.pbtxt,...": each later file overlays the earlier.

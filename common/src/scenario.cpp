@@ -166,9 +166,17 @@ Status GenerateImpl(const Model& m, const std::shared_ptr<const StaticWorld>& ba
   const auto& ped = m.cfg.pedestrians();
   Scenario s;
   s.name = "random";
-  if (m.cfg.world().num_static_obstacles() > 0 || !base_world) {
+  int num_obstacles = m.cfg.world().num_static_obstacles();
+  const int min_obstacles = m.cfg.world().num_static_obstacles_min();
+  if (m.cfg.world().has_num_static_obstacles_min() && min_obstacles < num_obstacles) {
+    Rng count_rng(MixSeed(seed, 0x0b57ULL));  // its own stream, as num_humans_min's
+    num_obstacles =
+        min_obstacles +
+        static_cast<int>(count_rng.UniformInt(uint32_t(num_obstacles - min_obstacles + 1)));
+  }
+  if (num_obstacles > 0 || !base_world) {
     std::shared_ptr<StaticWorld> w;
-    NAVSAFE_RETURN_IF_ERROR(BuildWorld(m, m.cfg.world().num_static_obstacles(), &rng, &w));
+    NAVSAFE_RETURN_IF_ERROR(BuildWorld(m, num_obstacles, &rng, &w));
     s.world = w;
   } else {
     s.world = base_world;

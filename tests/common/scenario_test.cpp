@@ -91,6 +91,36 @@ TEST(ScenarioTest, HardSetDrawsClassesUniformly) {
   }
 }
 
+// world.num_static_obstacles_min: the count is drawn per seed in [min, N],
+// 0 included once the field is set; unset, every episode has N.
+TEST(ScenarioTest, NumStaticObstaclesMinDrawsTheCountPerSeed) {
+  auto m = LoadProfile("table1");
+  m->cfg.mutable_world()->set_num_static_obstacles(4);
+  std::shared_ptr<const StaticWorld> world;
+  ASSERT_TRUE(BuildConfigWorld(*m, &world).ok());
+  const size_t arena_segments = world->segments().size();
+  // Boxes are 4 segments each, circles circles.
+  const auto obstacles = [&](const Scenario& s) {
+    return (s.world->segments().size() - arena_segments) / 4 + s.world->circles().size();
+  };
+  Scenario s, again;
+  for (uint64_t seed = 0; seed < 20; ++seed) {
+    ASSERT_TRUE(GenerateRandomScenario(*m, world, 5, seed, &s).ok());
+    EXPECT_EQ(obstacles(s), 4u);
+  }
+  m->cfg.mutable_world()->set_num_static_obstacles_min(0);
+  std::set<size_t> counts;
+  for (uint64_t seed = 0; seed < 200; ++seed) {
+    ASSERT_TRUE(GenerateRandomScenario(*m, world, 5, seed, &s).ok());
+    ASSERT_TRUE(GenerateRandomScenario(*m, world, 5, seed, &again).ok());
+    EXPECT_EQ(obstacles(s), obstacles(again));
+    if (obstacles(s) == 0) EXPECT_EQ(s.world.get(), world.get());  // the shared base world
+    EXPECT_FALSE(s.world->DiscOverlaps(s.robot_start, m->cfg.robot().radius_m()));
+    counts.insert(obstacles(s));
+  }
+  EXPECT_EQ(counts, (std::set<size_t>{0, 1, 2, 3, 4}));
+}
+
 TEST(ScenarioTest, RandomObstaclesMakeAFreshWorld) {
   auto m = LoadProfile("paper");
   m->cfg.mutable_world()->set_num_static_obstacles(10);

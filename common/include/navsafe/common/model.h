@@ -40,6 +40,9 @@ Status BuildModel(const config::EnvConfig& cfg, const std::string& source, Model
 // file on it: the fields it sets win, and a repeated field it sets replaces
 // the earlier list.
 Status LoadEnvConfig(const std::string& path, config::EnvConfig* out);
+// The overlay rule of LoadEnvConfig's list, on a config in memory: every
+// field `overlay` sets wins, and a repeated field it sets replaces dst's.
+void OverlayEnvConfig(const config::EnvConfig& overlay, config::EnvConfig* dst);
 // LoadEnvConfig + BuildModel.
 Status LoadModel(const std::string& path, Model* out);
 
