@@ -16,11 +16,7 @@ namespace navsafe {
 namespace eval {
 namespace {
 
-std::string TempDir() {
-  char tmpl[] = "/tmp/navsafe_bench_policy_XXXXXX";
-  const char* d = mkdtemp(tmpl);
-  return d ? d : "/tmp";
-}
+std::string TempDir() { return testutil::MakeTempDir("navsafe_bench_policy"); }
 
 std::string Write(const std::string& path, const std::string& text) {
   std::ofstream(path) << text;

@@ -15,6 +15,7 @@
 #include <string>
 #include <thread>
 
+#include "eval_test_util.h"
 #include "navsafe/common/scenario.h"
 #include "navsafe/evaluator/json.h"
 #include "navsafe/evaluator/results_io.h"
@@ -27,11 +28,7 @@ namespace {
 const std::string kBin = NAVSAFE_BINARY_DIR;
 const std::string kSrc = NAVSAFE_SOURCE_DIR;
 
-std::string TempDir() {
-  char tmpl[] = "/tmp/navsafe_eval_dds_XXXXXX";
-  const char* d = mkdtemp(tmpl);
-  return d ? d : "/tmp";
-}
+std::string TempDir() { return testutil::MakeTempDir("navsafe_eval_dds"); }
 
 // A domain per test process (ctest runs tests in parallel): 100..199.
 int Domain(int salt) { return 100 + int((getpid() * 7 + salt) % 100); }

@@ -2,6 +2,8 @@
 // straight-to-goal controller, recording them and/or feeding samples.
 #pragma once
 
+#include <stdlib.h>
+
 #include <cmath>
 #include <functional>
 #include <memory>
@@ -19,6 +21,13 @@
 namespace navsafe {
 namespace eval {
 namespace testutil {
+
+// A fresh directory /tmp/<prefix>_XXXXXX ("/tmp" if none can be made).
+inline std::string MakeTempDir(const std::string& prefix) {
+  std::string tmpl = "/tmp/" + prefix + "_XXXXXX";
+  const char* d = mkdtemp(tmpl.data());
+  return d ? d : "/tmp";
+}
 
 inline std::string SourcePath(const std::string& rel) {
   return std::string(NAVSAFE_SOURCE_DIR) + "/" + rel;

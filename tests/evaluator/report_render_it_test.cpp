@@ -18,11 +18,7 @@ namespace navsafe {
 namespace eval {
 namespace {
 
-std::string TempDir() {
-  char tmpl[] = "/tmp/navsafe_eval_render_XXXXXX";
-  const char* d = mkdtemp(tmpl);
-  return d ? d : "/tmp";
-}
+std::string TempDir() { return testutil::MakeTempDir("navsafe_eval_render"); }
 
 // Runs chromium headless on `html_path`; returns the PNG bytes ("" on failure).
 std::string Screenshot(const std::string& dir, const std::string& html_path,
