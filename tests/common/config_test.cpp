@@ -1,5 +1,7 @@
 #include <gtest/gtest.h>
 
+#include <filesystem>
+
 #include "navsafe/common/model.h"
 #include "test_util.h"
 
@@ -112,6 +114,27 @@ TEST(ConfigTest, MissingFileIsNotFound) {
   Status st = LoadModel("/nonexistent/navsafe.pbtxt", &m);
   EXPECT_EQ(st.code(), Status::kNotFound);
   EXPECT_NE(st.message().find("/nonexistent/navsafe.pbtxt"), std::string::npos);
+}
+
+// Every file in configs/training/ is an overlay that loads on both
+// profiles, validates, and changes the config it lies on.
+TEST(ConfigOverlayTest, EveryShippedTrainingOverlayLoadsOnBothProfiles) {
+  const std::string dir = testing::SourcePath("configs/training");
+  int files = 0;
+  for (const auto& e : std::filesystem::directory_iterator(dir)) {
+    if (e.path().extension() != ".pbtxt") continue;
+    ++files;
+    for (const char* profile : {"table1", "paper"}) {
+      const std::string base =
+          testing::SourcePath(std::string("configs/profiles/") + profile + ".pbtxt");
+      Model plain, overlaid;
+      ASSERT_TRUE(LoadModel(base, &plain).ok());
+      const Status st = LoadModel(base + "," + e.path().string(), &overlaid);
+      ASSERT_TRUE(st.ok()) << e.path() << ": " << st.ToString();
+      EXPECT_NE(plain.cfg.SerializeAsString(), overlaid.cfg.SerializeAsString()) << e.path();
+    }
+  }
+  EXPECT_GE(files, 6);  // semantic, standing_on_path, varied_crowds, step_cost, pairs, obstacles
 }
 
 TEST(ConfigOverlayTest, ShippedOverlaysStackAsDzCrowdsWasTrained) {
