@@ -15,7 +15,8 @@ shift 2 || shift $# || true
 RUNS=("$@")
 [ ${#RUNS[@]} -gt 0 ] ||
   RUNS=(dz=policies/table1/dz.ckpt sz=policies/table1/sz.ckpt raw=policies/table1/raw.ckpt
-    dz_semantic=policies/table1/dz_semantic.ckpt dz_crowds=policies/table1/dz_crowds.ckpt)
+    dz_semantic=policies/table1/dz_semantic.ckpt dz_crowds=policies/table1/dz_crowds.ckpt
+    dz_obstacles=policies/table1/dz_obstacles.ckpt)
 BENCH="${NAVSAFE_BENCH_POLICY:-build/tools/navsafe-bench-policy}"
 for run in "${RUNS[@]}"; do
   label="${run%%=*}"

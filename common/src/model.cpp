@@ -365,6 +365,13 @@ Status LoadOneEnvConfig(const std::string& path, config::EnvConfig* out) {
       return Status::InvalidArgument(path + ": " + errors.first);
     }
   }
+  // A relative map path is resolved against this file's folder (each file
+  // of an overlay list against its own).
+  if (!cfg.world().map_yaml().empty() && cfg.world().map_yaml()[0] != '/') {
+    const auto slash = path.find_last_of('/');
+    const std::string dir = slash == std::string::npos ? "." : path.substr(0, slash);
+    cfg.mutable_world()->set_map_yaml(dir + "/" + cfg.world().map_yaml());
+  }
   *out = std::move(cfg);
   return Status::Ok();
 }
@@ -374,12 +381,6 @@ Status LoadOneEnvConfig(const std::string& path, config::EnvConfig* out) {
 Status LoadModel(const std::string& path, Model* out) {
   config::EnvConfig cfg;
   NAVSAFE_RETURN_IF_ERROR(LoadEnvConfig(path, &cfg));
-  // A relative map path is resolved against the config file's folder.
-  if (!cfg.world().map_yaml().empty() && cfg.world().map_yaml()[0] != '/') {
-    const auto slash = path.find_last_of('/');
-    const std::string dir = slash == std::string::npos ? "." : path.substr(0, slash);
-    cfg.mutable_world()->set_map_yaml(dir + "/" + cfg.world().map_yaml());
-  }
   return BuildModel(cfg, path, out);
 }
 

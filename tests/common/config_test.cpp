@@ -3,6 +3,7 @@
 #include <filesystem>
 
 #include "navsafe/common/model.h"
+#include "navsafe/common/scenario.h"
 #include "test_util.h"
 
 namespace navsafe {
@@ -135,6 +136,34 @@ TEST(ConfigOverlayTest, EveryShippedTrainingOverlayLoadsOnBothProfiles) {
     }
   }
   EXPECT_GE(files, 6);  // semantic, standing_on_path, varied_crowds, step_cost, pairs, obstacles
+}
+
+// A relative map_yaml is resolved against the folder of the file that
+// names it, also when that file is an overlay in a list whose other files
+// lie elsewhere (configs/eval/room_map.pbtxt on a profile).
+TEST(ConfigOverlayTest, RelativeMapPathIsResolvedAgainstItsOwnFile) {
+  const std::string stack = testing::SourcePath("configs/profiles/table1.pbtxt") + "," +
+                            testing::SourcePath("configs/eval/room_map.pbtxt");
+  config::EnvConfig cfg;
+  ASSERT_TRUE(LoadEnvConfig(stack, &cfg).ok());
+  EXPECT_EQ(cfg.world().map_yaml(),
+            testing::SourcePath("configs/eval") + "/../maps/room_blocks.yaml");
+  Model m;
+  const Status st = LoadModel(stack, &m);
+  ASSERT_TRUE(st.ok()) << st.ToString();
+  std::shared_ptr<const StaticWorld> world;
+  ASSERT_TRUE(BuildConfigWorld(m, &world).ok());
+  EXPECT_GT(world->segments().size(), 4u);  // the room's walls, partition and blocks
+  // The other way round: the overlay's own folder, not the profile's.
+  const std::string moved =
+      testing::WriteTemp("room_overlay.pbtxt", "world { map_yaml: \"room_blocks.yaml\" }");
+  ASSERT_TRUE(
+      LoadModel(testing::SourcePath("configs/profiles/table1.pbtxt") + "," + moved, &m).ok());
+  EXPECT_EQ(m.cfg.world().map_yaml(),
+            moved.substr(0, moved.find_last_of('/')) + "/room_blocks.yaml");
+  const Status missing = BuildConfigWorld(m, &world);  // no such map beside the overlay
+  ASSERT_FALSE(missing.ok());
+  EXPECT_NE(missing.message().find("room_blocks.yaml"), std::string::npos) << missing.ToString();
 }
 
 TEST(ConfigOverlayTest, ShippedOverlaysStackAsDzCrowdsWasTrained) {

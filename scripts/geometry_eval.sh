@@ -1,0 +1,36 @@
+#!/usr/bin/env bash
+# Static-geometry generalisation (docs/evaluation.md, "Static geometry"):
+# each policy on the benchmark set in the empty arena and with each overlay
+# of configs/eval/ (random obstacles small and large, the room map), in
+# process, and the straight-to-goal planner as a floor. Writes
+# OUT/<label>_<world>/{result.json,table1.md} and prints one row each.
+#
+#   bash scripts/geometry_eval.sh [OUT] [SEED] [LABEL=CKPT ...]
+#   defaults: results/geometry, 1, the shipped table1 dz policies and raw
+set -euo pipefail
+cd "$(dirname "$0")/.."
+OUT="${1:-results/geometry}"
+SEED="${2:-1}"
+shift 2 || shift $# || true
+RUNS=("$@")
+[ ${#RUNS[@]} -gt 0 ] ||
+  RUNS=(raw=policies/table1/raw.ckpt dz=policies/table1/dz.ckpt
+    dz_crowds=policies/table1/dz_crowds.ckpt dz_obstacles=policies/table1/dz_obstacles.ckpt)
+BENCH="${NAVSAFE_BENCH_POLICY:-build/tools/navsafe-bench-policy}"
+WORLDS=(empty clutter_small clutter_large room_map)
+echo "| policy | world | success % | collision % | timeout % |"
+echo "|---|---|---|---|---|"
+for run in "${RUNS[@]}"; do
+  label="${run%%=*}"
+  ckpt="${run#*=}"
+  for world in "${WORLDS[@]}"; do
+    extra=()
+    [ "$world" = empty ] || extra=(--env-overlay "configs/eval/$world.pbtxt")
+    dir="$OUT/${label}_${world}"
+    "$BENCH" --checkpoint "$ckpt" --episodes 500 --seed "$SEED" --label "$label" \
+      --out-dir "$dir" "${extra[@]}" > /dev/null
+    rm -f "$dir/episodes.csv"
+    grep -E '\| benchmark-7 \|' "$dir/table1.md" | head -1 |
+      awk -F'|' -v l="$label" -v w="$world" '{print "| " l " | " w " |" $5 "|" $6 "|" $7 "|"}'
+  done
+done
