@@ -166,7 +166,9 @@ int main(int argc, char** argv) {
   navsafe::agent::pb::Checkpoint ckpt;
   Status st = navsafe::agent::ReadCheckpointFile(opt.checkpoint, &ckpt);
   if (!st.ok()) return Usage(st.ToString());
-  navsafe::config::EnvConfig env_cfg = ckpt.env();
+  // The empty arena of SPEC §8, whatever obstacles training had, unless
+  // --env-overlay asks for some.
+  navsafe::config::EnvConfig env_cfg = navsafe::BenchmarkEnvOf(ckpt.env());
   if (!opt.env_overlay.empty()) {
     navsafe::config::EnvConfig overlay;
     st = navsafe::LoadEnvConfig(opt.env_overlay, &overlay);

@@ -290,7 +290,9 @@ int Run(int argc, char** argv) {
   pb::Checkpoint ckpt;
   Status st = ReadCheckpointFile(a.kv["--checkpoint"], &ckpt);
   if (!st.ok()) return Fail(st);
-  config::EnvConfig env = ckpt.env();
+  // The benchmark sets play the empty arena whatever obstacles training had;
+  // --set random plays the training distribution itself.
+  config::EnvConfig env = eo.benchmark ? BenchmarkEnvOf(ckpt.env()) : ckpt.env();
   std::string env_source = a.kv["--checkpoint"] + " (env)";
   if (a.Has("--env")) {
     st = LoadEnvConfig(a.kv["--env"], &env);

@@ -311,6 +311,13 @@ Status LoadOneEnvConfig(const std::string& path, config::EnvConfig* out);
 
 }  // namespace
 
+config::EnvConfig BenchmarkEnvOf(const config::EnvConfig& trained) {
+  config::EnvConfig env = trained;
+  env.mutable_world()->clear_num_static_obstacles();
+  env.mutable_world()->clear_num_static_obstacles_min();
+  return env;
+}
+
 void OverlayEnvConfig(const config::EnvConfig& overlay, config::EnvConfig* dst) {
   OverlayMessage(overlay, dst);
 }

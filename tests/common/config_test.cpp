@@ -166,6 +166,34 @@ TEST(ConfigOverlayTest, RelativeMapPathIsResolvedAgainstItsOwnFile) {
   EXPECT_NE(missing.message().find("room_blocks.yaml"), std::string::npos) << missing.ToString();
 }
 
+// A checkpoint trained among random obstacles is benchmarked in the empty
+// arena: BenchmarkEnvOf drops them, and the rest of the config stays.
+TEST(ConfigOverlayTest, BenchmarkEnvOfDropsTrainingObstacles) {
+  Model trained;
+  ASSERT_TRUE(LoadModel(testing::SourcePath("configs/profiles/table1.pbtxt") + "," +
+                            testing::SourcePath("configs/training/obstacles.pbtxt"),
+                        &trained)
+                  .ok());
+  ASSERT_EQ(trained.cfg.world().num_static_obstacles(), 10);
+  auto bench = std::make_shared<Model>();
+  ASSERT_TRUE(BuildModel(BenchmarkEnvOf(trained.cfg), "bench", bench.get()).ok());
+  EXPECT_EQ(bench->cfg.world().num_static_obstacles(), 0);
+  EXPECT_FALSE(bench->cfg.world().has_num_static_obstacles_min());
+  EXPECT_EQ(bench->cfg.world().obstacle_max_size_m(), 4.0);  // the rest as trained
+  std::shared_ptr<const StaticWorld> world;
+  ASSERT_TRUE(BuildConfigWorld(*bench, &world).ok());
+  int with_obstacles[2] = {0, 0};
+  for (uint64_t seed = 0; seed < 20; ++seed) {
+    Scenario a, b;
+    ASSERT_TRUE(GenerateBenchmarkScenario(trained, world, PaperBenchmarkSet(), seed, &a).ok());
+    ASSERT_TRUE(GenerateBenchmarkScenario(*bench, world, PaperBenchmarkSet(), seed, &b).ok());
+    with_obstacles[0] += a.world.get() != world.get();
+    with_obstacles[1] += b.world.get() != world.get();
+  }
+  EXPECT_GT(with_obstacles[0], 10);  // the training config would have put obstacles in
+  EXPECT_EQ(with_obstacles[1], 0);
+}
+
 TEST(ConfigOverlayTest, ShippedOverlaysStackAsDzCrowdsWasTrained) {
   // dz_crowds' last run (docs/reproducing.md): every shipped overlay on table1.
   std::string stack = testing::SourcePath("configs/profiles/table1.pbtxt");

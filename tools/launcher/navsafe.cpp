@@ -236,7 +236,9 @@ int RunEvaluation(const Args& a, const std::string& default_out, int default_epi
                    "env_config.pbtxt): the server uses the table1 profile\n",
                    policy.c_str());
     } else {
-      server.insert(server.end(), {"--env-config", env});
+      // Training's random obstacles stay out of the benchmark's empty arena.
+      server.insert(server.end(),
+                    {"--env-config", env + "," + root + "/configs/eval/empty_arena.pbtxt"});
     }
   }
   Status st = sup.Start("server", server);

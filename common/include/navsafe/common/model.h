@@ -40,6 +40,14 @@ Status BuildModel(const config::EnvConfig& cfg, const std::string& source, Model
 // file on it: the fields it sets win, and a repeated field it sets replaces
 // the earlier list.
 Status LoadEnvConfig(const std::string& path, config::EnvConfig* out);
+// The env config a checkpoint is evaluated in on the benchmark sets: its
+// training config without the training world's random obstacles
+// (world.num_static_obstacles and its _min), since SPEC §8's sets are the
+// empty arena. Like standing_fraction and num_humans_min, which the
+// benchmark generators ignore by themselves. Obstacles for an evaluation
+// come from an overlay laid on this (navsafe-bench-policy --env-overlay).
+config::EnvConfig BenchmarkEnvOf(const config::EnvConfig& trained);
+
 // The overlay rule of LoadEnvConfig's list, on a config in memory: every
 // field `overlay` sets wins, and a repeated field it sets replaces dst's.
 void OverlayEnvConfig(const config::EnvConfig& overlay, config::EnvConfig* dst);
