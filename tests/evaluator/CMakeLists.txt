@@ -7,8 +7,12 @@ foreach(src ${NAVSAFE_EVAL_TESTS})
   if(name MATCHES "^dds_" AND NOT TARGET navsafe_evaluator_dds)
     continue()
   endif()
-  # bench_policy_*: runs the navsafe-bench-policy tool (built with the agent).
-  if(name MATCHES "^bench_policy" AND NOT TARGET navsafe-bench-policy)
+  # bench_policy_*: runs the navsafe-bench-policy tool (built with the agent);
+  # launcher_*: the navsafe launcher and every program it starts.
+  if(name MATCHES "^(bench_policy|launcher)" AND NOT TARGET navsafe-bench-policy)
+    continue()
+  endif()
+  if(name MATCHES "^launcher" AND NOT TARGET navsafe-agent)
     continue()
   endif()
   set(tname eval_${name})
@@ -24,6 +28,10 @@ foreach(src ${NAVSAFE_EVAL_TESTS})
   endif()
   if(name MATCHES "^bench_policy")
     add_dependencies(${tname} navsafe-bench-policy)
+  endif()
+  if(name MATCHES "^launcher")
+    add_dependencies(${tname} navsafe navsafe-bench-policy navsafe-server navsafe-agent
+                     navsafe-eval)
   endif()
   if(name MATCHES "_it_test$")
     gtest_discover_tests(${tname} PROPERTIES LABELS integration TIMEOUT 120
