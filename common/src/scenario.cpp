@@ -76,11 +76,22 @@ bool SpawnClear(const Model& m, const Scenario& s, const PedClass& cls, const Ve
   return true;
 }
 
+// Whether a standing human of class `cls` may be moved to `p`: outside
+// every solid, its spawn margin (half the wall margin plus its radius) from
+// the geometry, and SpawnClear of the first `n` humans placed.
+bool StandingSpotFree(const Model& m, const Scenario& s, const PedClass& cls, const Vec2& p,
+                      const std::vector<Vec2>& placed, const std::vector<double>& radii, size_t n) {
+  Vec2 away;
+  const double hmargin = m.cfg.scenario().wall_margin_m() * 0.5 + cls.radius_m;
+  return !s.world->PointInsideSolid(p) && s.world->NearestObstacle(p, &away) >= hmargin &&
+         SpawnClear(m, s, cls, p, placed, radii, n);
+}
+
 // A free spot for a standing human of class `cls` in the robot's way: on
 // the start–goal segment at 30–70 % of its length, up to 0.5 m to either
 // side, clear of the robot's start (spawn clearance), the goal and the
 // humans placed before it (the last of `placed` is this human itself).
-bool SpotOnPath(const Model& m, const Scenario& s, const PedClass& cls, double hmargin,
+bool SpotOnPath(const Model& m, const Scenario& s, const PedClass& cls,
                 const std::vector<Vec2>& placed, const std::vector<double>& radii, Rng* rng,
                 Vec2* out) {
   const Vec2 d = s.goal - s.robot_start;
@@ -91,9 +102,7 @@ bool SpotOnPath(const Model& m, const Scenario& s, const PedClass& cls, double h
   for (int t = 0; t < 20; ++t) {
     const Vec2 p =
         s.robot_start + dir * (len * rng->Uniform(0.3, 0.7)) + left * rng->Uniform(-0.5, 0.5);
-    Vec2 away;
-    if (s.world->PointInsideSolid(p) || s.world->NearestObstacle(p, &away) < hmargin) continue;
-    if (!SpawnClear(m, s, cls, p, placed, radii, placed.size() - 1)) continue;
+    if (!StandingSpotFree(m, s, cls, p, placed, radii, placed.size() - 1)) continue;
     *out = p;
     return true;
   }
@@ -140,14 +149,10 @@ void MaybeStandPairOnPath(const Model& m, uint64_t seed, Scenario* s) {
         0.5 * rng.Uniform(gen.standing_pair_gap_min_m(), gen.standing_pair_gap_max_m());
     const double side = rng.Uniform() < 0.5 ? 1.0 : -1.0;
     const Vec2 pa = mid + left * (side * half), pb = mid - left * (side * half);
-    bool ok = true;
-    for (const auto& [p, cls] : {std::pair{pa, &ca}, std::pair{pb, &cb}}) {
-      Vec2 away;
-      const double hmargin = gen.wall_margin_m() * 0.5 + cls->radius_m;
-      ok = ok && !s->world->PointInsideSolid(p) && s->world->NearestObstacle(p, &away) >= hmargin &&
-           SpawnClear(m, *s, *cls, p, placed, radii, placed.size());
+    if (!StandingSpotFree(m, *s, ca, pa, placed, radii, placed.size()) ||
+        !StandingSpotFree(m, *s, cb, pb, placed, radii, placed.size())) {
+      continue;
     }
-    if (!ok) continue;
     for (const auto& [k, p] : {std::pair{a, pa}, std::pair{b, pb}}) {
       HumanSpec& h = s->humans[k];
       h.start = p;
@@ -238,7 +243,7 @@ Status GenerateImpl(const Model& m, const std::shared_ptr<const StaticWorld>& ba
       const double on_path = gen.standing_on_path_fraction();
       if (on_path > 0.0 && rng.Uniform() < on_path) {
         Vec2 p;
-        if (SpotOnPath(m, s, cls, hmargin, placed, radii, &rng, &p)) {
+        if (SpotOnPath(m, s, cls, placed, radii, &rng, &p)) {
           h.start = p;
           placed.back() = p;
         }
