@@ -120,6 +120,12 @@ Status ValidateAgentConfig(const pb::AgentConfig& cfg, const std::string& src) {
     return Bad(src, "ppo.log_std_cap_final", Num(p.log_std_cap_final()),
                "needs ppo.log_std_cap (where the cap starts)");
 
+  if (!std::isfinite(p.timeout_reward()) || std::fabs(p.timeout_reward()) > 1e6)
+    return Bad(src, "ppo.timeout_reward", Num(p.timeout_reward()), "must be finite, |x| ≤ 1e6");
+  if (p.has_timeout_reward() && p.timeout_reward() != 0 && !p.timeout_terminates())
+    return Bad(src, "ppo.timeout_reward", Num(p.timeout_reward()),
+               "is paid only when ppo.timeout_terminates is true");
+
   const pb::TrainerConfig& t = cfg.trainer();
   if (t.total_steps() < 1)
     return Bad(src, "trainer.total_steps", Num(double(t.total_steps())), "must be ≥ 1");

@@ -11,6 +11,7 @@
 #include "navsafe/agent/checkpoint.h"
 #include "navsafe/agent/distributed.h"
 #include "navsafe/agent/policy.h"
+#include "navsafe/agent/ppo.h"
 #include "navsafe/common/model.h"
 #include "navsafe/common/observation.h"
 #include "navsafe/common/rng.h"
@@ -77,9 +78,11 @@ class Collector {
         u_[2 * k + 1] = out_.u[2 * i + 1];
         logp_[k] = out_.logp[i];
         val_[k] = out_.value[i];
-        rew_[k] = float(r.reward.total);
-        trunc_[k] = r.done && r.truncated;
-        term_[k] = r.done && !r.truncated;
+        const LearnerStep ls =
+            ReadStep(p_->config().ppo(), r.reward.total, r.done, r.truncated, r.outcome);
+        rew_[k] = ls.reward;
+        trunc_[k] = ls.truncated;
+        term_[k] = ls.terminated;
         valid_[k] = r.valid;
         invalid += r.valid ? 0 : 1;
         sum += r.reward;
@@ -94,7 +97,7 @@ class Collector {
           e->set_truncated(r.truncated);
           ep_return_[i] = 0.0;
           ep_steps_[i] = 0;
-          if (r.truncated) tr_.push_back(i);
+          if (ls.truncated) tr_.push_back(i);
         }
       }
       if (!tr_.empty()) {

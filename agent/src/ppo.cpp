@@ -29,6 +29,20 @@ void RolloutBuffer::Resize(int t, int n, int dim) {
   returns.assign(s, 0.0f);
 }
 
+LearnerStep ReadStep(const pb::PpoConfig& ppo, double reward, bool done, bool truncated,
+                     Outcome outcome) {
+  LearnerStep s;
+  s.reward = static_cast<float>(reward);
+  s.truncated = done && truncated;
+  s.terminated = done && !truncated;
+  if (s.truncated && outcome == Outcome::kTimeout && ppo.timeout_terminates()) {
+    s.truncated = false;
+    s.terminated = true;
+    s.reward += static_cast<float>(ppo.timeout_reward());
+  }
+  return s;
+}
+
 void ComputeGae(double gamma, double lambda, RolloutBuffer* b) {
   for (int i = 0; i < b->N; ++i) {
     double gae = 0.0;

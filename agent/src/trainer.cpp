@@ -214,9 +214,11 @@ Status Trainer::Collect(UpdateLog* log) {
       buf_.actions[2 * k + 1] = out_.u[2 * i + 1];
       buf_.logp[k] = out_.logp[i];
       buf_.values[k] = out_.value[i];
-      buf_.rewards[k] = static_cast<float>(r.reward.total);
-      buf_.truncated[k] = r.done && r.truncated;
-      buf_.terminated[k] = r.done && !r.truncated;
+      const LearnerStep ls =
+          ReadStep(opt_.agent.ppo(), r.reward.total, r.done, r.truncated, r.outcome);
+      buf_.rewards[k] = ls.reward;
+      buf_.truncated[k] = ls.truncated;
+      buf_.terminated[k] = ls.terminated;
       buf_.valid[k] = r.valid;
       buf_.bootstrap[k] = 0.0f;
       if (!r.valid) ++log->invalid_transitions;
@@ -234,7 +236,7 @@ Status Trainer::Collect(UpdateLog* log) {
         }
         ep_return_[i] = 0.0;
         ep_steps_[i] = 0;
-        if (r.truncated) trunc_.push_back(i);
+        if (ls.truncated) trunc_.push_back(i);
       }
     }
     // Timeouts bootstrap from the value of their true final observation.

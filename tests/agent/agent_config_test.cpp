@@ -89,8 +89,21 @@ TEST(AgentConfigTest, ErrorsNameFileFieldAndValue) {
   st = LoadAgentConfig(cap_end, &c);
   EXPECT_NE(st.message().find("needs ppo.log_std_cap"), std::string::npos) << st.message();
 
+  const std::string tpen = Write("tpen.pbtxt", "ppo { timeout_reward: -2 }\n");
+  st = LoadAgentConfig(tpen, &c);
+  EXPECT_NE(st.message().find("only when ppo.timeout_terminates"), std::string::npos)
+      << st.message();
+  const std::string tinf =
+      Write("tinf.pbtxt", "ppo { timeout_terminates: true timeout_reward: inf }\n");
+  st = LoadAgentConfig(tinf, &c);
+  EXPECT_NE(st.message().find("ppo.timeout_reward"), std::string::npos) << st.message();
+  const std::string tok =
+      Write("tok.pbtxt", "ppo { timeout_terminates: true timeout_reward: -2 }\n");
+  EXPECT_TRUE(LoadAgentConfig(tok, &c).ok());
+
   EXPECT_EQ(LoadAgentConfig("/nonexistent/agent.pbtxt", &c).code(), Status::kNotFound);
-  for (const auto& p : {bad, syntax, nan, sizes, cap, cap_end}) std::remove(p.c_str());
+  for (const auto& p : {bad, syntax, nan, sizes, cap, cap_end, tpen, tinf, tok})
+    std::remove(p.c_str());
 }
 
 TEST(AgentConfigTest, VariantSetsRewardZoneAndEncoder) {

@@ -47,6 +47,39 @@ TEST(GaeTest, MatchesHandComputedWithTerminationAndTruncation) {
   for (int t = 0; t < 4; ++t) EXPECT_NEAR(b.returns[t], b.advantages[t] + v[t], 1e-5);
 }
 
+TEST(ReadStepTest, TimeoutsBootstrapUnlessTheTimeLimitIsPartOfTheTask) {
+  pb::PpoConfig spec;  // the default: SPEC §7
+  LearnerStep s = ReadStep(spec, 0.5, true, true, Outcome::kTimeout);
+  EXPECT_TRUE(s.truncated);
+  EXPECT_FALSE(s.terminated);
+  EXPECT_FLOAT_EQ(s.reward, 0.5f);
+  s = ReadStep(spec, -4.0, true, false, Outcome::kCollision);
+  EXPECT_TRUE(s.terminated);
+  EXPECT_FALSE(s.truncated);
+  s = ReadStep(spec, 0.1, false, false, Outcome::kRunning);
+  EXPECT_FALSE(s.terminated || s.truncated);
+
+  pb::PpoConfig timed;
+  timed.set_timeout_terminates(true);
+  timed.set_timeout_reward(-2.0);
+  s = ReadStep(timed, 0.5, true, true, Outcome::kTimeout);
+  EXPECT_TRUE(s.terminated);
+  EXPECT_FALSE(s.truncated);
+  EXPECT_FLOAT_EQ(s.reward, -1.5f);
+  // A slot aborted from outside (its server went away) is not the task's
+  // time limit: it still bootstraps, unpaid.
+  s = ReadStep(timed, 0.0, true, true, Outcome::kAborted);
+  EXPECT_TRUE(s.truncated);
+  EXPECT_FALSE(s.terminated);
+  EXPECT_FLOAT_EQ(s.reward, 0.0f);
+  s = ReadStep(timed, 2.0, true, false, Outcome::kSuccess);
+  EXPECT_TRUE(s.terminated);
+  EXPECT_FLOAT_EQ(s.reward, 2.0f);
+  s = ReadStep(timed, 0.1, false, false, Outcome::kRunning);
+  EXPECT_FALSE(s.terminated || s.truncated);
+  EXPECT_FLOAT_EQ(s.reward, 0.1f);
+}
+
 TEST(GaeTest, EnvsAreIndependent) {
   RolloutBuffer b;
   b.Resize(2, 2, 1);

@@ -238,6 +238,43 @@ TEST(TrainerTest, StopFlagEndsTrainingWithACheckpoint) {
   fs::remove_all(dir);
 }
 
+// ppo.timeout_terminates reaches the value targets through the trainer: a
+// critic trained with a timeout penalty expects it one step before the time
+// limit; the default (bootstrap) one does not.
+TEST(TrainerTest, TimeoutTerminationTeachesTheCriticTheTimeLimit) {
+  auto value_before_timeout = [](bool terminate) {
+    testing::ToyBackend::Options o;
+    o.num_envs = 8;
+    o.max_steps = 8;
+    testing::ToyBackend env(o);
+    TrainerOptions to = Options(8);
+    to.agent.mutable_ppo()->set_timeout_terminates(terminate);
+    if (terminate) to.agent.mutable_ppo()->set_timeout_reward(-5.0);
+    Trainer tr(to, &env, nullptr);
+    EXPECT_TRUE(tr.Init().ok());
+    UpdateLog log;
+    for (int u = 0; u < 60; ++u) EXPECT_TRUE(tr.RunUpdate(&log).ok());
+    // Stand still for 7 of the 8 steps: the last observation before the
+    // time limit, far from every goal (≥ 0.5 away).
+    testing::ToyBackend probe(o);
+    EXPECT_TRUE(probe.Reset().ok());
+    std::vector<Action> zero(o.num_envs);
+    for (int t = 0; t < 7; ++t) EXPECT_TRUE(probe.Step(zero.data()).ok());
+    const int D = probe.layout().size;
+    std::vector<float> x(size_t(o.num_envs) * D);
+    tr.policy().normalizer().Normalize(probe.obs(), o.num_envs, x.data());
+    std::vector<float> v(o.num_envs);
+    tr.policy().Values(x.data(), o.num_envs, v.data());
+    double mean = 0;
+    for (float e : v) mean += e / o.num_envs;
+    return mean;
+  };
+  const double bootstrap = value_before_timeout(false);
+  const double terminal = value_before_timeout(true);
+  EXPECT_LT(terminal, bootstrap - 2.0) << "bootstrap " << bootstrap << ", terminal " << terminal;
+  EXPECT_LT(terminal, -2.0);
+}
+
 TEST(TrainerTest, RejectsBackendOfAnotherSize) {
   testing::ToyBackend::Options o;
   o.num_envs = 3;

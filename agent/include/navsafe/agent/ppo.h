@@ -17,6 +17,7 @@
 #include "navsafe/agent/parallel.h"
 #include "navsafe/agent/policy_net.h"
 #include "navsafe/common/rng.h"
+#include "navsafe/common/types.h"
 
 namespace navsafe {
 namespace agent {
@@ -44,6 +45,17 @@ struct RolloutBuffer {
   const float* obs_row(size_t idx) const { return obs.data() + idx * size_t(obs_dim); }
   int size() const { return T * N; }
 };
+
+// What the learner stores for one env step: its reward and how the episode
+// ended, read through ppo.timeout_terminates / timeout_reward. `truncated`
+// is the env's flag (the time limit, or an aborted DDS slot).
+struct LearnerStep {
+  float reward = 0.0f;
+  bool terminated = false;  // no bootstrap: next value 0
+  bool truncated = false;   // bootstrap from V(final obs)
+};
+LearnerStep ReadStep(const pb::PpoConfig& ppo, double reward, bool done, bool truncated,
+                     Outcome outcome);
 
 // GAE(γ, λ), per env backwards in time:
 //   next = V(t+1) (or last_values at t = T−1); at an episode end next =
