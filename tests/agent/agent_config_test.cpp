@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <vector>
 
 namespace navsafe {
 namespace agent {
@@ -104,6 +105,30 @@ TEST(AgentConfigTest, ErrorsNameFileFieldAndValue) {
   EXPECT_EQ(LoadAgentConfig("/nonexistent/agent.pbtxt", &c).code(), Status::kNotFound);
   for (const auto& p : {bad, syntax, nan, sizes, cap, cap_end, tpen, tinf, tok})
     std::remove(p.c_str());
+}
+
+// Every agent config the project ships (configs/agent/ and beside each
+// shipped policy) loads and passes validation.
+TEST(AgentConfigTest, EveryShippedAgentConfigLoads) {
+  namespace fs = std::filesystem;
+  const fs::path root(NAVSAFE_SOURCE_DIR);
+  std::vector<fs::path> files;
+  for (const auto& e : fs::directory_iterator(root / "configs/agent")) {
+    if (e.path().extension() == ".pbtxt") files.push_back(e.path());
+  }
+  for (const char* profile : {"table1", "paper"}) {
+    for (const auto& e : fs::directory_iterator(root / "policies" / profile)) {
+      const std::string name = e.path().filename().string();
+      if (name.size() > 19 && name.substr(name.size() - 19) == ".agent_config.pbtxt")
+        files.push_back(e.path());
+    }
+  }
+  EXPECT_GE(files.size(), 12u);  // 6 in configs/agent, 7 shipped policies
+  for (const auto& f : files) {
+    pb::AgentConfig c;
+    const Status st = LoadAgentConfig(f.string(), &c);
+    EXPECT_TRUE(st.ok()) << f << ": " << st.ToString();
+  }
 }
 
 TEST(AgentConfigTest, VariantSetsRewardZoneAndEncoder) {
