@@ -1,9 +1,11 @@
 #!/usr/bin/env bash
 # The semantic-margin check (docs/evaluation.md, "Semantic margins"): each
-# policy on the encounter and gap sets, with the true classes and with a
-# fresh class permutation per episode, in process. Writes
-# OUT/<label>_<set>_<true|shuffled>/{result.json,episodes.csv,table1.md} and
-# prints the paired class gaps.
+# policy on the encounter and gap sets and on SPEC §8's benchmark set
+# (paper), with the true classes and with a fresh class permutation per
+# episode over the same seeds, in process (navsafe-bench-policy
+# --shuffle-ablation). Writes OUT/<label>_<set>/{true,shuffled}/{result.json,
+# table1.md} and OUT/<label>_<set>/table1.md, and prints per class pair the
+# true gap, the shuffled one and their paired difference.
 #
 #   bash scripts/semantic_ablation.sh [OUT] [SEED] [LABEL=CKPT ...]
 #   defaults: results/semantic, 1, the shipped table1 policies
@@ -21,15 +23,14 @@ BENCH="${NAVSAFE_BENCH_POLICY:-build/tools/navsafe-bench-policy}"
 for run in "${RUNS[@]}"; do
   label="${run%%=*}"
   ckpt="${run#*=}"
-  for set in encounter gap; do
-    for view in true shuffled; do
-      extra=()
-      [ "$view" = shuffled ] && extra=(--class-shuffle random)
-      dir="$OUT/${label}_${set}_${view}"
-      "$BENCH" --checkpoint "$ckpt" --set "$set" --episodes 600 --seed "$SEED" \
-        --label "$label ($view)" --out-dir "$dir" "${extra[@]}" > /dev/null
-      rm -f "$dir/episodes.csv"
-      grep -E '\| d_[a-z]+ − d_' "$dir/table1.md" | sed "s/^/| $set /"
-    done
+  for set in encounter gap paper; do
+    episodes=600
+    [ "$set" = paper ] && episodes=500
+    dir="$OUT/${label}_${set}"
+    "$BENCH" --checkpoint "$ckpt" --set "$set" --episodes "$episodes" --seed "$SEED" \
+      --label "$label" --out-dir "$dir" --shuffle-ablation > /dev/null
+    rm -f "$dir/true/episodes.csv" "$dir/shuffled/episodes.csv"
+    # The ablation's rows: true gap, shuffled gap, the paired difference.
+    grep -E "^\| $label \| d_[a-z]+ − d_" "$dir/table1.md" | sed "s/^/| $set /"
   done
 done

@@ -13,7 +13,7 @@
 //       [--class-shuffle 2,1,0|random] [--shuffle-keeps-radius] [--human-range M]
 //       [--env-overlay FILE[,FILE...]]
 //       [--label NAME] [--out-dir DIR] [--records FILE]
-//       [--stochastic | --action mean|expected]
+//       [--stochastic | --action mean|expected] [--shuffle-ablation]
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -53,8 +53,9 @@ struct Options {
   navsafe::agent::Policy::DeterministicAction action =
       navsafe::agent::Policy::DeterministicAction::kMean;  // --action
   int num_envs = 16;
-  double human_range_m = 0;  // --human-range; 0 = the checkpoint's
-  std::string env_overlay;   // --env-overlay
+  double human_range_m = 0;       // --human-range; 0 = the checkpoint's
+  std::string env_overlay;        // --env-overlay
+  bool shuffle_ablation = false;  // --shuffle-ablation: true and shuffled views, paired
 };
 
 int Usage(const std::string& err) {
@@ -65,7 +66,7 @@ int Usage(const std::string& err) {
                "         [--class-shuffle 2,1,0|random] [--label L] [--out-dir DIR]\n"
                "         [--records FILE] [--stochastic | --action mean|expected]\n"
                "         [--human-range M] [--shuffle-keeps-radius]\n"
-               "         [--env-overlay FILE[,FILE...]]\n"
+               "         [--env-overlay FILE[,FILE...]] [--shuffle-ablation]\n"
                "  encounter: one standing human per episode on the robot's path, each\n"
                "  seed's geometry once per class (paired); gap: two people side by side\n"
                "  across the path, each ordered pair of classes per seed; random: a fresh class\n"
@@ -78,7 +79,10 @@ int Usage(const std::string& err) {
                "  shows them; the rewards and the statistics are unchanged)\n"
                "  --env-overlay: env config files laid over the checkpoint's (random\n"
                "  obstacles, sensor noise, a map: world, lidar, pedestrians...); a change\n"
-               "  to the observation's layout is refused by the policy\n");
+               "  to the observation's layout is refused by the policy\n"
+               "  --shuffle-ablation: the same seeds with the true classes and with\n"
+               "  --class-shuffle random, and per class pair the true gap minus the\n"
+               "  shuffled one, paired by seed (OUT/true, OUT/shuffled, OUT/table1.md)\n");
   return 2;
 }
 
@@ -91,6 +95,10 @@ bool Parse(int argc, char** argv, Options* o, std::string* err) {
     }
     if (a == "--shuffle-keeps-radius") {
       o->shuffle_keeps_radius = true;
+      continue;
+    }
+    if (a == "--shuffle-ablation") {
+      o->shuffle_ablation = true;
       continue;
     }
     if (i + 1 >= argc) {
@@ -153,41 +161,42 @@ bool Parse(int argc, char** argv, Options* o, std::string* err) {
     *err = "--checkpoint is required";
     return false;
   }
+  if (o->shuffle_ablation && (o->shuffle_random || !o->shuffle.empty())) {
+    *err = "--shuffle-ablation plays both views itself: drop --class-shuffle";
+    return false;
+  }
+  if (o->shuffle_ablation && !o->records.empty()) {
+    *err = "--records holds one view: run it without --shuffle-ablation";
+    return false;
+  }
   return true;
 }
 
-}  // namespace
+// One view of the episodes (the true classes, or shuffled ones for the
+// ablation): builds the env and the policy, plays every episode of the set
+// and judges it. `env_cfg` is the benchmark env with the overlays laid.
+struct View {
+  navsafe::eval::Aggregator agg;
+  bool encounter = false;  // a paired set (encounter or gap)
+};
 
-int main(int argc, char** argv) {
-  Options opt;
-  std::string err;
-  if (!Parse(argc, argv, &opt, &err)) return Usage(err);
-
-  navsafe::agent::pb::Checkpoint ckpt;
-  Status st = navsafe::agent::ReadCheckpointFile(opt.checkpoint, &ckpt);
-  if (!st.ok()) return Usage(st.ToString());
-  // The empty arena of SPEC §8, whatever obstacles training had, unless
-  // --env-overlay asks for some.
-  navsafe::config::EnvConfig env_cfg = navsafe::BenchmarkEnvOf(ckpt.env());
-  if (!opt.env_overlay.empty()) {
-    navsafe::config::EnvConfig overlay;
-    st = navsafe::LoadEnvConfig(opt.env_overlay, &overlay);
-    if (!st.ok()) return Usage(st.ToString());
-    navsafe::OverlayEnvConfig(overlay, &env_cfg);
-  }
+Status PlayView(const Options& opt, const navsafe::agent::pb::Checkpoint& ckpt,
+                navsafe::config::EnvConfig env_cfg, bool shuffled, const std::string& label_suffix,
+                View* out) {
+  Status st;
   env_cfg.mutable_observation()->clear_class_permutation();
   for (int k : opt.shuffle) env_cfg.mutable_observation()->add_class_permutation(k);
-  env_cfg.mutable_observation()->set_class_permutation_per_episode(opt.shuffle_random);
+  env_cfg.mutable_observation()->set_class_permutation_per_episode(opt.shuffle_random || shuffled);
   if (opt.shuffle_keeps_radius) {
     env_cfg.mutable_observation()->set_class_permutation_keeps_radius(true);
   }
   if (opt.human_range_m > 0) env_cfg.mutable_observation()->set_human_range_m(opt.human_range_m);
   auto model = std::make_shared<navsafe::Model>();
   st = navsafe::BuildModel(env_cfg, opt.checkpoint + " (env)", model.get());
-  if (!st.ok()) return Usage(st.ToString());
+  if (!st.ok()) return st;
   std::unique_ptr<navsafe::agent::Policy> policy;
   st = navsafe::agent::MakePolicyFromCheckpoint(ckpt, navsafe::MakeObsLayout(*model), &policy);
-  if (!st.ok()) return Usage(st.ToString());
+  if (!st.ok()) return st;
   policy->set_deterministic_action(opt.action);
   const navsafe::agent::ActionBox box = navsafe::agent::ActionBoxFrom(model->cfg.robot());
   const std::string variant = navsafe::agent::VariantName(ckpt.agent().variant());
@@ -195,12 +204,12 @@ int main(int argc, char** argv) {
   // The episodes: scenario files once each, else the benchmark set.
   std::shared_ptr<const navsafe::StaticWorld> world;
   st = navsafe::BuildConfigWorld(*model, &world);
-  if (!st.ok()) return Usage(st.ToString());
+  if (!st.ok()) return st;
   std::vector<std::shared_ptr<const navsafe::Scenario>> files;
   for (const auto& f : opt.scenarios) {
     auto sc = std::make_shared<navsafe::Scenario>();
     st = navsafe::LoadScenarioFile(*model, f, sc.get());
-    if (!st.ok()) return Usage(st.ToString());
+    if (!st.ok()) return st;
     files.push_back(sc);
   }
   const int total = files.empty() ? opt.episodes : static_cast<int>(files.size());
@@ -208,7 +217,7 @@ int main(int argc, char** argv) {
       opt.set == "hard" ? navsafe::HardBenchmarkSet() : navsafe::PaperBenchmarkSet();
 
   navsafe::eval::AggregateConfig acfg;
-  acfg.label = opt.label.empty() ? variant : opt.label;
+  acfg.label = (opt.label.empty() ? variant : opt.label) + label_suffix;
   acfg.variant = variant;
   acfg.profile = model->cfg.profile();
   acfg.set_name = !files.empty()           ? "scenarios"
@@ -229,11 +238,12 @@ int main(int argc, char** argv) {
     for (int a = 0; a < num_classes; ++a) groups.push_back({a});
   }
   const bool encounter = files.empty() && (opt.set == "encounter" || opt.set == "gap");
-  navsafe::eval::Aggregator agg(acfg);
+  out->agg = navsafe::eval::Aggregator(acfg);
+  navsafe::eval::Aggregator& agg = out->agg;
   navsafe::RecordWriter rec;
   if (!opt.records.empty()) {
     st = rec.Open(opt.records);
-    if (!st.ok()) return Usage(st.ToString());
+    if (!st.ok()) return st;
   }
 
   // A record stream holds one episode after the other: record with one env.
@@ -280,7 +290,7 @@ int main(int argc, char** argv) {
     envs.push_back(std::make_unique<navsafe::Env>(model));
     envs.back()->SetEvaluationMode(true);
     st = start_next(i);
-    if (!st.ok()) return Usage(st.ToString());
+    if (!st.ok()) return st;
   }
   const int dim = envs[0]->layout().size;
   std::vector<float> obs(size_t(n) * dim);
@@ -313,35 +323,107 @@ int main(int argc, char** argv) {
       }
       ++done;
       st = start_next(i);
-      if (!st.ok()) return Usage(st.ToString());
+      if (!st.ok()) return st;
     }
   }
   if (!opt.records.empty()) rec.Close();
 
-  const navsafe::eval::AggregateResult res = agg.Compute();
-  std::string table = navsafe::eval::TableOneMarkdown({res}, true);
-  if (encounter) {
-    // The semantic-margin statistic: class gaps paired by geometry.
-    table += "\n**Paired class gaps** (" + acfg.set_name +
-             "): per seed, the difference of the classes' minimum distances over "
-             "the same geometry; mean over seeds with the t interval.\n\n" +
-             navsafe::eval::PairedGapsMarkdown(
-                 {{acfg.label, navsafe::eval::PairedClassGaps(agg.episodes())}});
+  out->encounter = encounter;
+  return Status::Ok();
+}
+
+// The paired-gap section of a table (encounter and gap sets).
+std::string PairedGapsSection(const navsafe::eval::Aggregator& agg) {
+  return "\n**Paired class gaps** (" + agg.config().set_name +
+         "): per seed, the difference of the classes' minimum distances over "
+         "the same geometry; mean over seeds with the t interval.\n\n" +
+         navsafe::eval::PairedGapsMarkdown(
+             {{agg.config().label, navsafe::eval::PairedClassGaps(agg.episodes())}});
+}
+
+// Writes a view's result.json, episodes.csv and (its) table1.md to `dir`.
+Status WriteView(const std::string& dir, const navsafe::eval::Aggregator& agg,
+                 const navsafe::eval::AggregateResult& res, const std::string& table) {
+  if (std::system(("mkdir -p '" + dir + "'").c_str()) != 0) {
+    return Status::IoError("cannot create " + dir);
   }
+  Status w = navsafe::eval::WriteTextFile(dir + "/result.json", navsafe::eval::AggregateJson(res));
+  if (w.ok()) {
+    w = navsafe::eval::WriteTextFile(dir + "/episodes.csv",
+                                     navsafe::eval::EpisodesCsv(agg.episodes()));
+  }
+  if (w.ok()) w = navsafe::eval::WriteTextFile(dir + "/table1.md", table);
+  if (w.ok()) std::printf("wrote %s/{result.json,episodes.csv,table1.md}\n", dir.c_str());
+  return w;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  Options opt;
+  std::string err;
+  if (!Parse(argc, argv, &opt, &err)) return Usage(err);
+
+  navsafe::agent::pb::Checkpoint ckpt;
+  Status st = navsafe::agent::ReadCheckpointFile(opt.checkpoint, &ckpt);
+  if (!st.ok()) return Usage(st.ToString());
+  // The empty arena of SPEC §8, whatever obstacles training had, unless
+  // --env-overlay asks for some.
+  navsafe::config::EnvConfig env_cfg = navsafe::BenchmarkEnvOf(ckpt.env());
+  if (!opt.env_overlay.empty()) {
+    navsafe::config::EnvConfig overlay;
+    st = navsafe::LoadEnvConfig(opt.env_overlay, &overlay);
+    if (!st.ok()) return Usage(st.ToString());
+    navsafe::OverlayEnvConfig(overlay, &env_cfg);
+  }
+  if (!opt.shuffle_ablation) {
+    View v;
+    st = PlayView(opt, ckpt, env_cfg, false, "", &v);
+    if (!st.ok()) return Usage(st.ToString());
+    const navsafe::eval::AggregateResult res = v.agg.Compute();
+    std::string table = navsafe::eval::TableOneMarkdown({res}, true);
+    // The semantic-margin statistic: class gaps paired by geometry.
+    if (v.encounter) table += PairedGapsSection(v.agg);
+    std::printf("%s\n", table.c_str());
+    if (!opt.out_dir.empty()) {
+      st = WriteView(opt.out_dir, v.agg, res, table);
+      if (!st.ok()) return Usage(st.ToString());
+    }
+    return 0;
+  }
+
+  // The class-shuffle ablation: the same seeds in both views, then what
+  // the classes change, paired by seed (docs/evaluation.md).
+  View truth, shuffled;
+  st = PlayView(opt, ckpt, env_cfg, false, " (true)", &truth);
+  if (st.ok()) st = PlayView(opt, ckpt, env_cfg, true, " (shuffled)", &shuffled);
+  if (!st.ok()) return Usage(st.ToString());
+  const navsafe::eval::AggregateResult rt = truth.agg.Compute(), rs = shuffled.agg.Compute();
+  const std::string tt = navsafe::eval::TableOneMarkdown({rt}, true) + PairedGapsSection(truth.agg);
+  const std::string ts =
+      navsafe::eval::TableOneMarkdown({rs}, true) + PairedGapsSection(shuffled.agg);
+  const std::string label =
+      opt.label.empty() ? navsafe::agent::VariantName(ckpt.agent().variant()) : opt.label;
+  const std::string table =
+      navsafe::eval::TableOneMarkdown({rt, rs}, true) + "\n**Paired class gaps** (" +
+      truth.agg.config().set_name + ", true classes and shuffled, same seeds)\n\n" +
+      navsafe::eval::PairedGapsMarkdown(
+          {{truth.agg.config().label, navsafe::eval::PairedClassGaps(truth.agg.episodes())},
+           {shuffled.agg.config().label,
+            navsafe::eval::PairedClassGaps(shuffled.agg.episodes())}}) +
+      "\n**Class-shuffle ablation**: per seed, the gap with the true classes minus "
+      "the gap with the classes shuffled; mean over the seeds paired in both views, "
+      "t interval. The geometry (body size, crowd make-up) is in both views and cancels; "
+      "share removed = (true − shuffled) ÷ true.\n\n" +
+      navsafe::eval::ShuffleEffectsMarkdown(
+          {{label,
+            navsafe::eval::PairedShuffleEffects(truth.agg.episodes(), shuffled.agg.episodes())}});
   std::printf("%s\n", table.c_str());
   if (!opt.out_dir.empty()) {
-    if (std::system(("mkdir -p '" + opt.out_dir + "'").c_str()) != 0) {
-      return Usage("cannot create " + opt.out_dir);
-    }
-    Status w = navsafe::eval::WriteTextFile(opt.out_dir + "/result.json",
-                                            navsafe::eval::AggregateJson(res));
-    if (w.ok()) {
-      w = navsafe::eval::WriteTextFile(opt.out_dir + "/episodes.csv",
-                                       navsafe::eval::EpisodesCsv(agg.episodes()));
-    }
-    if (w.ok()) w = navsafe::eval::WriteTextFile(opt.out_dir + "/table1.md", table);
-    if (!w.ok()) return Usage(w.ToString());
-    std::printf("wrote %s/{result.json,episodes.csv,table1.md}\n", opt.out_dir.c_str());
+    st = WriteView(opt.out_dir + "/true", truth.agg, rt, tt);
+    if (st.ok()) st = WriteView(opt.out_dir + "/shuffled", shuffled.agg, rs, ts);
+    if (st.ok()) st = navsafe::eval::WriteTextFile(opt.out_dir + "/table1.md", table);
+    if (!st.ok()) return Usage(st.ToString());
   }
   return 0;
 }

@@ -190,13 +190,17 @@ AggregateResult Aggregator::Compute() const {
   return a;
 }
 
-std::vector<PairedGap> PairedClassGaps(const std::vector<EpisodeResult>& episodes) {
-  // seed -> per class: (sum of minimum distances, episodes).
-  std::map<uint64_t, std::vector<std::pair<double, int>>> groups;
-  std::vector<std::string> names;
+namespace {
+
+// seed -> per class: (sum of minimum distances, complete episodes).
+using SeedGroups = std::map<uint64_t, std::vector<std::pair<double, int>>>;
+
+SeedGroups GroupBySeed(const std::vector<EpisodeResult>& episodes,
+                       std::vector<std::string>* names) {
+  SeedGroups groups;
   for (const auto& e : episodes) {
     if (!e.complete) continue;
-    if (e.class_names.size() > names.size()) names = e.class_names;
+    if (e.class_names.size() > names->size()) *names = e.class_names;
     auto& g = groups[e.seed];
     if (g.size() < e.classes.size()) g.resize(e.classes.size(), {0.0, 0});
     for (size_t c = 0; c < e.classes.size(); ++c) {
@@ -205,21 +209,88 @@ std::vector<PairedGap> PairedClassGaps(const std::vector<EpisodeResult>& episode
       ++g[c].second;
     }
   }
+  return groups;
+}
+
+// The gap d_a − d_b of one seed's group; false when a class is missing.
+bool GroupGap(const std::vector<std::pair<double, int>>& g, size_t a, size_t b, double* gap) {
+  if (a >= g.size() || b >= g.size() || g[a].second == 0 || g[b].second == 0) return false;
+  *gap = g[a].first / g[a].second - g[b].first / g[b].second;
+  return true;
+}
+
+}  // namespace
+
+std::vector<PairedGap> PairedClassGaps(const std::vector<EpisodeResult>& episodes) {
+  std::vector<std::string> names;
+  const SeedGroups groups = GroupBySeed(episodes, &names);
   std::vector<PairedGap> out;
   // Each unordered pair once, the later class first (d_elder − d_adult):
   // the other order is the negative.
   for (size_t a = 0; a < names.size(); ++a) {
     for (size_t b = 0; b < a; ++b) {
       std::vector<double> d;
+      double gap = 0;
       for (const auto& [seed, g] : groups) {
-        if (a >= g.size() || b >= g.size() || g[a].second == 0 || g[b].second == 0) continue;
-        d.push_back(g[a].first / g[a].second - g[b].first / g[b].second);
+        if (GroupGap(g, a, b, &gap)) d.push_back(gap);
       }
       if (d.empty()) continue;
       out.push_back({names[a], names[b], MeanEstimate(d)});
     }
   }
   return out;
+}
+
+std::vector<ShuffleEffect> PairedShuffleEffects(const std::vector<EpisodeResult>& truth,
+                                                const std::vector<EpisodeResult>& shuffled) {
+  std::vector<std::string> names, shuffled_names;
+  const SeedGroups t = GroupBySeed(truth, &names);
+  const SeedGroups s = GroupBySeed(shuffled, &shuffled_names);
+  if (shuffled_names.size() > names.size()) names = shuffled_names;
+  std::vector<ShuffleEffect> out;
+  for (size_t a = 0; a < names.size(); ++a) {
+    for (size_t b = 0; b < a; ++b) {
+      std::vector<double> gt, gs, eff;
+      double x = 0, y = 0;
+      for (const auto& [seed, g] : t) {
+        const auto it = s.find(seed);
+        if (it == s.end() || !GroupGap(g, a, b, &x) || !GroupGap(it->second, a, b, &y)) continue;
+        gt.push_back(x);
+        gs.push_back(y);
+        eff.push_back(x - y);
+      }
+      if (eff.empty()) continue;
+      out.push_back({names[a], names[b], MeanEstimate(gt), MeanEstimate(gs), MeanEstimate(eff)});
+    }
+  }
+  return out;
+}
+
+std::string ShuffleEffectsMarkdown(
+    const std::vector<std::pair<std::string, std::vector<ShuffleEffect>>>& runs) {
+  std::ostringstream os;
+  os << "| planner | gap | paired seeds | true classes m | shuffled m | true − shuffled m | 95% "
+        "interval m | share removed |\n|---|---|---|---|---|---|---|---|\n";
+  os.setf(std::ios::fixed);
+  for (const auto& [label, effects] : runs) {
+    for (const auto& e : effects) {
+      os.precision(3);
+      os << "| " << label << " | d_" << e.a << " − d_" << e.b << " | " << e.effect_m.n << " | "
+         << e.truth_m.value << " | " << e.shuffled_m.value << " | " << e.effect_m.value << " | ["
+         << e.effect_m.lo << ", " << e.effect_m.hi << "] | ";
+      // What share of a positive true gap (the later class kept farther)
+      // the shuffle takes away, 100 % = all of it; none for a gap of about
+      // nothing or of the other sign.
+      if (e.truth_m.value >= 1e-3) {
+        os.precision(0);
+        os << 100.0 * e.effect_m.value / e.truth_m.value << " %";
+      } else {
+        os << "–";
+      }
+      os << " |\n";
+    }
+  }
+  return os.str();
 }
 
 std::string PairedGapsMarkdown(

@@ -356,6 +356,45 @@ TEST(PairedGapTest, GapsArePairedBySeedAndSkipIncompleteGroups) {
   EXPECT_NE(md.find("| dz | d_elder − d_adult | 2 | 0.400 |"), std::string::npos) << md;
 }
 
+TEST(ShuffleEffectTest, TheGeometryCancelsAndWhatTheClassesChangeRemains) {
+  // True classes: seed 1 adult 1.0 / elder 1.6, seed 2 adult 2.0 / elder
+  // 2.4, seed 3 adult 1.0 / elder 1.2. Shuffled: seed 1 adult 1.1 / elder
+  // 1.3, seed 2 adult 2.0 / elder 2.2, seed 3 missing (no pair), seed 4
+  // only shuffled. True gaps over seeds 1–2: 0.6, 0.4; shuffled 0.2, 0.2;
+  // effects 0.4, 0.2.
+  const std::vector<EpisodeResult> truth = {OneClass(1, 0, 1.0), OneClass(1, 2, 1.6),
+                                            OneClass(2, 0, 2.0), OneClass(2, 2, 2.4),
+                                            OneClass(3, 0, 1.0), OneClass(3, 2, 1.2)};
+  const std::vector<EpisodeResult> shuffled = {OneClass(1, 0, 1.1), OneClass(1, 2, 1.3),
+                                               OneClass(2, 0, 2.0), OneClass(2, 2, 2.2),
+                                               OneClass(4, 0, 1.0), OneClass(4, 2, 3.0)};
+  const auto eff = PairedShuffleEffects(truth, shuffled);
+  ASSERT_EQ(eff.size(), 1u);  // no child anywhere: only elder − adult
+  EXPECT_EQ(eff[0].a, "elder");
+  EXPECT_EQ(eff[0].b, "adult");
+  EXPECT_EQ(eff[0].effect_m.n, 2);
+  EXPECT_NEAR(eff[0].truth_m.value, 0.5, 1e-12);
+  EXPECT_NEAR(eff[0].shuffled_m.value, 0.2, 1e-12);
+  EXPECT_NEAR(eff[0].effect_m.value, 0.3, 1e-12);
+  // Paired, the interval is the one of the per-seed differences (0.4, 0.2),
+  // not of the two means apart: s = 0.1414, df 1.
+  EXPECT_NEAR(eff[0].effect_m.hi - eff[0].effect_m.value, 12.7062 * 0.14142136 / std::sqrt(2.0),
+              1e-3);
+  const std::string md = ShuffleEffectsMarkdown({{"dz", eff}});
+  EXPECT_NE(md.find("| dz | d_elder − d_adult | 2 | 0.500 | 0.200 | 0.300 |"), std::string::npos)
+      << md;
+  EXPECT_NE(md.find("| 60 % |"), std::string::npos) << md;  // 0.3 of 0.5 removed
+
+  // A gap the geometry alone makes is the same in both views: no effect.
+  const auto none = PairedShuffleEffects(truth, truth);
+  ASSERT_EQ(none.size(), 1u);
+  EXPECT_EQ(none[0].effect_m.n, 3);
+  EXPECT_NEAR(none[0].effect_m.value, 0.0, 1e-12);
+  EXPECT_NEAR(none[0].truth_m.value, none[0].shuffled_m.value, 1e-12);
+  // No seed in common: nothing to pair.
+  EXPECT_TRUE(PairedShuffleEffects(truth, {OneClass(9, 0, 1.0), OneClass(9, 2, 2.0)}).empty());
+}
+
 }  // namespace
 }  // namespace eval
 }  // namespace navsafe

@@ -23,12 +23,14 @@ std::string Write(const std::string& path, const std::string& text) {
   return path;
 }
 
-// Runs the tool with `args`; returns its exit status, stderr in *err.
-int BenchPolicy(const std::string& dir, const std::string& args, std::string* err) {
+// Runs the tool on a shipped table1 policy with `args`; returns its exit
+// status, stderr in *err.
+int BenchPolicy(const std::string& dir, const std::string& args, std::string* err,
+                const std::string& policy = "raw") {
   const std::string log = dir + "/stderr.log";
   const std::string cmd = "timeout 60 " + std::string(NAVSAFE_BINARY_DIR) +
                           "/tools/navsafe-bench-policy --checkpoint " + NAVSAFE_SOURCE_DIR +
-                          "/policies/table1/raw.ckpt " + args + " > /dev/null 2> " + log;
+                          "/policies/table1/" + policy + ".ckpt " + args + " > /dev/null 2> " + log;
   const int rc = std::system(cmd.c_str());
   err->clear();
   ReadTextFile(log, err);
@@ -64,6 +66,47 @@ TEST(BenchPolicyCli, EnvOverlayEvaluatesTheCheckpointInAnotherWorld) {
                 &err),
             2);
   EXPECT_NE(err.find(dir + "/missing.pbtxt"), std::string::npos) << err;
+  std::system(("rm -rf " + dir).c_str());
+}
+
+std::string Read(const std::string& path) {
+  std::string text;
+  EXPECT_TRUE(ReadTextFile(path, &text).ok()) << path;
+  return text;
+}
+
+TEST(BenchPolicyCli, ShuffleAblationPlaysBothViewsOnTheSameSeeds) {
+  const std::string dir = TempDir();
+  std::string err;
+  const std::string set = "--set encounter --episodes 12 ";
+  ASSERT_EQ(BenchPolicy(dir, set + "--shuffle-ablation --out-dir " + dir + "/ab", &err, "dz"), 0)
+      << err;
+  ASSERT_EQ(BenchPolicy(dir, set + "--out-dir " + dir + "/t", &err, "dz"), 0) << err;
+  ASSERT_EQ(BenchPolicy(dir, set + "--class-shuffle random --out-dir " + dir + "/s", &err, "dz"), 0)
+      << err;
+  // Its two views are the two runs a user would make by hand, seed for seed.
+  const std::string truth = Read(dir + "/ab/true/episodes.csv");
+  EXPECT_GT(truth.size(), 100u);
+  EXPECT_EQ(truth, Read(dir + "/t/episodes.csv"));
+  EXPECT_EQ(Read(dir + "/ab/shuffled/episodes.csv"), Read(dir + "/s/episodes.csv"));
+  EXPECT_NE(truth, Read(dir + "/ab/shuffled/episodes.csv"));  // dz reads the classes
+  const std::string table = Read(dir + "/ab/table1.md");
+  EXPECT_NE(table.find("**Class-shuffle ablation**"), std::string::npos) << table;
+  // 12 encounter episodes are 4 seeds of one geometry per class.
+  EXPECT_NE(table.find("| dz | d_elder − d_adult | 4 |"), std::string::npos) << table;
+  EXPECT_NE(Read(dir + "/ab/true/table1.md").find("| dz (true) |"), std::string::npos);
+  EXPECT_NE(Read(dir + "/ab/shuffled/table1.md").find("| dz (shuffled) |"), std::string::npos);
+
+  // raw has no semantic stream: the shuffle changes nothing, the effect is 0.
+  ASSERT_EQ(BenchPolicy(dir, set + "--shuffle-ablation --out-dir " + dir + "/raw", &err), 0) << err;
+  EXPECT_EQ(Read(dir + "/raw/true/episodes.csv"), Read(dir + "/raw/shuffled/episodes.csv"));
+  EXPECT_NE(Read(dir + "/raw/table1.md").find("| 0.000 | [0.000, 0.000] |"), std::string::npos);
+
+  // It plays both views itself, and a record file would hold only one.
+  EXPECT_EQ(BenchPolicy(dir, set + "--shuffle-ablation --class-shuffle random", &err), 2);
+  EXPECT_NE(err.find("drop --class-shuffle"), std::string::npos) << err;
+  EXPECT_EQ(BenchPolicy(dir, set + "--shuffle-ablation --records " + dir + "/r.rec", &err), 2);
+  EXPECT_NE(err.find("--records"), std::string::npos) << err;
   std::system(("rm -rf " + dir).c_str());
 }
 

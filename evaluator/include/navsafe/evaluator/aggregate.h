@@ -119,5 +119,26 @@ std::vector<PairedGap> PairedClassGaps(const std::vector<EpisodeResult>& episode
 std::string PairedGapsMarkdown(
     const std::vector<std::pair<std::string, std::vector<PairedGap>>>& runs);
 
+// The class-shuffle ablation, paired (docs/evaluation.md, "Semantic
+// margins"): the same seeds played with the true classes and with the
+// classes permuted. Per seed, the gap d_a − d_b of each view as in
+// PairedClassGaps; the effect is the true gap minus the shuffled one, over
+// the seeds holding both classes in both views, with the t interval. What
+// the geometry makes (a smaller body, more adults than elders in a crowd)
+// is in both views and cancels: the effect is what the classes themselves
+// change.
+struct ShuffleEffect {
+  std::string a, b;     // class names: gap = d_a − d_b
+  Estimate truth_m;     // the gap with the true classes, over the paired seeds
+  Estimate shuffled_m;  // the gap with the classes shuffled, same seeds
+  Estimate effect_m;    // truth − shuffled, paired per seed
+};
+std::vector<ShuffleEffect> PairedShuffleEffects(const std::vector<EpisodeResult>& truth,
+                                                const std::vector<EpisodeResult>& shuffled);
+// A Markdown table of the effects of several labelled runs, with the share of
+// the true gap the shuffle removes.
+std::string ShuffleEffectsMarkdown(
+    const std::vector<std::pair<std::string, std::vector<ShuffleEffect>>>& runs);
+
 }  // namespace eval
 }  // namespace navsafe
