@@ -1,11 +1,11 @@
 #!/usr/bin/env bash
 # The semantic-margin check (docs/evaluation.md, "Semantic margins"): each
-# policy on the encounter and gap sets and on SPEC §8's benchmark set
-# (paper), with the true classes and with a fresh class permutation per
-# episode over the same seeds, in process (navsafe-bench-policy
-# --shuffle-ablation). Writes OUT/<label>_<set>/{true,shuffled}/{result.json,
-# table1.md} and OUT/<label>_<set>/table1.md, and prints per class pair the
-# true gap, the shuffled one and their paired difference.
+# policy on the encounter and gap sets and on SPEC §8's benchmark set, with
+# the true classes and with a fresh class permutation per episode over the
+# same seeds, in process (navsafe-bench-policy --shuffle-ablation). Writes
+# OUT/<label>_<encounter|gap|benchmark>/{true,shuffled}/{result.json,table1.md}
+# and the set's table1.md beside them, and prints per class pair the true
+# gap, the shuffled one and their paired difference.
 #
 #   bash scripts/semantic_ablation.sh [OUT] [SEED] [LABEL=CKPT ...]
 #   defaults: results/semantic, 1, the shipped table1 policies
@@ -24,9 +24,9 @@ for run in "${RUNS[@]}"; do
   label="${run%%=*}"
   ckpt="${run#*=}"
   for set in encounter gap paper; do
-    episodes=600
-    [ "$set" = paper ] && episodes=500
-    dir="$OUT/${label}_${set}"
+    episodes=600 name=$set
+    [ "$set" = paper ] && episodes=500 name=benchmark
+    dir="$OUT/${label}_${name}"
     "$BENCH" --checkpoint "$ckpt" --set "$set" --episodes "$episodes" --seed "$SEED" \
       --label "$label" --out-dir "$dir" --shuffle-ablation > /dev/null
     rm -f "$dir/true/episodes.csv" "$dir/shuffled/episodes.csv"
