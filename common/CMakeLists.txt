@@ -30,6 +30,7 @@ add_library(navsafe_common STATIC
   src/rng.cpp
   src/model.cpp
   src/static_world.cpp
+  src/guidance.cpp
   src/map_loader.cpp
   src/lidar.cpp
   src/pedestrians.cpp

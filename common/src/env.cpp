@@ -144,6 +144,16 @@ Status Env::Reset(std::shared_ptr<const Scenario> scenario, uint64_t seed, uint6
       std::swap(class_view_[k], class_view_[perm_rng.UniformInt(static_cast<uint32_t>(k) + 1)]);
     }
   }
+  if (model_->cfg.observation().goal_guidance()) {
+    const auto& o = model_->cfg.observation();
+    GuideOptions go;
+    go.cell_m = o.guidance_cell_m();
+    go.path_clearance_m = o.guidance_path_clearance_m();
+    go.sight_clearance_m = o.guidance_sight_clearance_m();
+    go.goal_clearance_m = o.guidance_goal_clearance_m();
+    go.lookahead_m = o.guidance_lookahead_m();
+    guide_.Reset(scenario_->world, state_.goal, go);
+  }
   state_.prev_goal_dist_m = (state_.goal - state_.robot.pos).Norm();
   derived_.resize(state_.humans.size());
   human_circles_.resize(state_.humans.size());
@@ -174,8 +184,11 @@ void Env::Sense() {
   const bool noisy = m.lidar.noise_std_m > 0 || m.lidar.dropout_prob > 0;
   lidar_.Scan(state_.robot.pos, state_.robot.theta_rad, *scenario_->world, human_circles_,
               scan_.data(), noisy ? &rng_ : nullptr);
+  // The goal the policy is shown: a subgoal when a wall hides the goal.
+  const Vec2 shown =
+      m.cfg.observation().goal_guidance() ? guide_.Target(state_.robot.pos) : state_.goal;
   BuildObservation(m, layout_, state_, scan_.data(), derived_, obs_.data(), max_steps(),
-                   class_view_.empty() ? nullptr : class_view_.data());
+                   class_view_.empty() ? nullptr : class_view_.data(), &shown);
 }
 
 StepInfo Env::Step(const Action& action) {

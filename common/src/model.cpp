@@ -173,6 +173,17 @@ Status Validate(const config::EnvConfig& c, const std::string& source) {
                 "must be a permutation of the class indices");
     }
   }
+  v.Require(o.guidance_cell_m() >= 0.02 && o.guidance_cell_m() <= 2.0,
+            "observation.guidance_cell_m", o.guidance_cell_m(), "must be in [0.02, 2] m");
+  for (const auto& [name, value] :
+       {std::pair<const char*, double>{"guidance_path_clearance_m", o.guidance_path_clearance_m()},
+        {"guidance_sight_clearance_m", o.guidance_sight_clearance_m()},
+        {"guidance_goal_clearance_m", o.guidance_goal_clearance_m()}}) {
+    v.Require(value >= 0 && value <= 5.0, std::string("observation.") + name, value,
+              "must be in [0, 5] m");
+  }
+  v.Require(o.guidance_lookahead_m() > 0 && o.guidance_lookahead_m() <= 100,
+            "observation.guidance_lookahead_m", o.guidance_lookahead_m(), "must be in (0, 100] m");
   const auto& s = c.scenario();
   v.Require(s.num_humans() >= 0 && s.num_humans() <= 200, "scenario.num_humans", s.num_humans(),
             "must be in [0, 200]");

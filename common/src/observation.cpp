@@ -28,7 +28,7 @@ int32_t ToldClass(const Model& m, const int32_t* class_view, int32_t class_index
 
 void BuildObservation(const Model& m, const ObsLayout& layout, const WorldState& s,
                       const float* scan, const std::vector<HumanDerived>& derived, float* out,
-                      int max_steps, const int32_t* class_view) {
+                      int max_steps, const int32_t* class_view, const Vec2* shown_goal) {
   std::memcpy(out + layout.scan_offset, scan, sizeof(float) * layout.num_beams);
   float* humans = out + layout.humans_offset;
   float* mask = out + layout.mask_offset;
@@ -85,7 +85,7 @@ void BuildObservation(const Model& m, const ObsLayout& layout, const WorldState&
   }
 
   float* r = out + layout.robot_offset;
-  const Vec2 g = s.goal - s.robot.pos;
+  const Vec2 g = (shown_goal != nullptr ? *shown_goal : s.goal) - s.robot.pos;
   const double d_ag = g.Norm();
   const double gx = ct * g.x + st * g.y, gy = -st * g.x + ct * g.y;
   const double phi = std::atan2(gy, gx);

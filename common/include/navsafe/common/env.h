@@ -8,6 +8,7 @@
 #include <memory>
 #include <vector>
 
+#include "navsafe/common/guidance.h"
 #include "navsafe/common/lidar.h"
 #include "navsafe/common/model.h"
 #include "navsafe/common/observation.h"
@@ -88,6 +89,8 @@ class Env {
   // This episode's class permutation (observation.class_permutation_per_episode);
   // empty = the config's.
   std::vector<int32_t> class_view_;
+  // observation.goal_guidance: what the observation's goal features describe.
+  GoalGuide guide_;
   EnvCounters counters_;
   bool eval_mode_ = false;
   bool has_episode_ = false;

@@ -61,8 +61,11 @@ int32_t ToldClass(const Model& m, const int32_t* class_view, int32_t class_index
 // normalises time (the episode's limit; <= 0 = the config's). `class_view`
 // (one entry per class, or null for the config's class_permutation) is the
 // class each true class is described as (the class-shuffle ablation).
+// `shown_goal`, when given, is the goal the goal features describe (a
+// guidance subgoal, observation.goal_guidance); else s.goal.
 void BuildObservation(const Model& m, const ObsLayout& layout, const WorldState& s,
                       const float* scan, const std::vector<HumanDerived>& derived, float* out,
-                      int max_steps = 0, const int32_t* class_view = nullptr);
+                      int max_steps = 0, const int32_t* class_view = nullptr,
+                      const Vec2* shown_goal = nullptr);
 
 }  // namespace navsafe

@@ -1,0 +1,225 @@
+#include "navsafe/common/guidance.h"
+
+#include <algorithm>
+#include <cmath>
+#include <functional>
+#include <limits>
+#include <queue>
+#include <utility>
+
+namespace navsafe {
+namespace {
+
+constexpr float kInf = std::numeric_limits<float>::infinity();
+// A field larger than this (a huge map at a fine cell) is not built: the
+// guide then hands the policy the goal, as without guidance.
+constexpr int64_t kMaxCells = 4'000'000;
+
+double PointSegmentDistance(const Vec2& p, const Vec2& a, const Vec2& b) {
+  const Vec2 ab = b - a;
+  const double len2 = ab.SquaredNorm();
+  double t = len2 > 0 ? (p - a).Dot(ab) / len2 : 0.0;
+  t = std::clamp(t, 0.0, 1.0);
+  return (p - (a + ab * t)).Norm();
+}
+
+bool SegmentsCross(const Vec2& a, const Vec2& b, const Vec2& c, const Vec2& d) {
+  const double d1 = (b - a).Cross(c - a), d2 = (b - a).Cross(d - a);
+  const double d3 = (d - c).Cross(a - c), d4 = (d - c).Cross(b - c);
+  return ((d1 > 0 && d2 < 0) || (d1 < 0 && d2 > 0)) && ((d3 > 0 && d4 < 0) || (d3 < 0 && d4 > 0));
+}
+
+double SegmentSegmentDistance(const Vec2& a, const Vec2& b, const Vec2& c, const Vec2& d) {
+  if (SegmentsCross(a, b, c, d)) return 0.0;
+  return std::min(std::min(PointSegmentDistance(a, c, d), PointSegmentDistance(b, c, d)),
+                  std::min(PointSegmentDistance(c, a, b), PointSegmentDistance(d, a, b)));
+}
+
+}  // namespace
+
+bool SegmentClear(const StaticWorld& world, const Vec2& a, const Vec2& b, double clearance) {
+  const double need = std::max(clearance, 1e-9);
+  for (const Segment& s : world.segments()) {
+    if (SegmentSegmentDistance(a, b, s.a, s.b) < need) return false;
+  }
+  for (const Circle& c : world.circles()) {
+    if (PointSegmentDistance(c.c, a, b) < c.r + need) return false;
+  }
+  return true;
+}
+
+void GoalGuide::Reset(std::shared_ptr<const StaticWorld> world, const Vec2& goal,
+                      const GuideOptions& o) {
+  // A field depends on the world and the goal only: keep it when an episode
+  // starts with the same two (scenario files replayed, a map's fixed goal).
+  const bool same = planned_ && world == world_ && goal.x == goal_.x && goal.y == goal_.y &&
+                    o.cell_m == o_.cell_m && o.path_clearance_m == o_.path_clearance_m;
+  world_ = std::move(world);
+  goal_ = goal;
+  o_ = o;
+  guiding_ = false;
+  if (!same) {
+    planned_ = false;
+    dist_.clear();
+  }
+}
+
+int64_t GoalGuide::CellOf(const Vec2& p) const {
+  const double fx = std::floor((p.x - origin_.x) / o_.cell_m);
+  const double fy = std::floor((p.y - origin_.y) / o_.cell_m);
+  if (!(fx >= 0 && fy >= 0 && fx < nx_ && fy < ny_)) return -1;
+  return static_cast<int64_t>(fy) * nx_ + static_cast<int64_t>(fx);
+}
+
+Vec2 GoalGuide::CenterOf(int64_t cell) const {
+  return {origin_.x + (static_cast<double>(cell % nx_) + 0.5) * o_.cell_m,
+          origin_.y + (static_cast<double>(cell / nx_) + 0.5) * o_.cell_m};
+}
+
+void GoalGuide::Plan() {
+  planned_ = true;
+  dist_.clear();
+  nx_ = ny_ = 0;
+  if (!world_ || !(o_.cell_m > 0)) return;
+  const double c = o_.cell_m, pad = o_.path_clearance_m + c;
+  const Vec2 lo(std::min(world_->min_corner().x, goal_.x) - pad,
+                std::min(world_->min_corner().y, goal_.y) - pad);
+  const Vec2 hi(std::max(world_->max_corner().x, goal_.x) + pad,
+                std::max(world_->max_corner().y, goal_.y) + pad);
+  const double w = std::ceil((hi.x - lo.x) / c), h = std::ceil((hi.y - lo.y) / c);
+  if (!(w > 0 && h > 0) || w * h > static_cast<double>(kMaxCells)) return;
+  origin_ = lo;
+  nx_ = static_cast<int>(w);
+  ny_ = static_cast<int>(h);
+  const int64_t n = static_cast<int64_t>(nx_) * ny_;
+
+  // Blocked cells: centres nearer the geometry than the path clearance.
+  std::vector<uint8_t> blocked(static_cast<size_t>(n), 0);
+  const double r = o_.path_clearance_m;
+  auto mark = [&](Vec2 bmin, Vec2 bmax, const std::function<bool(const Vec2&)>& near) {
+    const int x0 = std::max(0, static_cast<int>(std::floor((bmin.x - lo.x) / c)));
+    const int y0 = std::max(0, static_cast<int>(std::floor((bmin.y - lo.y) / c)));
+    const int x1 = std::min(nx_ - 1, static_cast<int>(std::floor((bmax.x - lo.x) / c)));
+    const int y1 = std::min(ny_ - 1, static_cast<int>(std::floor((bmax.y - lo.y) / c)));
+    for (int y = y0; y <= y1; ++y) {
+      for (int x = x0; x <= x1; ++x) {
+        const int64_t k = static_cast<int64_t>(y) * nx_ + x;
+        if (!blocked[k] && near(CenterOf(k))) blocked[k] = 1;
+      }
+    }
+  };
+  for (const Segment& s : world_->segments()) {
+    mark(Vec2(std::min(s.a.x, s.b.x) - r, std::min(s.a.y, s.b.y) - r),
+         Vec2(std::max(s.a.x, s.b.x) + r, std::max(s.a.y, s.b.y) + r),
+         [&](const Vec2& p) { return PointSegmentDistance(p, s.a, s.b) < r; });
+  }
+  for (const Circle& ci : world_->circles()) {
+    mark(Vec2(ci.c.x - ci.r - r, ci.c.y - ci.r - r), Vec2(ci.c.x + ci.r + r, ci.c.y + ci.r + r),
+         [&](const Vec2& p) { return (p - ci.c).Norm() < ci.r + r; });
+  }
+
+  // Dijkstra from the goal, 8-connected; a diagonal step needs both of its
+  // side cells free (no cutting a corner). The goal's own cell is seeded
+  // even when blocked (a goal close to a wall).
+  dist_.assign(static_cast<size_t>(n), kInf);
+  const int64_t g = CellOf(goal_);
+  if (g < 0) return;
+  using Item = std::pair<float, int64_t>;
+  std::priority_queue<Item, std::vector<Item>, std::greater<Item>> open;
+  dist_[g] = 0.0f;
+  open.push({0.0f, g});
+  const float diag = static_cast<float>(c * std::sqrt(2.0)), side = static_cast<float>(c);
+  while (!open.empty()) {
+    const auto [d, k] = open.top();
+    open.pop();
+    if (d > dist_[k]) continue;
+    const int x = static_cast<int>(k % nx_), y = static_cast<int>(k / nx_);
+    for (int dy = -1; dy <= 1; ++dy) {
+      for (int dx = -1; dx <= 1; ++dx) {
+        if (dx == 0 && dy == 0) continue;
+        const int xx = x + dx, yy = y + dy;
+        if (xx < 0 || yy < 0 || xx >= nx_ || yy >= ny_) continue;
+        const int64_t kk = static_cast<int64_t>(yy) * nx_ + xx;
+        if (blocked[kk]) continue;
+        if (dx != 0 && dy != 0 &&
+            (blocked[static_cast<int64_t>(y) * nx_ + xx] ||
+             blocked[static_cast<int64_t>(yy) * nx_ + x])) {
+          continue;
+        }
+        const float nd = d + (dx != 0 && dy != 0 ? diag : side);
+        if (nd < dist_[kk]) {
+          dist_[kk] = nd;
+          open.push({nd, kk});
+        }
+      }
+    }
+  }
+}
+
+Vec2 GoalGuide::Target(const Vec2& robot) {
+  guiding_ = false;
+  if (!world_) return goal_;
+  // In sight of the goal: the goal. Once an episode has needed the guide, the
+  // goal must be in sight with the subgoals' clearance too, so that the robot
+  // does not leave a door by a line that grazes its frame.
+  if (SegmentClear(*world_, robot, goal_, o_.goal_clearance_m) &&
+      (!planned_ || SegmentClear(*world_, robot, goal_, o_.sight_clearance_m))) {
+    return goal_;
+  }
+  if (!planned_) Plan();
+  if (dist_.empty()) return goal_;
+  // The robot's cell, or the nearest reachable one around it (a robot close
+  // to a wall sits in a blocked cell).
+  int64_t cur = -1;
+  const int64_t own = CellOf(robot);
+  if (own >= 0 && std::isfinite(dist_[own])) {
+    cur = own;
+  } else {
+    const double fx = std::floor((robot.x - origin_.x) / o_.cell_m);
+    const double fy = std::floor((robot.y - origin_.y) / o_.cell_m);
+    double best = std::numeric_limits<double>::infinity();
+    for (int dy = -3; dy <= 3; ++dy) {
+      for (int dx = -3; dx <= 3; ++dx) {
+        const double x = fx + dx, y = fy + dy;
+        if (x < 0 || y < 0 || x >= nx_ || y >= ny_) continue;
+        const int64_t k = static_cast<int64_t>(y) * nx_ + static_cast<int64_t>(x);
+        const double away = (CenterOf(k) - robot).SquaredNorm();
+        if (std::isfinite(dist_[k]) && away < best) {
+          best = away;
+          cur = k;
+        }
+      }
+    }
+  }
+  if (cur < 0) return goal_;  // no path from here: leave it to the policy
+  // Down the field, up to the lookahead.
+  std::vector<int64_t> path = {cur};
+  double along = 0.0;
+  while (dist_[cur] > 0.0f && along < o_.lookahead_m) {
+    const int x = static_cast<int>(cur % nx_), y = static_cast<int>(cur / nx_);
+    int64_t next = cur;
+    for (int dy = -1; dy <= 1; ++dy) {
+      for (int dx = -1; dx <= 1; ++dx) {
+        const int xx = x + dx, yy = y + dy;
+        if (xx < 0 || yy < 0 || xx >= nx_ || yy >= ny_) continue;
+        const int64_t kk = static_cast<int64_t>(yy) * nx_ + xx;
+        if (dist_[kk] < dist_[next]) next = kk;
+      }
+    }
+    if (next == cur) break;
+    along += (CenterOf(next) - CenterOf(cur)).Norm();
+    cur = next;
+    path.push_back(cur);
+  }
+  guiding_ = true;
+  // The farthest path point in sight; when none is (the robot is closer to
+  // a corner than the sight clearance), the path's first cell, the nearest
+  // point that keeps the path's clearance.
+  for (size_t i = path.size(); i-- > 1;) {
+    const Vec2 p = CenterOf(path[i]);
+    if (SegmentClear(*world_, robot, p, o_.sight_clearance_m)) return p;
+  }
+  return CenterOf(path[0]);
+}
+
+}  // namespace navsafe
