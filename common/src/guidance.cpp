@@ -4,7 +4,6 @@
 #include <cmath>
 #include <functional>
 #include <limits>
-#include <queue>
 #include <utility>
 
 namespace navsafe {
@@ -118,41 +117,53 @@ void GoalGuide::Plan() {
          [&](const Vec2& p) { return (p - ci.c).Norm() < ci.r + r; });
   }
 
-  // Dijkstra from the goal, 8-connected; a diagonal step needs both of its
-  // side cells free (no cutting a corner). The goal's own cell is seeded
-  // even when blocked (a goal close to a wall).
+  // Dijkstra from the goal, 8-connected, with integer step costs 5 and 7
+  // (7/5 = 1.4 for √2) in a bucket queue (Dial): a few milliseconds for a
+  // whole arena. A diagonal step needs both of its side cells free (no
+  // cutting a corner). The goal's own cell is seeded even when blocked (a
+  // goal close to a wall).
   dist_.assign(static_cast<size_t>(n), kInf);
   const int64_t g = CellOf(goal_);
   if (g < 0) return;
-  using Item = std::pair<float, int64_t>;
-  std::priority_queue<Item, std::vector<Item>, std::greater<Item>> open;
-  dist_[g] = 0.0f;
-  open.push({0.0f, g});
-  const float diag = static_cast<float>(c * std::sqrt(2.0)), side = static_cast<float>(c);
-  while (!open.empty()) {
-    const auto [d, k] = open.top();
-    open.pop();
-    if (d > dist_[k]) continue;
-    const int x = static_cast<int>(k % nx_), y = static_cast<int>(k / nx_);
-    for (int dy = -1; dy <= 1; ++dy) {
-      for (int dx = -1; dx <= 1; ++dx) {
-        if (dx == 0 && dy == 0) continue;
-        const int xx = x + dx, yy = y + dy;
-        if (xx < 0 || yy < 0 || xx >= nx_ || yy >= ny_) continue;
-        const int64_t kk = static_cast<int64_t>(yy) * nx_ + xx;
-        if (blocked[kk]) continue;
-        if (dx != 0 && dy != 0 &&
-            (blocked[static_cast<int64_t>(y) * nx_ + xx] ||
-             blocked[static_cast<int64_t>(yy) * nx_ + x])) {
-          continue;
-        }
-        const float nd = d + (dx != 0 && dy != 0 ? diag : side);
-        if (nd < dist_[kk]) {
-          dist_[kk] = nd;
-          open.push({nd, kk});
+  constexpr uint32_t kSide = 5, kDiag = 7, kUnreached = 0xffffffffu;
+  std::vector<uint32_t> cost(static_cast<size_t>(n), kUnreached);
+  std::vector<std::vector<int64_t>> buckets(kDiag + 1);
+  cost[g] = 0;
+  buckets[0].push_back(g);
+  size_t pending = 1;
+  for (uint32_t d = 0; pending > 0; ++d) {
+    auto& bucket = buckets[d % buckets.size()];
+    for (size_t i = 0; i < bucket.size(); ++i) {
+      const int64_t k = bucket[i];
+      if (cost[k] != d) continue;  // reached more cheaply since
+      const int x = static_cast<int>(k % nx_), y = static_cast<int>(k / nx_);
+      for (int dy = -1; dy <= 1; ++dy) {
+        for (int dx = -1; dx <= 1; ++dx) {
+          if (dx == 0 && dy == 0) continue;
+          const int xx = x + dx, yy = y + dy;
+          if (xx < 0 || yy < 0 || xx >= nx_ || yy >= ny_) continue;
+          const int64_t kk = static_cast<int64_t>(yy) * nx_ + xx;
+          if (blocked[kk]) continue;
+          const bool diagonal = dx != 0 && dy != 0;
+          if (diagonal && (blocked[static_cast<int64_t>(y) * nx_ + xx] ||
+                           blocked[static_cast<int64_t>(yy) * nx_ + x])) {
+            continue;
+          }
+          const uint32_t nd = d + (diagonal ? kDiag : kSide);
+          if (nd < cost[kk]) {
+            cost[kk] = nd;
+            buckets[nd % buckets.size()].push_back(kk);
+            ++pending;
+          }
         }
       }
     }
+    pending -= bucket.size();
+    bucket.clear();
+  }
+  const float unit = static_cast<float>(c / kSide);
+  for (int64_t k = 0; k < n; ++k) {
+    if (cost[k] != kUnreached) dist_[k] = static_cast<float>(cost[k]) * unit;
   }
 }
 
