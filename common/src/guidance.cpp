@@ -57,6 +57,7 @@ void GoalGuide::Reset(std::shared_ptr<const StaticWorld> world, const Vec2& goal
   goal_ = goal;
   o_ = o;
   guiding_ = false;
+  needed_ = false;
   if (!same) {
     planned_ = false;
     dist_.clear();
@@ -174,9 +175,10 @@ Vec2 GoalGuide::Target(const Vec2& robot) {
   // goal must be in sight with the subgoals' clearance too, so that the robot
   // does not leave a door by a line that grazes its frame.
   if (SegmentClear(*world_, robot, goal_, o_.goal_clearance_m) &&
-      (!planned_ || SegmentClear(*world_, robot, goal_, o_.sight_clearance_m))) {
+      (!needed_ || SegmentClear(*world_, robot, goal_, o_.sight_clearance_m))) {
     return goal_;
   }
+  needed_ = true;
   if (!planned_) Plan();
   if (dist_.empty()) return goal_;
   // The robot's cell, or the nearest reachable one around it (a robot close

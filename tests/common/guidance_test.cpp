@@ -157,5 +157,33 @@ TEST(GuidanceTest, TheEnvShowsTheSubgoalAndKeepsTheTrueGoalForRewards) {
   for (int i = 0; i < a.layout().size; ++i) ASSERT_EQ(a.observation()[i], b.observation()[i]);
 }
 
+TEST(GuidanceTest, AReplayedScenarioGivesTheSameObservationsAsAFreshEnv) {
+  // The guide keeps its field across episodes of one world and goal; what it
+  // shows must not depend on the episodes played before. The start sees the
+  // goal through the door 0.27 m from its frame: in sight at the first step
+  // (0.2 m), not with the 0.4 m asked once an episode has needed the guide,
+  // which this one does when its left turn puts the partition in between.
+  auto model = testing::LoadProfile("table1");
+  auto sc = std::make_shared<Scenario>();
+  sc->name = "door";
+  sc->robot_start = {6.0, 8.25};
+  sc->goal = {15.0, 8.15};
+  sc->world = RoomWithDoor();
+  auto play = [&](Env* env, uint64_t id) {
+    std::vector<float> all;
+    EXPECT_TRUE(env->Reset(sc, 9, id).ok());
+    for (int k = 0; k < 60; ++k) {
+      all.insert(all.end(), env->observation(), env->observation() + env->layout().size);
+      if (env->Step({0.6, 0.5}).done) break;
+    }
+    return all;
+  };
+  Env replayed(model), fresh(model);
+  const std::vector<float> first = play(&replayed, 0);
+  const std::vector<float> second = play(&replayed, 1);
+  EXPECT_EQ(first, second);
+  EXPECT_EQ(first, play(&fresh, 0));
+}
+
 }  // namespace
 }  // namespace navsafe

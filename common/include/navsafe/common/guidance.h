@@ -40,7 +40,9 @@ class GoalGuide {
   // Where the policy should steer from `robot`: the goal, or a subgoal when
   // the goal is out of sight (see above). The goal also when no path exists.
   Vec2 Target(const Vec2& robot);
-  // Whether the last Target was a subgoal; whether a field has been built.
+  // Whether the last Target was a subgoal; whether a field has been built
+  // (for this world and goal, possibly in an earlier episode: an episode's
+  // targets never depend on the episodes before it).
   bool guiding() const { return guiding_; }
   bool planned() const { return planned_; }
 
@@ -52,7 +54,8 @@ class GoalGuide {
   std::shared_ptr<const StaticWorld> world_;
   Vec2 goal_;
   GuideOptions o_;
-  bool planned_ = false;
+  bool planned_ = false;  // the field is built (kept across episodes of one world and goal)
+  bool needed_ = false;   // this episode has lost sight of the goal once
   bool guiding_ = false;
   Vec2 origin_;
   int nx_ = 0, ny_ = 0;
