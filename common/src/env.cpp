@@ -191,6 +191,38 @@ void Env::Sense() {
                    class_view_.empty() ? nullptr : class_view_.data(), &shown);
 }
 
+double Env::ClearanceAt(const Vec2& p) const {
+  double d = scenario_->world->NearestObstacle(p, nullptr);
+  for (const Human& h : state_.humans) d = std::min(d, (h.pos - p).Norm() - h.radius_m);
+  return d;
+}
+
+bool Env::SafetyStop(Action* a) const {
+  const Model& m = *model_;
+  const double dt = m.cfg.world().dt_s();
+  const double need = m.cfg.robot().collision_distance_m() + m.cfg.robot().safety_stop_margin_m();
+  const double now = ClearanceAt(state_.robot.pos);
+  // Safe: the pose after the step (and half-way) keeps the clearance, or
+  // gets no closer than now.
+  auto safe = [&](double v) {
+    Action t = *a;
+    t.v_mps = v;
+    for (const double f : {0.5, 1.0}) {
+      const double c = ClearanceAt(IntegrateUnicycle(state_.robot, t, dt * f).pos);
+      if (c < need && c < now) return false;
+    }
+    return true;
+  };
+  if (a->v_mps <= 0.0 || safe(a->v_mps)) return false;
+  double lo = 0.0, hi = a->v_mps;  // safe(lo) holds: a stop keeps the pose
+  for (int i = 0; i < 8; ++i) {
+    const double mid = 0.5 * (lo + hi);
+    (safe(mid) ? lo : hi) = mid;
+  }
+  a->v_mps = lo;
+  return true;
+}
+
 StepInfo Env::Step(const Action& action) {
   StepInfo info;
   if (!has_episode_ || state_.outcome != Outcome::kRunning) {
@@ -206,6 +238,7 @@ StepInfo Env::Step(const Action& action) {
   info.applied = SanitizeAction(m.cfg.robot(), action, &info.action_clamped, &info.action_rejected);
   if (info.action_clamped) ++counters_.actions_clamped;
   if (info.action_rejected) ++counters_.actions_nonfinite;
+  if (m.cfg.robot().safety_stop() && SafetyStop(&info.applied)) ++counters_.safety_stops;
 
   // Robot kinematics, then pedestrians from the state at the start of the step
   // (the robot's pre-step pose when it is visible to them).

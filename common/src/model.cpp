@@ -111,6 +111,8 @@ Status Validate(const config::EnvConfig& c, const std::string& source) {
             "must be >= w_min_radps");
   v.Require(r.collision_distance_m() > 0, "robot.collision_distance_m", r.collision_distance_m(),
             "must be > 0");
+  v.Require(r.safety_stop_margin_m() >= 0 && r.safety_stop_margin_m() <= 2,
+            "robot.safety_stop_margin_m", r.safety_stop_margin_m(), "must be in [0, 2] m");
   const auto& l = c.lidar();
   v.Require(l.num_beams() >= 1 && l.num_beams() <= 4096, "lidar.num_beams", l.num_beams(),
             "must be in [1, 4096]");

@@ -122,6 +122,55 @@ TEST(EnvTest, WallCollisionByLaserRule) {
   EXPECT_FALSE(info.truncated);
 }
 
+TEST(EnvTest, SafetyStopKeepsTheRobotOffAWallItDrivesAt) {
+  // The wall test above with robot.safety_stop: full speed at the wall
+  // every step, and the robot stops short instead of colliding.
+  auto m = LoadProfile("paper");
+  ASSERT_FALSE(m->cfg.robot().safety_stop());  // off by default: the paper
+  m->cfg.mutable_robot()->set_safety_stop(true);
+  const double need = m->cfg.robot().collision_distance_m() + m->cfg.robot().safety_stop_margin_m();
+  Env env(m);
+  ASSERT_TRUE(env.Reset(EmptyScenario(*m, {1.0, 10}, M_PI, {20, 10}), 1, 0).ok());
+  StepInfo info;
+  for (int k = 0; k < 100; ++k) {
+    info = env.Step(Action{0.6, 0});
+    ASSERT_FALSE(info.done) << "step " << k;
+    EXPECT_GE(info.min_scan_m, m->cfg.robot().collision_distance_m());
+  }
+  // It crept up to the clearance and holds there.
+  EXPECT_NEAR(env.state().robot.pos.x, need, 0.01);
+  EXPECT_LT(info.applied.v_mps, 0.01);
+  EXPECT_GT(env.counters().safety_stops, 80u);
+  // The turn is kept; once it faces away, driving on is not slowed.
+  info = env.Step(Action{0.6, 0.5});
+  EXPECT_DOUBLE_EQ(info.applied.w_radps, 0.5);
+  for (int k = 0; k < 59; ++k) env.Step(Action{0.0, M_PI / 6});  // 0.05 + 59 · π/60 ≈ π
+  EXPECT_GT(std::cos(env.state().robot.theta_rad), 0.99);
+  const uint64_t stops = env.counters().safety_stops;
+  info = env.Step(Action{0.6, 0});
+  EXPECT_DOUBLE_EQ(info.applied.v_mps, 0.6);
+  EXPECT_EQ(env.counters().safety_stops, stops);
+}
+
+TEST(EnvTest, SafetyStopDoesNotDriveIntoAStandingPerson) {
+  auto m = LoadProfile("paper");
+  m->cfg.mutable_robot()->set_safety_stop(true);
+  Env env(m);
+  auto sc = EmptyScenario(*m, {5, 10}, 0, {25, 10});
+  HumanSpec h;
+  h.class_index = 2;
+  h.start = {7, 10};
+  h.desired_speed_mps = 0.0;  // standing
+  sc->humans.push_back(h);
+  ASSERT_TRUE(env.Reset(sc, 3, 0).ok());
+  for (int k = 0; k < 60; ++k) {
+    const StepInfo info = env.Step(Action{0.6, 0});
+    ASSERT_FALSE(info.done) << "step " << k;
+    EXPECT_FALSE(info.geometric_contact);
+  }
+  EXPECT_GT(env.counters().safety_stops, 0u);
+}
+
 TEST(EnvTest, HumanCollisionAndGeometricContactAgree) {
   auto m = LoadProfile("paper");
   Env env(m);

@@ -76,6 +76,10 @@ class Env {
 
  private:
   void Sense();  // scan + derived + observation of state_
+  // Distance from p to the nearest static surface or person's body.
+  double ClearanceAt(const Vec2& p) const;
+  // robot.safety_stop: lowers a->v_mps as little as needed; true if it did.
+  bool SafetyStop(Action* a) const;
   std::shared_ptr<const Model> model_;
   ObsLayout layout_;
   Lidar lidar_;

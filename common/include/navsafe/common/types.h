@@ -98,6 +98,7 @@ struct EnvCounters {
   uint64_t actions_nonfinite = 0;        // NaN/inf command replaced by a stop
   uint64_t nonfinite_state = 0;          // episodes ended with Outcome::kError
   uint64_t collision_disagreements = 0;  // laser vs geometric collision differ
+  uint64_t safety_stops = 0;             // commands slowed by robot.safety_stop
 };
 
 // The mutable state of one env (MuJoCo's mjData). The immutable part is
