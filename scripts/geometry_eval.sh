@@ -17,16 +17,23 @@ RUNS=("$@")
   RUNS=(raw=policies/table1/raw.ckpt dz=policies/table1/dz.ckpt
     dz_crowds=policies/table1/dz_crowds.ckpt dz_obstacles=policies/table1/dz_obstacles.ckpt)
 BENCH="${NAVSAFE_BENCH_POLICY:-build/tools/navsafe-bench-policy}"
-WORLDS=(empty clutter_small clutter_large room_map)
+# A world is configs/eval/ overlays joined by '+' (empty = none); the
+# +safety_stop worlds add the robot's safety stop.
+WORLDS=(empty clutter_small clutter_large room_map
+  empty+safety_stop clutter_large+safety_stop room_map+safety_stop)
 echo "| policy | world | success % | collision % | timeout % |"
 echo "|---|---|---|---|---|"
 for run in "${RUNS[@]}"; do
   label="${run%%=*}"
   ckpt="${run#*=}"
   for world in "${WORLDS[@]}"; do
+    overlays=""
+    for part in ${world//+/ }; do
+      [ "$part" = empty ] || overlays="${overlays:+$overlays,}configs/eval/$part.pbtxt"
+    done
     extra=()
-    [ "$world" = empty ] || extra=(--env-overlay "configs/eval/$world.pbtxt")
-    dir="$OUT/${label}_${world}"
+    [ -z "$overlays" ] || extra=(--env-overlay "$overlays")
+    dir="$OUT/${label}_${world//+/_}"
     "$BENCH" --checkpoint "$ckpt" --episodes 500 --seed "$SEED" --label "$label" \
       --out-dir "$dir" "${extra[@]}" > /dev/null
     rm -f "$dir/episodes.csv"
