@@ -172,14 +172,15 @@ bool Parse(int argc, char** argv, Options* o, std::string* err) {
   return true;
 }
 
-// One view of the episodes (the true classes, or shuffled ones for the
-// ablation): builds the env and the policy, plays every episode of the set
-// and judges it. `env_cfg` is the benchmark env with the overlays laid.
+// The judged episodes of one view, and whether its set is paired.
 struct View {
   navsafe::eval::Aggregator agg;
   bool encounter = false;  // a paired set (encounter or gap)
 };
 
+// One view of the episodes (the true classes, or shuffled ones for the
+// ablation): builds the env and the policy, plays every episode of the set
+// and judges it. `env_cfg` is the benchmark env with the overlays laid.
 Status PlayView(const Options& opt, const navsafe::agent::pb::Checkpoint& ckpt,
                 navsafe::config::EnvConfig env_cfg, bool shuffled, const std::string& label_suffix,
                 View* out) {
