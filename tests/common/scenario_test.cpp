@@ -114,7 +114,9 @@ TEST(ScenarioTest, NumStaticObstaclesMinDrawsTheCountPerSeed) {
     ASSERT_TRUE(GenerateRandomScenario(*m, world, 5, seed, &s).ok());
     ASSERT_TRUE(GenerateRandomScenario(*m, world, 5, seed, &again).ok());
     EXPECT_EQ(obstacles(s), obstacles(again));
-    if (obstacles(s) == 0) EXPECT_EQ(s.world.get(), world.get());  // the shared base world
+    if (obstacles(s) == 0) {
+      EXPECT_EQ(s.world.get(), world.get());  // the shared base world
+    }
     EXPECT_FALSE(s.world->DiscOverlaps(s.robot_start, m->cfg.robot().radius_m()));
     counts.insert(obstacles(s));
   }
