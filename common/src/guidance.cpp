@@ -12,7 +12,7 @@ namespace {
 constexpr float kInf = std::numeric_limits<float>::infinity();
 // A field larger than this (a huge map at a fine cell) is not built: the
 // guide then hands the policy the goal, as without guidance.
-constexpr int64_t kMaxCells = 4'000'000;
+constexpr int64_t kMaxCells = 1'000'000;  // 4 MB of field per env: 200 × 200 m at 0.2 m
 
 double PointSegmentDistance(const Vec2& p, const Vec2& a, const Vec2& b) {
   const Vec2 ab = b - a;

@@ -120,6 +120,26 @@ TEST(GuidanceTest, AnUnreachableGoalIsHandedOverUnchanged) {
   EXPECT_EQ(t.y, 4.0);
 }
 
+TEST(GuidanceTest, AWorldTooLargeForAFieldGetsTheGoal) {
+  // 400 × 400 m at 0.2 m would be 4 M cells (16 MB per env): not built.
+  auto world = std::make_shared<StaticWorld>();
+  world->AddArena(400.0, 400.0);
+  world->AddSegment({{200, 100}, {200, 300}});
+  world->Build();
+  GoalGuide guide;
+  guide.Reset(world, {300.0, 200.0}, GuideOptions());
+  const Vec2 t = guide.Target({100.0, 200.0});
+  EXPECT_TRUE(guide.planned());
+  EXPECT_FALSE(guide.guiding());
+  EXPECT_EQ(t.x, 300.0);
+  // A coarser cell fits it, and then the wall is guided around.
+  GuideOptions coarse;
+  coarse.cell_m = 0.5;
+  guide.Reset(world, {300.0, 200.0}, coarse);
+  guide.Target({100.0, 200.0});
+  EXPECT_TRUE(guide.guiding());
+}
+
 TEST(GuidanceTest, TheEnvShowsTheSubgoalAndKeepsTheTrueGoalForRewards) {
   auto guided = testing::LoadProfile("table1");
   auto plain = std::make_shared<Model>(*guided);
