@@ -170,7 +170,7 @@ void GoalGuide::Plan() {
 
 Vec2 GoalGuide::Target(const Vec2& robot) {
   guiding_ = false;
-  if (!world_) return goal_;
+  if (!world_ || !std::isfinite(robot.x) || !std::isfinite(robot.y)) return goal_;
   // In sight of the goal: the goal. Once an episode has needed the guide, the
   // goal must be in sight with the subgoals' clearance too, so that the robot
   // does not leave a door by a line that grazes its frame.
