@@ -38,10 +38,20 @@ double SegmentSegmentDistance(const Vec2& a, const Vec2& b, const Vec2& c, const
 
 bool SegmentClear(const StaticWorld& world, const Vec2& a, const Vec2& b, double clearance) {
   const double need = std::max(clearance, 1e-9);
+  // a–b's bounding box grown by the clearance: a shape wholly outside it is
+  // farther than `need` along an axis, so it is skipped without a distance
+  // (the env asks this every step, and arena walls are nearly always out).
+  const double x0 = std::min(a.x, b.x) - need, x1 = std::max(a.x, b.x) + need;
+  const double y0 = std::min(a.y, b.y) - need, y1 = std::max(a.y, b.y) + need;
   for (const Segment& s : world.segments()) {
+    if (std::max(s.a.x, s.b.x) < x0 || std::min(s.a.x, s.b.x) > x1 || std::max(s.a.y, s.b.y) < y0 ||
+        std::min(s.a.y, s.b.y) > y1) {
+      continue;
+    }
     if (SegmentSegmentDistance(a, b, s.a, s.b) < need) return false;
   }
   for (const Circle& c : world.circles()) {
+    if (c.c.x + c.r < x0 || c.c.x - c.r > x1 || c.c.y + c.r < y0 || c.c.y - c.r > y1) continue;
     if (PointSegmentDistance(c.c, a, b) < c.r + need) return false;
   }
   return true;
