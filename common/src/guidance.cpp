@@ -15,11 +15,7 @@ constexpr float kInf = std::numeric_limits<float>::infinity();
 constexpr int64_t kMaxCells = 1'000'000;  // 4 MB of field per env: 200 × 200 m at 0.2 m
 
 double PointSegmentDistance(const Vec2& p, const Vec2& a, const Vec2& b) {
-  const Vec2 ab = b - a;
-  const double len2 = ab.SquaredNorm();
-  double t = len2 > 0 ? (p - a).Dot(ab) / len2 : 0.0;
-  t = std::clamp(t, 0.0, 1.0);
-  return (p - (a + ab * t)).Norm();
+  return (p - ClosestPointOnSegment(p, a, b)).Norm();
 }
 
 bool SegmentsCross(const Vec2& a, const Vec2& b, const Vec2& c, const Vec2& d) {

@@ -47,18 +47,15 @@ struct Nearest {
 };
 
 void OfferSegment(const Segment& s, const Vec2& p, Nearest* best) {
-  const Vec2 e = s.b - s.a;
-  const double len2 = e.SquaredNorm();
-  double t = len2 > 0.0 ? (p - s.a).Dot(e) / len2 : 0.0;
-  t = std::min(1.0, std::max(0.0, t));
-  const Vec2 v = p - (s.a + e * t);
+  const Vec2 v = p - ClosestPointOnSegment(p, s.a, s.b);
   const double d = v.Norm();
   if (d >= best->d) return;
   if (d > 0.0) {
     best->Offer(d, v * (1.0 / d));
   } else {
     // p lies on the segment: any normal is a valid gradient.
-    const double len = std::sqrt(len2);
+    const Vec2 e = s.b - s.a;
+    const double len = e.Norm();
     best->Offer(0.0, len > 0.0 ? Vec2(-e.y / len, e.x / len) : Vec2(1.0, 0.0));
   }
 }
@@ -122,6 +119,14 @@ void QueryTree(const b2World& w, const Vec2& p, double half, std::vector<uintptr
 }
 
 }  // namespace
+
+Vec2 ClosestPointOnSegment(const Vec2& p, const Vec2& a, const Vec2& b) {
+  const Vec2 e = b - a;
+  const double len2 = e.SquaredNorm();
+  double t = len2 > 0.0 ? (p - a).Dot(e) / len2 : 0.0;
+  t = std::min(1.0, std::max(0.0, t));
+  return a + e * t;
+}
 
 StaticWorld::StaticWorld() = default;
 StaticWorld::~StaticWorld() = default;

@@ -19,6 +19,9 @@ namespace navsafe {
 struct Segment {
   Vec2 a, b;
 };
+// The point of segment a–b closest to p (a when the segment is a point).
+Vec2 ClosestPointOnSegment(const Vec2& p, const Vec2& a, const Vec2& b);
+
 struct Circle {
   Vec2 c;
   double r = 0.0;
