@@ -25,6 +25,7 @@
 #include "navsafe/agent/agent_config.h"
 #include "navsafe/agent/checkpoint.h"
 #include "navsafe/agent/policy.h"
+#include "navsafe/common/cli.h"
 #include "navsafe/common/env.h"
 #include "navsafe/common/record.h"
 #include "navsafe/common/scenario.h"
@@ -58,9 +59,9 @@ struct Options {
   bool shuffle_ablation = false;  // --shuffle-ablation: true and shuffled views, paired
 };
 
-int Usage(const std::string& err) {
+int Usage(const std::string& err, FILE* out = stderr) {
   if (!err.empty()) std::fprintf(stderr, "navsafe-bench-policy: %s\n", err.c_str());
-  std::fprintf(stderr,
+  std::fprintf(out,
                "usage: navsafe-bench-policy --checkpoint CKPT [--episodes N]\n"
                "         [--set paper|hard|encounter|gap] [--seed S] [--scenario FILE]...\n"
                "         [--class-shuffle 2,1,0|random] [--label L] [--out-dir DIR]\n"
@@ -83,7 +84,7 @@ int Usage(const std::string& err) {
                "  --shuffle-ablation: the same seeds with the true classes and with\n"
                "  --class-shuffle random, and per class pair the true gap minus the\n"
                "  shuffled one, paired by seed (OUT/true, OUT/shuffled, OUT/table1.md)\n");
-  return 2;
+  return out == stderr ? 2 : 0;
 }
 
 bool Parse(int argc, char** argv, Options* o, std::string* err) {
@@ -363,6 +364,7 @@ Status WriteView(const std::string& dir, const navsafe::eval::Aggregator& agg,
 int main(int argc, char** argv) {
   Options opt;
   std::string err;
+  if (navsafe::WantsHelp(argc, argv)) return Usage("", stdout);
   if (!Parse(argc, argv, &opt, &err)) return Usage(err);
 
   navsafe::agent::pb::Checkpoint ckpt;

@@ -31,6 +31,7 @@
 #include "navsafe/agent/checkpoint.h"
 #include "navsafe/agent/evaluate.h"
 #include "navsafe/agent/trainer.h"
+#include "navsafe/common/cli.h"
 #include "navsafe/common/model.h"
 #ifdef NAVSAFE_AGENT_WITH_DDS
 #include "navsafe/agent/dds_backend.h"
@@ -339,6 +340,13 @@ int Run(int argc, char** argv) {
 int main(int argc, char** argv) {
   if (argc < 2) return Usage("missing command");
   const std::string cmd = argv[1];
+  if (cmd == "help" || WantsHelp(argc, argv)) {
+    std::printf("%s", kUsage);
+#ifdef NAVSAFE_AGENT_WITH_DDS
+    std::printf("%s", cli::kDdsUsage);
+#endif
+    return 0;
+  }
 #ifdef NAVSAFE_AGENT_WITH_DDS
   if (cmd == "learn" || cmd == "act" || (cmd == "run" && cli::WantsDdsBackend(argc, argv))) {
     std::signal(SIGINT, OnSignal);
@@ -351,12 +359,5 @@ int main(int argc, char** argv) {
 #endif
   if (cmd == "train") return Train(argc, argv);
   if (cmd == "run") return Run(argc, argv);
-  if (cmd == "--help" || cmd == "-h" || cmd == "help") {
-    std::printf("%s", kUsage);
-#ifdef NAVSAFE_AGENT_WITH_DDS
-    std::printf("%s", cli::kDdsUsage);
-#endif
-    return 0;
-  }
   return Usage("unknown command '" + cmd + "'");
 }

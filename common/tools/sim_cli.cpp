@@ -14,6 +14,7 @@
 #include <string>
 #include <vector>
 
+#include "navsafe/common/cli.h"
 #include "navsafe/common/env.h"
 #include "navsafe/common/record.h"
 #include "navsafe/common/scenario.h"
@@ -31,8 +32,8 @@ struct Options {
   std::string record;
 };
 
-void Usage() {
-  std::fprintf(stderr,
+void Usage(FILE* out = stderr) {
+  std::fprintf(out,
                "usage: navsafe-sim [--config FILE] [--episodes N] [--seed S] [--humans N]\n"
                "                   [--benchmark] [--eval] [--scenario FILE]... [--record FILE]\n");
 }
@@ -98,6 +99,10 @@ navsafe::Action StraightToGoal(const navsafe::Env& env) {
 
 int main(int argc, char** argv) {
   Options opt;
+  if (navsafe::WantsHelp(argc, argv)) {
+    Usage(stdout);
+    return 0;
+  }
   if (!Parse(argc, argv, &opt)) {
     Usage();
     return 2;

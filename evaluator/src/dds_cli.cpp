@@ -275,13 +275,16 @@ int CmdLive(int argc, char** argv, std::atomic<bool>* stop) {
     } else if (a == "--until-servers-gone") {
       until_servers_gone = true;
     } else {
-      std::fprintf(stderr,
+      const bool help = a == "--help" || a == "-h";
+      if (!help)
+        std::fprintf(stderr, "navsafe-eval live: unknown or incomplete argument '%s'\n", a.c_str());
+      std::fprintf(help ? stdout : stderr,
                    "usage: navsafe-eval live [options]\n%s"
                    "  --episodes N         stop after N finished episodes\n"
                    "  --until-servers-gone stop once every server seen is gone (stopped or\n"
                    "                       lost) and no episode is open\n",
                    kCommonHelp);
-      return a == "--help" ? 0 : 2;
+      return help ? 0 : 2;
     }
   }
   if (c.agg.label.empty()) c.agg.label = "live-" + c.agg.variant;
@@ -359,8 +362,12 @@ int CmdBenchmark(int argc, char** argv, std::atomic<bool>* stop) {
     } else if (a == "--schedule") {
       schedule = true;
     } else {
+      const bool help = a == "--help" || a == "-h";
+      if (!help)
+        std::fprintf(stderr, "navsafe-eval benchmark: unknown or incomplete argument '%s'\n",
+                     a.c_str());
       std::fprintf(
-          stderr,
+          help ? stdout : stderr,
           "usage: navsafe-eval benchmark [--set paper|hard] [--episodes 500] [--base-seed S]\n"
           "                              [--server-cmd CMD] [--planner-cmd CMD] [--timeout S]\n"
           "                              [--schedule] [options]\n%s"
@@ -375,7 +382,7 @@ int CmdBenchmark(int argc, char** argv, std::atomic<bool>* stop) {
           "first episodes of the envs that play, in VecEnv's order. CMDs are split on spaces\n"
           "(no shell).\n",
           kCommonHelp);
-      return a == "--help" ? 0 : 2;
+      return help ? 0 : 2;
     }
   }
   if (episodes < 1) {

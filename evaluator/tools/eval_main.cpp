@@ -27,6 +27,7 @@
 #include <thread>
 #include <vector>
 
+#include "navsafe/common/cli.h"
 #include "navsafe/common/model.h"
 #include "navsafe/common/scenario.h"
 #include "navsafe/evaluator/aggregate.h"
@@ -49,9 +50,9 @@ using namespace navsafe::eval;
 std::atomic<bool> g_stop{false};
 void OnSignal(int) { g_stop = true; }
 
-int Usage(const char* why = nullptr) {
+int Usage(const char* why = nullptr, FILE* out = stderr) {
   if (why) std::fprintf(stderr, "navsafe-eval: %s\n\n", why);
-  std::fprintf(stderr,
+  std::fprintf(out,
                "usage: navsafe-eval replay --records FILE[,FILE] [--config P] [--label L]\n"
                "                           [--variant raw|sz|dz] [--set NAME] [--out-dir DIR]\n"
                "                           [--bootstrap-means]\n"
@@ -65,7 +66,7 @@ int Usage(const char* why = nullptr) {
                "       navsafe-eval live --help | navsafe-eval benchmark --help\n"
 #endif
   );
-  return 2;
+  return out == stderr ? 2 : 0;
 }
 
 std::vector<std::string> Split(const std::string& s, char sep) {
@@ -357,6 +358,8 @@ int main(int argc, char** argv) {
   std::signal(SIGINT, OnSignal);
   std::signal(SIGTERM, OnSignal);
   const std::string cmd = argv[1];
+  const bool own_help = cmd == "live" || cmd == "benchmark";  // they list their options
+  if (!own_help && navsafe::WantsHelp(argc, argv)) return Usage(nullptr, stdout);
   if (cmd == "replay") return CmdReplay(argc - 2, argv + 2);
   if (cmd == "compare") return CmdCompare(argc - 2, argv + 2);
   if (cmd == "report") return CmdReport(argc - 2, argv + 2);
@@ -365,9 +368,6 @@ int main(int argc, char** argv) {
   if (cmd == "live") return navsafe::eval::CmdLive(argc - 2, argv + 2, &g_stop);
   if (cmd == "benchmark") return navsafe::eval::CmdBenchmark(argc - 2, argv + 2, &g_stop);
 #endif
-  if (cmd == "--help" || cmd == "-h" || cmd == "help") {
-    Usage();
-    return 0;
-  }
+  if (cmd == "help") return Usage(nullptr, stdout);
   return Usage(("unknown command '" + cmd + "'").c_str());
 }

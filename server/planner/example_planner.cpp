@@ -30,6 +30,7 @@
 #include <fastdds/dds/subscriber/DataReaderListener.hpp>
 #include <fastdds/dds/subscriber/SampleInfo.hpp>
 
+#include "navsafe/common/cli.h"
 #include "navsafe/idl/dds_setup.h"
 #include "navsafe/msg/protocolPubSubTypes.h"
 
@@ -55,6 +56,14 @@ struct Args {
   double timeout_s = 20.0;
   std::string client_id;
 };
+
+void Usage(FILE* out) {
+  std::fprintf(out,
+               "usage: navsafe-example-planner [--server ID] [--env N] [--episodes E] "
+               "[--steps N] [--no-reset] [--seed S] [--timeout s] [--domain D] "
+               "[--partition P] [--transport shm_udp|udp|loopback|discovery] "
+               "[--client-id ID]\n");
+}
 
 bool ParseArgs(int argc, char** argv, Args* a) {
   if (!nd::ApplyEnvironment(&a->dds).ok()) return false;
@@ -84,11 +93,7 @@ bool ParseArgs(int argc, char** argv, Args* a) {
     else if (k == "--transport") {
       if (!nd::ParseTransport(next(), &a->dds.transport).ok()) return false;
     } else {
-      std::fprintf(stderr,
-                   "usage: navsafe-example-planner [--server ID] [--env N] [--episodes E] "
-                   "[--steps N] [--no-reset] [--seed S] [--timeout s] [--domain D] "
-                   "[--partition P] [--transport shm_udp|udp|loopback|discovery] "
-                   "[--client-id ID]\n");
+      Usage(stderr);
       return false;
     }
   }
@@ -399,7 +404,11 @@ int Run(const Args& a) {
 
 int main(int argc, char** argv) {
   Args a;
-  if (!ParseArgs(argc, argv, &a)) return 1;
+  if (navsafe::WantsHelp(argc, argv)) {
+    Usage(stdout);
+    return 0;
+  }
+  if (!ParseArgs(argc, argv, &a)) return 2;
   signal(SIGINT, OnSignal);
   signal(SIGTERM, OnSignal);
   return Run(a);

@@ -32,15 +32,15 @@ struct Args {
   std::string log_level = "info";
 };
 
-void Usage() {
-  std::printf(
-      "usage: navsafe-server --config FILE [--server-id ID] [--domain N] [--partition P]\n"
-      "                      [--transport shm_udp|udp|loopback|discovery] [--num-envs K]\n"
-      "                      [--mode lockstep|realtime] [--env-config ENV.pbtxt]\n"
-      "                      [--log-level debug|info|warn]\n"
-      "Command-line values override NAVSAFE_* environment variables, which override\n"
-      "the config file. --env-config replaces the file's env_config (e.g. a policy's\n"
-      "<policy>.env_config.pbtxt, so the server observes as the policy was trained).\n");
+void Usage(FILE* out = stdout) {
+  std::fprintf(out,
+               "usage: navsafe-server --config FILE [--server-id ID] [--domain N] [--partition P]\n"
+               "                      [--transport shm_udp|udp|loopback|discovery] [--num-envs K]\n"
+               "                      [--mode lockstep|realtime] [--env-config ENV.pbtxt]\n"
+               "                      [--log-level debug|info|warn]\n"
+               "Command-line values override NAVSAFE_* environment variables, which override\n"
+               "the config file. --env-config replaces the file's env_config (e.g. a policy's\n"
+               "<policy>.env_config.pbtxt, so the server observes as the policy was trained).\n");
 }
 
 bool ParseArgs(int argc, char** argv, Args* a, std::string* err) {
@@ -131,7 +131,7 @@ int main(int argc, char** argv) {
   std::string err;
   if (!ParseArgs(argc, argv, &args, &err)) {
     std::fprintf(stderr, "navsafe-server: %s\n", err.c_str());
-    Usage();
+    Usage(stderr);
     return 1;
   }
   spdlog::set_level(spdlog::level::from_str(args.log_level));

@@ -31,7 +31,7 @@ foreach(src ${NAVSAFE_EVAL_TESTS})
   endif()
   if(name MATCHES "^launcher")
     add_dependencies(${tname} navsafe navsafe-bench-policy navsafe-server navsafe-agent
-                     navsafe-eval)
+                     navsafe-eval navsafe-sim navsafe-example-planner)
   endif()
   if(name MATCHES "_it_test$")
     gtest_discover_tests(${tname} PROPERTIES LABELS integration TIMEOUT 120

@@ -29,6 +29,7 @@
 #include <thread>
 #include <vector>
 
+#include "navsafe/common/cli.h"
 #include "navsafe/server/child_process.h"
 
 namespace {
@@ -382,8 +383,8 @@ int CmdCompare(int argc, char** argv) {
   return rc;
 }
 
-int Usage() {
-  std::fprintf(stderr,
+int Usage(FILE* out = stderr) {
+  std::fprintf(out,
                "usage: navsafe demo|eval|train|compare [flags]\n"
                "  demo    [--episodes 50] [--policy CKPT] [--port 8080] [--out out/demo]\n"
                "          [--planner agent|example]\n"
@@ -392,13 +393,14 @@ int Usage() {
                "  train   [--variant raw|sz|dz] [--profile table1|paper] [--servers N]\n"
                "          [--steps N] [--out DIR]\n"
                "  compare RESULT.json... [--out FILE]\n");
-  return 2;
+  return out == stderr ? 2 : 0;
 }
 
 }  // namespace
 
 int main(int argc, char** argv) {
   if (argc < 2) return Usage();
+  if (navsafe::WantsHelp(argc, argv) || std::string(argv[1]) == "help") return Usage(stdout);
   struct sigaction sa {};
   sa.sa_handler = OnSignal;
   sigaction(SIGINT, &sa, nullptr);
@@ -411,7 +413,8 @@ int main(int argc, char** argv) {
     if (!ParseArgs(argc - 2, argv + 2,
                    {"episodes", "policy", "port", "out", "planner", "set", "label", "variant"}, &a,
                    &err)) {
-      return Fail(err);
+      Fail(err);
+      return Usage();
     }
     return cmd == "demo" ? RunEvaluation(a, "out/demo", 50, true)
                          : RunEvaluation(a, "out/eval", 500, false);
@@ -419,7 +422,8 @@ int main(int argc, char** argv) {
   if (cmd == "train") {
     if (!ParseArgs(argc - 2, argv + 2, {"variant", "profile", "servers", "steps", "out"}, &a,
                    &err)) {
-      return Fail(err);
+      Fail(err);
+      return Usage();
     }
     return CmdTrain(a);
   }
