@@ -91,13 +91,23 @@ bool ParseArgs(int argc, char** argv, Args* a) {
     else if (k == "--client-id")
       a->client_id = next();
     else if (k == "--transport") {
-      if (!nd::ParseTransport(next(), &a->dds.transport).ok()) return false;
+      const navsafe::Status st = nd::ParseTransport(next(), &a->dds.transport);
+      if (!st.ok()) {
+        std::fprintf(stderr, "navsafe-example-planner: %s\n", st.ToString().c_str());
+        return false;
+      }
     } else {
+      std::fprintf(stderr, "navsafe-example-planner: unknown argument '%s'\n", k.c_str());
       Usage(stderr);
       return false;
     }
   }
-  return a->env_id >= 0 && a->timeout_s > 0;
+  if (a->env_id < 0 || !(a->timeout_s > 0)) {
+    std::fprintf(stderr, "navsafe-example-planner: --env must be >= 0 and --timeout > 0\n");
+    Usage(stderr);
+    return false;
+  }
+  return true;
 }
 
 // Counts matched remote endpoints per participant.
