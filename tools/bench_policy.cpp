@@ -57,6 +57,7 @@ struct Options {
   double human_range_m = 0;       // --human-range; 0 = the checkpoint's
   std::string env_overlay;        // --env-overlay
   bool shuffle_ablation = false;  // --shuffle-ablation: true and shuffled views, paired
+  int humans = -1;                // --humans: the benchmark set with this many people
 };
 
 int Usage(const std::string& err, FILE* out = stderr) {
@@ -67,7 +68,7 @@ int Usage(const std::string& err, FILE* out = stderr) {
                "         [--class-shuffle 2,1,0|random] [--label L] [--out-dir DIR]\n"
                "         [--records FILE] [--stochastic | --action mean|expected]\n"
                "         [--human-range M] [--shuffle-keeps-radius]\n"
-               "         [--env-overlay FILE[,FILE...]] [--shuffle-ablation]\n"
+               "         [--env-overlay FILE[,FILE...]] [--shuffle-ablation] [--humans N]\n"
                "  encounter: one standing human per episode on the robot's path, each\n"
                "  seed's geometry once per class (paired); gap: two people side by side\n"
                "  across the path, each ordered pair of classes per seed; random: a fresh class\n"
@@ -83,7 +84,9 @@ int Usage(const std::string& err, FILE* out = stderr) {
                "  to the observation's layout is refused by the policy\n"
                "  --shuffle-ablation: the same seeds with the true classes and with\n"
                "  --class-shuffle random, and per class pair the true gap minus the\n"
-               "  shuffled one, paired by seed (OUT/true, OUT/shuffled, OUT/table1.md)\n");
+               "  shuffled one, paired by seed (OUT/true, OUT/shuffled, OUT/table1.md)\n"
+               "  --humans N: the paper or hard set with N people instead of 7 or 15 (0: an\n"
+               "  empty arena); the robot's start, heading and goal stay each seed's\n");
   return out == stderr ? 2 : 0;
 }
 
@@ -141,6 +144,14 @@ bool Parse(int argc, char** argv, Options* o, std::string* err) {
       o->records = v;
     } else if (a == "--env-overlay") {
       o->env_overlay = v;
+    } else if (a == "--humans") {
+      char* end = nullptr;
+      const long h = std::strtol(v.c_str(), &end, 10);
+      if (end == v.c_str() || *end != '\0' || h < 0 || h > 200) {
+        *err = "--humans must be an integer in [0, 200]";
+        return false;
+      }
+      o->humans = static_cast<int>(h);
     } else if (a == "--human-range") {
       o->human_range_m = std::strtod(v.c_str(), nullptr);
       if (!(o->human_range_m > 0) || !std::isfinite(o->human_range_m)) {
@@ -168,6 +179,11 @@ bool Parse(int argc, char** argv, Options* o, std::string* err) {
   }
   if (o->shuffle_ablation && !o->records.empty()) {
     *err = "--records holds one view: run it without --shuffle-ablation";
+    return false;
+  }
+  if (o->humans >= 0 && ((o->set != "paper" && o->set != "hard") || !o->scenarios.empty())) {
+    *err = "--humans changes the people of the paper or hard set: not with --set " + o->set +
+           " or --scenario";
     return false;
   }
   return true;
@@ -215,18 +231,19 @@ Status PlayView(const Options& opt, const navsafe::agent::pb::Checkpoint& ckpt,
     files.push_back(sc);
   }
   const int total = files.empty() ? opt.episodes : static_cast<int>(files.size());
-  const navsafe::BenchmarkSet set =
+  navsafe::BenchmarkSet set =
       opt.set == "hard" ? navsafe::HardBenchmarkSet() : navsafe::PaperBenchmarkSet();
+  if (opt.humans >= 0) set.num_humans = opt.humans;
 
   navsafe::eval::AggregateConfig acfg;
   acfg.label = (opt.label.empty() ? variant : opt.label) + label_suffix;
   acfg.variant = variant;
   acfg.profile = model->cfg.profile();
   acfg.set_name = !files.empty()           ? "scenarios"
-                  : opt.set == "hard"      ? "hard-15"
+                  : opt.set == "hard"      ? "hard-" + std::to_string(set.num_humans)
                   : opt.set == "encounter" ? "encounter"
                   : opt.set == "gap"       ? "encounter-gap"
-                                           : "benchmark-7";
+                                           : "benchmark-" + std::to_string(set.num_humans);
   const int num_classes = static_cast<int>(model->classes.size());
   // The gap set's groups: every ordered pair of distinct classes.
   std::vector<std::vector<int>> groups;

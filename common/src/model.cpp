@@ -199,6 +199,8 @@ Status Validate(const config::EnvConfig& c, const std::string& source) {
             "must be in [0, 1]");
   v.Require(s.num_humans_min() >= 0 && s.num_humans_min() <= 200, "scenario.num_humans_min",
             s.num_humans_min(), "must be in [0, 200]");
+  v.Require(s.empty_fraction() >= 0 && s.empty_fraction() <= 1, "scenario.empty_fraction",
+            s.empty_fraction(), "must be in [0, 1]");
   v.Require(s.standing_pair_fraction() >= 0 && s.standing_pair_fraction() <= 1,
             "scenario.standing_pair_fraction", s.standing_pair_fraction(), "must be in [0, 1]");
   v.Require(s.standing_pair_gap_min_m() > 0, "scenario.standing_pair_gap_min_m",

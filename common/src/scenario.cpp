@@ -303,6 +303,8 @@ Status GenerateRandomScenario(const Model& m, const std::shared_ptr<const Static
     Rng count_rng(MixSeed(seed, 0xc0a27ULL));
     num_humans = lo + static_cast<int>(count_rng.UniformInt(uint32_t(num_humans - lo + 1)));
   }
+  const double empty = m.cfg.scenario().empty_fraction();
+  if (empty > 0 && Rng(MixSeed(seed, 0xe3b7ULL)).Uniform() < empty) num_humans = 0;
   NAVSAFE_RETURN_IF_ERROR(GenerateImpl(m, base_world, num_humans,
                                        m.cfg.scenario().classes_round_robin(),
                                        m.cfg.scenario().standing_fraction(), seed, out));

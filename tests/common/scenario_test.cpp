@@ -364,6 +364,44 @@ TEST(ScenarioTest, NumHumansMinDrawsTheCountPerSeed) {
   EXPECT_EQ(s.humans.size(), 1u);  // a stage below the minimum keeps its count
 }
 
+// empty_fraction: about that share of the seeds play with nobody, the same
+// seeds every time; the others keep the count they had, and with the
+// option off nothing changes.
+TEST(ScenarioTest, EmptyFractionEmptiesThatShareOfTheEpisodes) {
+  std::shared_ptr<const StaticWorld> world;
+  auto m = LoadProfile("table1");
+  ASSERT_TRUE(BuildConfigWorld(*m, &world).ok());
+  auto with = LoadProfile("table1");
+  with->cfg.mutable_scenario()->set_empty_fraction(0.25);
+  int empty = 0;
+  const int seeds = 400;
+  for (uint64_t seed = 0; seed < seeds; ++seed) {
+    Scenario off, on, again;
+    ASSERT_TRUE(GenerateRandomScenario(*m, world, 7, seed, &off).ok());
+    ASSERT_TRUE(GenerateRandomScenario(*with, world, 7, seed, &on).ok());
+    ASSERT_TRUE(GenerateRandomScenario(*with, world, 7, seed, &again).ok());
+    EXPECT_EQ(off.humans.size(), 7u);
+    EXPECT_EQ(on.humans.size(), again.humans.size());
+    EXPECT_EQ(on.robot_start.x, off.robot_start.x);  // the robot's task is the seed's
+    EXPECT_EQ(on.goal.y, off.goal.y);
+    if (on.humans.empty()) {
+      ++empty;
+    } else {
+      ASSERT_EQ(on.humans.size(), off.humans.size());
+      EXPECT_EQ(on.humans[3].start.x, off.humans[3].start.x);
+    }
+  }
+  EXPECT_GT(empty, seeds * 18 / 100);
+  EXPECT_LT(empty, seeds * 32 / 100);
+  Model built;
+  Status st = BuildModel(with->cfg, "test", &built);
+  EXPECT_TRUE(st.ok()) << st.ToString();
+  with->cfg.mutable_scenario()->set_empty_fraction(1.5);
+  st = BuildModel(with->cfg, "test", &built);
+  EXPECT_FALSE(st.ok());
+  EXPECT_NE(st.ToString().find("scenario.empty_fraction"), std::string::npos) << st.ToString();
+}
+
 // Standing humans placed in the robot's way (standing_on_path_fraction):
 // on the start–goal segment at 30–70 % of its length, within 0.5 m of it,
 // clear of the start by the spawn clearance; with the option off, random

@@ -5,9 +5,12 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cstdlib>
 #include <fstream>
+#include <sstream>
 #include <string>
+#include <vector>
 
 #include "eval_test_util.h"
 #include "navsafe/evaluator/results_io.h"
@@ -107,6 +110,60 @@ TEST(BenchPolicyCli, ShuffleAblationPlaysBothViewsOnTheSameSeeds) {
   EXPECT_NE(err.find("drop --class-shuffle"), std::string::npos) << err;
   EXPECT_EQ(BenchPolicy(dir, set + "--shuffle-ablation --records " + dir + "/r.rec", &err), 2);
   EXPECT_NE(err.find("--records"), std::string::npos) << err;
+  std::system(("rm -rf " + dir).c_str());
+}
+
+// Column `name` of every row of an episodes.csv.
+std::vector<std::string> Column(const std::string& csv, const std::string& name) {
+  std::istringstream in(csv);
+  std::string line, cell;
+  std::getline(in, line);
+  int col = -1, k = 0;
+  for (std::istringstream h(line); std::getline(h, cell, ','); ++k) {
+    if (cell == name) col = k;
+  }
+  std::vector<std::string> out;
+  if (col < 0) return out;
+  while (std::getline(in, line)) {
+    std::istringstream row(line);
+    for (k = 0; std::getline(row, cell, ','); ++k) {
+      if (k == col) out.push_back(cell);
+    }
+  }
+  return out;
+}
+
+TEST(BenchPolicyCli, HumansSetsTheBenchmarkCrowd) {
+  const std::string dir = TempDir();
+  std::string err;
+  ASSERT_EQ(BenchPolicy(dir, "--episodes 6 --humans 0 --out-dir " + dir + "/h0", &err), 0) << err;
+  ASSERT_EQ(BenchPolicy(dir, "--episodes 6 --humans 3 --out-dir " + dir + "/h3", &err), 0) << err;
+  ASSERT_EQ(BenchPolicy(dir, "--episodes 6 --out-dir " + dir + "/h7", &err), 0) << err;
+  const std::string h0 = Read(dir + "/h0/episodes.csv"), h3 = Read(dir + "/h3/episodes.csv"),
+                    h7 = Read(dir + "/h7/episodes.csv");
+  const std::vector<std::string> none = Column(h0, "adult_count");
+  const std::vector<std::string> three = Column(h3, "elder_count");
+  const std::vector<std::string> seven = Column(h7, "adult_count");
+  ASSERT_EQ(none.size(), 6u) << h0;
+  ASSERT_EQ(three.size(), 6u) << h3;
+  ASSERT_EQ(seven.size(), 6u) << h7;
+  for (int i = 0; i < 6; ++i) {
+    EXPECT_EQ(none[i], "0");
+    EXPECT_EQ(three[i], "1");  // round robin: one of each class
+    EXPECT_EQ(seven[i], "3");  // the paper's set: 3 adults, 2 children, 2 elders
+  }
+  std::vector<std::string> seeds0 = Column(h0, "seed"), seeds7 = Column(h7, "seed");
+  std::sort(seeds0.begin(), seeds0.end());  // rows come in the order episodes end
+  std::sort(seeds7.begin(), seeds7.end());
+  EXPECT_EQ(seeds0, seeds7);  // the same seeds, fewer people
+  EXPECT_NE(Read(dir + "/h0/table1.md").find("benchmark-0"), std::string::npos);
+  EXPECT_NE(Read(dir + "/h3/table1.md").find("benchmark-3"), std::string::npos);
+
+  EXPECT_EQ(BenchPolicy(dir, "--humans -1", &err), 2);
+  EXPECT_NE(err.find("--humans must be"), std::string::npos) << err;
+  EXPECT_EQ(BenchPolicy(dir, "--humans 2x", &err), 2);
+  EXPECT_EQ(BenchPolicy(dir, "--set encounter --humans 2", &err), 2);
+  EXPECT_NE(err.find("not with --set encounter"), std::string::npos) << err;
   std::system(("rm -rf " + dir).c_str());
 }
 
