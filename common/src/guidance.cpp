@@ -179,11 +179,11 @@ Vec2 GoalGuide::Target(const Vec2& robot) {
   if (!world_ || !std::isfinite(robot.x) || !std::isfinite(robot.y)) return goal_;
   // In sight of the goal: the goal. Once an episode has needed the guide, the
   // goal must be in sight with the subgoals' clearance too, so that the robot
-  // does not leave a door by a line that grazes its frame.
-  if (SegmentClear(*world_, robot, goal_, o_.goal_clearance_m) &&
-      (!needed_ || SegmentClear(*world_, robot, goal_, o_.sight_clearance_m))) {
-    return goal_;
-  }
+  // does not leave a door by a line that grazes its frame. (Clear with the
+  // larger clearance is clear with the smaller: one test.)
+  const double goal_clearance =
+      needed_ ? std::max(o_.goal_clearance_m, o_.sight_clearance_m) : o_.goal_clearance_m;
+  if (SegmentClear(*world_, robot, goal_, goal_clearance)) return goal_;
   needed_ = true;
   if (!planned_) Plan();
   if (dist_.empty()) return goal_;
