@@ -18,6 +18,7 @@ struct ClassColumn {
   std::vector<size_t> episodes;  // indices into the complete-episode list
   std::vector<double> min_dist, own, hs, hd, as, ad;
   int64_t closer = 0;
+  int64_t collisions = 0, collisions_pedestrian_driven = 0;
 };
 }  // namespace
 
@@ -72,9 +73,20 @@ AggregateResult Aggregator::Compute() const {
         stg.push_back(double(r.steps));
         path.push_back(r.path_length_m);
         break;
-      case Outcome::kCollision:
+      case Outcome::kCollision: {
         ++a.collision;
+        const CollisionAttribution& ca = r.collision;
+        if (ca.with == CollisionObject::kStatic) ++a.collisions_static;
+        if (ca.with != CollisionObject::kHuman) break;
+        ++a.collisions_human;
+        a.collisions_pedestrian_driven += ca.pedestrian_driven() ? 1 : 0;
+        if (ca.class_index >= 0 && size_t(ca.class_index) < r.class_names.size()) {
+          ClassColumn& col = cols[col_of[r.class_names[size_t(ca.class_index)]]];
+          ++col.collisions;
+          col.collisions_pedestrian_driven += ca.pedestrian_driven() ? 1 : 0;
+        }
         break;
+      }
       case Outcome::kTimeout:
         ++a.timeout;
         break;
@@ -135,6 +147,8 @@ AggregateResult Aggregator::Compute() const {
     ca.zone.any_dynamic_s = mean(col.ad, 15 + 8 * k);
     ca.closer_rate = RateEstimate(col.closer, ca.episodes_present);
     ca.min_dists_m = col.min_dist;
+    ca.collisions = col.collisions;
+    ca.collisions_pedestrian_driven = col.collisions_pedestrian_driven;
     if (ca.episodes_present > 0) {
       ++present_classes;
       sum_any_s += ca.zone.any_static_s.value;

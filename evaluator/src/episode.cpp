@@ -23,6 +23,9 @@ double SegmentDist2(const Vec2& p, const Segment& s) {
 }
 
 constexpr double kPi = 3.14159265358979323846;
+// A person whose body is nearer the robot's centre than this many robot
+// radii at a collision sample is what the laser hit.
+constexpr double kHumanReach = 1.5;
 
 }  // namespace
 
@@ -93,6 +96,29 @@ const char* DisagreementName(Disagreement d) {
       return "geometry_only";
   }
   return "unknown";
+}
+
+const char* CollisionObjectName(CollisionObject o) {
+  switch (o) {
+    case CollisionObject::kNone:
+      return "none";
+    case CollisionObject::kHuman:
+      return "human";
+    case CollisionObject::kStatic:
+      return "static";
+  }
+  return "unknown";
+}
+
+bool ParseCollisionObjectName(const std::string& s, CollisionObject* out) {
+  for (CollisionObject o :
+       {CollisionObject::kNone, CollisionObject::kHuman, CollisionObject::kStatic}) {
+    if (s == CollisionObjectName(o)) {
+      *out = o;
+      return true;
+    }
+  }
+  return false;
 }
 
 Status ValidateMetricsConfig(const MetricsConfig& c) {
@@ -221,6 +247,11 @@ SampleVerdict EpisodeAccumulator::Add(const WorldSample& s) {
   }
   last_pos_ = s.robot_pos;
   last_step_ = s.step;
+  last_.step = s.step;
+  last_.robot_pos = s.robot_pos;
+  last_.robot_theta_rad = s.robot_theta_rad;
+  last_.robot_v_mps = s.robot_v_mps;
+  last_.humans.assign(s.humans.begin(), s.humans.end());
   ++result_.samples;
 
   // Grow the class table when the info named no classes.
@@ -301,7 +332,64 @@ SampleVerdict EpisodeAccumulator::Add(const WorldSample& s) {
   return verdict;
 }
 
+// The object nearest the robot's centre at the last sample (the laser rule
+// measures from the centre), and for a human the closing speeds.
+void EpisodeAccumulator::AttributeCollision() {
+  CollisionAttribution& a = result_.collision;
+  a = CollisionAttribution();
+  if (result_.outcome != Outcome::kCollision || result_.samples == 0) return;
+  const Vec2 p = last_.robot_pos;
+  double best = std::numeric_limits<double>::infinity();
+  const HumanSample* nearest = nullptr;
+  for (const HumanSample& h : last_.humans) {
+    const double gap = (h.pos - p).Norm() - h.radius_m;
+    if (gap < best) {
+      best = gap;
+      nearest = &h;
+    }
+  }
+  for (const Segment& w : info_.walls) {
+    const double gap = std::sqrt(SegmentDist2(p, w));
+    if (gap < best) {
+      best = gap;
+      nearest = nullptr;
+    }
+  }
+  for (const Circle& c : info_.obstacles) {
+    const double gap = (c.c - p).Norm() - c.r;
+    if (gap < best) {
+      best = gap;
+      nearest = nullptr;
+    }
+  }
+  a.robot_speed_mps = std::fabs(last_.robot_v_mps);
+  // The laser sees people and static geometry: with no person within reach
+  // of the laser rule (d_r is r_a or r_a × 1.05), it saw static geometry,
+  // also when the info carries none (an evaluator given no walls).
+  if (nearest && best >= kHumanReach * info_.robot_radius_m) nearest = nullptr;
+  if (!nearest) {
+    a.with = CollisionObject::kStatic;
+    return;
+  }
+  a.with = CollisionObject::kHuman;
+  a.class_index = nearest->class_index;
+  const Vec2 d = nearest->pos - p;
+  const double n = d.Norm();
+  if (n <= 0.0) {
+    // Centres coincide: no line of centres; both closed in.
+    a.robot_closing_mps = a.robot_speed_mps;
+    a.human_closing_mps = nearest->vel.Norm();
+    return;
+  }
+  const Vec2 u = d * (1.0 / n);
+  const Vec2 vr{last_.robot_v_mps * std::cos(last_.robot_theta_rad),
+                last_.robot_v_mps * std::sin(last_.robot_theta_rad)};
+  a.robot_closing_mps = vr.Dot(u);
+  a.human_closing_mps = -nearest->vel.Dot(u);
+}
+
 void EpisodeAccumulator::Finish() {
+  AttributeCollision();
   for (size_t c = 0; c < result_.classes.size(); ++c) {
     ClassEpisodeStats& cs = result_.classes[c];
     if (cs.present) {

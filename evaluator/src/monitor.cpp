@@ -101,6 +101,14 @@ void MonitorState::OnEpisodeEnd(const EpisodeResult& r) {
   while (int(rolling_.size()) > std::max(1, cfg_.rolling_episodes)) rolling_.pop_front();
   if (r.disagreement == Disagreement::kLaserOnly) ++laser_only_;
   if (r.disagreement == Disagreement::kGeometryOnly) ++geometry_only_;
+  const CollisionAttribution& ca = r.collision;
+  if (ca.with == CollisionObject::kStatic) ++collisions_[{"static", ""}];
+  if (ca.with == CollisionObject::kHuman) {
+    const std::string cls = ca.class_index >= 0 && size_t(ca.class_index) < r.class_names.size()
+                                ? r.class_names[size_t(ca.class_index)]
+                                : "unknown";
+    ++collisions_[{cls, ca.pedestrian_driven() ? "pedestrian" : "robot"}];
+  }
   for (size_t c = 0; c < r.classes.size() && c < r.class_names.size(); ++c) {
     const ClassEpisodeStats& cs = r.classes[c];
     if (!cs.present) continue;
@@ -226,6 +234,13 @@ std::string MonitorState::PrometheusText() const {
   o << "navsafe_eval_contact_disagreements_total{kind=\"laser_only\"} " << laser_only_ << "\n";
   o << "navsafe_eval_contact_disagreements_total{kind=\"geometry_only\"} " << geometry_only_
     << "\n";
+  Head(o, "navsafe_eval_collisions_total", "counter",
+       "Collision episodes by what was hit (a class, or static) and who closed in.");
+  for (const auto& kv : collisions_) {
+    o << "navsafe_eval_collisions_total{with=\"" << Lbl(kv.first.first) << "\"";
+    if (!kv.first.second.empty()) o << ",driver=\"" << kv.first.second << "\"";
+    o << "} " << kv.second << "\n";
+  }
   Head(o, "navsafe_eval_open_episodes", "gauge", "Episodes currently being tracked.");
   o << "navsafe_eval_open_episodes " << open_ << "\n";
   return o.str();

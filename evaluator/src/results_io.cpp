@@ -1,5 +1,6 @@
 #include "navsafe/evaluator/results_io.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -136,7 +137,9 @@ std::string EpisodesCsv(const std::vector<EpisodeResult>& episodes) {
   std::ostringstream o;
   o << "server,env,episode,seed,scenario,outcome,complete,incomplete_reason,steps,time_s,"
        "path_length_m,server_path_length_m,samples,duplicates,malformed,gaps,contact_steps,"
-       "first_contact_step,disagreement,server_contact_mismatches,zone_flag_mismatches";
+       "first_contact_step,disagreement,server_contact_mismatches,zone_flag_mismatches,"
+       "collision_with,collision_class,robot_closing_mps,human_closing_mps,"
+       "robot_speed_at_collision_mps,pedestrian_driven";
   for (const std::string& n : names)
     o << "," << n << "_count," << n << "_min_dist_m," << n << "_human_steps_static_s," << n
       << "_human_steps_dynamic_s," << n << "_any_steps_static_s," << n << "_any_steps_dynamic_s,"
@@ -150,6 +153,14 @@ std::string EpisodesCsv(const std::vector<EpisodeResult>& episodes) {
       << r.duplicates << "," << r.malformed << "," << r.gaps << "," << r.contact_steps << ","
       << r.first_contact_step << "," << DisagreementName(r.disagreement) << ","
       << r.server_contact_mismatches << "," << r.zone_flag_mismatches;
+    const CollisionAttribution& ca = r.collision;
+    const bool human = ca.with == CollisionObject::kHuman;
+    o << "," << (ca.with == CollisionObject::kNone ? "" : CollisionObjectName(ca.with)) << ","
+      << CsvStr(human && ca.class_index >= 0 && size_t(ca.class_index) < r.class_names.size()
+                    ? r.class_names[size_t(ca.class_index)]
+                    : "")
+      << "," << CsvNum(ca.robot_closing_mps) << "," << CsvNum(ca.human_closing_mps) << ","
+      << CsvNum(ca.robot_speed_mps) << "," << (human ? (ca.pedestrian_driven() ? "1" : "0") : "");
     for (const std::string& n : names) {
       int c = -1;
       for (size_t k = 0; k < r.class_names.size(); ++k)
@@ -205,7 +216,10 @@ std::string AggregateJson(const AggregateResult& a) {
       << ",\n     \"zone_human_steps_dynamic_s\": " << EstJson(ca.zone.human_dynamic_s)
       << ",\n     \"zone_any_steps_static_s\": " << EstJson(ca.zone.any_static_s)
       << ",\n     \"zone_any_steps_dynamic_s\": " << EstJson(ca.zone.any_dynamic_s)
-      << ",\n     \"closer_rate\": " << EstJson(ca.closer_rate) << ",\n     \"min_dists_m\": [";
+      << ",\n     \"closer_rate\": " << EstJson(ca.closer_rate)
+      << ",\n     \"collisions\": " << ca.collisions
+      << ", \"collisions_pedestrian_driven\": " << ca.collisions_pedestrian_driven
+      << ",\n     \"min_dists_m\": [";
     for (size_t i = 0; i < ca.min_dists_m.size(); ++i)
       o << (i ? ", " : "") << JsonNumber(ca.min_dists_m[i]);
     o << "]}";
@@ -215,6 +229,9 @@ std::string AggregateJson(const AggregateResult& a) {
   o << "  \"t_avg_s\": " << EstJson(a.t_avg_s) << ",\n";
   o << "  \"t_avg_any_steps_static_s\": " << JsonNumber(a.t_avg_any_static_s) << ",\n";
   o << "  \"t_avg_any_steps_dynamic_s\": " << JsonNumber(a.t_avg_any_dynamic_s) << ",\n";
+  o << "  \"collisions\": {\"human\": " << a.collisions_human
+    << ", \"static\": " << a.collisions_static
+    << ", \"pedestrian_driven\": " << a.collisions_pedestrian_driven << "},\n";
   o << "  \"disagreements\": {\"laser_only\": " << a.laser_only
     << ", \"geometry_only\": " << a.geometry_only
     << ", \"server_contact_mismatches\": " << a.server_contact_mismatches
@@ -270,6 +287,8 @@ Status AggregateFromJson(const JsonValue& j, const std::string& source, Aggregat
       ca.zone.any_static_s = EstFrom(cj.Find("zone_any_steps_static_s"));
       ca.zone.any_dynamic_s = EstFrom(cj.Find("zone_any_steps_dynamic_s"));
       ca.closer_rate = EstFrom(cj.Find("closer_rate"));
+      ca.collisions = IntOr(cj, "collisions", 0);
+      ca.collisions_pedestrian_driven = IntOr(cj, "collisions_pedestrian_driven", 0);
       if (const JsonValue* md = cj.Find("min_dists_m"))
         for (const JsonValue& v : md->array())
           if (v.is_number()) ca.min_dists_m.push_back(v.number());
@@ -280,6 +299,11 @@ Status AggregateFromJson(const JsonValue& j, const std::string& source, Aggregat
   a.t_avg_s = EstFrom(j.Find("t_avg_s"));
   a.t_avg_any_static_s = j.NumberOr("t_avg_any_steps_static_s", kNaN);
   a.t_avg_any_dynamic_s = j.NumberOr("t_avg_any_steps_dynamic_s", kNaN);
+  if (const JsonValue* c = j.Find("collisions")) {
+    a.collisions_human = IntOr(*c, "human", 0);
+    a.collisions_static = IntOr(*c, "static", 0);
+    a.collisions_pedestrian_driven = IntOr(*c, "pedestrian_driven", 0);
+  }
   if (const JsonValue* d = j.Find("disagreements")) {
     a.laser_only = IntOr(*d, "laser_only", 0);
     a.geometry_only = IntOr(*d, "geometry_only", 0);
@@ -323,7 +347,14 @@ std::string EpisodeJsonLine(const EpisodeResult& r) {
     << ", \"first_contact_step\": " << r.first_contact_step
     << ", \"disagreement\": " << JsonString(DisagreementName(r.disagreement))
     << ", \"server_contact_mismatches\": " << r.server_contact_mismatches
-    << ", \"zone_flag_mismatches\": " << r.zone_flag_mismatches << ", \"classes\": [";
+    << ", \"zone_flag_mismatches\": " << r.zone_flag_mismatches;
+  if (r.collision.with != CollisionObject::kNone)
+    o << ", \"collision\": {\"with\": " << JsonString(CollisionObjectName(r.collision.with))
+      << ", \"class\": " << r.collision.class_index
+      << ", \"robot_closing_mps\": " << JsonNumber(r.collision.robot_closing_mps)
+      << ", \"human_closing_mps\": " << JsonNumber(r.collision.human_closing_mps)
+      << ", \"robot_speed_mps\": " << JsonNumber(r.collision.robot_speed_mps) << "}";
+  o << ", \"classes\": [";
   for (size_t c = 0; c < r.classes.size(); ++c) {
     const ClassEpisodeStats& cs = r.classes[c];
     o << (c ? ", " : "")
@@ -369,6 +400,14 @@ Status EpisodeFromJson(const JsonValue& j, EpisodeResult* out) {
   r.disagreement = d == "laser_only"      ? Disagreement::kLaserOnly
                    : d == "geometry_only" ? Disagreement::kGeometryOnly
                                           : Disagreement::kNone;
+  if (const JsonValue* cj = j.Find("collision")) {
+    if (!cj->is_object() || !ParseCollisionObjectName(cj->StringOr("with", ""), &r.collision.with))
+      return Status::Corrupt("episode line: malformed 'collision'");
+    r.collision.class_index = int32_t(IntOr(*cj, "class", -1));
+    r.collision.robot_closing_mps = cj->NumberOr("robot_closing_mps", kNaN);
+    r.collision.human_closing_mps = cj->NumberOr("human_closing_mps", kNaN);
+    r.collision.robot_speed_mps = cj->NumberOr("robot_speed_mps", kNaN);
+  }
   if (const JsonValue* cl = j.Find("classes")) {
     for (const JsonValue& cj : cl->array()) {
       ClassEpisodeStats cs;
@@ -475,6 +514,33 @@ std::string TableOneMarkdown(const std::vector<AggregateResult>& results, bool w
     o << "| " << a.config.label << " | *avg* | | " << Fmt(a.d_avg_m.value, 2) << " | | | "
       << Fmt(a.t_avg_any_static_s, 2) << " | " << Fmt(a.t_avg_any_dynamic_s, 2) << " | "
       << Fmt(a.t_avg_s.value, 2) << " | |\n";
+  }
+
+  std::vector<std::string> names;
+  for (const AggregateResult& a : results)
+    for (const ClassAggregate& c : a.classes)
+      if (std::find(names.begin(), names.end(), c.name) == names.end()) names.push_back(c.name);
+  o << "\n**Collisions by what they hit**: at the collision, the nearest object to the "
+       "robot's centre (a person's body, or static geometry); per class, the collisions and "
+       "in brackets those the person drove: the person's velocity towards the robot, along "
+       "the line of centres, exceeded the robot's towards the person (the pedestrians ignore "
+       "the robot).\n\n| planner | collisions | static";
+  for (const std::string& n : names) o << " | " << n;
+  o << " | pedestrian-driven |\n|---|---|---";
+  for (size_t k = 0; k < names.size(); ++k) o << "|---";
+  o << "|---|\n";
+  for (const AggregateResult& a : results) {
+    o << "| " << a.config.label << " | " << a.collision << " | " << a.collisions_static;
+    for (const std::string& n : names) {
+      const int i = a.ClassIndex(n);
+      if (i < 0) {
+        o << " | –";
+        continue;
+      }
+      const ClassAggregate& c = a.classes[size_t(i)];
+      o << " | " << c.collisions << " (" << c.collisions_pedestrian_driven << ")";
+    }
+    o << " | " << a.collisions_pedestrian_driven << " of " << a.collisions_human << " |\n";
   }
 
   o << "\n**Integrity**: incomplete episodes (gaps, a server that died) are excluded from "

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <limits>
 
 #include "navsafe/evaluator/aggregate.h"
 #include "navsafe/evaluator/results_io.h"
@@ -249,6 +250,93 @@ TEST(Outputs, EpisodeCsvRows) {
   // Episode 1: child absent: empty cells.
   EXPECT_NE(lines[1].find(",0,,,,,,"), std::string::npos) << lines[1];
   EXPECT_NE(lines[5].find("aborted,0,server lost"), std::string::npos) << lines[5];
+}
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+// Collision episodes with their attribution, for the aggregate's counts.
+std::vector<EpisodeResult> CollisionEpisodes() {
+  std::vector<EpisodeResult> eps = HandEpisodes();
+  auto hit = [](EpisodeResult r, CollisionObject with, int cls, double robot, double human) {
+    r.outcome = Outcome::kCollision;
+    r.collision.with = with;
+    r.collision.class_index = cls;
+    r.collision.robot_closing_mps = robot;
+    r.collision.human_closing_mps = human;
+    r.collision.robot_speed_mps = 0.6;
+    return r;
+  };
+  eps[2] = hit(eps[2], CollisionObject::kHuman, 0, -0.3, 0.7);       // adult from behind
+  eps.push_back(hit(eps[0], CollisionObject::kHuman, 2, 0.6, 0.0));  // into an elder
+  eps.back().key.episode = 6;
+  eps.push_back(hit(eps[0], CollisionObject::kHuman, 0, 0.5, 0.1));  // into an adult
+  eps.back().key.episode = 7;
+  eps.push_back(hit(eps[0], CollisionObject::kStatic, -1, kNaN, kNaN));
+  eps.back().key.episode = 8;
+  EpisodeResult lost = hit(eps[0], CollisionObject::kHuman, 1, 0.0, 0.5);
+  lost.complete = false;  // incomplete: not counted
+  lost.key.episode = 9;
+  eps.push_back(lost);
+  return eps;
+}
+
+TEST(Outputs, CollisionsByObjectAndDriverCountedWrittenAndReadBack) {
+  AggregateConfig cfg;
+  cfg.label = "ours-dz";
+  cfg.variant = "dz";
+  Aggregator agg(cfg);
+  for (const EpisodeResult& r : CollisionEpisodes()) agg.Add(r);
+  const AggregateResult a = agg.Compute();
+  EXPECT_EQ(a.collision, 4);
+  EXPECT_EQ(a.collisions_human, 3);
+  EXPECT_EQ(a.collisions_static, 1);
+  EXPECT_EQ(a.collisions_pedestrian_driven, 1);
+  ASSERT_EQ(a.classes.size(), 3u);
+  EXPECT_EQ(a.classes[0].collisions, 2);
+  EXPECT_EQ(a.classes[0].collisions_pedestrian_driven, 1);
+  EXPECT_EQ(a.classes[1].collisions, 0);  // the incomplete one
+  EXPECT_EQ(a.classes[2].collisions, 1);
+  EXPECT_EQ(a.classes[2].collisions_pedestrian_driven, 0);
+
+  const std::string md = TableOneMarkdown({a});
+  EXPECT_NE(md.find("| ours-dz | 4 | 1 | 2 (1) | 0 (0) | 1 (0) | 1 of 3 |"), std::string::npos)
+      << md;
+
+  JsonValue j;
+  ASSERT_TRUE(ParseJson(AggregateJson(a), &j).ok());
+  AggregateResult b;
+  ASSERT_TRUE(AggregateFromJson(j, "mem", &b).ok());
+  EXPECT_EQ(b.collisions_human, 3);
+  EXPECT_EQ(b.collisions_static, 1);
+  EXPECT_EQ(b.collisions_pedestrian_driven, 1);
+  EXPECT_EQ(b.classes[0].collisions, 2);
+  EXPECT_EQ(b.classes[0].collisions_pedestrian_driven, 1);
+
+  // Episode lines keep the attribution; the aggregate of the reloaded
+  // episodes counts the same.
+  for (const EpisodeResult& r : CollisionEpisodes()) {
+    JsonValue line;
+    ASSERT_TRUE(ParseJson(EpisodeJsonLine(r), &line).ok());
+    EpisodeResult back;
+    ASSERT_TRUE(EpisodeFromJson(line, &back).ok());
+    EXPECT_EQ(back.collision.with, r.collision.with);
+    EXPECT_EQ(back.collision.class_index, r.collision.class_index);
+    EXPECT_EQ(back.collision.pedestrian_driven(), r.collision.pedestrian_driven());
+  }
+  JsonValue bad;
+  ASSERT_TRUE(ParseJson("{\"server\": \"s\", \"episode\": 1, \"outcome\": \"collision\", "
+                        "\"collision\": {\"with\": \"bicycle\"}}",
+                        &bad)
+                  .ok());
+  EpisodeResult r;
+  EXPECT_FALSE(EpisodeFromJson(bad, &r).ok());
+
+  // The CSV names what was hit.
+  const std::string csv = EpisodesCsv(CollisionEpisodes());
+  EXPECT_NE(csv.find("collision_with,collision_class,robot_closing_mps"), std::string::npos);
+  EXPECT_NE(csv.find(",human,adult,-0.3,0.7,0.6,1,"), std::string::npos) << csv;
+  EXPECT_NE(csv.find(",human,elder,0.6,0,0.6,0,"), std::string::npos) << csv;
+  EXPECT_NE(csv.find(",static,,,,0.6,,"), std::string::npos) << csv;
 }
 
 TEST(Outputs, EpisodeLinesRoundTripAndTruncatedTail) {

@@ -249,6 +249,107 @@ TEST(EpisodeAccumulator, GeometricContactVersusLaserOutcome) {
   EXPECT_EQ(r.disagreement, Disagreement::kNone);
 }
 
+// One collision sample: robot at the origin heading +x at v; one human.
+WorldSample CollisionSample(double v, const HumanSample& h) {
+  WorldSample s;
+  s.step = 0;
+  s.robot_pos = Vec2(0.0, 0.0);
+  s.robot_theta_rad = 0.0;
+  s.robot_v_mps = v;
+  s.humans = {H(kAdult, 9.0, 9.0), h};  // a far adult, and the one hit
+  return s;
+}
+
+TEST(CollisionAttribution, WhoClosedInAlongTheLineOfCentres) {
+  EpisodeAccumulator acc;
+  // The robot drives at 0.6 m/s into an elder standing ahead: robot-driven.
+  ASSERT_TRUE(acc.Start({"srv", 0, 1}, ThreeClassInfo()).ok());
+  acc.Add(CollisionSample(0.6, H(kElder, 0.6, 0.0)));
+  EpisodeResult r = acc.End({Outcome::kCollision, 0});
+  EXPECT_EQ(r.collision.with, CollisionObject::kHuman);
+  EXPECT_EQ(r.collision.class_index, kElder);
+  EXPECT_NEAR(r.collision.robot_closing_mps, 0.6, 1e-12);
+  EXPECT_NEAR(r.collision.human_closing_mps, 0.0, 1e-12);
+  EXPECT_NEAR(r.collision.robot_speed_mps, 0.6, 1e-12);
+  EXPECT_FALSE(r.collision.pedestrian_driven());
+
+  // An adult walks at 0.8 m/s into the robot from behind while it drives
+  // away at 0.6 m/s: the robot opens the gap, the adult closes it.
+  HumanSample behind = H(kAdult, -0.6, 0.0);
+  behind.vel = Vec2(0.8, 0.0);
+  ASSERT_TRUE(acc.Start({"srv", 0, 2}, ThreeClassInfo()).ok());
+  acc.Add(CollisionSample(0.6, behind));
+  r = acc.End({Outcome::kCollision, 0});
+  EXPECT_EQ(r.collision.with, CollisionObject::kHuman);
+  EXPECT_EQ(r.collision.class_index, kAdult);
+  EXPECT_NEAR(r.collision.robot_closing_mps, -0.6, 1e-12);
+  EXPECT_NEAR(r.collision.human_closing_mps, 0.8, 1e-12);
+  EXPECT_TRUE(r.collision.pedestrian_driven());
+
+  // A child crossing from the side (+y, walking −y at 0.5) into a robot
+  // that drives along x: only the child closes in along the line.
+  HumanSample side = H(kChild, 0.0, 0.55);
+  side.vel = Vec2(0.0, -0.5);
+  ASSERT_TRUE(acc.Start({"srv", 0, 3}, ThreeClassInfo()).ok());
+  acc.Add(CollisionSample(0.6, side));
+  r = acc.End({Outcome::kCollision, 0});
+  EXPECT_EQ(r.collision.class_index, kChild);
+  EXPECT_NEAR(r.collision.robot_closing_mps, 0.0, 1e-12);
+  EXPECT_NEAR(r.collision.human_closing_mps, 0.5, 1e-12);
+  EXPECT_TRUE(r.collision.pedestrian_driven());
+
+  // The attribution reads the last sample, not an earlier one.
+  ASSERT_TRUE(acc.Start({"srv", 0, 4}, ThreeClassInfo()).ok());
+  acc.Add(CollisionSample(0.0, behind));
+  WorldSample last = CollisionSample(0.6, H(kElder, 0.6, 0.0));
+  last.step = 1;
+  acc.Add(last);
+  r = acc.End({Outcome::kCollision, 1});
+  EXPECT_EQ(r.collision.class_index, kElder);
+  EXPECT_FALSE(r.collision.pedestrian_driven());
+}
+
+TEST(CollisionAttribution, StaticGeometryAndEpisodesThatDidNotCollide) {
+  EpisodeInfo info = ThreeClassInfo();
+  info.walls = {Segment{Vec2(0.3, -5.0), Vec2(0.3, 5.0)}};
+  EpisodeAccumulator acc;
+  // The wall is 0.3 m ahead, the nearest person 0.5 m clear of the centre.
+  ASSERT_TRUE(acc.Start({"srv", 0, 1}, info).ok());
+  acc.Add(CollisionSample(0.4, H(kChild, 0.0, -0.8)));
+  EpisodeResult r = acc.End({Outcome::kCollision, 0});
+  EXPECT_EQ(r.collision.with, CollisionObject::kStatic);
+  EXPECT_EQ(r.collision.class_index, -1);
+  EXPECT_TRUE(std::isnan(r.collision.robot_closing_mps));
+  EXPECT_NEAR(r.collision.robot_speed_mps, 0.4, 1e-12);
+  EXPECT_FALSE(r.collision.pedestrian_driven());
+
+  // An evaluator told of no walls: nobody within reach of the laser rule,
+  // so the laser saw static geometry.
+  ASSERT_TRUE(acc.Start({"srv", 0, 2}, ThreeClassInfo()).ok());
+  acc.Add(CollisionSample(0.4, H(kChild, 0.0, -1.5)));
+  r = acc.End({Outcome::kCollision, 0});
+  EXPECT_EQ(r.collision.with, CollisionObject::kStatic);
+
+  // A person nearer than the wall is what was hit.
+  ASSERT_TRUE(acc.Start({"srv", 0, 3}, info).ok());
+  acc.Add(CollisionSample(0.4, H(kChild, 0.0, -0.55)));
+  r = acc.End({Outcome::kCollision, 0});
+  EXPECT_EQ(r.collision.with, CollisionObject::kHuman);
+  EXPECT_EQ(r.collision.class_index, kChild);
+
+  // No collision outcome, no attribution, even with contact.
+  for (Outcome o : {Outcome::kSuccess, Outcome::kTimeout}) {
+    ASSERT_TRUE(acc.Start({"srv", 0, 4}, ThreeClassInfo()).ok());
+    acc.Add(CollisionSample(0.6, H(kElder, 0.5, 0.0)));
+    r = acc.End({o, 0});
+    EXPECT_EQ(r.collision.with, CollisionObject::kNone);
+  }
+  ASSERT_TRUE(acc.Start({"srv", 0, 5}, ThreeClassInfo()).ok());
+  acc.Add(CollisionSample(0.6, H(kElder, 0.5, 0.0)));
+  r = acc.Abort("server lost");
+  EXPECT_EQ(r.collision.with, CollisionObject::kNone);
+}
+
 TEST(ZoneGeometry, StaticAndDynamicHandValues) {
   const ZoneParams z;  // k_v 1.5, a_v 1.5, sector
   EXPECT_TRUE(InStaticZone(Vec2(0, 0), Vec2(0.99, 0), 1.0));

@@ -36,7 +36,12 @@ TEST(MonitorState, PrometheusTextHandValues) {
   cfg.rolling_episodes = 2;
   MonitorState m(cfg);
   m.OnEpisodeEnd(Ep(1, Outcome::kSuccess, true, 1.0, 10));
-  m.OnEpisodeEnd(Ep(2, Outcome::kCollision, true, 0.5, 30));
+  EpisodeResult hit = Ep(2, Outcome::kCollision, true, 0.5, 30);
+  hit.collision.with = CollisionObject::kHuman;  // an adult walked into the robot
+  hit.collision.class_index = 0;
+  hit.collision.robot_closing_mps = -0.2;
+  hit.collision.human_closing_mps = 0.6;
+  m.OnEpisodeEnd(hit);
   m.OnEpisodeEnd(Ep(3, Outcome::kSuccess, true, 2.1, 0));
   m.OnEpisodeEnd(Ep(4, Outcome::kSuccess, false, 0.0, 99));  // incomplete: excluded
   m.OnRejected("s1", "malformed", 3);
@@ -65,6 +70,9 @@ TEST(MonitorState, PrometheusTextHandValues) {
   EXPECT_TRUE(
       HasLine(t, "navsafe_eval_rejected_samples_total{server=\"s1\",reason=\"duplicate\"} 1"));
   EXPECT_NE(t.find("# TYPE navsafe_eval_episodes_total counter"), std::string::npos);
+  EXPECT_TRUE(HasLine(t, "navsafe_eval_collisions_total{with=\"adult\",driver=\"pedestrian\"} 1"))
+      << t;
+  EXPECT_EQ(t.find("driver=\"robot\""), std::string::npos);
 }
 
 TEST(MonitorState, StepsPerSecondPerServer) {

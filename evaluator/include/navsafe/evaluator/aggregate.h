@@ -7,6 +7,8 @@
 //    (absent classes do not enter that class's means) of the minimum centre
 //    distance, of the zone time in each convention, and the share of those
 //    episodes that came closer than the threshold (Fig. 4, "of the runs");
+//  * collisions by what they hit (a class, static geometry) and how many of
+//    the human ones the pedestrian drove (EpisodeResult::collision);
 //  * d_avg / t_avg: the mean over classes of the per-class means (Table I),
 //    with a bootstrap interval over episodes.
 // The zone time of Table I ("own") is the authors' convention: human-steps in
@@ -60,8 +62,10 @@ struct ClassAggregate {
   Estimate min_dist_m;
   Estimate zone_own_s;  // Table I: human-steps in the own zone
   ZoneTimes zone;
-  Estimate closer_rate;             // share of runs with min distance < threshold
-  std::vector<double> min_dists_m;  // per episode (for distribution plots)
+  Estimate closer_rate;                      // share of runs with min distance < threshold
+  int64_t collisions = 0;                    // complete collision episodes against this class
+  int64_t collisions_pedestrian_driven = 0;  // ... of them the person closed in faster
+  std::vector<double> min_dists_m;           // per episode (for distribution plots)
 };
 
 struct AggregateResult {
@@ -80,8 +84,12 @@ struct AggregateResult {
   Estimate t_avg_s;                  // mean over present classes of zone_own_s
   double t_avg_any_static_s = 0.0;   // plain convention, static zone
   double t_avg_any_dynamic_s = 0.0;  // plain convention, dynamic zone
-  int64_t laser_only = 0;            // server collision without geometric contact
-  int64_t geometry_only = 0;         // geometric contact without a server collision
+  // Collision attribution over the complete collision episodes.
+  int64_t collisions_human = 0;
+  int64_t collisions_static = 0;
+  int64_t collisions_pedestrian_driven = 0;  // of collisions_human
+  int64_t laser_only = 0;                    // server collision without geometric contact
+  int64_t geometry_only = 0;                 // geometric contact without a server collision
   int64_t server_contact_mismatches = 0;
   int64_t zone_flag_mismatches = 0;
   int64_t samples = 0, duplicates = 0, malformed = 0, gaps = 0;

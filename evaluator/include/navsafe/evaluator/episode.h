@@ -20,6 +20,12 @@
 //  * geometric contact: the robot disc overlaps a human disc (centre distance
 //    < r_a + r_h) or given static geometry; compared with the server's laser
 //    outcome (kCollision) to count disagreements;
+//  * collision attribution (server outcome kCollision only): at the last
+//    accepted sample, the object nearest the robot's centre (a human's body,
+//    a wall, an obstacle) and, for a human, who closed in: the robot's and
+//    the human's velocity along the line of centres; pedestrian-driven when
+//    the human's closing speed exceeds the robot's (the robot is invisible
+//    to pedestrians by default, SPEC §3);
 //  * continuity: samples must carry steps first_step, first_step+1, ... up to
 //    the server's final step count. A gap, a missing head or tail marks the
 //    episode incomplete: it is reported but excluded from rates and means.
@@ -29,6 +35,7 @@
 #pragma once
 
 #include <cstdint>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -86,6 +93,27 @@ struct ClassEpisodeStats {
 enum class Disagreement { kNone = 0, kLaserOnly, kGeometryOnly };
 const char* DisagreementName(Disagreement d);
 
+// What a collision episode ended against (docs/evaluation.md, "Collision
+// attribution").
+enum class CollisionObject { kNone = 0, kHuman, kStatic };
+const char* CollisionObjectName(CollisionObject o);
+bool ParseCollisionObjectName(const std::string& s, CollisionObject* out);
+
+struct CollisionAttribution {
+  CollisionObject with = CollisionObject::kNone;
+  int32_t class_index = -1;  // the human's class (kHuman)
+  // Velocities along the line of centres at the collision sample [m/s],
+  // positive = closing in: the robot's towards the human, the human's
+  // towards the robot. NaN unless kHuman.
+  double robot_closing_mps = std::numeric_limits<double>::quiet_NaN();
+  double human_closing_mps = std::numeric_limits<double>::quiet_NaN();
+  double robot_speed_mps = std::numeric_limits<double>::quiet_NaN();  // applied |v|
+  // The human closed in faster than the robot did.
+  bool pedestrian_driven() const {
+    return with == CollisionObject::kHuman && human_closing_mps > robot_closing_mps;
+  }
+};
+
 struct EpisodeResult {
   EpisodeKey key;
   uint64_t seed = 0;
@@ -109,6 +137,7 @@ struct EpisodeResult {
   int64_t server_contact_mismatches = 0;  // samples where our contact != server's flag
   int64_t zone_flag_mismatches = 0;       // human-samples where our zone test != the flags
   Disagreement disagreement = Disagreement::kNone;
+  CollisionAttribution collision;  // set for outcome kCollision
 
   bool success() const { return outcome == Outcome::kSuccess; }
   double ZoneSeconds(int64_t steps_in_zone) const { return dt_s * double(steps_in_zone); }
@@ -142,6 +171,7 @@ class EpisodeAccumulator {
  private:
   void Finish();
   bool Contact(const WorldSample& s) const;
+  void AttributeCollision();
 
   MetricsConfig cfg_;
   EpisodeInfo info_;
@@ -153,6 +183,7 @@ class EpisodeAccumulator {
   int32_t first_seen_step_ = -1;
   int32_t last_step_ = -1;
   Vec2 last_pos_;
+  WorldSample last_;                // the last accepted sample (for collision attribution)
   std::vector<double> min_d2_;      // per class, squared
   std::vector<uint8_t> in_static_;  // per class, scratch for one sample
   std::vector<uint8_t> in_dynamic_;

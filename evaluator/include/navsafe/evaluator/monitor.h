@@ -93,6 +93,9 @@ class MonitorState {
   std::map<std::string, int64_t> outcomes_;                          // complete episodes by outcome
   int64_t incomplete_ = 0;
   int64_t laser_only_ = 0, geometry_only_ = 0;
+  // Collisions by what they hit ("static" or a class name) and driver
+  // ("robot", "pedestrian"; "" for static geometry).
+  std::map<std::pair<std::string, std::string>, int64_t> collisions_;
   int64_t open_ = 0;
   std::vector<std::string> class_order_;
   std::map<std::string, ClassSums> classes_;
