@@ -212,7 +212,8 @@ Vec2 GoalGuide::Target(const Vec2& robot) {
   }
   if (cur < 0) return goal_;  // no path from here: leave it to the policy
   // Down the field, up to the lookahead.
-  std::vector<int64_t> path = {cur};
+  std::vector<int64_t>& path = path_;  // reused: no allocation per guided step
+  path.assign(1, cur);
   double along = 0.0;
   while (dist_[cur] > 0.0f && along < o_.lookahead_m) {
     const int x = static_cast<int>(cur % nx_), y = static_cast<int>(cur / nx_);

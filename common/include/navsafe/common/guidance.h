@@ -59,7 +59,8 @@ class GoalGuide {
   bool guiding_ = false;
   Vec2 origin_;
   int nx_ = 0, ny_ = 0;
-  std::vector<float> dist_;  // path length to the goal [m]; +inf: blocked or unreachable
+  std::vector<float> dist_;    // path length to the goal [m]; +inf: blocked or unreachable
+  std::vector<int64_t> path_;  // Target's scratch: the cells down the field
 };
 
 }  // namespace navsafe
