@@ -9,14 +9,11 @@
 #   defaults: results/geometry, 1, the shipped table1 dz policies and raw
 set -euo pipefail
 cd "$(dirname "$0")/.."
-OUT="${1:-results/geometry}"
-SEED="${2:-1}"
-shift 2 || shift $# || true
-RUNS=("$@")
-[ ${#RUNS[@]} -gt 0 ] ||
-  RUNS=(raw=policies/table1/raw.ckpt dz=policies/table1/dz.ckpt
+DEFAULT_OUT=results/geometry
+DEFAULT_RUNS=(raw=policies/table1/raw.ckpt dz=policies/table1/dz.ckpt
     dz_crowds=policies/table1/dz_crowds.ckpt dz_obstacles=policies/table1/dz_obstacles.ckpt)
-BENCH="${NAVSAFE_BENCH_POLICY:-build/tools/navsafe-bench-policy}"
+# shellcheck source=scripts/eval_args.sh
+source scripts/eval_args.sh
 # A world is configs/eval/ overlays joined by '+' (empty = none); the
 # +safety_stop worlds add the robot's safety stop.
 WORLDS=(empty clutter_small clutter_large room_map

@@ -11,15 +11,12 @@
 #   defaults: results/semantic, 1, the shipped table1 policies
 set -euo pipefail
 cd "$(dirname "$0")/.."
-OUT="${1:-results/semantic}"
-SEED="${2:-1}"
-shift 2 || shift $# || true
-RUNS=("$@")
-[ ${#RUNS[@]} -gt 0 ] ||
-  RUNS=(dz=policies/table1/dz.ckpt sz=policies/table1/sz.ckpt raw=policies/table1/raw.ckpt
+DEFAULT_OUT=results/semantic
+DEFAULT_RUNS=(dz=policies/table1/dz.ckpt sz=policies/table1/sz.ckpt raw=policies/table1/raw.ckpt
     dz_semantic=policies/table1/dz_semantic.ckpt dz_crowds=policies/table1/dz_crowds.ckpt
     dz_obstacles=policies/table1/dz_obstacles.ckpt)
-BENCH="${NAVSAFE_BENCH_POLICY:-build/tools/navsafe-bench-policy}"
+# shellcheck source=scripts/eval_args.sh
+source scripts/eval_args.sh
 for run in "${RUNS[@]}"; do
   label="${run%%=*}"
   ckpt="${run#*=}"

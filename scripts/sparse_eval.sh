@@ -9,15 +9,12 @@
 #   defaults: results/sparse, 1, the shipped policies
 set -euo pipefail
 cd "$(dirname "$0")/.."
-OUT="${1:-results/sparse}"
-SEED="${2:-1}"
-shift 2 || shift $# || true
-RUNS=("$@")
-[ ${#RUNS[@]} -gt 0 ] ||
-  RUNS=(raw=policies/table1/raw.ckpt sz=policies/table1/sz.ckpt dz=policies/table1/dz.ckpt
+DEFAULT_OUT=results/sparse
+DEFAULT_RUNS=(raw=policies/table1/raw.ckpt sz=policies/table1/sz.ckpt dz=policies/table1/dz.ckpt
     dz_crowds=policies/table1/dz_crowds.ckpt dz_obstacles=policies/table1/dz_obstacles.ckpt
     paper_dz=policies/paper/dz.ckpt)
-BENCH="${NAVSAFE_BENCH_POLICY:-build/tools/navsafe-bench-policy}"
+# shellcheck source=scripts/eval_args.sh
+source scripts/eval_args.sh
 echo "| policy | people | success % | collision % | timeout % | time s |"
 echo "|---|---|---|---|---|---|"
 for run in "${RUNS[@]}"; do
