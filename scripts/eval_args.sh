@@ -1,3 +1,4 @@
+# shellcheck shell=bash disable=SC2034  # sets OUT, SEED, RUNS, BENCH for the sourcing script
 # Sourced by the evaluation scripts (sparse_eval.sh, geometry_eval.sh,
 # semantic_ablation.sh): their shared command line
 #   [OUT] [SEED] [LABEL=CKPT ...]
