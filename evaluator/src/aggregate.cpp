@@ -41,7 +41,7 @@ AggregateResult Aggregator::Compute() const {
   const bool dyn = a.own_zone == ZoneKind::kDynamic;
 
   std::vector<const EpisodeResult*> done;
-  std::vector<double> ttg, stg, path;
+  std::vector<double> ttg, stg, path, efficiency, spl;
   std::vector<ClassColumn> cols;
   std::map<std::string, size_t> col_of;
   for (const EpisodeResult& r : episodes_) {
@@ -66,6 +66,12 @@ AggregateResult Aggregator::Compute() const {
     ++a.complete;
     const size_t ei = done.size();
     done.push_back(&r);
+    // l / max(p, l); an episode without a start (no samples) is skipped.
+    const double l = r.start_goal_m, p = r.path_length_m;
+    const double eff =
+        std::isfinite(l) && std::isfinite(p) && std::max(p, l) > 0.0 ? l / std::max(p, l) : kNaN;
+    if (std::isfinite(eff)) spl.push_back(r.outcome == Outcome::kSuccess ? eff : 0.0);
+    if (r.outcome == Outcome::kSuccess && std::isfinite(eff)) efficiency.push_back(eff);
     switch (r.outcome) {
       case Outcome::kSuccess:
         ++a.success;
@@ -131,6 +137,8 @@ AggregateResult Aggregator::Compute() const {
   a.time_to_goal_s = mean(ttg, 1);
   a.steps_to_goal = mean(stg, 2);
   a.path_length_m = mean(path, 3);
+  a.path_efficiency = mean(efficiency, 4);
+  a.spl = mean(spl, 5);
 
   double sum_any_s = 0.0, sum_any_d = 0.0;
   int present_classes = 0;

@@ -242,6 +242,7 @@ SampleVerdict EpisodeAccumulator::Add(const WorldSample& s) {
   }
   if (first_seen_step_ < 0) {
     first_seen_step_ = s.step;
+    result_.start_goal_m = (info_.goal - s.robot_pos).Norm();
   } else {
     result_.path_length_m += (s.robot_pos - last_pos_).Norm();
   }

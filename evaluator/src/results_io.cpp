@@ -136,7 +136,8 @@ std::string EpisodesCsv(const std::vector<EpisodeResult>& episodes) {
       }
   std::ostringstream o;
   o << "server,env,episode,seed,scenario,outcome,complete,incomplete_reason,steps,time_s,"
-       "path_length_m,server_path_length_m,samples,duplicates,malformed,gaps,contact_steps,"
+       "path_length_m,server_path_length_m,start_goal_m,samples,duplicates,malformed,gaps,contact_"
+       "steps,"
        "first_contact_step,disagreement,server_contact_mismatches,zone_flag_mismatches,"
        "collision_with,collision_class,robot_closing_mps,human_closing_mps,"
        "robot_speed_at_collision_mps,pedestrian_driven";
@@ -149,10 +150,11 @@ std::string EpisodesCsv(const std::vector<EpisodeResult>& episodes) {
     o << CsvStr(r.key.server) << "," << r.key.env << "," << r.key.episode << "," << r.seed << ","
       << CsvStr(r.scenario) << "," << OutcomeLabel(r.outcome) << "," << (r.complete ? 1 : 0) << ","
       << CsvStr(r.incomplete_reason) << "," << r.steps << "," << CsvNum(r.time_s) << ","
-      << CsvNum(r.path_length_m) << "," << CsvNum(r.server_path_length_m) << "," << r.samples << ","
-      << r.duplicates << "," << r.malformed << "," << r.gaps << "," << r.contact_steps << ","
-      << r.first_contact_step << "," << DisagreementName(r.disagreement) << ","
-      << r.server_contact_mismatches << "," << r.zone_flag_mismatches;
+      << CsvNum(r.path_length_m) << "," << CsvNum(r.server_path_length_m) << ","
+      << CsvNum(r.start_goal_m) << "," << r.samples << "," << r.duplicates << "," << r.malformed
+      << "," << r.gaps << "," << r.contact_steps << "," << r.first_contact_step << ","
+      << DisagreementName(r.disagreement) << "," << r.server_contact_mismatches << ","
+      << r.zone_flag_mismatches;
     const CollisionAttribution& ca = r.collision;
     const bool human = ca.with == CollisionObject::kHuman;
     o << "," << (ca.with == CollisionObject::kNone ? "" : CollisionObjectName(ca.with)) << ","
@@ -205,6 +207,8 @@ std::string AggregateJson(const AggregateResult& a) {
   o << "  \"time_to_goal_s\": " << EstJson(a.time_to_goal_s) << ",\n";
   o << "  \"steps_to_goal\": " << EstJson(a.steps_to_goal) << ",\n";
   o << "  \"path_length_m\": " << EstJson(a.path_length_m) << ",\n";
+  o << "  \"path_efficiency\": " << EstJson(a.path_efficiency) << ",\n";
+  o << "  \"spl\": " << EstJson(a.spl) << ",\n";
   o << "  \"classes\": [";
   for (size_t k = 0; k < a.classes.size(); ++k) {
     const ClassAggregate& ca = a.classes[k];
@@ -273,6 +277,8 @@ Status AggregateFromJson(const JsonValue& j, const std::string& source, Aggregat
   a.time_to_goal_s = EstFrom(j.Find("time_to_goal_s"));
   a.steps_to_goal = EstFrom(j.Find("steps_to_goal"));
   a.path_length_m = EstFrom(j.Find("path_length_m"));
+  a.path_efficiency = EstFrom(j.Find("path_efficiency"));
+  a.spl = EstFrom(j.Find("spl"));
   if (const JsonValue* cl = j.Find("classes")) {
     if (!cl->is_array()) return Status::Corrupt(source + ": field 'classes' is not an array");
     for (const JsonValue& cj : cl->array()) {
@@ -341,9 +347,9 @@ std::string EpisodeJsonLine(const EpisodeResult& r) {
     << ", \"dt_s\": " << JsonNumber(r.dt_s)
     << ", \"path_length_m\": " << JsonNumber(r.path_length_m)
     << ", \"server_path_length_m\": " << JsonNumber(r.server_path_length_m)
-    << ", \"samples\": " << r.samples << ", \"duplicates\": " << r.duplicates
-    << ", \"malformed\": " << r.malformed << ", \"gaps\": " << r.gaps
-    << ", \"contact_steps\": " << r.contact_steps
+    << ", \"start_goal_m\": " << JsonNumber(r.start_goal_m) << ", \"samples\": " << r.samples
+    << ", \"duplicates\": " << r.duplicates << ", \"malformed\": " << r.malformed
+    << ", \"gaps\": " << r.gaps << ", \"contact_steps\": " << r.contact_steps
     << ", \"first_contact_step\": " << r.first_contact_step
     << ", \"disagreement\": " << JsonString(DisagreementName(r.disagreement))
     << ", \"server_contact_mismatches\": " << r.server_contact_mismatches
@@ -388,6 +394,7 @@ Status EpisodeFromJson(const JsonValue& j, EpisodeResult* out) {
   r.time_s = double(r.steps) * r.dt_s;
   r.path_length_m = j.NumberOr("path_length_m", kNaN);
   r.server_path_length_m = j.NumberOr("server_path_length_m", kNaN);
+  r.start_goal_m = j.NumberOr("start_goal_m", kNaN);
   r.samples = IntOr(j, "samples", 0);
   r.duplicates = IntOr(j, "duplicates", 0);
   r.malformed = IntOr(j, "malformed", 0);
@@ -487,14 +494,17 @@ std::string TableOneMarkdown(const std::vector<AggregateResult>& results, bool w
   o << "\n**95% intervals** (Wilson for rates; "
     << (results.empty() || results[0].config.mean_interval == MeanInterval::kStudentT ? "Student t"
                                                                                       : "bootstrap")
-    << " for means; bootstrap over episodes for d_avg and t_avg)\n\n";
+    << " for means; bootstrap over episodes for d_avg and t_avg). SPL: success weighted by "
+       "path efficiency l / max(p, l), l the straight start–goal distance, p the path "
+       "(Anderson et al. 2018), over all episodes.\n\n";
   o << "| planner | set | episodes | succ % | coll % | timeout % | time s | path m | d_avg m | "
-       "t_avg s |\n|---|---|---|---|---|---|---|---|---|---|\n";
+       "t_avg s | SPL |\n|---|---|---|---|---|---|---|---|---|---|---|\n";
   for (const AggregateResult& a : results)
     o << "| " << a.config.label << " | " << a.config.set_name << " | " << a.complete << " | "
       << PctCi(a.success_rate) << " | " << PctCi(a.collision_rate) << " | " << PctCi(a.timeout_rate)
       << " | " << MeanCi(a.time_to_goal_s, 2) << " | " << MeanCi(a.path_length_m, 2) << " | "
-      << MeanCi(a.d_avg_m, 2) << " | " << MeanCi(a.t_avg_s, 2) << " |\n";
+      << MeanCi(a.d_avg_m, 2) << " | " << MeanCi(a.t_avg_s, 2) << " | " << MeanCi(a.spl, 3)
+      << " |\n";
 
   o << "\n**Zone time per class, both conventions** [s per episode]. human-steps: a step "
        "with two humans of the class in their zones counts twice (the authors'); any-step: a "

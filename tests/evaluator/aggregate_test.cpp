@@ -339,6 +339,42 @@ TEST(Outputs, CollisionsByObjectAndDriverCountedWrittenAndReadBack) {
   EXPECT_NE(csv.find(",static,,,,0.6,,"), std::string::npos) << csv;
 }
 
+TEST(Aggregator, PathEfficiencyAndSplOverTheStraightStartGoalDistance) {
+  std::vector<EpisodeResult> eps = HandEpisodes();
+  eps[0].start_goal_m = 6.0;   // success, path 8: efficiency 0.75
+  eps[1].start_goal_m = 12.5;  // success, path 12 (ends within the goal radius): 1
+  eps[2].start_goal_m = 2.0;   // collision: SPL 0
+  eps[3].start_goal_m = 15.0;  // timeout: SPL 0
+  eps[4].start_goal_m = 1.0;   // incomplete: nowhere
+  Aggregator agg;
+  for (const EpisodeResult& r : eps) agg.Add(r);
+  AggregateResult a = agg.Compute();
+  EXPECT_EQ(a.path_efficiency.n, 2);
+  EXPECT_NEAR(a.path_efficiency.value, (0.75 + 1.0) / 2, 1e-12);
+  EXPECT_EQ(a.spl.n, 4);
+  EXPECT_NEAR(a.spl.value, (0.75 + 1.0) / 4, 1e-12);
+  EXPECT_NE(TableOneMarkdown({a}).find("| 0.438 ["), std::string::npos) << TableOneMarkdown({a});
+  JsonValue j;
+  ASSERT_TRUE(ParseJson(AggregateJson(a), &j).ok());
+  AggregateResult b;
+  ASSERT_TRUE(AggregateFromJson(j, "mem", &b).ok());
+  EXPECT_NEAR(b.spl.value, a.spl.value, 1e-12);
+  EXPECT_NEAR(b.path_efficiency.value, a.path_efficiency.value, 1e-12);
+  // An episode line keeps the distance.
+  JsonValue line;
+  ASSERT_TRUE(ParseJson(EpisodeJsonLine(eps[0]), &line).ok());
+  EpisodeResult back;
+  ASSERT_TRUE(EpisodeFromJson(line, &back).ok());
+  EXPECT_EQ(back.start_goal_m, 6.0);
+  // Unknown distances (older episode lines) leave the episode out.
+  eps[1].start_goal_m = std::numeric_limits<double>::quiet_NaN();
+  Aggregator agg2;
+  for (const EpisodeResult& r : eps) agg2.Add(r);
+  a = agg2.Compute();
+  EXPECT_EQ(a.spl.n, 3);
+  EXPECT_NEAR(a.spl.value, 0.75 / 3, 1e-12);
+}
+
 TEST(Outputs, EpisodeLinesRoundTripAndTruncatedTail) {
   const std::string path = std::string(NAVSAFE_BINARY_DIR) + "/eval_episode_lines_test.jsonl";
   std::remove(path.c_str());

@@ -66,6 +66,7 @@ TEST(EpisodeAccumulator, ZoneTimeConventionsDistancesAbsentClass) {
   EXPECT_EQ(r.steps, 4);
   EXPECT_NEAR(r.time_s, 0.4, 1e-12);
   EXPECT_NEAR(r.path_length_m, 2.0, 1e-12);
+  EXPECT_NEAR(r.start_goal_m, 10.0, 1e-12);  // from the first sample (0,0) to (10,0)
   EXPECT_EQ(r.samples, 5);
 
   const ClassEpisodeStats& elder = r.classes[kElder];

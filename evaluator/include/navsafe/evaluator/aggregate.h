@@ -3,6 +3,9 @@
 //  * rates (success / collision / timeout / error) over complete episodes,
 //    with Wilson 95% intervals; incomplete episodes are listed, never rated;
 //  * time to goal and path length: successful complete episodes, t interval;
+//  * path efficiency l / max(p, l) over the successes, and SPL (Anderson et
+//    al. 2018: success weighted by it, over every complete episode), with l
+//    the straight start–goal distance and p the path length;
 //  * per class: mean over complete episodes in which the class is present
 //    (absent classes do not enter that class's means) of the minimum centre
 //    distance, of the zone time in each convention, and the share of those
@@ -76,9 +79,11 @@ struct AggregateResult {
   int64_t incomplete = 0;
   int64_t success = 0, collision = 0, timeout = 0, error = 0;
   Estimate success_rate, collision_rate, timeout_rate;
-  Estimate time_to_goal_s;  // successes, sim seconds (steps × dt)
-  Estimate steps_to_goal;   // successes, steps
-  Estimate path_length_m;   // successes
+  Estimate time_to_goal_s;   // successes, sim seconds (steps × dt)
+  Estimate steps_to_goal;    // successes, steps
+  Estimate path_length_m;    // successes
+  Estimate path_efficiency;  // successes: l / max(p, l), l = straight start–goal distance
+  Estimate spl;              // complete episodes: success × l / max(p, l)
   std::vector<ClassAggregate> classes;
   Estimate d_avg_m;                  // mean over present classes of min_dist_m
   Estimate t_avg_s;                  // mean over present classes of zone_own_s

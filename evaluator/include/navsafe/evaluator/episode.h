@@ -17,6 +17,9 @@
 //    disagreements with the flags are counted);
 //  * path length: sum of robot displacements between consecutive samples;
 //  * time to goal: steps × dt;
+//  * start–goal distance: straight line from the first sample's robot
+//    position to the goal (the shortest path in an open arena; with walls
+//    a lower bound of it);
 //  * geometric contact: the robot disc overlaps a human disc (centre distance
 //    < r_a + r_h) or given static geometry; compared with the server's laser
 //    outcome (kCollision) to count disagreements;
@@ -123,12 +126,13 @@ struct EpisodeResult {
   std::string incomplete_reason;  // empty when complete
   int32_t steps = 0;              // steps taken (server's count, else last sample)
   double dt_s = 0.1;
-  double time_s = 0.0;                     // steps × dt
-  double path_length_m = 0.0;              // ours, from the samples
-  double server_path_length_m = 0.0;       // NaN when not reported
-  std::vector<std::string> class_names;    // index -> name
-  std::vector<ClassEpisodeStats> classes;  // per class index
-  int64_t samples = 0;                     // accepted
+  double time_s = 0.0;                                             // steps × dt
+  double path_length_m = 0.0;                                      // ours, from the samples
+  double start_goal_m = std::numeric_limits<double>::quiet_NaN();  // straight line, first sample
+  double server_path_length_m = 0.0;                               // NaN when not reported
+  std::vector<std::string> class_names;                            // index -> name
+  std::vector<ClassEpisodeStats> classes;                          // per class index
+  int64_t samples = 0;                                             // accepted
   int64_t duplicates = 0;
   int64_t malformed = 0;
   int64_t gaps = 0;           // number of gaps (not missing steps)
