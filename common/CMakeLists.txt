@@ -27,6 +27,7 @@ set_target_properties(navsafe_proto PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
 add_library(navsafe_common STATIC
   src/status.cpp
+  src/file_io.cpp
   src/rng.cpp
   src/model.cpp
   src/static_world.cpp

@@ -33,10 +33,13 @@
 #include <string>
 #include <vector>
 
+#include "navsafe/common/file_io.h"
 #include "navsafe/common/static_world.h"
 
 namespace navsafe {
 namespace {
+// The largest PGM read (a 16k x 16k 16-bit image is 512 MiB).
+constexpr size_t kMaxPgmBytes = size_t(1) << 30;
 
 std::string Trim(const std::string& s) {
   const char* ws = " \t\r\n";
@@ -74,8 +77,9 @@ struct YamlValue {
 };
 
 Status ParseYaml(const std::string& path, std::map<std::string, YamlValue>* out) {
-  std::ifstream in(path);
-  if (!in) return Status::NotFound(path + ": cannot open map YAML");
+  std::string text;
+  NAVSAFE_RETURN_IF_ERROR(ReadWholeFile(path, "map YAML", kMaxTextFileBytes, &text));
+  std::istringstream in(text);
   std::string raw;
   int line_no = 0;
   std::string list_key;  // key whose value is a block list being collected
@@ -254,9 +258,8 @@ class PgmReader {
 };
 
 Status ReadPgm(const std::string& path, Pgm* pgm) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return Status::NotFound(path + ": cannot open PGM image");
-  std::string data((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  std::string data;
+  NAVSAFE_RETURN_IF_ERROR(ReadWholeFile(path, "PGM image", kMaxPgmBytes, &data));
   if (data.size() < 2 || data[0] != 'P' || (data[1] != '5' && data[1] != '2')) {
     std::string magic = data.substr(0, std::min<size_t>(2, data.size()));
     for (char& c : magic)

@@ -7,6 +7,7 @@
 #include <fstream>
 #include <sstream>
 
+#include "navsafe/common/file_io.h"
 #include "navsafe/common/pedestrians.h"
 #include "navsafe/common/rng.h"
 #include "navsafe/scenario.pb.h"
@@ -257,12 +258,7 @@ Status GenerateImpl(const Model& m, const std::shared_ptr<const StaticWorld>& ba
 }
 
 Status ReadText(const std::string& path, std::string* text) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return Status::NotFound(path + ": cannot open file");
-  std::stringstream ss;
-  ss << in.rdbuf();
-  *text = ss.str();
-  return Status::Ok();
+  return ReadWholeFile(path, "file", kMaxTextFileBytes, text);
 }
 
 Status CheckPoint(const std::string& path, const std::string& field, bool present,

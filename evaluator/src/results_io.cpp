@@ -8,6 +8,8 @@
 #include <map>
 #include <sstream>
 
+#include "navsafe/common/file_io.h"
+
 namespace navsafe {
 namespace eval {
 
@@ -585,12 +587,7 @@ Status AppendTextFile(const std::string& path, const std::string& text) {
 }
 
 Status ReadTextFile(const std::string& path, std::string* text) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return Status::NotFound(path + ": cannot open");
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  *text = ss.str();
-  return Status::Ok();
+  return ReadWholeFile(path, "file", kMaxTextFileBytes, text);
 }
 
 }  // namespace eval

@@ -9,6 +9,8 @@
 #include <google/protobuf/text_format.h>
 #include <google/protobuf/util/json_util.h>
 
+#include "navsafe/common/file_io.h"
+
 namespace navsafe {
 namespace server {
 namespace {
@@ -54,11 +56,8 @@ std::string DirName(const std::string& path) {
 }
 
 Status LoadServerConfig(const std::string& path, server_config::ServerConfig* out) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return Status::NotFound(path + ": cannot open server config file");
-  std::stringstream ss;
-  ss << in.rdbuf();
-  const std::string text = ss.str();
+  std::string text;
+  NAVSAFE_RETURN_IF_ERROR(ReadWholeFile(path, "server config file", kMaxTextFileBytes, &text));
   server_config::ServerConfig cfg;
   if (EndsWith(path, ".json")) {
     google::protobuf::util::JsonParseOptions opt;

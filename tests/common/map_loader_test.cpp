@@ -270,6 +270,11 @@ TEST_F(MapLoaderTest, ErrorsNameTheProblem) {
   ExpectError(Write("over.yaml", Yaml("over.pgm")), {"over.pgm", "value 16 > maxval 15"});
   Write("empty.pgm", "");
   ExpectError(Write("empty.yaml", Yaml("empty.pgm")), {"empty.pgm", "bad magic"});
+  // An image path that names a directory (a typo like "image: .") or a
+  // device: refused by name, never an exception.
+  ExpectError(Write("dirimg.yaml", Yaml(".")), {"dirimg.yaml", "is a directory"});
+  ExpectError(Write("devimg.yaml", Yaml("/dev/zero")), {"/dev/zero", "not a regular file"});
+  ExpectError(dir_, {"is a directory", "map YAML"});
 }
 
 TEST_F(MapLoaderTest, ShippedExampleMapLoads) {
