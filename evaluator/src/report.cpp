@@ -75,6 +75,7 @@ std::string TickLabel(double v) {
 // "Nice" tick positions covering [lo, hi] with about `target` intervals.
 std::vector<double> NiceTicks(double lo, double hi, int target) {
   std::vector<double> t;
+  if (!std::isfinite(lo) || !std::isfinite(hi)) return {};
   if (!(hi > lo)) return {lo};
   const double raw = (hi - lo) / target;
   const double mag = std::pow(10.0, std::floor(std::log10(raw)));
@@ -84,8 +85,13 @@ std::vector<double> NiceTicks(double lo, double hi, int target) {
       step = m * mag;
       break;
     }
-  for (double v = std::ceil(lo / step - 1e-9) * step; v <= hi + 1e-9 * step; v += step)
-    t.push_back(v);
+  // Integer tick indices: a step below the values' resolution (1e20 and
+  // 1e20 + 1e4) must not stall the loop, nor a huge range make millions.
+  const double k0 = std::ceil(lo / step - 1e-9), k1 = std::floor(hi / step + 1e-9);
+  if (!std::isfinite(k0) || !std::isfinite(k1) || k1 - k0 > 1000) return {lo, hi};
+  const int n = static_cast<int>(k1 - k0);
+  for (int i = 0; i <= n; ++i) t.push_back((k0 + i) * step);
+  if (t.empty()) t = {lo, hi};
   return t;
 }
 

@@ -122,6 +122,25 @@ TEST(Report, TracksFromRealRecordsAndPageStructure) {
   std::remove(slow.c_str());
 }
 
+// Axis ticks from values whose spread is below their resolution (1e20 and
+// the next double) or enormous, or not finite: the page renders, bounded.
+TEST(Report, TrainingCurvesWithExtremeValuesRender) {
+  for (const char* text : {"{\"env_steps\": 1, \"mean_reward\": 1e20}\n"
+                           "{\"env_steps\": 2, \"mean_reward\": 1.0000000000000001e20}\n",
+                           "{\"env_steps\": 1, \"mean_reward\": -1e300}\n"
+                           "{\"env_steps\": 2, \"mean_reward\": 1e300}\n",
+                           "{\"env_steps\": 1e300, \"mean_reward\": 1}\n"
+                           "{\"env_steps\": 1.0000000000000001e300, \"mean_reward\": 2}\n"}) {
+    int64_t bad = 0;
+    ReportInput in;
+    in.curves.push_back(ParseTrainingLog(text, "x", &bad));
+    ASSERT_EQ(in.curves.back().step.size(), 2u) << text;
+    const std::string html = RenderReport(in);
+    EXPECT_NE(html.find("Training curves"), std::string::npos) << text;
+    EXPECT_LT(html.size(), size_t(1) << 20) << text;  // a bounded number of ticks
+  }
+}
+
 TEST(Report, MissingRecordFileIsAnError) {
   std::vector<EpisodeTrack> t;
   const Status st = LoadTracks("/nonexistent/r.navrec", "x", &t);
