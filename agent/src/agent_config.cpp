@@ -9,6 +9,8 @@
 #include <sstream>
 #include <tuple>
 
+#include "navsafe/common/file_io.h"
+
 namespace navsafe {
 namespace agent {
 
@@ -32,6 +34,10 @@ pb::AgentConfig DefaultAgentConfig() {
 }
 
 namespace {
+
+// Bounds on what one config may ask of memory (docs/configuration.md).
+constexpr double kMaxNetworkParams = 64e6;
+constexpr double kMaxTransitionsPerUpdate = 1 << 20;
 
 Status Bad(const std::string& source, const std::string& field, const std::string& value,
            const std::string& why) {
@@ -64,6 +70,26 @@ Status ValidateAgentConfig(const pb::AgentConfig& cfg, const std::string& src) {
   NAVSAFE_RETURN_IF_ERROR(sizes(n.lidar_sizes(), "lidar_sizes"));
   NAVSAFE_RETURN_IF_ERROR(sizes(n.mlp_sizes(), "mlp_sizes"));
   NAVSAFE_RETURN_IF_ERROR(sizes(n.shared_sizes(), "shared_sizes"));
+  // Each size is bounded; so is their product (the weights, their gradients
+  // and Adam's moments are four copies): a wide first layer is counted
+  // against a 1024-input sensor.
+  {
+    double params = 4.0 * n.lstm_hidden() * (2.0 * n.lstm_hidden() + 64.0);
+    for (const auto* r : {&n.lidar_sizes(), &n.mlp_sizes(), &n.shared_sizes()}) {
+      double in = 1024.0;
+      for (int32_t out : *r) {
+        params += in * out;
+        in = out;
+      }
+    }
+    if (params > kMaxNetworkParams)
+      return Bad(src, "network", Num(params) + " weights (about)",
+                 "are more than " + Num(kMaxNetworkParams) + ": make the layers smaller");
+  }
+  if (n.max_humans_read() > 4096)
+    return Bad(src, "network.max_humans_read", Num(n.max_humans_read()), "must be ≤ 4096");
+  if (n.mlp_humans() > 4096)
+    return Bad(src, "network.mlp_humans", Num(n.mlp_humans()), "must be ≤ 4096");
   if (!std::isfinite(n.init_log_std()) || n.init_log_std() < -20 || n.init_log_std() > 2)
     return Bad(src, "network.init_log_std", Num(n.init_log_std()), "must be in [-20, 2]");
   if (!(n.obs_clip() > 0) || !std::isfinite(n.obs_clip()))
@@ -92,6 +118,10 @@ Status ValidateAgentConfig(const pb::AgentConfig& cfg, const std::string& src) {
     return Bad(src, "ppo.num_envs", Num(p.num_envs()), "must be in [1, 65536]");
   if (p.rollout_steps() < 1 || p.rollout_steps() > 1000000)
     return Bad(src, "ppo.rollout_steps", Num(p.rollout_steps()), "must be in [1, 1e6]");
+  if (double(p.num_envs()) * p.rollout_steps() > kMaxTransitionsPerUpdate)
+    return Bad(src, "ppo.num_envs × ppo.rollout_steps",
+               Num(double(p.num_envs()) * p.rollout_steps()) + " transitions per update",
+               "must be ≤ " + Num(kMaxTransitionsPerUpdate) + " (the rollout is held in memory)");
   if (p.epochs() < 1 || p.epochs() > 1000)
     return Bad(src, "ppo.epochs", Num(p.epochs()), "must be in [1, 1000]");
   if (p.minibatch_size() < 1)
@@ -142,11 +172,8 @@ Status ValidateAgentConfig(const pb::AgentConfig& cfg, const std::string& src) {
 }
 
 Status LoadAgentConfig(const std::string& path, pb::AgentConfig* out) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return Status::NotFound(path + ": cannot open agent config");
-  std::stringstream ss;
-  ss << in.rdbuf();
-  const std::string text = ss.str();
+  std::string text;
+  NAVSAFE_RETURN_IF_ERROR(ReadWholeFile(path, "agent config", kMaxTextFileBytes, &text));
   pb::AgentConfig cfg;
   const bool json = path.size() >= 5 && path.compare(path.size() - 5, 5, ".json") == 0;
   if (json) {

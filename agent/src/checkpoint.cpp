@@ -10,11 +10,14 @@
 #include <sstream>
 
 #include "navsafe/agent/agent_config.h"
+#include "navsafe/common/file_io.h"
 
 namespace navsafe {
 namespace agent {
 
 namespace {
+// The largest checkpoint read (the default network is ~1 MB).
+constexpr size_t kMaxCheckpointBytes = size_t(1) << 30;
 
 constexpr char kMagic[8] = {'N', 'S', 'A', 'G', 'C', 'K', 'P', '1'};
 constexpr size_t kHeader = 24;
@@ -104,11 +107,8 @@ Status WriteCheckpointFile(const std::string& path, const pb::Checkpoint& ckpt) 
 }
 
 Status ReadCheckpointFile(const std::string& path, pb::Checkpoint* ckpt) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return Status::NotFound(path + ": cannot open checkpoint");
-  std::stringstream ss;
-  ss << in.rdbuf();
-  const std::string data = ss.str();
+  std::string data;
+  NAVSAFE_RETURN_IF_ERROR(ReadWholeFile(path, "checkpoint", kMaxCheckpointBytes, &data));
   if (data.size() < kHeader) {
     return Status::Corrupt(path + ": truncated checkpoint (" + std::to_string(data.size()) +
                            " bytes, header needs " + std::to_string(kHeader) + ")");
@@ -210,6 +210,9 @@ Status MakePolicyFromCheckpoint(const pb::Checkpoint& ckpt, const ObsLayout& lay
                                 std::unique_ptr<Policy>* out) {
   const std::string lm = LayoutMismatch(ckpt.layout(), layout);
   if (!lm.empty()) return Status::InvalidArgument("checkpoint does not fit: " + lm);
+  // The network is built from the checkpoint's own config: check it as a
+  // config file is checked before allocating anything.
+  NAVSAFE_RETURN_IF_ERROR(ValidateAgentConfig(ckpt.agent(), "checkpoint's agent config"));
   auto p = std::make_unique<Policy>(ckpt.agent(), layout);
   NAVSAFE_RETURN_IF_ERROR(PolicyFromCheckpoint(ckpt, p.get()));
   *out = std::move(p);

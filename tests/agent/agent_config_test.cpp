@@ -102,6 +102,19 @@ TEST(AgentConfigTest, ErrorsNameFileFieldAndValue) {
       Write("tok.pbtxt", "ppo { timeout_terminates: true timeout_reward: -2 }\n");
   EXPECT_TRUE(LoadAgentConfig(tok, &c).ok());
 
+  // Each size within its bounds, but together more than memory allows.
+  const std::string wide = Write("wide.pbtxt", "network { lidar_sizes: [65536, 65536] }\n");
+  st = LoadAgentConfig(wide, &c);
+  EXPECT_EQ(st.code(), Status::kInvalidArgument);
+  EXPECT_NE(st.message().find("make the layers smaller"), std::string::npos) << st.message();
+  const std::string roll = Write("roll.pbtxt", "ppo { num_envs: 65536 rollout_steps: 1000000 }\n");
+  st = LoadAgentConfig(roll, &c);
+  EXPECT_EQ(st.code(), Status::kInvalidArgument);
+  EXPECT_NE(st.message().find("ppo.num_envs × ppo.rollout_steps"), std::string::npos)
+      << st.message();
+  std::remove(wide.c_str());
+  std::remove(roll.c_str());
+
   EXPECT_EQ(LoadAgentConfig("/nonexistent/agent.pbtxt", &c).code(), Status::kNotFound);
   for (const auto& p : {bad, syntax, nan, sizes, cap, cap_end, tpen, tinf, tok})
     std::remove(p.c_str());

@@ -171,6 +171,27 @@ TEST(CheckpointTest, MismatchedNetworkOrLayoutIsRejected) {
   EXPECT_NE(st.message().find("params[2]"), std::string::npos) << st.message();
 }
 
+// The network is built from the checkpoint's own agent config: a config
+// that no config file could pass (a hand-edited, re-signed checkpoint) is
+// refused before anything is allocated.
+TEST(CheckpointTest, InvalidAgentConfigInsideIsRefusedBeforeBuilding) {
+  Saved s;
+  pb::Checkpoint c;
+  ASSERT_TRUE(ReadCheckpointFile(s.path, &c).ok());
+  std::unique_ptr<Policy> p;
+  ASSERT_TRUE(MakePolicyFromCheckpoint(c, s.layout, &p).ok());
+  pb::Checkpoint huge = c;
+  huge.mutable_agent()->mutable_network()->set_lidar_sizes(0, 2000000000);
+  Status st = MakePolicyFromCheckpoint(huge, s.layout, &p);
+  EXPECT_EQ(st.code(), Status::kInvalidArgument);
+  EXPECT_NE(st.message().find("checkpoint's agent config"), std::string::npos) << st.message();
+  EXPECT_NE(st.message().find("network.lidar_sizes[0]"), std::string::npos) << st.message();
+  pb::Checkpoint clip = c;
+  clip.mutable_agent()->mutable_network()->set_obs_clip(std::nan(""));
+  st = MakePolicyFromCheckpoint(clip, s.layout, &p);
+  EXPECT_NE(st.message().find("network.obs_clip"), std::string::npos) << st.message();
+}
+
 TEST(CheckpointTest, UnwritableDirectoryIsIoError) {
   pb::Checkpoint c;
   c.set_format_version(kCheckpointFormatVersion);
