@@ -10,6 +10,8 @@
 #include <set>
 #include <sstream>
 
+#include "navsafe/common/file_io.h"
+
 namespace navsafe {
 namespace {
 
@@ -154,8 +156,8 @@ Status Validate(const config::EnvConfig& c, const std::string& source) {
             sf.waypoint_radius_m(), "must be > 0");
   v.Require(sf.speed_jitter_std_mps() >= 0, "pedestrians.social_force.speed_jitter_std_mps",
             sf.speed_jitter_std_mps(), "must be >= 0");
-  v.Require(p.random_waypoint_count() >= 1, "pedestrians.random_waypoint_count",
-            p.random_waypoint_count(), "must be >= 1");
+  v.Require(p.random_waypoint_count() >= 1 && p.random_waypoint_count() <= 1024,
+            "pedestrians.random_waypoint_count", p.random_waypoint_count(), "must be in [1, 1024]");
   v.Require(p.random_waypoint_min_sep_m() >= 0, "pedestrians.random_waypoint_min_sep_m",
             p.random_waypoint_min_sep_m(), "must be >= 0");
   v.Require(c.zones().k_v() >= 0, "zones.k_v", c.zones().k_v(), "must be >= 0");
@@ -366,11 +368,8 @@ Status LoadEnvConfig(const std::string& path, config::EnvConfig* out) {
 namespace {
 
 Status LoadOneEnvConfig(const std::string& path, config::EnvConfig* out) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return Status::NotFound(path + ": cannot open config file");
-  std::stringstream ss;
-  ss << in.rdbuf();
-  const std::string text = ss.str();
+  std::string text;
+  NAVSAFE_RETURN_IF_ERROR(ReadWholeFile(path, "config file", kMaxTextFileBytes, &text));
   config::EnvConfig cfg;
   if (EndsWith(path, ".json")) {
     google::protobuf::util::JsonParseOptions opt;

@@ -2,6 +2,7 @@
 
 #include <filesystem>
 
+#include "navsafe/common/file_io.h"
 #include "navsafe/common/model.h"
 #include "navsafe/common/scenario.h"
 #include "test_util.h"
@@ -108,13 +109,49 @@ INSTANTIATE_TEST_SUITE_P(
                       BadCase{"scenario { standing_pair_fraction: -0.1 }",
                               "standing_pair_fraction' = -0.1"},
                       BadCase{"scenario { standing_pair_gap_min_m: 3 standing_pair_gap_max_m: 2 }",
-                              "standing_pair_gap_max_m' = 2"}));
+                              "standing_pair_gap_max_m' = 2"},
+                      BadCase{"pedestrians { random_waypoint_count: 100000000 }",
+                              "random_waypoint_count' = 1e+08: must be in [1, 1024]"}));
 
 TEST(ConfigTest, MissingFileIsNotFound) {
   Model m;
   Status st = LoadModel("/nonexistent/navsafe.pbtxt", &m);
   EXPECT_EQ(st.code(), Status::kNotFound);
   EXPECT_NE(st.message().find("/nonexistent/navsafe.pbtxt"), std::string::npos);
+}
+
+// A path that is not a regular file is refused by name: a directory would
+// read as an empty file (every default), a device like /dev/zero forever.
+TEST(ConfigTest, DirectoryOrDeviceIsRefusedNotReadAsDefaults) {
+  Model m;
+  const std::string dir = ::testing::TempDir();
+  Status st = LoadModel(dir, &m);
+  EXPECT_EQ(st.code(), Status::kInvalidArgument);
+  EXPECT_NE(st.message().find("is a directory"), std::string::npos) << st.message();
+  st = LoadModel("/dev/zero", &m);
+  EXPECT_EQ(st.code(), Status::kInvalidArgument);
+  EXPECT_NE(st.message().find("not a regular file"), std::string::npos) << st.message();
+  // As an overlay after a good profile, too.
+  st = LoadModel(testing::SourcePath("configs/profiles/table1.pbtxt") + ",/dev/zero", &m);
+  EXPECT_EQ(st.code(), Status::kInvalidArgument) << st.message();
+}
+
+TEST(FileIoTest, ReadWholeFileLimitsAndKinds) {
+  const std::string path = WriteTemp("whole.txt", "0123456789");
+  std::string out;
+  ASSERT_TRUE(ReadWholeFile(path, "thing", 10, &out).ok());
+  EXPECT_EQ(out, "0123456789");
+  Status st = ReadWholeFile(path, "thing", 9, &out);
+  EXPECT_EQ(st.code(), Status::kInvalidArgument);
+  EXPECT_NE(st.message().find("larger than 9"), std::string::npos) << st.message();
+  EXPECT_TRUE(out.empty());
+  st = ReadWholeFile("/nonexistent/x", "thing", 10, &out);
+  EXPECT_EQ(st.code(), Status::kNotFound);
+  EXPECT_NE(st.message().find("cannot open thing"), std::string::npos) << st.message();
+  EXPECT_EQ(ReadWholeFile("/dev/null", "thing", 10, &out).code(), Status::kInvalidArgument);
+  const std::string empty = WriteTemp("empty.txt", "");
+  ASSERT_TRUE(ReadWholeFile(empty, "thing", 10, &out).ok());
+  EXPECT_TRUE(out.empty());
 }
 
 // Every file in configs/training/ is an overlay that loads on both
