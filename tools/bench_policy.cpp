@@ -113,11 +113,9 @@ bool Parse(int argc, char** argv, Options* o, std::string* err) {
     if (a == "--checkpoint") {
       o->checkpoint = v;
     } else if (a == "--episodes") {
-      o->episodes = std::atoi(v.c_str());
-      if (o->episodes < 1) {
-        *err = "--episodes must be >= 1";
-        return false;
-      }
+      long long n = 0;
+      if (!navsafe::ParseIntArg("--episodes", v, 1, 100000000, &n, err)) return false;
+      o->episodes = static_cast<int>(n);
     } else if (a == "--set") {
       if (v != "paper" && v != "hard" && v != "encounter" && v != "gap") {
         *err = "--set must be paper, hard, encounter or gap";
@@ -125,7 +123,7 @@ bool Parse(int argc, char** argv, Options* o, std::string* err) {
       }
       o->set = v;
     } else if (a == "--seed") {
-      o->seed = std::strtoull(v.c_str(), nullptr, 10);
+      if (!navsafe::ParseU64Arg("--seed", v, &o->seed, err)) return false;
     } else if (a == "--scenario") {
       o->scenarios.push_back(v);
     } else if (a == "--class-shuffle") {
@@ -135,7 +133,11 @@ bool Parse(int argc, char** argv, Options* o, std::string* err) {
       }
       std::stringstream ss(v);
       std::string tok;
-      while (std::getline(ss, tok, ',')) o->shuffle.push_back(std::atoi(tok.c_str()));
+      while (std::getline(ss, tok, ',')) {
+        long long k = 0;
+        if (!navsafe::ParseIntArg("--class-shuffle", tok, 0, 4095, &k, err)) return false;
+        o->shuffle.push_back(static_cast<int>(k));
+      }
     } else if (a == "--label") {
       o->label = v;
     } else if (a == "--out-dir") {

@@ -99,20 +99,6 @@ bool ParseArgs(int argc, char** argv, const std::vector<std::string>& valued,
   return true;
 }
 
-bool ParseInt(const std::string& name, const std::string& s, long long lo, long long hi,
-              long long* out, std::string* err) {
-  char* end = nullptr;
-  errno = 0;
-  const long long v = std::strtoll(s.c_str(), &end, 10);
-  if (s.empty() || *end != '\0' || errno != 0 || v < lo || v > hi) {
-    *err = name + " '" + s + "': expected an integer in [" + std::to_string(lo) + ", " +
-           std::to_string(hi) + "]";
-    return false;
-  }
-  *out = v;
-  return true;
-}
-
 int Fail(const Status& st) {
   std::fprintf(stderr, "navsafe-agent: %s\n", st.ToString().c_str());
   return 1;
@@ -151,20 +137,20 @@ int Train(int argc, char** argv) {
   }
   long long v = 0;
   if (a.Has("--total-steps")) {
-    if (!ParseInt("--total-steps", a.kv["--total-steps"], 1, 1LL << 50, &v, &err))
+    if (!ParseIntArg("--total-steps", a.kv["--total-steps"], 1, 1LL << 50, &v, &err))
       return Usage(err);
     agent.mutable_trainer()->set_total_steps(v);
   }
   if (a.Has("--seed")) {
-    if (!ParseInt("--seed", a.kv["--seed"], 0, 1LL << 62, &v, &err)) return Usage(err);
+    if (!ParseIntArg("--seed", a.kv["--seed"], 0, 1LL << 62, &v, &err)) return Usage(err);
     agent.mutable_trainer()->set_seed(uint64_t(v));
   }
   if (a.Has("--threads")) {
-    if (!ParseInt("--threads", a.kv["--threads"], 1, 2, &v, &err)) return Usage(err);
+    if (!ParseIntArg("--threads", a.kv["--threads"], 1, 2, &v, &err)) return Usage(err);
     agent.mutable_trainer()->set_threads(int(v));
   }
   if (a.Has("--num-envs")) {
-    if (!ParseInt("--num-envs", a.kv["--num-envs"], 1, 4096, &v, &err)) return Usage(err);
+    if (!ParseIntArg("--num-envs", a.kv["--num-envs"], 1, 4096, &v, &err)) return Usage(err);
     agent.mutable_ppo()->set_num_envs(int(v));
   }
 
@@ -256,20 +242,20 @@ int Run(int argc, char** argv) {
   eo.deterministic = !a.Flag("--stochastic");
   long long v = 0;
   if (a.Has("--episodes")) {
-    if (!ParseInt("--episodes", a.kv["--episodes"], 1, 100000000, &v, &err)) return Usage(err);
+    if (!ParseIntArg("--episodes", a.kv["--episodes"], 1, 100000000, &v, &err)) return Usage(err);
     eo.episodes = int(v);
   }
   if (a.Has("--seed")) {
-    if (!ParseInt("--seed", a.kv["--seed"], 0, 1LL << 62, &v, &err)) return Usage(err);
+    if (!ParseIntArg("--seed", a.kv["--seed"], 0, 1LL << 62, &v, &err)) return Usage(err);
     eo.seed = uint64_t(v);
   }
   if (a.Has("--num-envs")) {
-    if (!ParseInt("--num-envs", a.kv["--num-envs"], 1, 4096, &v, &err)) return Usage(err);
+    if (!ParseIntArg("--num-envs", a.kv["--num-envs"], 1, 4096, &v, &err)) return Usage(err);
     eo.num_envs = int(v);
   }
   int threads = 2;
   if (a.Has("--threads")) {
-    if (!ParseInt("--threads", a.kv["--threads"], 1, 2, &v, &err)) return Usage(err);
+    if (!ParseIntArg("--threads", a.kv["--threads"], 1, 2, &v, &err)) return Usage(err);
     threads = int(v);
   }
   const std::string set = a.Has("--set") ? a.kv["--set"] : "paper";
@@ -284,7 +270,7 @@ int Run(int argc, char** argv) {
   }
   if (a.Has("--humans")) {
     if (set != "random") return Usage("--humans applies to --set random only");
-    if (!ParseInt("--humans", a.kv["--humans"], 0, 1000, &v, &err)) return Usage(err);
+    if (!ParseIntArg("--humans", a.kv["--humans"], 0, 1000, &v, &err)) return Usage(err);
     eo.num_humans = int(v);
   }
 

@@ -39,6 +39,11 @@ void Usage(FILE* out = stderr) {
 }
 
 bool Parse(int argc, char** argv, Options* o) {
+  std::string err;
+  auto Bad = [](const std::string& e) {
+    std::fprintf(stderr, "navsafe-sim: %s\n", e.c_str());
+    return false;
+  };
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto next = [&](const char* name) -> const char* {
@@ -54,13 +59,17 @@ bool Parse(int argc, char** argv, Options* o) {
       o->config = v;
     } else if (a == "--episodes") {
       if (!(v = next("--episodes"))) return false;
-      o->episodes = std::atoi(v);
+      long long n = 0;
+      if (!navsafe::ParseIntArg("--episodes", v, 0, 100000000, &n, &err)) return Bad(err);
+      o->episodes = static_cast<int>(n);
     } else if (a == "--seed") {
       if (!(v = next("--seed"))) return false;
-      o->seed = std::strtoull(v, nullptr, 10);
+      if (!navsafe::ParseU64Arg("--seed", v, &o->seed, &err)) return Bad(err);
     } else if (a == "--humans") {
       if (!(v = next("--humans"))) return false;
-      o->humans = std::atoi(v);
+      long long n = 0;
+      if (!navsafe::ParseIntArg("--humans", v, 0, 200, &n, &err)) return Bad(err);
+      o->humans = static_cast<int>(n);
     } else if (a == "--scenario") {
       if (!(v = next("--scenario"))) return false;
       o->scenarios.push_back(v);

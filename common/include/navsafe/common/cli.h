@@ -4,7 +4,11 @@
 // the tool documents another code).
 #pragma once
 
+#include <cerrno>
+#include <cstdint>
+#include <cstdlib>
 #include <cstring>
+#include <string>
 
 namespace navsafe {
 
@@ -13,6 +17,38 @@ inline bool WantsHelp(int argc, char** argv) {
     if (std::strcmp(argv[i], "--help") == 0 || std::strcmp(argv[i], "-h") == 0) return true;
   }
   return false;
+}
+
+// Strict integer arguments: the whole of `s` is a decimal integer in
+// [lo, hi], else false with `*err` naming the flag and the range ("abc",
+// "12x", "1e3" and out-of-range values are refused, never read as 0 or
+// wrapped).
+inline bool ParseIntArg(const std::string& name, const std::string& s, long long lo, long long hi,
+                        long long* out, std::string* err) {
+  char* end = nullptr;
+  errno = 0;
+  const long long v = std::strtoll(s.c_str(), &end, 10);
+  if (s.empty() || *end != '\0' || errno != 0 || v < lo || v > hi) {
+    *err = name + " '" + s + "': expected an integer in [" + std::to_string(lo) + ", " +
+           std::to_string(hi) + "]";
+    return false;
+  }
+  *out = v;
+  return true;
+}
+
+// The same for a full-range unsigned 64-bit value (seeds); no sign allowed.
+inline bool ParseU64Arg(const std::string& name, const std::string& s, uint64_t* out,
+                        std::string* err) {
+  char* end = nullptr;
+  errno = 0;
+  const unsigned long long v = std::strtoull(s.c_str(), &end, 10);
+  if (s.empty() || s[0] < '0' || s[0] > '9' || *end != '\0' || errno != 0) {
+    *err = name + " '" + s + "': expected an unsigned integer in [0, 2^64 - 1]";
+    return false;
+  }
+  *out = v;
+  return true;
 }
 
 }  // namespace navsafe
