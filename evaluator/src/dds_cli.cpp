@@ -177,14 +177,6 @@ Status ApplyProfile(Common* c) {
   return Status::Ok();
 }
 
-// The output folder (and its parents), made before anything writes there.
-Status MakeOutDir(const std::string& dir) {
-  std::error_code ec;
-  std::filesystem::create_directories(dir, ec);
-  if (ec) return Status::IoError(dir + ": cannot create the output folder: " + ec.message());
-  return Status::Ok();
-}
-
 Status WriteOutputs(const std::string& dir, const std::vector<EpisodeResult>& eps,
                     const AggregateResult& a) {
   NAVSAFE_RETURN_IF_ERROR(MakeOutDir(dir));

@@ -465,7 +465,8 @@ std::string DistanceHistogram(const std::vector<AggregateResult>& rs, const std:
     const auto& d = rs[p].classes[size_t(ci)].min_dists_m;
     for (double v : d) {
       if (!std::isfinite(v)) continue;
-      const int b = std::min(nb - 1, std::max(0, int(v / bin)));
+      // Clamp before converting: a huge distance must not overflow int.
+      const int b = int(std::min(double(nb - 1), std::max(0.0, std::floor(v / bin))));
       share[p][size_t(b)] += 1.0 / double(d.size());
     }
     for (double v : share[p]) ymax = std::max(ymax, v);

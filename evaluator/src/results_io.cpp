@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <limits>
 #include <map>
@@ -566,6 +567,13 @@ std::string TableOneMarkdown(const std::vector<AggregateResult>& results, bool w
       << a.incomplete << " | " << a.laser_only << " | " << a.geometry_only << " | " << a.malformed
       << " | " << a.duplicates << " | " << a.gaps << " | " << a.rejected_samples << " |\n";
   return o.str();
+}
+
+Status MakeOutDir(const std::string& dir) {
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  if (ec) return Status::IoError(dir + ": cannot create the output folder: " + ec.message());
+  return Status::Ok();
 }
 
 Status WriteTextFile(const std::string& path, const std::string& text) {

@@ -157,12 +157,23 @@ int CmdReplay(int argc, char** argv) {
     st = ReplayRecordFile(r, opt, &eps, &rs);
     if (!st.ok()) return Fail(st);
     if (rs.read.truncated)
-      std::fprintf(stderr, "navsafe-eval: %s: truncated tail ignored\n", r.c_str());
+      std::fprintf(stderr,
+                   "navsafe-eval: %s: the stream ends inside an entry (a truncated tail, or a "
+                   "corrupt length): %lld entries read, the rest ignored\n",
+                   r.c_str(), static_cast<long long>(rs.read.entries));
+    if (rs.bad_headers > 0)
+      std::fprintf(stderr, "navsafe-eval: %s: %lld episode(s) skipped: invalid header\n", r.c_str(),
+                   static_cast<long long>(rs.bad_headers));
+    if (rs.read.orphan_entries > 0)
+      std::fprintf(stderr, "navsafe-eval: %s: %lld entries outside an episode skipped\n", r.c_str(),
+                   static_cast<long long>(rs.read.orphan_entries));
     rejected += rs.rejected;
     for (const auto& e : eps) agg.Add(e);
   }
   AggregateResult a = agg.Compute();
   a.rejected_samples = rejected;
+  st = MakeOutDir(out_dir);
+  if (!st.ok()) return Fail(st);
   for (const auto& [name, text] :
        {std::make_pair(std::string("episodes.csv"), EpisodesCsv(agg.episodes())),
         std::make_pair(std::string("result.json"), AggregateJson(a)),

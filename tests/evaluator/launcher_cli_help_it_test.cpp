@@ -87,6 +87,50 @@ TEST(CliHelp, AnUnknownArgumentIsAnErrorWithTheUsageOnStderr) {
   }
 }
 
+// A number that is not one, or out of range, is refused by name (never
+// read as 0 or wrapped); a directory or a device given as an input file is
+// refused by name (never read as empty, or forever).
+TEST(CliHelp, MalformedNumbersAndNonFilesAreRefusedByName) {
+  const std::string dir = testutil::MakeTempDir("navsafe_cli_numbers");
+  const std::string ckpt = testutil::SourcePath("policies/table1/dz.ckpt");
+  struct Case {
+    std::string binary, args, expect;
+  };
+  const std::vector<Case> cases = {
+      {"common/navsafe-sim", "--episodes abc", "--episodes 'abc'"},
+      {"common/navsafe-sim", "--seed -1", "--seed '-1'"},
+      {"common/navsafe-sim", "--humans 100000", "--humans '100000'"},
+      {"tools/navsafe-bench-policy", "--checkpoint " + ckpt + " --episodes 99999999999",
+       "--episodes '99999999999'"},
+      {"tools/navsafe-bench-policy", "--checkpoint " + ckpt + " --seed 12x", "--seed '12x'"},
+      {"tools/navsafe-bench-policy", "--checkpoint " + ckpt + " --class-shuffle 2,x,0",
+       "--class-shuffle 'x'"},
+      {"agent/navsafe-agent", "run --checkpoint " + ckpt + " --episodes 0", "--episodes '0'"},
+  };
+  for (const Case& c : cases) {
+    SCOPED_TRACE(c.binary + " " + c.args);
+    const Outcome r = Exec(dir, c.binary, c.args);
+    EXPECT_EQ(r.rc, 2) << r.err;
+    EXPECT_NE(r.err.find(c.expect), std::string::npos) << r.err;
+  }
+  const std::vector<Case> files = {
+      {"common/navsafe-sim", "--config " + dir + " --episodes 1", "is a directory"},
+      {"common/navsafe-sim", "--config /dev/zero --episodes 1", "not a regular file"},
+      {"tools/navsafe-bench-policy", "--checkpoint " + dir + " --episodes 1", "is a directory"},
+      {"tools/navsafe-bench-policy",
+       "--checkpoint " + ckpt + " --episodes 1 --env-overlay /dev/zero --out-dir " + dir,
+       "not a regular file"},
+      {"agent/navsafe-agent", "run --checkpoint /dev/zero --episodes 1", "not a regular file"},
+  };
+  for (const Case& c : files) {
+    SCOPED_TRACE(c.binary + " " + c.args);
+    const Outcome r = Exec(dir, c.binary, c.args);
+    EXPECT_NE(r.rc, 0);
+    EXPECT_LT(r.rc, 124) << "timed out or killed";
+    EXPECT_NE(r.err.find(c.expect), std::string::npos) << r.err;
+  }
+}
+
 }  // namespace
 }  // namespace eval
 }  // namespace navsafe

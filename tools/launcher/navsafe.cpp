@@ -20,6 +20,7 @@
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
+#include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <map>
@@ -172,6 +173,13 @@ class Supervisor {
   std::vector<std::unique_ptr<ChildProcess>> procs_;
 };
 
+// mkdir -p without a shell (a quote in the path must not reach one).
+bool MakeDirs(const std::string& dir) {
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  return !ec && std::filesystem::is_directory(dir, ec);
+}
+
 int Fail(const std::string& msg) {
   std::fprintf(stderr, "navsafe: %s\n", msg.c_str());
   return 1;
@@ -204,7 +212,7 @@ std::string PolicyEnvConfig(const std::string& ckpt) {
 int RunEvaluation(const Args& a, const std::string& default_out, int default_episodes, bool demo) {
   const std::string root = SourceRoot();
   const std::string out = a.Get("out", default_out);
-  if (std::system(("mkdir -p '" + out + "'").c_str()) != 0) return Fail("cannot create " + out);
+  if (!MakeDirs(out)) return Fail("cannot create " + out);
   const std::string episodes = a.Get("episodes", std::to_string(default_episodes));
   const std::string set = a.Get("set", "paper");
   std::string planner = a.Get("planner", "agent");
@@ -320,7 +328,7 @@ int CmdTrain(const Args& a) {
   const std::string profile = a.Get("profile", "table1");
   const std::string out = a.Get("out", "runs/" + variant + "_" + profile);
   const int servers = std::atoi(a.Get("servers", "0").c_str());
-  if (std::system(("mkdir -p '" + out + "'").c_str()) != 0) return Fail("cannot create " + out);
+  if (!MakeDirs(out)) return Fail("cannot create " + out);
   Supervisor sup(out);
   std::vector<std::string> train = {FindProgram("navsafe-agent"),
                                     "train",
