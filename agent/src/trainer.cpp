@@ -355,6 +355,11 @@ Status Trainer::Train(int64_t total_steps) {
     }
   }
   if (write) {
+    // A resumed run already at its total never started: its folder may not
+    // exist yet.
+    std::error_code ec;
+    std::filesystem::create_directories(opt_.out_dir, ec);
+    if (ec) return Status::IoError(opt_.out_dir + ": cannot create: " + ec.message());
     NAVSAFE_RETURN_IF_ERROR(SaveCheckpoint(opt_.out_dir + "/latest.ckpt"));
     if (env_steps_ >= total_steps_) {
       NAVSAFE_RETURN_IF_ERROR(SaveCheckpoint(opt_.out_dir + "/final.ckpt"));

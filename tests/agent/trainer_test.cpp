@@ -72,7 +72,22 @@ TEST(TrainerTest, ResumeRestoresLearnerState) {
   // Training goes on from there.
   ASSERT_TRUE(b.Train(5 * 64).ok());
   EXPECT_EQ(b.updates(), 5);
+
+  // Resumed into a new folder with nothing left to train: it still writes
+  // the checkpoints there (the folder is made although no update ran).
+  const std::string dir2 = TempDir("resume_done");
+  testing::ToyBackend env3(o);
+  TrainerOptions to3 = Options(4);
+  to3.out_dir = dir2;
+  Trainer c(to3, &env3, nullptr);
+  ASSERT_TRUE(c.Init().ok());
+  ASSERT_TRUE(c.Resume(dir + "/final.ckpt").ok());
+  const Status st = c.Train(3 * 64);
+  ASSERT_TRUE(st.ok()) << st.ToString();
+  EXPECT_EQ(c.updates(), 3);
+  EXPECT_TRUE(fs::exists(dir2 + "/final.ckpt"));
   fs::remove_all(dir);
+  fs::remove_all(dir2);
 }
 
 TEST(TrainerTest, ResumeRejectsMismatchedCheckpoints) {
