@@ -3,6 +3,7 @@
 #include <google/protobuf/text_format.h>
 #include <google/protobuf/util/json_util.h>
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <sstream>
@@ -477,6 +478,12 @@ Status LoadScenarioFile(const Model& m, const std::string& path, Scenario* out) 
     return Status::InvalidArgument(path + ": field 'robot.goal' = " + where(s.goal) +
                                    ": outside the world or inside an obstacle");
   }
+  const double goal_radius = std::max(m.cfg.scenario().goal_radius_m(), m.cfg.eval_goal_radius_m());
+  if ((s.goal - s.robot_start).Norm() < goal_radius) {
+    return Status::InvalidArgument(path + ": field 'robot.goal' = " + where(s.goal) +
+                                   ": within the goal radius (" + std::to_string(goal_radius) +
+                                   " m) of the robot's start: the episode would end at once");
+  }
 
   for (int i = 0; i < pb.humans_size(); ++i) {
     const auto& h = pb.humans(i);
@@ -492,6 +499,12 @@ Status LoadScenarioFile(const Model& m, const std::string& path, Scenario* out) 
     if (outside(hs.start) || world->PointInsideSolid(hs.start)) {
       return Status::InvalidArgument(path + ": field '" + f + ".start' = " + where(hs.start) +
                                      ": outside the world or inside an obstacle");
+    }
+    const double touch = m.cfg.robot().radius_m() + m.classes[size_t(hs.class_index)].radius_m;
+    if ((hs.start - s.robot_start).Norm() < touch) {
+      return Status::InvalidArgument(path + ": field '" + f + ".start' = " + where(hs.start) +
+                                     ": the person's body overlaps the robot at its start (a "
+                                     "collision before the first step)");
     }
     for (int k = 0; k < h.waypoints_size(); ++k) {
       NAVSAFE_RETURN_IF_ERROR(

@@ -207,7 +207,13 @@ INSTANTIATE_TEST_SUITE_P(
                         R"(, "obstacles": [{"x": 5, "y": 5, "radius_m": 1}],
                         "humans": [{"class_name": "adult", "start": {"x": 5.2, "y": 5},
                         "waypoints": [{"x": 3, "y": 3}]}]})",
-                    "'humans[0].start' = (5.2, 5)"}));
+                    "'humans[0].start' = (5.2, 5)"},
+        BadScenario{R"({"robot": {"start": {"x": 5, "y": 5}, "goal": {"x": 5.3, "y": 5}}})",
+                    "within the goal radius"},
+        BadScenario{"{" + std::string(kRobot) +
+                        R"(, "humans": [{"class_name": "adult", "start": {"x": 1.4, "y": 1},
+                        "waypoints": [{"x": 3, "y": 3}]}]})",
+                    "overlaps the robot at its start"}));
 
 TEST(ScenarioFileTest, StandingHumanNeedsNoWaypointsAndStaysPut) {
   auto m = LoadProfile("table1");
