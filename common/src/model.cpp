@@ -115,6 +115,31 @@ Status Validate(const config::EnvConfig& c, const std::string& source) {
             "must be > 0");
   v.Require(r.safety_stop_margin_m() >= 0 && r.safety_stop_margin_m() <= 2,
             "robot.safety_stop_margin_m", r.safety_stop_margin_m(), "must be in [0, 2] m");
+  // Physical bounds: beyond them a config is a typo (1e300 m/s drives the
+  // path length to inf), not an experiment.
+  v.Require(w.arena_width_m() <= 1e4, "world.arena_width_m", w.arena_width_m(), "must be <= 1e4 m");
+  v.Require(w.arena_height_m() <= 1e4, "world.arena_height_m", w.arena_height_m(),
+            "must be <= 1e4 m");
+  v.Require(r.radius_m() <= 10, "robot.radius_m", r.radius_m(), "must be <= 10 m");
+  for (const auto& [name, value] : {std::pair<const char*, double>{"v_min_mps", r.v_min_mps()},
+                                    {"v_max_mps", r.v_max_mps()},
+                                    {"w_min_radps", r.w_min_radps()},
+                                    {"w_max_radps", r.w_max_radps()}}) {
+    v.Require(std::fabs(value) <= 100, std::string("robot.") + name, value,
+              "must be in [-100, 100]");
+  }
+  {
+    const auto& rw = c.reward();
+    const auto* d = rw.GetDescriptor();
+    const auto* refl = rw.GetReflection();
+    for (int i = 0; i < d->field_count(); ++i) {
+      const auto* fd = d->field(i);
+      if (fd->cpp_type() != google::protobuf::FieldDescriptor::CPPTYPE_DOUBLE || fd->is_repeated())
+        continue;
+      const double x = refl->GetDouble(rw, fd);
+      v.Require(std::fabs(x) <= 1e6, "reward." + fd->name(), x, "must be in [-1e6, 1e6]");
+    }
+  }
   const auto& l = c.lidar();
   v.Require(l.num_beams() >= 1 && l.num_beams() <= 4096, "lidar.num_beams", l.num_beams(),
             "must be in [1, 4096]");
@@ -154,6 +179,16 @@ Status Validate(const config::EnvConfig& c, const std::string& source) {
             sf.max_speed_factor(), "must be > 0");
   v.Require(sf.waypoint_radius_m() > 0, "pedestrians.social_force.waypoint_radius_m",
             sf.waypoint_radius_m(), "must be > 0");
+  for (const auto& [name, value] :
+       {std::pair<const char*, double>{"neighbor_range_m", sf.neighbor_range_m()},
+        {"lambda_importance", sf.lambda_importance()},
+        {"n", sf.n()},
+        {"n_prime", sf.n_prime()},
+        {"weight_desired", sf.weight_desired()},
+        {"weight_social", sf.weight_social()},
+        {"weight_obstacle", sf.weight_obstacle()}}) {
+    v.Require(value >= 0, std::string("pedestrians.social_force.") + name, value, "must be >= 0");
+  }
   v.Require(sf.speed_jitter_std_mps() >= 0, "pedestrians.social_force.speed_jitter_std_mps",
             sf.speed_jitter_std_mps(), "must be >= 0");
   v.Require(p.random_waypoint_count() >= 1 && p.random_waypoint_count() <= 1024,
@@ -194,6 +229,7 @@ Status Validate(const config::EnvConfig& c, const std::string& source) {
   v.Require(s.min_start_goal_m() >= 0, "scenario.min_start_goal_m", s.min_start_goal_m(),
             "must be >= 0");
   v.Require(s.goal_radius_m() > 0, "scenario.goal_radius_m", s.goal_radius_m(), "must be > 0");
+  v.Require(s.wall_margin_m() >= 0, "scenario.wall_margin_m", s.wall_margin_m(), "must be >= 0");
   v.Require(s.standing_fraction() >= 0 && s.standing_fraction() <= 1, "scenario.standing_fraction",
             s.standing_fraction(), "must be in [0, 1]");
   v.Require(s.standing_on_path_fraction() >= 0 && s.standing_on_path_fraction() <= 1,

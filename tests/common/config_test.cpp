@@ -94,24 +94,27 @@ TEST_P(BadConfigTest, ErrorNamesFileFieldAndValue) {
 
 INSTANTIATE_TEST_SUITE_P(
     Cases, BadConfigTest,
-    ::testing::Values(BadCase{"robot { v_max_mps: -1 }", "robot.v_max_mps' = -1"},
-                      BadCase{"world { dt_s: nan }", "world.dt_s"},
-                      BadCase{"lidar { num_beams: 0 }", "lidar.num_beams' = 0"},
-                      BadCase{"robot { radius_m: 0.3 ", "line"},
-                      BadCase{"no_such_field: 3", "no_such_field"},
-                      BadCase{"pedestrians { classes { name: \"a\" id: 9 desired_speed_mps: 1 "
-                              "radius_m: 0.3 static_zone_m: 1 } }",
-                              "classes[0].id' = 9"},
-                      BadCase{"pedestrians { classes { name: \"a\" id: 0 radius_m: 0.3 "
-                              "static_zone_m: 1 } }",
-                              "desired_speed_mps"},
-                      BadCase{"lidar { dropout_prob: 1.5 }", "dropout_prob' = 1.5"},
-                      BadCase{"scenario { standing_pair_fraction: -0.1 }",
-                              "standing_pair_fraction' = -0.1"},
-                      BadCase{"scenario { standing_pair_gap_min_m: 3 standing_pair_gap_max_m: 2 }",
-                              "standing_pair_gap_max_m' = 2"},
-                      BadCase{"pedestrians { random_waypoint_count: 100000000 }",
-                              "random_waypoint_count' = 1e+08: must be in [1, 1024]"}));
+    ::testing::Values(
+        BadCase{"robot { v_max_mps: -1 }", "robot.v_max_mps' = -1"},
+        BadCase{"world { dt_s: nan }", "world.dt_s"},
+        BadCase{"lidar { num_beams: 0 }", "lidar.num_beams' = 0"},
+        BadCase{"robot { radius_m: 0.3 ", "line"}, BadCase{"no_such_field: 3", "no_such_field"},
+        BadCase{"pedestrians { classes { name: \"a\" id: 9 desired_speed_mps: 1 "
+                "radius_m: 0.3 static_zone_m: 1 } }",
+                "classes[0].id' = 9"},
+        BadCase{"pedestrians { classes { name: \"a\" id: 0 radius_m: 0.3 "
+                "static_zone_m: 1 } }",
+                "desired_speed_mps"},
+        BadCase{"lidar { dropout_prob: 1.5 }", "dropout_prob' = 1.5"},
+        BadCase{"scenario { standing_pair_fraction: -0.1 }", "standing_pair_fraction' = -0.1"},
+        BadCase{"scenario { standing_pair_gap_min_m: 3 standing_pair_gap_max_m: 2 }",
+                "standing_pair_gap_max_m' = 2"},
+        BadCase{"robot { v_max_mps: 1e300 }", "robot.v_max_mps' = 1e+300"},
+        BadCase{"reward { arrival: 1e308 }", "reward.arrival' = 1e+308"},
+        BadCase{"scenario { wall_margin_m: -1 }", "scenario.wall_margin_m' = -1"},
+        BadCase{"pedestrians { social_force { n: -2 } }", "pedestrians.social_force.n' = -2"},
+        BadCase{"pedestrians { random_waypoint_count: 100000000 }",
+                "random_waypoint_count' = 1e+08: must be in [1, 1024]"}));
 
 TEST(ConfigTest, MissingFileIsNotFound) {
   Model m;
