@@ -397,6 +397,11 @@ int main(int argc, char** argv) {
     st = navsafe::LoadEnvConfig(opt.env_overlay, &overlay);
     if (!st.ok()) return Usage(st.ToString());
     navsafe::OverlayEnvConfig(overlay, &env_cfg);
+    // The policy's variant decides its reward and the zone model it
+    // observes, whatever an overlay says (another policy's env config laid
+    // on it would switch them silently); as navsafe-agent run does.
+    navsafe::agent::pb::AgentConfig agent = ckpt.agent();
+    navsafe::agent::ApplyVariant(agent.variant(), &agent, &env_cfg);
   }
   if (!opt.shuffle_ablation) {
     View v;

@@ -69,6 +69,22 @@ TEST(BenchPolicyCli, EnvOverlayEvaluatesTheCheckpointInAnotherWorld) {
                 &err),
             2);
   EXPECT_NE(err.find(dir + "/missing.pbtxt"), std::string::npos) << err;
+
+  // Another variant's env config laid over dz (raw's: base reward, static
+  // zones observed) leaves dz's reward and observation as they were: the
+  // episodes are those of the plain run.
+  std::string dz_plain, dz_over;
+  ASSERT_EQ(BenchPolicy(dir, "--episodes 12 --out-dir " + dir + "/dz_plain", &err, "dz"), 0) << err;
+  ASSERT_EQ(BenchPolicy(dir,
+                        "--episodes 12 --env-overlay " + std::string(NAVSAFE_SOURCE_DIR) +
+                            "/policies/table1/raw.env_config.pbtxt --out-dir " + dir + "/dz_over",
+                        &err, "dz"),
+            0)
+      << err;
+  ASSERT_TRUE(ReadTextFile(dir + "/dz_plain/episodes.csv", &dz_plain).ok());
+  ASSERT_TRUE(ReadTextFile(dir + "/dz_over/episodes.csv", &dz_over).ok());
+  EXPECT_GT(dz_plain.size(), 100u);
+  EXPECT_EQ(dz_plain, dz_over);
   std::system(("rm -rf " + dir).c_str());
 }
 
