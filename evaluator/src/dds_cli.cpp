@@ -23,6 +23,7 @@
 #include <vector>
 
 #include "navsafe/client/client.h"
+#include "navsafe/common/cli.h"
 #include "navsafe/common/model.h"
 #include "navsafe/common/scenario.h"
 #include "navsafe/evaluator/dds_source.h"
@@ -90,7 +91,9 @@ int ParseCommon(int argc, char** argv, int* i, Common* c, std::string* err) {
     c->src.servers = SplitList(v, ',');
   } else if (a == "--domain") {
     if (!val(&v)) return -1;
-    c->src.dds.domain_id = std::atoi(v.c_str());
+    long long n = 0;
+    if (!ParseIntArg("--domain", v, 0, 232, &n, err)) return -1;
+    c->src.dds.domain_id = static_cast<int>(n);
   } else if (a == "--partition") {
     if (!val(&v)) return -1;
     c->src.dds.partition = v;
@@ -114,7 +117,9 @@ int ParseCommon(int argc, char** argv, int* i, Common* c, std::string* err) {
     c->src.world_reliable = true;
   } else if (a == "--history") {
     if (!val(&v)) return -1;
-    c->src.world_history_depth = std::atoi(v.c_str());
+    long long n = 0;
+    if (!ParseIntArg("--history", v, 1, 100000, &n, err)) return -1;
+    c->src.world_history_depth = static_cast<int>(n);
   } else if (a == "--priority") {
     if (!val(&v)) return -1;
     if (v != "idle" && v != "low" && v != "normal") {
@@ -145,7 +150,9 @@ int ParseCommon(int argc, char** argv, int* i, Common* c, std::string* err) {
     c->persist = v;
   } else if (a == "--port") {
     if (!val(&v)) return -1;
-    c->mon.port = std::atoi(v.c_str());
+    long long n = 0;
+    if (!ParseIntArg("--port", v, 0, 65535, &n, err)) return -1;
+    c->mon.port = static_cast<int>(n);
   } else if (a == "--bind") {
     if (!val(&v)) return -1;
     c->mon.bind_address = v;
@@ -153,10 +160,11 @@ int ParseCommon(int argc, char** argv, int* i, Common* c, std::string* err) {
     c->monitor = false;
   } else if (a == "--heartbeat-timeout") {
     if (!val(&v)) return -1;
-    c->src.heartbeat_timeout_s = std::atof(v.c_str());
+    if (!ParseDoubleArg("--heartbeat-timeout", v, 0.01, 86400, &c->src.heartbeat_timeout_s, err))
+      return -1;
   } else if (a == "--duration") {
     if (!val(&v)) return -1;
-    c->duration_s = std::atof(v.c_str());
+    if (!ParseDoubleArg("--duration", v, 0, 1e9, &c->duration_s, err)) return -1;
   } else {
     return 0;
   }
@@ -342,15 +350,26 @@ int CmdBenchmark(int argc, char** argv, std::atomic<bool>* stop) {
         return 2;
       }
     } else if (a == "--episodes" && has) {
-      episodes = std::atoll(argv[++i]);
+      long long n = 0;
+      if (!ParseIntArg("--episodes", argv[++i], 1, 100000000, &n, &err)) {
+        std::fprintf(stderr, "navsafe-eval benchmark: %s\n", err.c_str());
+        return 2;
+      }
+      episodes = n;
     } else if (a == "--base-seed" && has) {
-      base_seed = std::strtoull(argv[++i], nullptr, 10);
+      if (!ParseU64Arg("--base-seed", argv[++i], &base_seed, &err)) {
+        std::fprintf(stderr, "navsafe-eval benchmark: %s\n", err.c_str());
+        return 2;
+      }
     } else if (a == "--server-cmd" && has) {
       server_cmd = argv[++i];
     } else if (a == "--planner-cmd" && has) {
       planner_cmd = argv[++i];
     } else if (a == "--timeout" && has) {
-      timeout_s = std::atof(argv[++i]);
+      if (!ParseDoubleArg("--timeout", argv[++i], 1, 1e6, &timeout_s, &err)) {
+        std::fprintf(stderr, "navsafe-eval benchmark: %s\n", err.c_str());
+        return 2;
+      }
     } else if (a == "--schedule") {
       schedule = true;
     } else {

@@ -276,21 +276,27 @@ int CmdServeReplay(int argc, char** argv) {
   int port = 0;
   double rate = 100.0, duration = 0.0;
   bool loop = false;
+  std::string err;
   for (int i = 0; i < argc; ++i) {
     const std::string a = argv[i];
     auto val = [&]() -> const char* { return i + 1 < argc ? argv[++i] : nullptr; };
     const char* v = nullptr;
     if (a == "--records" && (v = val()))
       records = v;
-    else if (a == "--port" && (v = val()))
-      port = std::atoi(v);
-    else if (a == "--bind" && (v = val()))
+    else if (a == "--port" && (v = val())) {
+      long long n = 0;
+      if (!ParseIntArg("--port", v, 0, 65535, &n, &err))
+        return Usage(("serve-replay: " + err).c_str());
+      port = static_cast<int>(n);
+    } else if (a == "--bind" && (v = val()))
       bind = v;
-    else if (a == "--rate" && (v = val()))
-      rate = std::atof(v);
-    else if (a == "--duration" && (v = val()))
-      duration = std::atof(v);
-    else if (a == "--config" && (v = val()))
+    else if (a == "--rate" && (v = val())) {
+      if (!ParseDoubleArg("--rate", v, 0.001, 1e6, &rate, &err))
+        return Usage(("serve-replay: " + err).c_str());
+    } else if (a == "--duration" && (v = val())) {
+      if (!ParseDoubleArg("--duration", v, 0, 1e9, &duration, &err))
+        return Usage(("serve-replay: " + err).c_str());
+    } else if (a == "--config" && (v = val()))
       config = v;
     else if (a == "--loop")
       loop = true;

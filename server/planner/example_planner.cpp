@@ -67,26 +67,32 @@ void Usage(FILE* out) {
 
 bool ParseArgs(int argc, char** argv, Args* a) {
   if (!nd::ApplyEnvironment(&a->dds).ok()) return false;
+  std::string err;
+  auto Bad = [&err]() {
+    std::fprintf(stderr, "navsafe-example-planner: %s\n", err.c_str());
+    return false;
+  };
   for (int i = 1; i < argc; ++i) {
     const std::string k = argv[i];
     auto next = [&]() -> std::string { return i + 1 < argc ? argv[++i] : ""; };
     if (k == "--server")
       a->server_id = next();
-    else if (k == "--env")
-      a->env_id = std::atoi(next().c_str());
-    else if (k == "--episodes")
-      a->episodes = std::atoi(next().c_str());
-    else if (k == "--steps")
-      a->max_steps = std::atoi(next().c_str());
-    else if (k == "--no-reset")
+    else if (k == "--env" || k == "--episodes" || k == "--steps" || k == "--domain") {
+      const long long hi = k == "--domain" ? 232 : k == "--env" ? 65535 : 100000000;
+      long long n = 0;
+      if (!navsafe::ParseIntArg(k, next(), 0, hi, &n, &err)) return Bad();
+      if (k == "--env") a->env_id = static_cast<int>(n);
+      if (k == "--episodes") a->episodes = static_cast<int>(n);
+      if (k == "--steps") a->max_steps = static_cast<int>(n);
+      if (k == "--domain") a->dds.domain_id = static_cast<int>(n);
+    } else if (k == "--no-reset")
       a->reset = false;
-    else if (k == "--seed")
-      a->seed = std::strtoull(next().c_str(), nullptr, 10);
-    else if (k == "--timeout")
-      a->timeout_s = std::atof(next().c_str());
-    else if (k == "--domain")
-      a->dds.domain_id = std::atoi(next().c_str());
-    else if (k == "--partition")
+    else if (k == "--seed") {
+      if (!navsafe::ParseU64Arg("--seed", next(), &a->seed, &err)) return Bad();
+    } else if (k == "--timeout") {
+      if (!navsafe::ParseDoubleArg("--timeout", next(), 0.001, 1e6, &a->timeout_s, &err))
+        return Bad();
+    } else if (k == "--partition")
       a->dds.partition = next();
     else if (k == "--client-id")
       a->client_id = next();

@@ -327,7 +327,10 @@ int CmdTrain(const Args& a) {
   const std::string variant = a.Get("variant", "dz");
   const std::string profile = a.Get("profile", "table1");
   const std::string out = a.Get("out", "runs/" + variant + "_" + profile);
-  const int servers = std::atoi(a.Get("servers", "0").c_str());
+  long long servers = 0;
+  std::string err;
+  if (!navsafe::ParseIntArg("--servers", a.Get("servers", "0"), 0, 64, &servers, &err))
+    return Fail(err);
   if (!MakeDirs(out)) return Fail("cannot create " + out);
   Supervisor sup(out);
   std::vector<std::string> train = {FindProgram("navsafe-agent"),

@@ -6,6 +6,7 @@
 
 #include <cerrno>
 #include <cstdint>
+#include <cstdio>
 #include <cstdlib>
 #include <cstring>
 #include <string>
@@ -45,6 +46,22 @@ inline bool ParseU64Arg(const std::string& name, const std::string& s, uint64_t*
   const unsigned long long v = std::strtoull(s.c_str(), &end, 10);
   if (s.empty() || s[0] < '0' || s[0] > '9' || *end != '\0' || errno != 0) {
     *err = name + " '" + s + "': expected an unsigned integer in [0, 2^64 - 1]";
+    return false;
+  }
+  *out = v;
+  return true;
+}
+
+// A finite decimal number in [lo, hi] (seconds, rates).
+inline bool ParseDoubleArg(const std::string& name, const std::string& s, double lo, double hi,
+                           double* out, std::string* err) {
+  char* end = nullptr;
+  errno = 0;
+  const double v = std::strtod(s.c_str(), &end);
+  if (s.empty() || *end != '\0' || errno != 0 || !(v >= lo && v <= hi)) {
+    char range[96];
+    std::snprintf(range, sizeof(range), "[%g, %g]", lo, hi);
+    *err = name + " '" + s + "': expected a number in " + range;
     return false;
   }
   *out = v;
