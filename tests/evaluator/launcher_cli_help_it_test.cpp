@@ -106,6 +106,10 @@ TEST(CliHelp, MalformedNumbersAndNonFilesAreRefusedByName) {
       {"tools/navsafe-bench-policy", "--checkpoint " + ckpt + " --class-shuffle 2,x,0",
        "--class-shuffle 'x'"},
       {"agent/navsafe-agent", "run --checkpoint " + ckpt + " --episodes 0", "--episodes '0'"},
+      {"evaluator/navsafe-eval", "live --domain 999", "--domain '999'"},
+      {"evaluator/navsafe-eval", "benchmark --timeout 0", "--timeout '0'"},
+      {"evaluator/navsafe-eval", "serve-replay --records x --rate 1e-300", "--rate '1e-300'"},
+      {"server/navsafe-example-planner", "--episodes x", "--episodes 'x'"},
   };
   for (const Case& c : cases) {
     SCOPED_TRACE(c.binary + " " + c.args);
