@@ -14,6 +14,7 @@
 #include "navsafe/agent/checkpoint.h"
 #include "navsafe/agent/dds_run.h"
 #include "navsafe/agent/distributed.h"
+#include "navsafe/common/cli.h"
 #include "navsafe/common/model.h"
 
 namespace navsafe {
@@ -82,18 +83,7 @@ bool Parse(int argc, char** argv, std::vector<std::string> valued,
 
 bool Int(const Flags& f, const std::string& name, long long lo, long long hi, long long* out,
          std::string* err) {
-  if (!f.Has(name)) return true;
-  const std::string s = f.Get(name);
-  char* end = nullptr;
-  errno = 0;
-  const long long v = std::strtoll(s.c_str(), &end, 10);
-  if (s.empty() || *end != '\0' || errno != 0 || v < lo || v > hi) {
-    *err = name + " '" + s + "': expected an integer in [" + std::to_string(lo) + ", " +
-           std::to_string(hi) + "]";
-    return false;
-  }
-  *out = v;
-  return true;
+  return !f.Has(name) || ParseIntArg(name, f.Get(name), lo, hi, out, err);
 }
 
 bool Seconds(const Flags& f, const std::string& name, double* out, std::string* err) {
