@@ -368,6 +368,12 @@ config::EnvConfig BenchmarkEnvOf(const config::EnvConfig& trained) {
   config::EnvConfig env = trained;
   env.mutable_world()->clear_num_static_obstacles();
   env.mutable_world()->clear_num_static_obstacles_min();
+  // How SPEC §8 draws an episode, whatever a training overlay changed: the
+  // start–goal minimum (7 m), the spawn margins, the pedestrians' speeds.
+  env.mutable_scenario()->clear_min_start_goal_m();
+  env.mutable_scenario()->clear_wall_margin_m();
+  env.mutable_scenario()->clear_spawn_clearance_factor();
+  env.mutable_pedestrians()->mutable_social_force()->clear_speed_jitter_std_mps();
   return env;
 }
 

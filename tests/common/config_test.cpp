@@ -232,6 +232,41 @@ TEST(ConfigOverlayTest, BenchmarkEnvOfDropsTrainingObstacles) {
   }
   EXPECT_GT(with_obstacles[0], 10);  // the training config would have put obstacles in
   EXPECT_EQ(with_obstacles[1], 0);
+
+  // A training overlay that lengthens the routes or jitters the speeds does
+  // not change the benchmark's episodes.
+  config::EnvConfig longer = trained.cfg;
+  longer.mutable_world()->clear_num_static_obstacles();
+  longer.mutable_scenario()->set_min_start_goal_m(14.0);
+  longer.mutable_scenario()->set_wall_margin_m(2.0);
+  longer.mutable_pedestrians()->mutable_social_force()->set_speed_jitter_std_mps(0.2);
+  auto plain = std::make_shared<Model>(), pinned = std::make_shared<Model>();
+  config::EnvConfig plain_cfg = trained.cfg;
+  plain_cfg.mutable_world()->clear_num_static_obstacles();
+  ASSERT_TRUE(BuildModel(BenchmarkEnvOf(plain_cfg), "plain", plain.get()).ok());
+  ASSERT_TRUE(BuildModel(BenchmarkEnvOf(longer), "pinned", pinned.get()).ok());
+  EXPECT_EQ(pinned->cfg.scenario().min_start_goal_m(), 7.0);
+  for (uint64_t seed = 0; seed < 20; ++seed) {
+    Scenario a, b;
+    ASSERT_TRUE(GenerateBenchmarkScenario(*plain, world, PaperBenchmarkSet(), seed, &a).ok());
+    ASSERT_TRUE(GenerateBenchmarkScenario(*pinned, world, PaperBenchmarkSet(), seed, &b).ok());
+    EXPECT_EQ(a.robot_start.x, b.robot_start.x);
+    EXPECT_EQ(a.goal.y, b.goal.y);
+    ASSERT_EQ(a.humans.size(), b.humans.size());
+    EXPECT_EQ(a.humans[0].start.x, b.humans[0].start.x);
+  }
+  // The evaluation overlay the launcher lays for the server says the same.
+  Model over;
+  ASSERT_TRUE(LoadModel(testing::SourcePath("configs/profiles/table1.pbtxt") + "," +
+                            testing::SourcePath("configs/eval/empty_arena.pbtxt"),
+                        &over)
+                  .ok());
+  const config::EnvConfig bench_defaults = BenchmarkEnvOf(longer);
+  EXPECT_EQ(over.cfg.scenario().min_start_goal_m(), bench_defaults.scenario().min_start_goal_m());
+  EXPECT_EQ(over.cfg.scenario().wall_margin_m(), bench_defaults.scenario().wall_margin_m());
+  EXPECT_EQ(over.cfg.scenario().spawn_clearance_factor(),
+            bench_defaults.scenario().spawn_clearance_factor());
+  EXPECT_EQ(over.cfg.pedestrians().social_force().speed_jitter_std_mps(), 0.0);
 }
 
 TEST(ConfigOverlayTest, ShippedOverlaysStackAsDzCrowdsWasTrained) {

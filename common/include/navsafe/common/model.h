@@ -44,8 +44,11 @@ Status LoadEnvConfig(const std::string& path, config::EnvConfig* out);
 // training config without the training world's random obstacles
 // (world.num_static_obstacles and its _min), since SPEC §8's sets are the
 // empty arena. Like standing_fraction and num_humans_min, which the
-// benchmark generators ignore by themselves. Obstacles for an evaluation
-// come from an overlay laid on this (navsafe-bench-policy --env-overlay).
+// benchmark generators ignore by themselves. Also back to their defaults
+// (SPEC §8's draw): scenario.min_start_goal_m (7 m), wall_margin_m,
+// spawn_clearance_factor and the pedestrians' speed jitter, which a training
+// overlay may change. Obstacles, or any of these, for an evaluation come from
+// an overlay laid on this (navsafe-bench-policy --env-overlay).
 config::EnvConfig BenchmarkEnvOf(const config::EnvConfig& trained);
 
 // The overlay rule of LoadEnvConfig's list, on a config in memory: every
