@@ -110,6 +110,7 @@ TEST(CliHelp, MalformedNumbersAndNonFilesAreRefusedByName) {
       {"evaluator/navsafe-eval", "benchmark --timeout 0", "--timeout '0'"},
       {"evaluator/navsafe-eval", "serve-replay --records x --rate 1e-300", "--rate '1e-300'"},
       {"server/navsafe-example-planner", "--episodes x", "--episodes 'x'"},
+      {"tools/navsafe", "train --servers x --out " + dir + "/train", "--servers 'x'"},
   };
   for (const Case& c : cases) {
     SCOPED_TRACE(c.binary + " " + c.args);

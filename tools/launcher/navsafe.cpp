@@ -173,6 +173,8 @@ class Supervisor {
   std::vector<std::unique_ptr<ChildProcess>> procs_;
 };
 
+int Usage(FILE* out = stderr);
+
 // mkdir -p without a shell (a quote in the path must not reach one).
 bool MakeDirs(const std::string& dir) {
   std::error_code ec;
@@ -329,8 +331,10 @@ int CmdTrain(const Args& a) {
   const std::string out = a.Get("out", "runs/" + variant + "_" + profile);
   long long servers = 0;
   std::string err;
-  if (!navsafe::ParseIntArg("--servers", a.Get("servers", "0"), 0, 64, &servers, &err))
-    return Fail(err);
+  if (!navsafe::ParseIntArg("--servers", a.Get("servers", "0"), 0, 64, &servers, &err)) {
+    Fail(err);
+    return Usage();
+  }
   if (!MakeDirs(out)) return Fail("cannot create " + out);
   Supervisor sup(out);
   std::vector<std::string> train = {FindProgram("navsafe-agent"),
@@ -394,7 +398,7 @@ int CmdCompare(int argc, char** argv) {
   return rc;
 }
 
-int Usage(FILE* out = stderr) {
+int Usage(FILE* out) {
   std::fprintf(out,
                "usage: navsafe demo|eval|train|compare [flags]\n"
                "  demo    [--episodes 50] [--policy CKPT] [--port 8080] [--out out/demo]\n"
