@@ -147,16 +147,13 @@ bool Parse(int argc, char** argv, Options* o, std::string* err) {
     } else if (a == "--env-overlay") {
       o->env_overlay = v;
     } else if (a == "--humans") {
-      char* end = nullptr;
-      const long h = std::strtol(v.c_str(), &end, 10);
-      if (end == v.c_str() || *end != '\0' || h < 0 || h > 200) {
-        *err = "--humans must be an integer in [0, 200]";
-        return false;
-      }
-      o->humans = static_cast<int>(h);
+      long long n = 0;
+      if (!navsafe::ParseIntArg("--humans", v, 0, 200, &n, err)) return false;
+      o->humans = static_cast<int>(n);
     } else if (a == "--human-range") {
-      o->human_range_m = std::strtod(v.c_str(), nullptr);
-      if (!(o->human_range_m > 0) || !std::isfinite(o->human_range_m)) {
+      if (!navsafe::ParseDoubleArg("--human-range", v, 0, 1e9, &o->human_range_m, err))
+        return false;
+      if (!(o->human_range_m > 0)) {
         *err = "--human-range must be a finite distance > 0";
         return false;
       }

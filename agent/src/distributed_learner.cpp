@@ -21,6 +21,7 @@
 #include "navsafe/agent/ppo.h"
 #include "navsafe/agent/trainer.h"
 #include "navsafe/common/curriculum.h"
+#include "navsafe/common/file_io.h"
 #include "navsafe/common/model.h"
 #include "navsafe/common/observation.h"
 #include "navsafe/common/rng.h"
@@ -566,9 +567,7 @@ class Learner::Impl {
     rng.Seed(MixSeed(opt.agent.trainer().seed(), 0x6c6561726e6572ULL));
     if (!opt.resume.empty()) NAVSAFE_RETURN_IF_ERROR(Resume(opt.resume));
     if (!opt.out_dir.empty()) {
-      std::error_code ec;
-      std::filesystem::create_directories(opt.out_dir, ec);
-      if (ec) return Status::IoError(opt.out_dir + ": cannot create: " + ec.message());
+      NAVSAFE_RETURN_IF_ERROR(MakeOutDir(opt.out_dir));
       log_file.open(opt.out_dir + "/train_log.jsonl", std::ios::app);
       if (!log_file) return Status::IoError(opt.out_dir + "/train_log.jsonl: cannot open");
       std::string text;

@@ -6,11 +6,11 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
-#include <filesystem>
 #include <sstream>
 
 #include "navsafe/agent/agent_config.h"
 #include "navsafe/agent/checkpoint.h"
+#include "navsafe/common/file_io.h"
 
 namespace navsafe {
 namespace agent {
@@ -158,9 +158,7 @@ Status Trainer::Start() {
   std::fill(ep_steps_.begin(), ep_steps_.end(), 0);
   started_ = true;
   if (!opt_.out_dir.empty()) {
-    std::error_code ec;
-    std::filesystem::create_directories(opt_.out_dir, ec);
-    if (ec) return Status::IoError(opt_.out_dir + ": cannot create: " + ec.message());
+    NAVSAFE_RETURN_IF_ERROR(MakeOutDir(opt_.out_dir));
     log_file_.open(opt_.out_dir + "/train_log.jsonl", std::ios::app);
     if (!log_file_) return Status::IoError(opt_.out_dir + "/train_log.jsonl: cannot open");
     std::string text;
@@ -357,9 +355,7 @@ Status Trainer::Train(int64_t total_steps) {
   if (write) {
     // A resumed run already at its total never started: its folder may not
     // exist yet.
-    std::error_code ec;
-    std::filesystem::create_directories(opt_.out_dir, ec);
-    if (ec) return Status::IoError(opt_.out_dir + ": cannot create: " + ec.message());
+    NAVSAFE_RETURN_IF_ERROR(MakeOutDir(opt_.out_dir));
     NAVSAFE_RETURN_IF_ERROR(SaveCheckpoint(opt_.out_dir + "/latest.ckpt"));
     if (env_steps_ >= total_steps_) {
       NAVSAFE_RETURN_IF_ERROR(SaveCheckpoint(opt_.out_dir + "/final.ckpt"));

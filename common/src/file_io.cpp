@@ -5,6 +5,7 @@
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
+#include <filesystem>
 #include <memory>
 
 namespace navsafe {
@@ -41,6 +42,13 @@ Status ReadWholeFile(const std::string& path, const std::string& what, size_t ma
     out->clear();
     return Status::IoError(path + ": read failed for " + what);
   }
+  return Status::Ok();
+}
+
+Status MakeOutDir(const std::string& dir) {
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  if (ec) return Status::IoError(dir + ": cannot create the output folder: " + ec.message());
   return Status::Ok();
 }
 

@@ -86,8 +86,8 @@ AggregateResult Aggregator::Compute() const {
         if (ca.with != CollisionObject::kHuman) break;
         ++a.collisions_human;
         a.collisions_pedestrian_driven += ca.pedestrian_driven() ? 1 : 0;
-        if (ca.class_index >= 0 && size_t(ca.class_index) < r.class_names.size()) {
-          ClassColumn& col = cols[col_of[r.class_names[size_t(ca.class_index)]]];
+        if (const std::string& name = r.CollisionClassName(); !name.empty()) {
+          ClassColumn& col = cols[col_of[name]];
           ++col.collisions;
           col.collisions_pedestrian_driven += ca.pedestrian_driven() ? 1 : 0;
         }

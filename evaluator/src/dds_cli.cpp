@@ -24,6 +24,7 @@
 
 #include "navsafe/client/client.h"
 #include "navsafe/common/cli.h"
+#include "navsafe/common/file_io.h"
 #include "navsafe/common/model.h"
 #include "navsafe/common/scenario.h"
 #include "navsafe/evaluator/dds_source.h"
@@ -335,11 +336,12 @@ int CmdBenchmark(int argc, char** argv, std::atomic<bool>* stop) {
   bool schedule = false;
   for (int i = 0; i < argc; ++i) {
     std::string err;
-    const int r = ParseCommon(argc, argv, &i, &c, &err);
-    if (r < 0) {
+    auto bad_arg = [&err] {
       std::fprintf(stderr, "navsafe-eval benchmark: %s\n", err.c_str());
       return 2;
-    }
+    };
+    const int r = ParseCommon(argc, argv, &i, &c, &err);
+    if (r < 0) return bad_arg();
     if (r == 1) continue;
     const std::string a = argv[i];
     const bool has = i + 1 < argc;
@@ -351,25 +353,16 @@ int CmdBenchmark(int argc, char** argv, std::atomic<bool>* stop) {
       }
     } else if (a == "--episodes" && has) {
       long long n = 0;
-      if (!ParseIntArg("--episodes", argv[++i], 1, 100000000, &n, &err)) {
-        std::fprintf(stderr, "navsafe-eval benchmark: %s\n", err.c_str());
-        return 2;
-      }
+      if (!ParseIntArg("--episodes", argv[++i], 1, 100000000, &n, &err)) return bad_arg();
       episodes = n;
     } else if (a == "--base-seed" && has) {
-      if (!ParseU64Arg("--base-seed", argv[++i], &base_seed, &err)) {
-        std::fprintf(stderr, "navsafe-eval benchmark: %s\n", err.c_str());
-        return 2;
-      }
+      if (!ParseU64Arg("--base-seed", argv[++i], &base_seed, &err)) return bad_arg();
     } else if (a == "--server-cmd" && has) {
       server_cmd = argv[++i];
     } else if (a == "--planner-cmd" && has) {
       planner_cmd = argv[++i];
     } else if (a == "--timeout" && has) {
-      if (!ParseDoubleArg("--timeout", argv[++i], 1, 1e6, &timeout_s, &err)) {
-        std::fprintf(stderr, "navsafe-eval benchmark: %s\n", err.c_str());
-        return 2;
-      }
+      if (!ParseDoubleArg("--timeout", argv[++i], 1, 1e6, &timeout_s, &err)) return bad_arg();
     } else if (a == "--schedule") {
       schedule = true;
     } else {

@@ -333,6 +333,14 @@ SampleVerdict EpisodeAccumulator::Add(const WorldSample& s) {
   return verdict;
 }
 
+const std::string& EpisodeResult::CollisionClassName() const {
+  static const std::string kNone;
+  const int32_t c = collision.class_index;
+  if (collision.with != CollisionObject::kHuman || c < 0 || size_t(c) >= class_names.size())
+    return kNone;
+  return class_names[size_t(c)];
+}
+
 // The object nearest the robot's centre at the last sample (the laser rule
 // measures from the centre), and for a human the closing speeds.
 void EpisodeAccumulator::AttributeCollision() {

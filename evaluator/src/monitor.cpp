@@ -104,10 +104,8 @@ void MonitorState::OnEpisodeEnd(const EpisodeResult& r) {
   const CollisionAttribution& ca = r.collision;
   if (ca.with == CollisionObject::kStatic) ++collisions_[{"static", ""}];
   if (ca.with == CollisionObject::kHuman) {
-    const std::string cls = ca.class_index >= 0 && size_t(ca.class_index) < r.class_names.size()
-                                ? r.class_names[size_t(ca.class_index)]
-                                : "unknown";
-    ++collisions_[{cls, ca.pedestrian_driven() ? "pedestrian" : "robot"}];
+    const std::string& cls = r.CollisionClassName();
+    ++collisions_[{cls.empty() ? "unknown" : cls, ca.pedestrian_driven() ? "pedestrian" : "robot"}];
   }
   for (size_t c = 0; c < r.classes.size() && c < r.class_names.size(); ++c) {
     const ClassEpisodeStats& cs = r.classes[c];

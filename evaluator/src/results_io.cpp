@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
-#include <filesystem>
 #include <fstream>
 #include <limits>
 #include <map>
@@ -139,9 +138,9 @@ std::string EpisodesCsv(const std::vector<EpisodeResult>& episodes) {
       }
   std::ostringstream o;
   o << "server,env,episode,seed,scenario,outcome,complete,incomplete_reason,steps,time_s,"
-       "path_length_m,server_path_length_m,start_goal_m,samples,duplicates,malformed,gaps,contact_"
-       "steps,"
-       "first_contact_step,disagreement,server_contact_mismatches,zone_flag_mismatches,"
+       "path_length_m,server_path_length_m,start_goal_m,samples,duplicates,malformed,gaps,"
+       "contact_steps,first_contact_step,disagreement,server_contact_mismatches,zone_flag_"
+       "mismatches,"
        "collision_with,collision_class,robot_closing_mps,human_closing_mps,"
        "robot_speed_at_collision_mps,pedestrian_driven";
   for (const std::string& n : names)
@@ -161,11 +160,9 @@ std::string EpisodesCsv(const std::vector<EpisodeResult>& episodes) {
     const CollisionAttribution& ca = r.collision;
     const bool human = ca.with == CollisionObject::kHuman;
     o << "," << (ca.with == CollisionObject::kNone ? "" : CollisionObjectName(ca.with)) << ","
-      << CsvStr(human && ca.class_index >= 0 && size_t(ca.class_index) < r.class_names.size()
-                    ? r.class_names[size_t(ca.class_index)]
-                    : "")
-      << "," << CsvNum(ca.robot_closing_mps) << "," << CsvNum(ca.human_closing_mps) << ","
-      << CsvNum(ca.robot_speed_mps) << "," << (human ? (ca.pedestrian_driven() ? "1" : "0") : "");
+      << CsvStr(r.CollisionClassName()) << "," << CsvNum(ca.robot_closing_mps) << ","
+      << CsvNum(ca.human_closing_mps) << "," << CsvNum(ca.robot_speed_mps) << ","
+      << (human ? (ca.pedestrian_driven() ? "1" : "0") : "");
     for (const std::string& n : names) {
       int c = -1;
       for (size_t k = 0; k < r.class_names.size(); ++k)
@@ -567,13 +564,6 @@ std::string TableOneMarkdown(const std::vector<AggregateResult>& results, bool w
       << a.incomplete << " | " << a.laser_only << " | " << a.geometry_only << " | " << a.malformed
       << " | " << a.duplicates << " | " << a.gaps << " | " << a.rejected_samples << " |\n";
   return o.str();
-}
-
-Status MakeOutDir(const std::string& dir) {
-  std::error_code ec;
-  std::filesystem::create_directories(dir, ec);
-  if (ec) return Status::IoError(dir + ": cannot create the output folder: " + ec.message());
-  return Status::Ok();
 }
 
 Status WriteTextFile(const std::string& path, const std::string& text) {

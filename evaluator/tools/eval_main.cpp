@@ -28,6 +28,7 @@
 #include <vector>
 
 #include "navsafe/common/cli.h"
+#include "navsafe/common/file_io.h"
 #include "navsafe/common/model.h"
 #include "navsafe/common/scenario.h"
 #include "navsafe/evaluator/aggregate.h"

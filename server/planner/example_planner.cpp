@@ -75,16 +75,22 @@ bool ParseArgs(int argc, char** argv, Args* a) {
   for (int i = 1; i < argc; ++i) {
     const std::string k = argv[i];
     auto next = [&]() -> std::string { return i + 1 < argc ? argv[++i] : ""; };
+    auto int_arg = [&](long long hi, int* out) {
+      long long n = 0;
+      if (!navsafe::ParseIntArg(k, next(), 0, hi, &n, &err)) return false;
+      *out = static_cast<int>(n);
+      return true;
+    };
     if (k == "--server")
       a->server_id = next();
-    else if (k == "--env" || k == "--episodes" || k == "--steps" || k == "--domain") {
-      const long long hi = k == "--domain" ? 232 : k == "--env" ? 65535 : 100000000;
-      long long n = 0;
-      if (!navsafe::ParseIntArg(k, next(), 0, hi, &n, &err)) return Bad();
-      if (k == "--env") a->env_id = static_cast<int>(n);
-      if (k == "--episodes") a->episodes = static_cast<int>(n);
-      if (k == "--steps") a->max_steps = static_cast<int>(n);
-      if (k == "--domain") a->dds.domain_id = static_cast<int>(n);
+    else if (k == "--env") {
+      if (!int_arg(65535, &a->env_id)) return Bad();
+    } else if (k == "--episodes") {
+      if (!int_arg(100000000, &a->episodes)) return Bad();
+    } else if (k == "--steps") {
+      if (!int_arg(100000000, &a->max_steps)) return Bad();
+    } else if (k == "--domain") {
+      if (!int_arg(232, &a->dds.domain_id)) return Bad();
     } else if (k == "--no-reset")
       a->reset = false;
     else if (k == "--seed") {
@@ -107,11 +113,6 @@ bool ParseArgs(int argc, char** argv, Args* a) {
       Usage(stderr);
       return false;
     }
-  }
-  if (a->env_id < 0 || !(a->timeout_s > 0)) {
-    std::fprintf(stderr, "navsafe-example-planner: --env must be >= 0 and --timeout > 0\n");
-    Usage(stderr);
-    return false;
   }
   return true;
 }

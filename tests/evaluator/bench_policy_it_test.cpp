@@ -176,7 +176,7 @@ TEST(BenchPolicyCli, HumansSetsTheBenchmarkCrowd) {
   EXPECT_NE(Read(dir + "/h3/table1.md").find("benchmark-3"), std::string::npos);
 
   EXPECT_EQ(BenchPolicy(dir, "--humans -1", &err), 2);
-  EXPECT_NE(err.find("--humans must be"), std::string::npos) << err;
+  EXPECT_NE(err.find("--humans '-1': expected an integer in [0, 200]"), std::string::npos) << err;
   EXPECT_EQ(BenchPolicy(dir, "--humans 2x", &err), 2);
   EXPECT_EQ(BenchPolicy(dir, "--set encounter --humans 2", &err), 2);
   EXPECT_NE(err.find("not with --set encounter"), std::string::npos) << err;

@@ -20,7 +20,6 @@
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
-#include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <map>
@@ -31,6 +30,7 @@
 #include <vector>
 
 #include "navsafe/common/cli.h"
+#include "navsafe/common/file_io.h"
 #include "navsafe/server/child_process.h"
 
 namespace {
@@ -175,13 +175,6 @@ class Supervisor {
 
 int Usage(FILE* out = stderr);
 
-// mkdir -p without a shell (a quote in the path must not reach one).
-bool MakeDirs(const std::string& dir) {
-  std::error_code ec;
-  std::filesystem::create_directories(dir, ec);
-  return !ec && std::filesystem::is_directory(dir, ec);
-}
-
 int Fail(const std::string& msg) {
   std::fprintf(stderr, "navsafe: %s\n", msg.c_str());
   return 1;
@@ -214,7 +207,7 @@ std::string PolicyEnvConfig(const std::string& ckpt) {
 int RunEvaluation(const Args& a, const std::string& default_out, int default_episodes, bool demo) {
   const std::string root = SourceRoot();
   const std::string out = a.Get("out", default_out);
-  if (!MakeDirs(out)) return Fail("cannot create " + out);
+  if (const navsafe::Status st = navsafe::MakeOutDir(out); !st.ok()) return Fail(st.message());
   const std::string episodes = a.Get("episodes", std::to_string(default_episodes));
   const std::string set = a.Get("set", "paper");
   std::string planner = a.Get("planner", "agent");
@@ -335,7 +328,7 @@ int CmdTrain(const Args& a) {
     Fail(err);
     return Usage();
   }
-  if (!MakeDirs(out)) return Fail("cannot create " + out);
+  if (const navsafe::Status st = navsafe::MakeOutDir(out); !st.ok()) return Fail(st.message());
   Supervisor sup(out);
   std::vector<std::string> train = {FindProgram("navsafe-agent"),
                                     "train",

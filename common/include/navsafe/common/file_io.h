@@ -22,4 +22,8 @@ constexpr size_t kMaxTextFileBytes = size_t(64) << 20;
 Status ReadWholeFile(const std::string& path, const std::string& what, size_t max_bytes,
                      std::string* out);
 
+// Makes `dir` and its parents (mkdir -p, no shell); IoError naming the folder
+// when it cannot (a file of that name, no permission).
+Status MakeOutDir(const std::string& dir);
+
 }  // namespace navsafe

@@ -144,6 +144,9 @@ struct EpisodeResult {
   CollisionAttribution collision;  // set for outcome kCollision
 
   bool success() const { return outcome == Outcome::kSuccess; }
+  // The class name of the person a collision hit; "" for none, static
+  // geometry, or a class index out of range.
+  const std::string& CollisionClassName() const;
   double ZoneSeconds(int64_t steps_in_zone) const { return dt_s * double(steps_in_zone); }
 };
 

@@ -53,8 +53,6 @@ Status LoadEpisodeLines(const std::string& path, std::vector<EpisodeResult>* out
 std::string TableOneMarkdown(const std::vector<AggregateResult>& results, bool with_paper = true);
 
 // Whole-file helpers. Errors name the path.
-// The output folder (and its parents), made before anything writes there.
-Status MakeOutDir(const std::string& dir);
 Status WriteTextFile(const std::string& path, const std::string& text);
 Status AppendTextFile(const std::string& path, const std::string& text);
 Status ReadTextFile(const std::string& path, std::string* text);
