@@ -5,7 +5,6 @@
 #include <google/protobuf/util/json_util.h>
 
 #include <cmath>
-#include <fstream>
 #include <sstream>
 #include <tuple>
 

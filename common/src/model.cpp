@@ -6,7 +6,6 @@
 #include <google/protobuf/util/json_util.h>
 
 #include <cmath>
-#include <fstream>
 #include <set>
 #include <sstream>
 

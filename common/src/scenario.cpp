@@ -5,7 +5,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <fstream>
 #include <sstream>
 
 #include "navsafe/common/file_io.h"
@@ -258,10 +257,6 @@ Status GenerateImpl(const Model& m, const std::shared_ptr<const StaticWorld>& ba
   return Status::Ok();
 }
 
-Status ReadText(const std::string& path, std::string* text) {
-  return ReadWholeFile(path, "file", kMaxTextFileBytes, text);
-}
-
 Status CheckPoint(const std::string& path, const std::string& field, bool present,
                   const scenario::Point& p) {
   if (!present || !p.has_x() || !p.has_y()) {
@@ -391,7 +386,7 @@ Status GenerateEncounterScenario(const Model& m,
 
 Status LoadScenarioFile(const Model& m, const std::string& path, Scenario* out) {
   std::string text;
-  NAVSAFE_RETURN_IF_ERROR(ReadText(path, &text));
+  NAVSAFE_RETURN_IF_ERROR(ReadWholeFile(path, "scenario file", kMaxTextFileBytes, &text));
   scenario::Scenario pb;
   const bool json = path.size() >= 5 && path.compare(path.size() - 5, 5, ".json") == 0;
   if (json) {
