@@ -14,9 +14,12 @@
 // per case instead.
 //
 // Usage: navsafe-bench-dds [--ks 1,4,16] [--rounds N] [--threads T]
-//        [--transport shm_udp|udp|loopback] [--pipeline G] [--json]
+//        [--transport shm_udp|udp|loopback] [--pipeline G] [--no-shm] [--json]
 // --pipeline G adds, for K >= 8, a case with G groups of slots in flight
-// (Client::SendActions/AwaitStep on slot subsets).
+// (Client::SendActions/AwaitStep on slot subsets). Every K also gets a
+// "shm" case: the batches through the server's shared-memory lockstep
+// channel instead of DDS (--no-shm: left out); its overhead column uses the
+// DDS ping-pong of the same K.
 #include <unistd.h>
 
 #include <algorithm>
@@ -78,6 +81,7 @@ struct Options {
   std::string transport = "shm_udp";
   bool json = false;
   int pipeline = 1;  // > 1: also a pipelined case with this many groups (K >= 8)
+  bool shm = true;   // also the shared-memory channel case per K
   // Pong child.
   bool pong = false;
   int domain = 0;
@@ -351,7 +355,7 @@ struct LockstepResult {
   double steps_per_s = 0;
 };
 
-LockstepResult Lockstep(const Options& o, int k, bool batched, int groups, int domain,
+LockstepResult Lockstep(const Options& o, int k, bool batched, bool shm, int groups, int domain,
                         const std::string& partition, std::string* err) {
   LockstepResult res;
   const std::string cfg_path = "/tmp/navsafe-bench-dds-" + std::to_string(getpid()) + ".pbtxt";
@@ -381,7 +385,19 @@ LockstepResult Lockstep(const Options& o, int k, bool batched, int groups, int d
     for (int i = 0; i < k; ++i) envs.push_back({id, i});
     navsafe::client::AttachOptions ao;
     ao.batched = batched;
+    ao.shm = shm;
     st = c->Attach(envs, ao);
+  }
+  if (st.ok() && shm) {
+    // The case measures the channel: make sure the server granted it.
+    navsafe::client::ServerInfo si;
+    c->Server(envs[0].server_id, &si);
+    for (int w = 0; w < 40 && st.ok() && si.status.counters().shm_grants() == 0; ++w) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+      c->Server(envs[0].server_id, &si);
+    }
+    if (si.status.counters().shm_grants() == 0)
+      st = Status::Unavailable("the server did not grant its shared-memory channel");
   }
   if (!st.ok()) {
     *err = st.ToString() + "\n" + srv.ReadLog();
@@ -471,6 +487,8 @@ bool ParseArgs(int argc, char** argv, Options* o) {
       o->pipeline = std::max(1, std::atoi(next().c_str()));
     } else if (a == "--json") {
       o->json = true;
+    } else if (a == "--no-shm") {
+      o->shm = false;
     } else if (a == "--pong") {
       o->pong = true;
     } else if (a == "--domain") {
@@ -486,7 +504,7 @@ bool ParseArgs(int argc, char** argv, Options* o) {
     } else {
       std::fprintf(stderr,
                    "usage: navsafe-bench-dds [--ks 1,4,16] [--rounds N] [--threads T] "
-                   "[--transport shm_udp|udp|loopback] [--pipeline G] [--json]\n");
+                   "[--transport shm_udp|udp|loopback] [--pipeline G] [--no-shm] [--json]\n");
       return false;
     }
   }
@@ -522,12 +540,15 @@ int main(int argc, char** argv) {
     int k;
     bool batched;
     int groups;  // > 1: pipelined groups of slots in flight
+    bool shm;    // batches through the shared-memory channel
   };
   std::vector<Case> cases;
   for (int k : o.ks) {
-    if (k == 1) cases.push_back({1, false, 1});
-    cases.push_back({k, true, 1});
-    if (k >= 8 && o.pipeline > 1) cases.push_back({k, true, o.pipeline});
+    if (k == 1) cases.push_back({1, false, 1, false});
+    cases.push_back({k, true, 1, false});
+    if (k >= 8 && o.pipeline > 1) cases.push_back({k, true, o.pipeline, false});
+    if (o.shm) cases.push_back({k, true, 1, true});
+    if (o.shm && k >= 8 && o.pipeline > 1) cases.push_back({k, true, o.pipeline, true});
   }
   if (!o.json) {
     std::printf("navsafe-bench-dds: transport %s, %d server thread(s), %d rounds, obs %d floats\n",
@@ -542,19 +563,22 @@ int main(int argc, char** argv) {
   Stats last_pp;  // a pipelined case reuses the ping-pong of its K
   for (const Case& cs : cases) {
     const std::string partition = "bench-" + std::to_string(getpid()) + "-" + std::to_string(cs.k) +
-                                  (cs.batched ? "b" : "s") + std::to_string(cs.groups) + "-" +
-                                  std::to_string(rd() % 10000);
-    const std::string label = !cs.batched      ? "per-env"
-                              : cs.groups <= 1 ? "batch"
-                                               : "batch/" + std::to_string(cs.groups);
+                                  (cs.batched ? "b" : "s") + std::to_string(cs.groups) +
+                                  (cs.shm ? "m" : "") + "-" + std::to_string(rd() % 10000);
+    const std::string label = !cs.batched ? "per-env"
+                              : cs.groups > 1
+                                  ? (cs.shm ? "shm/" : "batch/") + std::to_string(cs.groups)
+                              : cs.shm ? "shm"
+                                       : "batch";
     double inproc_sps = 0;
     const Stats in = InProcess(o, cs.k, &inproc_sps);
     std::string err;
-    const Stats pp = cs.groups > 1 ? last_pp
-                                   : PingPong(o, argv[0], cs.k, cs.batched, dim, domain,
-                                              partition + "-pp", &err);
+    const Stats pp = cs.groups > 1 || cs.shm ? last_pp
+                                             : PingPong(o, argv[0], cs.k, cs.batched, dim, domain,
+                                                        partition + "-pp", &err);
     last_pp = pp;
-    const LockstepResult ls = Lockstep(o, cs.k, cs.batched, cs.groups, domain, partition, &err);
+    const LockstepResult ls =
+        Lockstep(o, cs.k, cs.batched, cs.shm, cs.groups, domain, partition, &err);
     if (!err.empty()) {
       std::fprintf(stderr, "K=%d %s: %s\n", cs.k, label.c_str(), err.c_str());
       ++failures;
@@ -576,9 +600,9 @@ int main(int argc, char** argv) {
           "\"client_compute_median_us\": %.3f, \"dds_steps_per_s\": %.1f, "
           "\"inproc_steps_per_s\": %.1f, \"throughput_ratio\": %.3f, "
           "\"protocol_overhead\": %s}\n",
-          cs.k, cs.batched ? "batch" : "per-env", cs.groups, o.transport.c_str(), o.threads,
-          o.rounds, dim, in.median_us, in.p99_us, pp.median_us, pp.p99_us, ls.rtt.median_us,
-          ls.rtt.p99_us, ls.compute.median_us, ls.steps_per_s, inproc_sps, ratio,
+          cs.k, label.c_str(), cs.groups, o.transport.c_str(), o.threads, o.rounds, dim,
+          in.median_us, in.p99_us, pp.median_us, pp.p99_us, ls.rtt.median_us, ls.rtt.p99_us,
+          ls.compute.median_us, ls.steps_per_s, inproc_sps, ratio,
           has_ovh ? std::to_string(overhead).c_str() : "null");
     } else {
       char ovh[16];

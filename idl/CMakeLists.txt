@@ -23,13 +23,15 @@ add_custom_command(
 add_library(navsafe_idl STATIC
   ${NAVSAFE_IDL_OUT}/protocol.cxx
   ${NAVSAFE_IDL_OUT}/protocolPubSubTypes.cxx
-  src/dds_setup.cpp)
+  src/dds_setup.cpp
+  src/shm_channel.cpp
+  src/shm_lockstep.cpp)
 add_library(navsafe::idl ALIAS navsafe_idl)
 target_include_directories(navsafe_idl PUBLIC
   ${CMAKE_CURRENT_SOURCE_DIR}/include ${CMAKE_CURRENT_BINARY_DIR}/gen)
 target_link_libraries(navsafe_idl PUBLIC navsafe::common fastrtps fastcdr)
 # Generated code is not ours to fix: warnings only for our own sources.
-set_source_files_properties(src/dds_setup.cpp PROPERTIES COMPILE_OPTIONS "${NAVSAFE_WARNINGS}")
+set_source_files_properties(src/dds_setup.cpp src/shm_channel.cpp src/shm_lockstep.cpp PROPERTIES COMPILE_OPTIONS "${NAVSAFE_WARNINGS}")
 target_compile_definitions(navsafe_idl PUBLIC
   NAVSAFE_DEFAULT_QOS_FILE="${PROJECT_SOURCE_DIR}/configs/qos/navsafe_qos.xml")
 set_target_properties(navsafe_idl PROPERTIES POSITION_INDEPENDENT_CODE ON)

@@ -238,6 +238,21 @@ ShmCleanResult CleanZombieShm(const std::string& dir, double min_age_s) {
     ::close(fd);  // releases the lock of the now nameless file
     ++(port ? r.ports_removed : r.segments_removed);
   }
+  // navsafe-servers' lockstep channels (shm_channel.h): the server holds a
+  // shared flock on each of its segments for its lifetime, whatever PID
+  // namespace it runs in.
+  for (std::filesystem::directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec)) {
+    const std::string name = it->path().filename().string();
+    if (name.rfind("navsafe-", 0) != 0) continue;
+    const int fd = LockZombie(dir + "/" + name, min_age_s);
+    if (fd < 0) {
+      if (fd == -1) ++r.in_use;
+      continue;
+    }
+    r.bytes_freed += RemoveFile(dir + "/" + name);
+    ::close(fd);
+    ++r.channels_removed;
+  }
   return r;
 }
 
@@ -250,11 +265,11 @@ Status CreateParticipant(const DdsOptions& o, fdds::DomainParticipantListener* l
     static std::once_flag once;
     std::call_once(once, [] {
       const ShmCleanResult c = CleanZombieShm();
-      if (c.segments_removed + c.ports_removed > 0) {
+      if (c.segments_removed + c.ports_removed + c.channels_removed > 0) {
         spdlog::info(
-            "removed {} shared-memory segment(s) and {} port(s) ({:.1f} MB) left by dead DDS "
-            "processes",
-            c.segments_removed, c.ports_removed, double(c.bytes_freed) / 1e6);
+            "removed {} shared-memory segment(s), {} port(s) and {} lockstep channel(s) "
+            "({:.1f} MB) left by dead processes",
+            c.segments_removed, c.ports_removed, c.channels_removed, double(c.bytes_freed) / 1e6);
       }
     });
   }

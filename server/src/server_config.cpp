@@ -115,6 +115,12 @@ Status ResolveServerConfig(const server_config::ServerConfig& cfg_in, const std:
     return Field("world_batch_max_age_s", Num(c.world_batch_max_age_s()),
                  "must be in [0, 1] (the evaluator waits 2 s for an episode's last states)");
   }
+  if (c.shm_ring_slots() < 2 || c.shm_ring_slots() > 1024) {
+    return Field("shm_ring_slots", std::to_string(c.shm_ring_slots()), "is out of [2, 1024]");
+  }
+  if (c.shm_poll_us() < 0 || c.shm_poll_us() > 100000) {
+    return Field("shm_poll_us", std::to_string(c.shm_poll_us()), "is out of [0, 100000]");
+  }
   if (c.env_config().empty()) return Field("env_config", "\"\"", "must name an EnvConfig file");
   r.env_config_path = Join(config_dir, c.env_config());
   r.scenario_dir = Join(config_dir, c.scenario_dir());

@@ -7,6 +7,9 @@
 #include <chrono>
 #include <cmath>
 #include <condition_variable>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
 #include <map>
 #include <mutex>
 #include <thread>
@@ -18,6 +21,7 @@
 #include <fastdds/dds/subscriber/SampleInfo.hpp>
 
 #include "navsafe/common/model.h"
+#include "navsafe/idl/shm_lockstep.h"
 #include "navsafe/msg/protocolPubSubTypes.h"
 #include "navsafe/server/env_host.h"
 #include "navsafe/server/step_pool.h"
@@ -158,6 +162,11 @@ class SimServer::Impl {
   bool Matched(bool batched, const GuidPrefix& p);
   void PrepareOutput(int i);
   void Shutdown();
+  // Shared-memory channel: the thread that takes action batches from it;
+  // a grant to a client (round state, under shm_mu_ for the thread).
+  void ShmLoop();
+  bool GrantShm(const GuidPrefix& client);
+  void RevokeShm(const char* why);
 
   ResolvedServerConfig cfg_;
   std::shared_ptr<Model> model_;
@@ -256,9 +265,36 @@ class SimServer::Impl {
   uint64_t clients_lost_ = 0;
   uint64_t other_server_actions_ = 0;
   std::atomic<uint64_t> samples_lost_{0};
+
+  // Shared-memory lockstep channel (docs/protocol.md): the offer segment
+  // (advertised, no data) and the current grant's data segment. shm_,
+  // shm_epoch_ and shm_owner_ change in rounds, under shm_mu_ (the channel
+  // thread reads them); shm_env_ and shm_writer_ are round state.
+  std::unique_ptr<shm::Segment> shm_offer_;
+  shm::Spec shm_spec_;
+  std::shared_ptr<shm::Segment> shm_;
+  std::string boot_id_;
+  std::thread shm_thread_;
+  std::atomic<bool> shm_stop_{false};
+  std::mutex shm_mu_;
+  std::condition_variable shm_cv_;
+  uint64_t shm_epoch_ = 0;  // 0 = not granted
+  uint64_t shm_last_epoch_ = 0;
+  GuidPrefix shm_owner_{};
+  std::vector<uint8_t> shm_env_;
+  std::unique_ptr<shm::ObsWriter> shm_writer_;  // rows into shm_'s ring
+  uint64_t reply_shm_epoch_ = 0;                // for the reply being built
+  uint64_t shm_grants_ = 0;
+  uint64_t shm_fallbacks_ = 0;
+  std::atomic<uint64_t> shm_rejected_{0};
 };
 
-SimServer::Impl::~Impl() { dds::DeleteParticipant(participant_); }
+SimServer::Impl::~Impl() {
+  shm_stop_ = true;
+  shm_cv_.notify_all();
+  if (shm_thread_.joinable()) shm_thread_.join();
+  dds::DeleteParticipant(participant_);
+}
 
 // ------------------------------------------------------------- listeners --
 
@@ -420,6 +456,7 @@ Status SimServer::Impl::Init() {
   stale_counted_.assign(k, false);
   world_count_.assign(k, 0);
   is_ready_.assign(k, false);
+  shm_env_.assign(size_t(k), 0);
 
   // DDS: participant, discovery topic in the experiment partition.
   dds::DdsOptions o = cfg_.dds;
@@ -501,6 +538,26 @@ Status SimServer::Impl::Init() {
   obs_sample_.server_instance(instance_);
   batch_sample_.server_instance(instance_);
   batch_sample_.obs_dim(uint32_t(layout.size));
+  boot_id_ = shm::BootId();
+  if (!realtime_ && c.shm_channel()) {
+    char name[64];
+    std::snprintf(name, sizeof(name), "/navsafe-%d-%016llx", int(getpid()),
+                  static_cast<unsigned long long>(instance_));
+    shm_spec_.server_instance = instance_;
+    shm_spec_.down_slots = uint32_t(c.shm_ring_slots());
+    shm_spec_.down_slot_bytes = shm::ObsSlotBytes(2 * k, layout.size);
+    shm_spec_.up_slots = uint32_t(c.shm_ring_slots());
+    shm_spec_.up_slot_bytes = shm::ActSlotBytes(k);
+    shm::Spec offer;  // a header and two one-slot rings: only to be mapped
+    offer.server_instance = instance_;
+    offer.down_slots = offer.up_slots = 1;
+    offer.down_slot_bytes = offer.up_slot_bytes = 8;
+    Status st = shm::Segment::Create(name, offer, &shm_offer_);
+    if (!st.ok()) {
+      spdlog::warn("no shared-memory lockstep channel ({}); clients use DDS", st.ToString());
+      shm_offer_.reset();
+    }
+  }
   spdlog::info("navsafe-server '{}' ({}): {} envs, {} mode, domain {}, partition '{}', {} ({})",
                cfg_.server_id, cfg_.explicit_id ? "explicit id" : "derived id", k,
                realtime_ ? "real-time" : "lockstep", o.domain_id, data_partition_,
@@ -613,6 +670,18 @@ void SimServer::Impl::PublishRow(int i, EnvOutput& o, int r) {
     }
   }
   if (host_->batched(i)) {
+    if (shm_env_[i] && shm_writer_) {
+      // Straight into the ring; a full ring sends the row over DDS (the
+      // client reads both).
+      if (float* dst = shm_writer_->AddRow(o.header[r], shm_epoch_, instance_)) {
+        std::memcpy(dst, o.obs[r].data(), sizeof(float) * o.obs[r].size());
+        return;
+      }
+      if (shm_fallbacks_++ == 0) {
+        spdlog::warn("shared-memory channel full ({} messages unread): rows go over DDS",
+                     shm_spec_.down_slots);
+      }
+    }
     batch_sample_.headers().push_back(o.header[r]);
     auto& f = batch_sample_.obs();
     f.insert(f.end(), o.obs[r].begin(), o.obs[r].end());
@@ -660,7 +729,9 @@ void SimServer::Impl::FlushWorldBatch(bool force) {
 
 void SimServer::Impl::FlushBatch() {
   // Observations first: the client computes its next actions while the
-  // world states go out (they are off the lockstep's critical path).
+  // world states go out (they are off the lockstep's critical path). The
+  // channel's rows first of all.
+  if (shm_writer_) shm_writer_->Flush();
   if (!batch_sample_.headers().empty()) {
     batch_sample_.batch_seq(++batch_seq_);
     if (batch_w_->write(&batch_sample_, batch_handle_) != ReturnCode_t::RETCODE_OK) {
@@ -679,6 +750,7 @@ void SimServer::Impl::HandleLost(const GuidPrefix& p) {
     const Owner& o = host_->owner(i);
     if (!o.set || o.prefix != p) continue;
     owned = true;
+    shm_env_[i] = 0;
     spdlog::warn("env {}: client '{}' lost; {}", i, o.client_id,
                  cfg_.cfg.client_lost_policy() == server_config::CLIENT_LOST_RESET ? "resetting"
                                                                                    : "pausing");
@@ -698,6 +770,7 @@ void SimServer::Impl::HandleLost(const GuidPrefix& p) {
     published_ns_[i] = 0;
   }
   if (owned) ++clients_lost_;
+  if (shm_epoch_ != 0 && shm_owner_ == p) RevokeShm("its client was lost");
 }
 
 void SimServer::Impl::Reply(const msg::Control& c, bool ok, const std::string& error,
@@ -714,6 +787,8 @@ void SimServer::Impl::Reply(const msg::Control& c, bool ok, const std::string& e
   reply_sample_.ok(ok);
   reply_sample_.error(error.substr(0, 255));
   reply_sample_.env_ids(envs);
+  reply_sample_.shm_epoch(ok ? reply_shm_epoch_ : 0);
+  reply_shm_epoch_ = 0;
   reply_w_->write(&reply_sample_);
   spdlog::debug("reply to '{}' request {}: {}", c.client_id().c_str(), c.request_id(),
                 ok ? "ok" : error);
@@ -795,6 +870,8 @@ void SimServer::Impl::HandleControl(const ControlIn& in) {
       r.request_id = c.request_id();
       Status st = host_->PrepareReset(&r);
       if (!st.ok()) return Reply(c, false, st.message(), {});
+      const bool shm = !keep_owner && c.batched() && c.shm() && GrantShm(in.sender);
+      if (shm) reply_shm_epoch_ = shm_epoch_;
       std::string errors;
       for (uint32_t e : envs) {
         const int i = int(e);
@@ -805,6 +882,7 @@ void SimServer::Impl::HandleControl(const ControlIn& in) {
         if (!keep_owner) {
           host_->SetOwner(i, owner);
           host_->SetBatched(i, c.batched());
+          shm_env_[i] = shm;
         }
         PrepareOutput(i);
         st = host_->Reset(i, r, &out_[i]);
@@ -823,15 +901,19 @@ void SimServer::Impl::HandleControl(const ControlIn& in) {
         published_ns_[e] = 0;
       }
       return Reply(c, true, "", envs);
-    case msg::CONTROL_RESUME:
+    case msg::CONTROL_RESUME: {
+      const bool shm = c.batched() && c.shm() && GrantShm(in.sender);
+      if (shm) reply_shm_epoch_ = shm_epoch_;
       for (uint32_t e : envs) {
         const int i = int(e);
         host_->SetOwner(i, owner);
         host_->SetBatched(i, c.batched());
+        shm_env_[i] = shm;
         PrepareOutput(i);
         if (host_->Resume(i, &out_[i])) Emit(i, &in.sender, now);
       }
       return Reply(c, true, "", envs);
+    }
     case msg::CONTROL_SET_STAGE: {
       Status st = host_->SetStage(c.stage());
       return Reply(c, st.ok(), st.ok() ? "" : st.message(), envs);
@@ -841,6 +923,7 @@ void SimServer::Impl::HandleControl(const ControlIn& in) {
         host_->ClearOwner(int(e));
         host_->Pause(int(e));
         published_ns_[e] = 0;
+        shm_env_[e] = 0;
       }
       return Reply(c, true, "", envs);
     default:
@@ -1006,6 +1089,9 @@ void SimServer::Impl::PublishStatus(msg::ServerState state) {
   sc.clients_lost(clients_lost_);
   sc.reader_sample_lost(samples_lost_.load());
   sc.samples_malformed(dds::MalformedSampleCounter().load());
+  sc.shm_grants(shm_grants_);
+  sc.shm_rejected(shm_rejected_.load());
+  sc.shm_fallbacks(shm_fallbacks_);
   s.envs().resize(size_t(host_->num_envs()));
   for (int i = 0; i < host_->num_envs(); ++i) {
     msg::EnvStatus& e = s.envs()[size_t(i)];
@@ -1015,7 +1101,10 @@ void SimServer::Impl::PublishStatus(msg::ServerState state) {
     e.step(uint32_t(host_->step(i)));
     e.owner(host_->owner(i).set ? host_->owner(i).client_id.substr(0, 47) : std::string());
     e.batched(host_->batched(i));
+    e.shm(shm_env_[size_t(i)] != 0);
   }
+  s.shm_segment(shm_offer_ ? shm_offer_->name() : std::string());
+  s.boot_id(boot_id_);
   status_w_->write(&status_sample_, status_handle_);
 }
 
@@ -1099,6 +1188,7 @@ Status SimServer::Impl::Run() {
   PublishStatus(msg::SERVER_RUNNING);
   next_status_ns_ = now + SecondsToNs(c.status_period_s());
   inline_rounds_ = !realtime_;
+  if (shm_offer_) shm_thread_ = std::thread([this] { ShmLoop(); });
   Inbox in;
   for (;;) {
     int64_t deadline;
@@ -1122,9 +1212,114 @@ Status SimServer::Impl::Run() {
     RunRound(in);
     in.Clear();
   }
+  shm_stop_ = true;
+  shm_cv_.notify_all();
+  if (shm_thread_.joinable()) shm_thread_.join();
   std::lock_guard<std::mutex> round(round_mu_);
   Shutdown();
   return Status::Ok();
+}
+
+bool SimServer::Impl::GrantShm(const GuidPrefix& client) {
+  if (!shm_offer_) return false;
+  if (shm_epoch_ != 0 && shm_owner_ == client) return true;
+  if (shm_epoch_ != 0) {
+    // One client at a time: the holder keeps it while it drives envs
+    // through it.
+    for (int i = 0; i < host_->num_envs(); ++i) {
+      if (shm_env_[i] && host_->owner(i).set && host_->owner(i).prefix == shm_owner_) return false;
+    }
+  }
+  // A fresh data segment per grant: the previous holder's rings are never
+  // shared with the new one.
+  shm::Spec spec = shm_spec_;
+  spec.epoch = shm_last_epoch_ + 1;
+  std::unique_ptr<shm::Segment> seg;
+  Status st =
+      shm::Segment::Create(shm_offer_->name() + "-" + std::to_string(spec.epoch), spec, &seg);
+  if (!st.ok()) {
+    spdlog::warn("shared-memory channel not granted: {}", st.ToString());
+    return false;
+  }
+  if (shm_writer_) shm_writer_->Flush();  // the previous holder's last rows
+  shm_writer_ = std::make_unique<shm::ObsWriter>(seg.get(), uint32_t(host_->layout().size));
+  std::lock_guard<std::mutex> lock(shm_mu_);
+  shm_ = std::move(seg);
+  shm_last_epoch_ = shm_epoch_ = spec.epoch;
+  shm_owner_ = client;
+  ++shm_grants_;
+  shm_cv_.notify_all();
+  spdlog::info("shared-memory channel granted to {} (epoch {})", dds::PrefixToString(client),
+               shm_epoch_);
+  return true;
+}
+
+void SimServer::Impl::RevokeShm(const char* why) {
+  spdlog::info("shared-memory channel grant {} ended: {}", shm_epoch_, why);
+  for (int i = 0; i < host_->num_envs(); ++i) {
+    if (host_->owner(i).set && host_->owner(i).prefix == shm_owner_) shm_env_[i] = 0;
+  }
+  shm_writer_.reset();
+  std::lock_guard<std::mutex> lock(shm_mu_);
+  shm_.reset();
+  shm_epoch_ = 0;
+  shm_owner_ = GuidPrefix{};
+}
+
+void SimServer::Impl::ShmLoop() {
+  const int64_t poll_ns = int64_t(cfg_.cfg.shm_poll_us()) * 1000;
+  const int64_t sleep_ns = 50 * 1000 * 1000;  // bounds how long a stop waits
+  std::vector<ActionIn> got;
+  while (!shm_stop_) {
+    std::shared_ptr<shm::Segment> seg;
+    uint64_t epoch;
+    GuidPrefix owner;
+    {
+      std::unique_lock<std::mutex> lock(shm_mu_);
+      shm_cv_.wait_for(lock, std::chrono::nanoseconds(sleep_ns),
+                       [this] { return shm_stop_ || shm_ != nullptr; });
+      if (!shm_) continue;
+      seg = shm_;
+      epoch = shm_epoch_;
+      owner = shm_owner_;
+    }
+    if (!seg->Wait(shm::Dir::kUp, poll_ns, sleep_ns)) continue;
+    got.clear();
+    uint32_t bytes = 0;
+    bool corrupt = false;
+    while (const uint8_t* p = seg->BeginRead(shm::Dir::kUp, &bytes, &corrupt)) {
+      shm::ActMsgHeader h;
+      const shm::ActEntry* e = nullptr;
+      Status st = shm::ParseActMsg(p, bytes, &h, &e);
+      if (!st.ok() || epoch == 0 || h.epoch != epoch) {
+        ++shm_rejected_;
+        spdlog::debug("shared-memory action message dropped: {}",
+                      st.ok() ? "not of the current grant" : st.message());
+      } else {
+        for (uint32_t k = 0; k < h.count; ++k) {
+          ActionIn a;
+          a.env = e[k].env_id;
+          a.episode = e[k].episode_id;
+          a.step = e[k].step;
+          a.a.v_mps = e[k].v_mps;
+          a.a.w_radps = e[k].w_radps;
+          a.sender = owner;
+          got.push_back(a);
+        }
+      }
+      seg->EndRead(shm::Dir::kUp);
+    }
+    if (corrupt) {
+      ++shm_rejected_;
+      spdlog::warn("shared-memory action ring had impossible indices; skipped to its head");
+    }
+    if (got.empty()) continue;
+    {
+      std::lock_guard<std::mutex> lock(mu_);
+      inbox_.actions.insert(inbox_.actions.end(), got.begin(), got.end());
+    }
+    Deliver();
+  }
 }
 
 void SimServer::Impl::Shutdown() {

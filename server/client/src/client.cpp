@@ -3,18 +3,22 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <condition_variable>
+#include <cstdlib>
 #include <cstring>
 #include <map>
 #include <mutex>
 #include <set>
+#include <thread>
 
 #include <spdlog/spdlog.h>
 #include <fastdds/dds/publisher/DataWriterListener.hpp>
 #include <fastdds/dds/subscriber/DataReaderListener.hpp>
 #include <fastdds/dds/subscriber/SampleInfo.hpp>
 
+#include "navsafe/idl/shm_lockstep.h"
 #include "navsafe/msg/protocolPubSubTypes.h"
 
 namespace navsafe {
@@ -135,6 +139,29 @@ class Client::Impl {
     uint64_t batch_seq = 0;
     std::map<uint64_t, msg::ControlReply> replies;  // guarded by mu_
     uint64_t instance = 0;                          // the server instance the slots follow
+    // Shared-memory lockstep channel (docs/protocol.md). shm_offer_ok: the
+    // offer of server instance shm_instance could be mapped. shm: the data
+    // segment of grant shm_epoch (nullptr: none; actions go over DDS),
+    // drained by shm_rx (asleep on a futex) or by a user thread polling in
+    // WaitReady, one at a time (shm_drain_mu).
+    bool shm_offer_ok = false;
+    std::unique_ptr<shm::Segment> shm;
+    std::string shm_offer;
+    uint64_t shm_instance = 0;
+    uint64_t shm_epoch = 0;
+    uint64_t shm_seq = 0;
+    std::thread shm_rx;
+    std::atomic<bool> shm_stop{false};
+    std::mutex shm_drain_mu;
+    std::vector<msg::StepHeader> shm_headers;
+    std::vector<shm::ActEntry> shm_actions;
+    void StopShm() {
+      shm_stop = true;
+      if (shm_rx.joinable()) shm_rx.join();
+      shm_stop = false;
+      shm.reset();
+      shm_epoch = 0;
+    }
   };
 
   enum class Await { kNone, kStep, kReset };
@@ -143,6 +170,8 @@ class Client::Impl {
     EnvRef ref;
     Link* link = nullptr;
     bool batched = true;
+    bool want_shm = true;  // AttachOptions.shm
+    bool shm = false;      // its rows and actions use the link's channel (mu_)
     ResetSpec spec;
     // Newest accepted row (guarded by mu_).
     uint64_t instance = 0;
@@ -164,7 +193,10 @@ class Client::Impl {
   };
 
   explicit Impl(const ClientOptions& o) : opt_(o) {}
-  ~Impl() { dds::DeleteParticipant(participant_); }
+  ~Impl() {
+    for (auto& [id, l] : links_) l->StopShm();  // their threads use slots_
+    dds::DeleteParticipant(participant_);
+  }
 
   Status Init();
 
@@ -177,11 +209,36 @@ class Client::Impl {
   void OnMatched(std::map<GuidPrefix, int>* m, const GuidPrefix& p, int change);
   void OnParticipantLost(const GuidPrefix& p);
   void AcceptRow(Link* l, uint64_t instance, const msg::StepHeader& h, const float* obs, size_t n);
+  // Takes every message waiting in l's channel (blocking: wait for another
+  // drainer; else skip if one is at it). true: rows were handed over.
+  bool DrainShm(Link* l, bool blocking);
 
   // User side.
   Status WaitServer(const std::string& id, Clock::time_point deadline, uint64_t not_instance);
   Status GetLink(const std::string& id, Link** out);
   Status Handshake(Link* l, bool batched, Clock::time_point deadline);
+  // Maps the channel of l's server when it offers one on this host; true
+  // when mapped (a failure is logged once and DDS carries the batches).
+  bool PrepareShm(Link* l);
+  // Maps grant `epoch`'s data segment and starts draining it.
+  Status StartShm(Link* l, uint64_t epoch);
+  // After a RESET/RESUME/RELEASE reply: which of l's envs use the channel
+  // (epoch 0: none of `envs`).
+  Status NoteShmGrant(Link* l, const std::vector<uint32_t>& envs, uint64_t epoch) {
+    Status st;
+    if (epoch != 0) st = StartShm(l, epoch);
+    std::lock_guard<std::mutex> lock(mu_);
+    for (uint32_t e : envs) {
+      const int slot = l->slot_of_env[e];
+      if (slot >= 0) slots_[size_t(slot)].shm = epoch != 0 && st.ok();
+    }
+    if (!st.ok()) {
+      return Status::Unavailable("server '" + l->id +
+                                 "' granted its shared-memory channel, which cannot be mapped (" +
+                                 st.message() + "); NAVSAFE_SHM=0 uses DDS only");
+    }
+    return Status::Ok();
+  }
   Status Control(Link* l, msg::Control c, Clock::time_point deadline, msg::ControlReply* reply);
   Status WaitReady(const std::vector<int>& slots, Clock::time_point deadline, const char* what);
   void CopyOut(const std::vector<int>& slots);
@@ -390,7 +447,20 @@ void Client::Impl::OnEvent(Link* l, fdds::DataReader* r) {
 // ---------------------------------------------------------------- setup --
 
 Status Client::Impl::Init() {
-  if (opt_.apply_environment) NAVSAFE_RETURN_IF_ERROR(dds::ApplyEnvironment(&opt_.dds));
+  if (opt_.apply_environment) {
+    NAVSAFE_RETURN_IF_ERROR(dds::ApplyEnvironment(&opt_.dds));
+    if (const char* v = std::getenv("NAVSAFE_SHM"); v != nullptr) {
+      const std::string sv = v;
+      if (sv != "0" && sv != "1") {
+        return Status::InvalidArgument("NAVSAFE_SHM='" + sv + "' must be 0 or 1");
+      }
+      opt_.shm = sv == "1";
+    }
+  }
+  if (opt_.shm_poll_us < 0 || opt_.shm_poll_us > 100000) {
+    return Status::InvalidArgument("shm_poll_us " + std::to_string(opt_.shm_poll_us) +
+                                   " is out of [0, 100000]");
+  }
   client_id_ = opt_.client_id;
   if (client_id_.empty()) client_id_ = ("client-" + dds::DeriveServerId()).substr(0, 47);
   if (client_id_.size() > 47) {
@@ -417,6 +487,101 @@ Status Client::Impl::WaitServer(const std::string& id, Clock::time_point deadlin
            it->second.status.state() == msg::SERVER_RUNNING;
   });
   if (!ok) return Status::Unavailable("server '" + id + "' not found (or not running)");
+  return Status::Ok();
+}
+
+bool Client::Impl::DrainShm(Link* l, bool blocking) {
+  std::unique_lock<std::mutex> drain(l->shm_drain_mu, std::defer_lock);
+  if (blocking) {
+    drain.lock();
+  } else if (!drain.try_lock()) {
+    return false;
+  }
+  shm::Segment* seg = l->shm.get();
+  bool any = false;
+  uint32_t bytes = 0;
+  bool corrupt = false;
+  while (const uint8_t* p = seg->BeginRead(shm::Dir::kDown, &bytes, &corrupt)) {
+    shm::ObsMsgHeader h;
+    const float* obs = nullptr;
+    Status st = shm::ParseObsMsg(p, bytes, &h, &l->shm_headers, &obs);
+    {
+      std::lock_guard<std::mutex> lock(mu_);
+      if (!st.ok()) {
+        ++stats_.rows_malformed;
+        spdlog::debug("client: shared-memory message from '{}' dropped: {}", l->id, st.message());
+      } else if (h.server_instance != l->shm_instance) {
+        stats_.rows_stale += h.rows;
+      } else {
+        for (uint32_t k = 0; k < h.rows; ++k) {
+          AcceptRow(l, h.server_instance, l->shm_headers[k], obs + size_t(k) * h.obs_dim,
+                    h.obs_dim);
+        }
+        any = any || h.rows > 0;
+      }
+    }
+    seg->EndRead(shm::Dir::kDown);
+  }
+  if (corrupt) {
+    std::lock_guard<std::mutex> lock(mu_);
+    ++stats_.rows_malformed;
+  }
+  drain.unlock();
+  if (any) cv_.notify_all();
+  return any;
+}
+
+bool Client::Impl::PrepareShm(Link* l) {
+  std::string name, boot;
+  uint64_t instance;
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    const msg::ServerStatus& st = servers_[l->id].status;
+    name = st.shm_segment().c_str();
+    boot = st.boot_id().c_str();
+    instance = servers_[l->id].instance;
+  }
+  if (l->shm_instance == instance) return l->shm_offer_ok;
+  l->StopShm();  // another server instance: its segments are gone
+  l->shm_instance = instance;
+  l->shm_offer = name;
+  l->shm_offer_ok = false;
+  static const std::string kBoot = shm::BootId();
+  if (name.empty() || boot.empty() || boot != kBoot) return false;
+  // Map the offer once: the same host can still have another /dev/shm
+  // (containers that share a kernel but not their IPC namespace).
+  std::unique_ptr<shm::Segment> offer;
+  Status st = shm::Segment::Open(name, instance, &offer);
+  if (!st.ok()) {
+    spdlog::info("client: server '{}': no shared-memory channel ({}); using DDS", l->id,
+                 st.message());
+    return false;
+  }
+  l->shm_offer_ok = true;
+  return true;
+}
+
+Status Client::Impl::StartShm(Link* l, uint64_t epoch) {
+  if (l->shm != nullptr && l->shm_epoch == epoch) return Status::Ok();
+  l->StopShm();
+  std::unique_ptr<shm::Segment> seg;
+  const std::string name = l->shm_offer + "-" + std::to_string(epoch);
+  NAVSAFE_RETURN_IF_ERROR(shm::Segment::Open(name, l->shm_instance, &seg));
+  if (seg->epoch() != epoch) {
+    return Status::InvalidArgument("shared-memory segment " + name + " serves grant " +
+                                   std::to_string(seg->epoch()));
+  }
+  l->shm = std::move(seg);
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    l->shm_epoch = epoch;
+  }
+  l->shm_rx = std::thread([this, l] {
+    const int64_t sleep_ns = 50 * 1000 * 1000;  // bounds how long a stop waits
+    while (!l->shm_stop) {
+      if (l->shm->Wait(shm::Dir::kDown, 0, sleep_ns)) DrainShm(l, true);
+    }
+  });
   return Status::Ok();
 }
 
@@ -543,7 +708,20 @@ std::string Client::Impl::ServerProblem(const Slot& s) const {
 
 Status Client::Impl::WaitReady(const std::vector<int>& slots, Clock::time_point deadline,
                                const char* what) {
-  std::unique_lock<std::mutex> lock(mu_);
+  // Slots on a shared-memory channel: poll it from this thread for a while
+  // (the answer usually comes within the server's step time), then sleep
+  // like DDS slots do while the channel's thread hands rows over.
+  std::vector<Link*> polled;
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    for (int i : slots) {
+      Link* l = slots_[size_t(i)].link;
+      if (slots_[size_t(i)].shm && l->shm &&
+          std::find(polled.begin(), polled.end(), l) == polled.end())
+        polled.push_back(l);
+    }
+  }
+  std::unique_lock<std::mutex> lock(mu_, std::defer_lock);
   std::string problem;
   auto done = [&] {
     bool all = true;
@@ -556,7 +734,31 @@ Status Client::Impl::WaitReady(const std::vector<int>& slots, Clock::time_point 
     }
     return all;
   };
-  if (!cv_.wait_until(lock, deadline, done)) {
+  bool finished = false;
+  if (!polled.empty()) {
+    for (Link* l : polled) l->shm->SetPolling(shm::Dir::kDown, true);
+    const auto poll_end =
+        std::min(deadline, Clock::now() + std::chrono::microseconds(opt_.shm_poll_us));
+    lock.lock();
+    finished = done();  // rows may have come before the call
+    lock.unlock();
+    for (int k = 0; !finished; ++k) {
+      bool got = false;
+      for (Link* l : polled) {
+        if (!l->shm->Empty(shm::Dir::kDown)) got = DrainShm(l, false) || got;
+      }
+      if (got) {
+        lock.lock();
+        finished = done();
+        lock.unlock();
+      }
+      if ((k & 63) == 63 && Clock::now() >= poll_end) break;
+      shm::CpuRelax();
+    }
+    for (Link* l : polled) l->shm->SetPolling(shm::Dir::kDown, false);
+  }
+  lock.lock();
+  if (!finished && !cv_.wait_until(lock, deadline, done)) {
     std::string missing;
     int n = 0;
     for (int i : slots) {
@@ -605,6 +807,7 @@ Status Client::Impl::ResetSlots(const std::vector<int>& slots, const ResetSpec& 
     NAVSAFE_RETURN_IF_ERROR(WaitServer(l->id, deadline, 0));
     bool batched = slots_[size_t(group[0])].batched;
     NAVSAFE_RETURN_IF_ERROR(Handshake(l, batched, deadline));
+    const bool want_shm = batched && slots_[size_t(group[0])].want_shm && PrepareShm(l);
     {
       std::lock_guard<std::mutex> lock(mu_);
       const ServerInfo& si = servers_[l->id];
@@ -640,7 +843,10 @@ Status Client::Impl::ResetSlots(const std::vector<int>& slots, const ResetSpec& 
       c.evaluation(spec.evaluation);
       c.batched(batched);
       c.takeover(takeover);
-      NAVSAFE_RETURN_IF_ERROR(Control(l, c, deadline, nullptr));
+      c.shm(want_shm);
+      msg::ControlReply rep;
+      NAVSAFE_RETURN_IF_ERROR(Control(l, c, deadline, &rep));
+      NAVSAFE_RETURN_IF_ERROR(NoteShmGrant(l, envs, rep.shm_epoch()));
     }
   }
   NAVSAFE_RETURN_IF_ERROR(WaitReady(slots, deadline, "reset"));
@@ -670,7 +876,14 @@ Status Client::Impl::SimpleControl(const std::vector<int>& slots, msg::ControlCo
     for (int i : group) envs.push_back(uint32_t(slots_[size_t(i)].ref.env_id));
     c.env_ids(envs);
     c.batched(batched);
-    NAVSAFE_RETURN_IF_ERROR(Control(l, c, deadline, nullptr));
+    c.shm(resume && batched && slots_[size_t(group[0])].want_shm && PrepareShm(l));
+    msg::ControlReply rep;
+    NAVSAFE_RETURN_IF_ERROR(Control(l, c, deadline, &rep));
+    if (resume) {
+      NAVSAFE_RETURN_IF_ERROR(NoteShmGrant(l, envs, rep.shm_epoch()));
+    } else if (cmd == msg::CONTROL_RELEASE) {
+      NAVSAFE_RETURN_IF_ERROR(NoteShmGrant(l, envs, 0));
+    }
   }
   if (resume) {
     NAVSAFE_RETURN_IF_ERROR(WaitReady(slots, deadline, "resume"));
@@ -765,6 +978,7 @@ Status Client::Attach(const std::vector<EnvRef>& envs, const AttachOptions& opt)
     s.ref = e;
     s.link = l;
     s.batched = opt.batched;
+    s.want_shm = opt.shm && m.opt_.shm;
     s.spec = opt.reset_spec;
     s.auto_reset = si.status.auto_reset();
     l->slot_of_env[size_t(e.env_id)] = int(m.slots_.size());
@@ -796,11 +1010,14 @@ Status Client::SendActions(const Action* actions) {
 
 Status Client::SendActions(const std::vector<int>& slots, const Action* actions) {
   Impl& m = *impl_;
-  std::vector<Impl::Link*> touched;
+  std::vector<Impl::Link*> touched, touched_shm;
   std::vector<std::pair<int, Impl::Link*>> singles;
   {
     std::lock_guard<std::mutex> lock(m.mu_);
-    for (auto& [id, l] : m.links_) l->action_batch.actions().clear();
+    for (auto& [id, l] : m.links_) {
+      l->action_batch.actions().clear();
+      l->shm_actions.clear();
+    }
     for (int slot : slots) {
       if (slot < 0 || slot >= int(m.slots_.size())) {
         return Status::InvalidArgument("bad slot " + std::to_string(slot));
@@ -813,7 +1030,16 @@ Status Client::SendActions(const std::vector<int>& slots, const Action* actions)
       if (h.done()) continue;  // finished without auto-reset: Reset it
       s.await = Impl::Await::kStep;
       s.st_ready = false;
-      if (s.batched) {
+      if (s.shm && s.link->shm_epoch != 0) {
+        shm::ActEntry e{};
+        e.env_id = uint32_t(s.ref.env_id);
+        e.step = h.step();
+        e.episode_id = h.episode_id();
+        e.v_mps = actions[i].v_mps;
+        e.w_radps = actions[i].w_radps;
+        if (s.link->shm_actions.empty()) touched_shm.push_back(s.link);
+        s.link->shm_actions.push_back(e);
+      } else if (s.batched) {
         msg::ActionEntry e;
         e.env_id(uint32_t(s.ref.env_id));
         e.episode_id(h.episode_id());
@@ -827,7 +1053,24 @@ Status Client::SendActions(const std::vector<int>& slots, const Action* actions)
       }
     }
   }
-  // Writes outside the lock: listeners need it to take the answers.
+  // Writes outside the lock: listeners need it to take the answers. A full
+  // (or broken) channel ring sends its entries over DDS instead.
+  for (Impl::Link* l : touched_shm) {
+    if (shm::WriteActions(l->shm.get(), l->shm_epoch, ++l->shm_seq, l->shm_actions.data(),
+                          int(l->shm_actions.size())))
+      continue;
+    spdlog::warn("client: shared-memory channel of '{}' full; actions go over DDS", l->id);
+    for (const shm::ActEntry& a : l->shm_actions) {
+      msg::ActionEntry e;
+      e.env_id(a.env_id);
+      e.episode_id(a.episode_id);
+      e.step(a.step);
+      e.v_mps(a.v_mps);
+      e.w_radps(a.w_radps);
+      l->action_batch.actions().push_back(e);
+    }
+    if (std::find(touched.begin(), touched.end(), l) == touched.end()) touched.push_back(l);
+  }
   for (Impl::Link* l : touched) {
     l->action_batch.batch_seq(++l->batch_seq);
     if (l->batch_w->write(&l->action_batch, l->batch_handle) != ReturnCode_t::RETCODE_OK) {

@@ -112,7 +112,8 @@ Status CreateParticipant(const DdsOptions& o, fdds::DomainParticipantListener* l
 struct ShmCleanResult {
   int segments_removed = 0;
   int ports_removed = 0;
-  int in_use = 0;  // kept: held by live processes, or too young to judge
+  int channels_removed = 0;  // navsafe lockstep channels (shm_channel.h)
+  int in_use = 0;            // kept: held by live processes, or too young to judge
   uint64_t bytes_freed = 0;
 };
 ShmCleanResult CleanZombieShm(const std::string& dir = "/dev/shm", double min_age_s = 10.0);

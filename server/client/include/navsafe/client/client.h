@@ -31,6 +31,12 @@ struct ClientOptions {
   bool apply_environment = true;  // NAVSAFE_* variables override `dds`
   std::string client_id;          // empty: "client-<host>-<pid>-<random>"
   bool subscribe_events = false;  // receive EpisodeEvent samples (callback)
+  // Use a server's shared-memory lockstep channel for batched envs when the
+  // server offers one on this host (docs/protocol.md); NAVSAFE_SHM=0|1
+  // overrides. false: every sample goes over DDS.
+  bool shm = true;
+  // How long AwaitStep polls a channel before it sleeps [us, 0..100000].
+  int shm_poll_us = 500;
 };
 
 // One server as seen through its status heartbeat.
@@ -61,6 +67,7 @@ struct ResetSpec {
 
 struct AttachOptions {
   bool batched = true;    // batch topics (one sample per server and round)
+  bool shm = true;        // batched: through the shared-memory channel where offered
   bool takeover = false;  // take envs owned by another live client
   bool reset = true;      // RESET on attach (else: follow the running episodes)
   ResetSpec reset_spec;
