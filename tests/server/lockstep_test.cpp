@@ -2,6 +2,8 @@
 // navsafe-server process and a client on loopback step N times with
 // deterministic actions; an in-process VecEnv with the same seeds steps
 // the same actions; observations, rewards, flags and state hashes agree.
+// The batched path runs twice: over the DDS batch topics, and through the
+// server's shared-memory lockstep channel.
 #include <cmath>
 #include <cstring>
 
@@ -36,7 +38,7 @@ uint32_t Bits(float f) {
   return u;
 }
 
-void RunLockstep(const std::string& name, int k, bool batched, int steps) {
+void RunLockstep(const std::string& name, int k, bool batched, bool shm, int steps) {
   auto t = MakeTestDds(name);
   const std::string cfg = WriteServerConfig(
       t, "server",
@@ -51,6 +53,7 @@ void RunLockstep(const std::string& name, int k, bool batched, int steps) {
   for (int i = 0; i < k; ++i) envs.push_back({id, i});
   client::AttachOptions ao;
   ao.batched = batched;
+  ao.shm = shm;
   Status st = c->Attach(envs, ao);
   ASSERT_TRUE(st.ok()) << st.ToString() << "\n" << srv.ReadLog();
 
@@ -112,12 +115,27 @@ void RunLockstep(const std::string& name, int k, bool batched, int steps) {
   EXPECT_EQ(si.status.counters().actions_foreign(), 0u);
   EXPECT_EQ(si.status.counters().actions_duplicate(), 0u);
   EXPECT_EQ(si.status.counters().action_timeouts(), 0u);
+  // The path the rows took: the channel when asked for, else DDS.
+  EXPECT_EQ(si.status.counters().shm_grants(), shm ? 1u : 0u);
+  EXPECT_EQ(si.status.counters().shm_rejected(), 0u);
+  EXPECT_EQ(si.status.counters().shm_fallbacks(), 0u);
+  ASSERT_EQ(si.status.envs().size(), size_t(k));
+  for (int i = 0; i < k; ++i) EXPECT_EQ(si.status.envs()[size_t(i)].shm(), shm) << "env " << i;
+  EXPECT_FALSE(std::string(si.status.shm_segment().c_str()).empty());
   EXPECT_EQ(srv.Stop(5.0), 0) << srv.ReadLog();
 }
 
-TEST(LockstepTest, BatchedFourEnvsMatchInProcessBitForBit) { RunLockstep("batch4", 4, true, 600); }
+TEST(LockstepTest, BatchedFourEnvsMatchInProcessBitForBit) {
+  RunLockstep("batch4", 4, true, false, 600);
+}
 
-TEST(LockstepTest, PerEnvTopicsMatchInProcessBitForBit) { RunLockstep("single2", 2, false, 530); }
+TEST(LockstepTest, SharedMemoryChannelMatchesInProcessBitForBit) {
+  RunLockstep("shm4", 4, true, true, 600);
+}
+
+TEST(LockstepTest, PerEnvTopicsMatchInProcessBitForBit) {
+  RunLockstep("single2", 2, false, false, 530);
+}
 
 }  // namespace
 }  // namespace navsafe
@@ -125,7 +143,8 @@ TEST(LockstepTest, PerEnvTopicsMatchInProcessBitForBit) { RunLockstep("single2",
 namespace navsafe {
 namespace {
 
-// Two groups of slots in flight at once (SendActions/AwaitStep on subsets):
+// Two groups of slots in flight at once (SendActions/AwaitStep on subsets,
+// through the shared-memory channel, the default where offered):
 // every env still gets exactly its own action sequence, so each env matches
 // the in-process env stepped alone (VecEnv::StepRange on its index).
 TEST(LockstepTest, PipelinedGroupsMatchInProcess) {
@@ -173,6 +192,12 @@ TEST(LockstepTest, PipelinedGroupsMatchInProcess) {
     }
   }
   for (const auto& g : groups) ASSERT_TRUE(c->AwaitStep(g, 10.0).ok());
+  // The default attach took the shared-memory channel: groups in flight
+  // there as well.
+  client::ServerInfo si;
+  EXPECT_TRUE(testing::Eventually(3.0, [&] {
+    return c->Server(id, &si) && si.status.counters().shm_grants() == 1u;
+  })) << si.status.counters().shm_grants();
   EXPECT_EQ(srv.Stop(5.0), 0);
 }
 

@@ -1,8 +1,10 @@
 // navsafe-server under bad conditions, with real processes on loopback: a
 // client killed mid-episode, a server killed and restarted, foreign,
 // duplicated, late and malformed samples, two servers in one domain, an
-// explicit server id already in use, and a clean SIGTERM shutdown.
+// explicit server id already in use, a clean SIGTERM shutdown, and the
+// shared-memory lockstep channel's killed client and foreign messages.
 #include <signal.h>
+#include <sys/wait.h>
 
 #include <atomic>
 #include <cmath>
@@ -17,6 +19,7 @@
 #include <fastdds/dds/subscriber/SampleInfo.hpp>
 
 #include "navsafe/common/scenario.h"
+#include "navsafe/idl/shm_lockstep.h"
 #include "navsafe/msg/protocolPubSubTypes.h"
 #include "test_support.h"
 
@@ -704,6 +707,102 @@ TEST(RobustnessTest, SigtermEndsEpisodesAsAbortedAndExitsCleanly) {
     std::lock_guard<std::mutex> l(mu);
     return aborted_events == 2;
   }));
+}
+
+}  // namespace
+}  // namespace navsafe
+
+namespace navsafe {
+namespace {
+
+// The shared-memory lockstep channel under bad conditions: its client
+// killed mid-episode (the grant ends with it; the next client gets a fresh
+// one), and messages in its action ring that are not the grant's (a stale
+// epoch, a malformed one): dropped and counted, the lockstep goes on.
+TEST(RobustnessTest, SharedMemoryChannelSurvivesAKilledClientAndForeignMessages) {
+  auto t = MakeTestDds("shmkill");
+  server::ChildProcess srv;
+  ASSERT_TRUE(StartServer(t, WriteServerConfig(t, "s", "num_envs: 2"), "server", &srv).ok());
+  // The victim: a separate process driving both envs through the channel.
+  // Forked before this process has any DDS participant.
+  const pid_t victim = fork();
+  ASSERT_GE(victim, 0);
+  if (victim == 0) {
+    std::unique_ptr<client::Client> vc;
+    if (!client::Client::Create(ClientOpts(t, "victim"), &vc).ok()) _exit(3);
+    const std::string vid = testing::OnlyServerId(*vc);
+    if (vid.empty() || !vc->Attach({{vid, 0}, {vid, 1}}, client::AttachOptions()).ok()) _exit(4);
+    const auto a = Forward(2);
+    for (;;) {
+      if (!vc->Step(a.data(), 10.0).ok()) _exit(5);
+    }
+  }
+  auto c = NewClient(t, "heir");
+  const std::string id = testing::OnlyServerId(*c);
+  ASSERT_FALSE(id.empty());
+  msg::ServerStatus s;
+  const bool driven = StatusWhere(
+      *c, id, 20.0,
+      [](const msg::ServerStatus& x) {
+        return x.envs().size() == 2 && x.envs()[0].owner() == "victim" && x.envs()[0].shm() &&
+               x.envs()[1].shm() && x.envs()[0].step() > 20;
+      },
+      &s);
+  kill(victim, SIGKILL);
+  int wstatus = 0;
+  ASSERT_EQ(waitpid(victim, &wstatus, 0), victim);
+  ASSERT_TRUE(driven) << "victim exit " << wstatus << "\n" << srv.ReadLog();
+  EXPECT_EQ(s.counters().shm_grants(), 1u);
+  const std::string offer = s.shm_segment().c_str();
+  ASSERT_FALSE(offer.empty());
+  // The loss ends its grant; the envs pause.
+  ASSERT_TRUE(StatusWhere(
+      *c, id, 15.0,
+      [](const msg::ServerStatus& x) {
+        return x.counters().clients_lost() == 1 && !x.envs()[0].shm() && !x.envs()[1].shm();
+      },
+      &s))
+      << srv.ReadLog();
+  // The heir takes the envs with a reset and gets a grant of its own.
+  ASSERT_TRUE(c->Attach({{id, 0}, {id, 1}}, client::AttachOptions()).ok());
+  const auto a = Forward(2);
+  for (int i = 0; i < 30; ++i) ASSERT_TRUE(c->Step(a.data(), 5.0).ok()) << "step " << i;
+  ASSERT_TRUE(StatusWhere(
+      *c, id, 5.0,
+      [](const msg::ServerStatus& x) {
+        return x.counters().shm_grants() == 2 && x.envs()[0].shm() && x.envs()[0].owner() == "heir";
+      },
+      &s))
+      << srv.ReadLog();
+  const uint64_t applied = s.counters().actions_applied();
+
+  // A stranger maps the heir's data segment and writes into its action
+  // ring: an entry of the victim's old grant (epoch 1), then garbage.
+  std::unique_ptr<shm::Segment> seg;
+  Status st = shm::Segment::Open(offer + "-2", s.instance(), &seg);
+  ASSERT_TRUE(st.ok()) << st.ToString();
+  EXPECT_EQ(seg->epoch(), 2u);
+  shm::ActEntry stale{0, c->result(0).header.step(), c->result(0).header.episode_id(), 9.0, 9.0};
+  ASSERT_TRUE(shm::WriteActions(seg.get(), 1, 77, &stale, 1));
+  uint8_t* p = seg->BeginWrite(shm::Dir::kUp);
+  ASSERT_NE(p, nullptr);
+  std::memset(p, 0xff, 4);
+  seg->CommitWrite(shm::Dir::kUp, 4);
+  // The heir's lockstep is unaffected: every step applies its own command.
+  for (int i = 0; i < 20; ++i) {
+    ASSERT_TRUE(c->Step(a.data(), 5.0).ok()) << "step " << i;
+    ASSERT_EQ(c->result(0).header.action_source(), msg::ACTION_CLIENT);
+    ASSERT_NEAR(c->result(0).header.applied_v_mps(), 0.3, 1e-9);
+  }
+  ASSERT_TRUE(StatusWhere(
+      *c, id, 5.0,
+      [&](const msg::ServerStatus& x) {
+        return x.counters().shm_rejected() >= 2 && x.counters().actions_applied() >= applied + 40;
+      },
+      &s))
+      << s.counters().shm_rejected();
+  EXPECT_EQ(s.counters().shm_rejected(), 2u);
+  EXPECT_EQ(srv.Stop(5.0), 0);
 }
 
 }  // namespace

@@ -11,11 +11,13 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <random>
 #include <set>
 #include <string>
 #include <thread>
 
 #include "navsafe/idl/dds_setup.h"
+#include "navsafe/idl/shm_channel.h"
 #include "test_support.h"
 
 namespace navsafe {
@@ -118,6 +120,27 @@ TEST(ShmCleanTest, ALiveParticipantsFilesSurviveInDevShm) {
     EXPECT_TRUE(fs::exists("/dev/shm/" + n.substr(0, n.size() - 3))) << n;
   }
   DeleteParticipant(p);
+}
+
+TEST(ShmCleanTest, LockstepChannelsOfDeadServersGoThoseOfLiveOnesStay) {
+  // A live server's channel (Segment::Create holds a shared flock on it)
+  // and one whose server died (no lock), both older than the cleaner's age.
+  const std::string tag = std::to_string(getpid()) + "-" + std::to_string(std::random_device()());
+  const std::string live = "navsafe-clean-live-" + tag, dead = "navsafe-clean-dead-" + tag;
+  std::unique_ptr<shm::Segment> seg;
+  shm::Spec spec;
+  spec.server_instance = 1;
+  spec.down_slot_bytes = spec.up_slot_bytes = 64;
+  ASSERT_TRUE(shm::Segment::Create("/" + live, spec, &seg).ok());
+  MakeFile("/dev/shm/" + dead, 4096, true);
+  const timeval tv[2] = {{std::time(nullptr) - 600, 0}, {std::time(nullptr) - 600, 0}};
+  ASSERT_EQ(::utimes(("/dev/shm/" + live).c_str(), tv), 0);
+  const ShmCleanResult r = CleanZombieShm("/dev/shm", 10.0);
+  EXPECT_GE(r.channels_removed, 1);
+  EXPECT_FALSE(fs::exists("/dev/shm/" + dead));
+  EXPECT_TRUE(fs::exists("/dev/shm/" + live));
+  seg.reset();  // its server stops: the name goes with it
+  EXPECT_FALSE(fs::exists("/dev/shm/" + live));
 }
 
 TEST(ShmCleanTest, EnvironmentSwitchesItOff) {

@@ -1,0 +1,341 @@
+// The shared-memory lockstep channel without a server: rings carry
+// messages in order across wrap-around, a full ring refuses writes,
+// impossible indices and lengths are detected, foreign or mismatched
+// segments are refused on open, the message codecs round-trip and refuse
+// malformed messages, and a sleeping consumer is woken by a write.
+#include <fcntl.h>
+#include <gtest/gtest.h>
+#include <sys/mman.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <chrono>
+#include <cstring>
+#include <random>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "navsafe/idl/shm_lockstep.h"
+
+namespace navsafe {
+namespace shm {
+namespace {
+
+std::string UniqueName(const std::string& what) {
+  std::random_device rd;
+  return "/navsafe-test-" + what + "-" + std::to_string(getpid()) + "-" + std::to_string(rd());
+}
+
+Spec SmallSpec(uint32_t slots, uint32_t bytes) {
+  Spec s;
+  s.server_instance = 42;
+  s.epoch = 3;
+  s.down_slots = s.up_slots = slots;
+  s.down_slot_bytes = s.up_slot_bytes = bytes;
+  return s;
+}
+
+// The payload as the consumer sees it, "" when there is none.
+std::string ReadOne(Segment* seg, Dir d) {
+  uint32_t n = 0;
+  bool corrupt = false;
+  const uint8_t* p = seg->BeginRead(d, &n, &corrupt);
+  EXPECT_FALSE(corrupt);
+  if (p == nullptr) return "";
+  std::string s(reinterpret_cast<const char*>(p), n);
+  seg->EndRead(d);
+  return s;
+}
+
+bool WriteOne(Segment* seg, Dir d, const std::string& payload) {
+  uint8_t* p = seg->BeginWrite(d);
+  if (p == nullptr) return false;
+  std::memcpy(p, payload.data(), payload.size());
+  seg->CommitWrite(d, uint32_t(payload.size()));
+  return true;
+}
+
+TEST(ShmChannelTest, RingsCarryMessagesInOrderAcrossWrapAround) {
+  const std::string name = UniqueName("order");
+  std::unique_ptr<Segment> server, client;
+  ASSERT_TRUE(Segment::Create(name, SmallSpec(4, 64), &server).ok());
+  ASSERT_TRUE(Segment::Open(name, 42, &client).ok());
+  EXPECT_EQ(client->epoch(), 3u);
+  EXPECT_EQ(client->slot_bytes(Dir::kDown), 64u);
+  for (int i = 0; i < 50; ++i) {
+    // Up to the ring's depth in flight, then drained: indices wrap many times.
+    const int burst = 1 + i % 4;
+    for (int b = 0; b < burst; ++b) {
+      ASSERT_TRUE(WriteOne(server.get(), Dir::kDown, "down " + std::to_string(i * 10 + b)));
+      ASSERT_TRUE(WriteOne(client.get(), Dir::kUp, "up " + std::to_string(i * 10 + b)));
+    }
+    for (int b = 0; b < burst; ++b) {
+      EXPECT_EQ(ReadOne(client.get(), Dir::kDown), "down " + std::to_string(i * 10 + b));
+      EXPECT_EQ(ReadOne(server.get(), Dir::kUp), "up " + std::to_string(i * 10 + b));
+    }
+    EXPECT_TRUE(client->Empty(Dir::kDown));
+    EXPECT_EQ(ReadOne(client.get(), Dir::kDown), "");
+  }
+}
+
+TEST(ShmChannelTest, FullRingRefusesWritesUntilAMessageIsRead) {
+  const std::string name = UniqueName("full");
+  std::unique_ptr<Segment> server, client;
+  ASSERT_TRUE(Segment::Create(name, SmallSpec(2, 16), &server).ok());
+  ASSERT_TRUE(Segment::Open(name, 42, &client).ok());
+  EXPECT_TRUE(WriteOne(server.get(), Dir::kDown, "a"));
+  EXPECT_TRUE(WriteOne(server.get(), Dir::kDown, "b"));
+  EXPECT_EQ(server->BeginWrite(Dir::kDown), nullptr);  // two unread: full
+  EXPECT_EQ(ReadOne(client.get(), Dir::kDown), "a");
+  EXPECT_TRUE(WriteOne(server.get(), Dir::kDown, "c"));
+  EXPECT_EQ(ReadOne(client.get(), Dir::kDown), "b");
+  EXPECT_EQ(ReadOne(client.get(), Dir::kDown), "c");
+}
+
+TEST(ShmChannelTest, ImpossibleIndicesOrLengthsAreDetectedAndSkipped) {
+  const std::string name = UniqueName("corrupt");
+  std::unique_ptr<Segment> server, client;
+  ASSERT_TRUE(Segment::Create(name, SmallSpec(4, 32), &server).ok());
+  ASSERT_TRUE(Segment::Open(name, 42, &client).ok());
+  // A length word beyond the slot: what a foreign writer could leave.
+  uint8_t* p = client->BeginWrite(Dir::kUp);
+  ASSERT_NE(p, nullptr);
+  client->CommitWrite(Dir::kUp, 1000);
+  uint32_t n = 0;
+  bool corrupt = false;
+  EXPECT_EQ(server->BeginRead(Dir::kUp, &n, &corrupt), nullptr);
+  EXPECT_TRUE(corrupt);
+  EXPECT_TRUE(server->Empty(Dir::kUp));  // skipped to the head
+  // The ring works again afterwards.
+  ASSERT_TRUE(WriteOne(client.get(), Dir::kUp, "after"));
+  EXPECT_EQ(ReadOne(server.get(), Dir::kUp), "after");
+  // A head far ahead of the tail (more unread than slots).
+  for (int i = 0; i < 3; ++i) ASSERT_TRUE(WriteOne(client.get(), Dir::kUp, "x"));
+  {
+    // Reach the ring through the mapping as a foreign process would.
+    const int fd = shm_open(name.c_str(), O_RDWR, 0);
+    ASSERT_GE(fd, 0);
+    void* m = mmap(nullptr, 4096, PROT_READ | PROT_WRITE, MAP_SHARED, fd, 0);
+    close(fd);
+    ASSERT_NE(m, MAP_FAILED);
+    // The up ring's head is the first word of the second Ring in the header;
+    // find it by value: the up ring has seen 1 + 1 + 3 = 5 messages.
+    auto* words = static_cast<uint32_t*>(m);
+    int found = 0;
+    for (int w = 0; w < 1024; ++w) {
+      if (words[w] == 5u) {
+        words[w] = 5u + 100u;
+        ++found;
+        break;
+      }
+    }
+    ASSERT_EQ(found, 1);
+    munmap(m, 4096);
+  }
+  EXPECT_EQ(server->BeginRead(Dir::kUp, &n, &corrupt), nullptr);
+  EXPECT_TRUE(corrupt);
+  EXPECT_TRUE(server->Empty(Dir::kUp));
+}
+
+TEST(ShmChannelTest, OpenRefusesMissingForeignTruncatedAndOtherInstances) {
+  std::unique_ptr<Segment> seg;
+  Status st = Segment::Open(UniqueName("missing"), 42, &seg);
+  EXPECT_FALSE(st.ok());
+  EXPECT_NE(st.message().find("shm_open"), std::string::npos) << st.message();
+
+  const std::string name = UniqueName("real");
+  std::unique_ptr<Segment> server;
+  ASSERT_TRUE(Segment::Create(name, SmallSpec(2, 16), &server).ok());
+  st = Segment::Open(name, 43, &seg);
+  EXPECT_FALSE(st.ok());
+  EXPECT_NE(st.message().find("another server instance"), std::string::npos) << st.message();
+  // The name is taken: a second creator is refused, not merged.
+  std::unique_ptr<Segment> twice;
+  EXPECT_FALSE(Segment::Create(name, SmallSpec(2, 16), &twice).ok());
+
+  // Not a navsafe channel: another program's shared memory.
+  const std::string foreign = UniqueName("foreign");
+  int fd = shm_open(foreign.c_str(), O_RDWR | O_CREAT | O_EXCL, 0600);
+  ASSERT_GE(fd, 0);
+  ASSERT_EQ(ftruncate(fd, 8192), 0);
+  ASSERT_EQ(pwrite(fd, "not ours", 8, 0), 8);
+  close(fd);
+  st = Segment::Open(foreign, 42, &seg);
+  EXPECT_FALSE(st.ok());
+  EXPECT_NE(st.message().find("not a navsafe channel"), std::string::npos) << st.message();
+  shm_unlink(foreign.c_str());
+
+  // Truncated below its header, and shorter than its header describes.
+  const std::string tiny = UniqueName("tiny");
+  fd = shm_open(tiny.c_str(), O_RDWR | O_CREAT | O_EXCL, 0600);
+  ASSERT_GE(fd, 0);
+  ASSERT_EQ(ftruncate(fd, 16), 0);
+  close(fd);
+  st = Segment::Open(tiny, 42, &seg);
+  EXPECT_FALSE(st.ok());
+  EXPECT_NE(st.message().find("too small"), std::string::npos) << st.message();
+  shm_unlink(tiny.c_str());
+
+  const std::string cut = UniqueName("cut");
+  std::unique_ptr<Segment> big;
+  ASSERT_TRUE(Segment::Create(cut, SmallSpec(8, 4096), &big).ok());
+  fd = shm_open(cut.c_str(), O_RDWR, 0);
+  ASSERT_GE(fd, 0);
+  ASSERT_EQ(ftruncate(fd, 4096), 0);
+  close(fd);
+  st = Segment::Open(cut, 42, &seg);
+  EXPECT_FALSE(st.ok());
+  EXPECT_NE(st.message().find("its header describes"), std::string::npos) << st.message();
+
+  // Impossible geometry is refused at creation.
+  EXPECT_FALSE(Segment::Create(UniqueName("zero"), SmallSpec(0, 16), &twice).ok());
+  EXPECT_FALSE(Segment::Create(UniqueName("huge"), SmallSpec(2, kMaxSlotBytes + 1), &twice).ok());
+}
+
+msg::StepHeader HeaderOf(uint32_t env, uint32_t step) {
+  msg::StepHeader h;
+  h.env_id(env);
+  h.episode_id(1000 + env);
+  h.step(step);
+  h.sim_time_s(0.1 * step);
+  h.reward().total(-0.25 * env);
+  h.done(step % 3 == 0);
+  h.outcome(msg::OUTCOME_COLLISION);
+  h.applied_v_mps(0.5);
+  h.state_hash(0x1234567890abcdefull + env);
+  return h;
+}
+
+TEST(ShmChannelTest, ObservationRowsRoundTripInChunksAndBadMessagesAreRefused) {
+  const uint32_t dim = 37;
+  const int rows = 11;
+  Spec spec = SmallSpec(8, ObsSlotBytes(4, int(dim)));  // 4 rows per message
+  const std::string name = UniqueName("obs");
+  std::unique_ptr<Segment> server, client;
+  ASSERT_TRUE(Segment::Create(name, spec, &server).ok());
+  ASSERT_TRUE(Segment::Open(name, 42, &client).ok());
+  ObsWriter w(server.get(), dim);
+  EXPECT_GE(w.rows_per_message(), 4);
+  for (int r = 0; r < rows; ++r) {
+    float* dst = w.AddRow(HeaderOf(uint32_t(r), uint32_t(r * 2)), 3, 42);
+    ASSERT_NE(dst, nullptr);
+    for (uint32_t f = 0; f < dim; ++f) dst[f] = float(r) * 100.0f + float(f);
+  }
+  w.Flush();
+  int seen = 0, messages = 0;
+  std::vector<msg::StepHeader> headers;
+  uint32_t bytes = 0;
+  bool corrupt = false;
+  while (const uint8_t* p = client->BeginRead(Dir::kDown, &bytes, &corrupt)) {
+    ObsMsgHeader h;
+    const float* obs = nullptr;
+    Status st = ParseObsMsg(p, bytes, &h, &headers, &obs);
+    ASSERT_TRUE(st.ok()) << st.ToString();
+    EXPECT_EQ(h.epoch, 3u);
+    EXPECT_EQ(h.server_instance, 42u);
+    EXPECT_EQ(h.obs_dim, dim);
+    EXPECT_EQ(h.batch_seq, uint64_t(messages + 1));
+    for (uint32_t k = 0; k < h.rows; ++k, ++seen) {
+      EXPECT_EQ(headers[k], HeaderOf(uint32_t(seen), uint32_t(seen * 2)));
+      for (uint32_t f = 0; f < dim; ++f)
+        ASSERT_EQ(obs[k * dim + f], float(seen) * 100.0f + float(f));
+    }
+    // The same bytes, cut short or with a wrong row count: refused.
+    std::vector<uint8_t> bad(p, p + bytes);
+    EXPECT_FALSE(ParseObsMsg(bad.data(), bytes - 1, &h, &headers, &obs).ok());
+    EXPECT_FALSE(ParseObsMsg(bad.data(), 8, &h, &headers, &obs).ok());
+    ObsMsgHeader lie;
+    std::memcpy(&lie, bad.data(), sizeof(lie));
+    lie.rows += 1;
+    std::memcpy(bad.data(), &lie, sizeof(lie));
+    EXPECT_FALSE(ParseObsMsg(bad.data(), bytes, &h, &headers, &obs).ok());
+    lie.rows -= 1;
+    lie.cdr_bytes = 3;  // header bytes that cannot hold the rows' headers
+    bad.resize(sizeof(lie) + sizeof(float) * dim * lie.rows + 3);
+    std::memcpy(bad.data(), &lie, sizeof(lie));
+    Status trunc = ParseObsMsg(bad.data(), uint32_t(bad.size()), &h, &headers, &obs);
+    EXPECT_FALSE(trunc.ok());
+    client->EndRead(Dir::kDown);
+    ++messages;
+  }
+  EXPECT_FALSE(corrupt);
+  EXPECT_EQ(seen, rows);
+  EXPECT_GE(messages, 3);  // 11 rows in messages of at most ~4
+}
+
+TEST(ShmChannelTest, ObsWriterReportsAFullRing) {
+  const uint32_t dim = 8;
+  const std::string name = UniqueName("obsfull");
+  std::unique_ptr<Segment> server;
+  ASSERT_TRUE(Segment::Create(name, SmallSpec(2, ObsSlotBytes(1, int(dim))), &server).ok());
+  ObsWriter w(server.get(), dim);
+  ASSERT_EQ(w.rows_per_message(), 1);
+  EXPECT_NE(w.AddRow(HeaderOf(0, 1), 1, 42), nullptr);
+  EXPECT_NE(w.AddRow(HeaderOf(1, 1), 1, 42), nullptr);  // flushes the first
+  EXPECT_EQ(w.AddRow(HeaderOf(2, 1), 1, 42), nullptr);  // both slots taken
+  w.Flush();
+}
+
+TEST(ShmChannelTest, ActionMessagesRoundTripAndBadOnesAreRefused) {
+  const std::string name = UniqueName("act");
+  std::unique_ptr<Segment> server, client;
+  ASSERT_TRUE(Segment::Create(name, SmallSpec(4, ActSlotBytes(3)), &server).ok());
+  ASSERT_TRUE(Segment::Open(name, 42, &client).ok());
+  std::vector<ActEntry> a(7);
+  for (size_t i = 0; i < a.size(); ++i)
+    a[i] = {uint32_t(i), uint32_t(2 * i), 100 + i, 0.1 * i, -0.2};
+  ASSERT_TRUE(WriteActions(client.get(), 9, 1, a.data(), int(a.size())));  // 3 messages
+  size_t seen = 0;
+  uint32_t bytes = 0;
+  bool corrupt = false;
+  while (const uint8_t* p = server->BeginRead(Dir::kUp, &bytes, &corrupt)) {
+    ActMsgHeader h;
+    const ActEntry* e = nullptr;
+    ASSERT_TRUE(ParseActMsg(p, bytes, &h, &e).ok());
+    EXPECT_EQ(h.epoch, 9u);
+    for (uint32_t k = 0; k < h.count; ++k, ++seen) {
+      EXPECT_EQ(e[k].env_id, a[seen].env_id);
+      EXPECT_EQ(e[k].episode_id, a[seen].episode_id);
+      EXPECT_EQ(e[k].v_mps, a[seen].v_mps);
+    }
+    EXPECT_FALSE(ParseActMsg(p, bytes - 1, &h, &e).ok());
+    EXPECT_FALSE(ParseActMsg(p, 4, &h, &e).ok());
+    server->EndRead(Dir::kUp);
+  }
+  EXPECT_EQ(seen, a.size());
+  // A ring too full for the whole batch says so.
+  std::vector<ActEntry> many(3 * 5);
+  EXPECT_FALSE(WriteActions(client.get(), 9, 2, many.data(), int(many.size())));
+}
+
+TEST(ShmChannelTest, ASleepingConsumerIsWokenByAWriteAndTimesOutWithout) {
+  const std::string name = UniqueName("wake");
+  std::unique_ptr<Segment> server, client;
+  ASSERT_TRUE(Segment::Create(name, SmallSpec(4, 16), &server).ok());
+  ASSERT_TRUE(Segment::Open(name, 42, &client).ok());
+  const auto t0 = std::chrono::steady_clock::now();
+  EXPECT_FALSE(client->Wait(Dir::kDown, 0, 30 * 1000 * 1000));  // nothing: times out
+  EXPECT_GE(std::chrono::steady_clock::now() - t0, std::chrono::milliseconds(25));
+  std::thread writer([&] {
+    std::this_thread::sleep_for(std::chrono::milliseconds(30));
+    WriteOne(server.get(), Dir::kDown, "wake");
+  });
+  // Asleep on the futex (no polling) well before the write; woken by it,
+  // long before the 20 s timeout.
+  const auto t1 = std::chrono::steady_clock::now();
+  EXPECT_TRUE(client->Wait(Dir::kDown, 0, int64_t(20) * 1000 * 1000 * 1000));
+  EXPECT_LT(std::chrono::steady_clock::now() - t1, std::chrono::seconds(10));
+  writer.join();
+  EXPECT_EQ(ReadOne(client.get(), Dir::kDown), "wake");
+  // Polling mode: the producer skips the wake-up; a poller sees the message.
+  client->SetPolling(Dir::kDown, true);
+  WriteOne(server.get(), Dir::kDown, "polled");
+  EXPECT_TRUE(client->Wait(Dir::kDown, 1000 * 1000, 1000 * 1000));
+  client->SetPolling(Dir::kDown, false);
+  EXPECT_EQ(ReadOne(client.get(), Dir::kDown), "polled");
+}
+
+}  // namespace
+}  // namespace shm
+}  // namespace navsafe
