@@ -36,6 +36,8 @@ using eprosima::fastrtps::types::ReturnCode_t;
 namespace {
 
 constexpr int64_t kNsPerS = 1000000000;
+// Envs per shared-memory message when one thread steps and publishes.
+constexpr int kShmRowsPerFlush = 4;
 
 int64_t SecondsToNs(double s) { return static_cast<int64_t>(std::llround(s * 1e9)); }
 
@@ -1010,6 +1012,25 @@ void SimServer::Impl::Tick(int64_t now) {
 void SimServer::Impl::StepReady() {
   if (ready_.empty()) return;
   for (int i : ready_) PrepareOutput(i);
+  if (pool_->threads() == 1 && shm_writer_) {
+    // One stepping thread and a channel client: each env's rows go out as
+    // soon as it has stepped, in messages of a few envs, so that the client
+    // copies the first rows out while the server steps the rest.
+    int since_flush = 0;
+    for (size_t k = 0; k < ready_.size(); ++k) {
+      const int i = ready_[k];
+      host_->Step(i, ready_source_[k], &out_[i]);
+      Emit(i, nullptr, dds::MonotonicNs());
+      is_ready_[i] = false;
+      if (shm_env_[i] && ++since_flush == kShmRowsPerFlush) {
+        shm_writer_->Flush();
+        since_flush = 0;
+      }
+    }
+    ready_.clear();
+    ready_source_.clear();
+    return;
+  }
   pool_->Run(static_cast<int>(ready_.size()), [this](int k) {
     const int i = ready_[k];
     host_->Step(i, ready_source_[k], &out_[i]);

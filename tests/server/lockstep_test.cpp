@@ -38,11 +38,13 @@ uint32_t Bits(float f) {
   return u;
 }
 
-void RunLockstep(const std::string& name, int k, bool batched, bool shm, int steps) {
+void RunLockstep(const std::string& name, int k, bool batched, bool shm, int steps,
+                 int threads = 2) {
   auto t = MakeTestDds(name);
   const std::string cfg = WriteServerConfig(
       t, "server",
-      "num_envs: " + std::to_string(k) + "\nbase_seed: 7\nthreads: 2\nstate_hash: true\n");
+      "num_envs: " + std::to_string(k) + "\nbase_seed: 7\nthreads: " + std::to_string(threads) +
+          "\nstate_hash: true\n");
   server::ChildProcess srv;
   ASSERT_TRUE(StartServer(t, cfg, "server", &srv).ok());
   std::unique_ptr<client::Client> c;
@@ -131,6 +133,12 @@ TEST(LockstepTest, BatchedFourEnvsMatchInProcessBitForBit) {
 
 TEST(LockstepTest, SharedMemoryChannelMatchesInProcessBitForBit) {
   RunLockstep("shm4", 4, true, true, 600);
+}
+
+// One stepping thread: rows go out in messages of a few envs while the
+// rest still step (a round spans several channel messages).
+TEST(LockstepTest, SharedMemoryChannelWithOneThreadMatchesInProcessBitForBit) {
+  RunLockstep("shm9", 9, true, true, 560, 1);
 }
 
 TEST(LockstepTest, PerEnvTopicsMatchInProcessBitForBit) {
