@@ -101,15 +101,15 @@ Status ParseObsMsg(const uint8_t* p, uint32_t bytes, ObsMsgHeader* h,
   return Status::Ok();
 }
 
-bool WriteActions(Segment* seg, uint64_t epoch, uint64_t batch_seq, const ActEntry* entries,
-                  int count) {
+int WriteActions(Segment* seg, uint64_t epoch, uint64_t batch_seq, const ActEntry* entries,
+                 int count) {
   const size_t cap = seg->slot_bytes(Dir::kUp);
-  if (cap < sizeof(ActMsgHeader) + sizeof(ActEntry)) return false;
+  if (cap < sizeof(ActMsgHeader) + sizeof(ActEntry)) return 0;
   const int per_msg = int((cap - sizeof(ActMsgHeader)) / sizeof(ActEntry));
   int done = 0;
   while (done < count) {
     uint8_t* p = seg->BeginWrite(Dir::kUp);
-    if (p == nullptr) return false;
+    if (p == nullptr) return done;
     const int n = std::min(per_msg, count - done);
     ActMsgHeader h{};
     h.epoch = epoch;
@@ -120,7 +120,7 @@ bool WriteActions(Segment* seg, uint64_t epoch, uint64_t batch_seq, const ActEnt
     seg->CommitWrite(Dir::kUp, uint32_t(sizeof(h) + sizeof(ActEntry) * size_t(n)));
     done += n;
   }
-  return true;
+  return done;
 }
 
 Status ParseActMsg(const uint8_t* p, uint32_t bytes, ActMsgHeader* h, const ActEntry** entries) {

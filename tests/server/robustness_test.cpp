@@ -783,7 +783,7 @@ TEST(RobustnessTest, SharedMemoryChannelSurvivesAKilledClientAndForeignMessages)
   ASSERT_TRUE(st.ok()) << st.ToString();
   EXPECT_EQ(seg->epoch(), 2u);
   shm::ActEntry stale{0, c->result(0).header.step(), c->result(0).header.episode_id(), 9.0, 9.0};
-  ASSERT_TRUE(shm::WriteActions(seg.get(), 1, 77, &stale, 1));
+  ASSERT_EQ(shm::WriteActions(seg.get(), 1, 77, &stale, 1), 1);
   uint8_t* p = seg->BeginWrite(shm::Dir::kUp);
   ASSERT_NE(p, nullptr);
   std::memset(p, 0xff, 4);

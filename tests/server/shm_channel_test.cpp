@@ -285,7 +285,7 @@ TEST(ShmChannelTest, ActionMessagesRoundTripAndBadOnesAreRefused) {
   std::vector<ActEntry> a(7);
   for (size_t i = 0; i < a.size(); ++i)
     a[i] = {uint32_t(i), uint32_t(2 * i), 100 + i, 0.1 * i, -0.2};
-  ASSERT_TRUE(WriteActions(client.get(), 9, 1, a.data(), int(a.size())));  // 3 messages
+  ASSERT_EQ(WriteActions(client.get(), 9, 1, a.data(), int(a.size())), 7);  // 3 messages
   size_t seen = 0;
   uint32_t bytes = 0;
   bool corrupt = false;
@@ -304,9 +304,10 @@ TEST(ShmChannelTest, ActionMessagesRoundTripAndBadOnesAreRefused) {
     server->EndRead(Dir::kUp);
   }
   EXPECT_EQ(seen, a.size());
-  // A ring too full for the whole batch says so.
+  // A ring too small for the whole batch says how much went in: 4 slots of
+  // 3 entries.
   std::vector<ActEntry> many(3 * 5);
-  EXPECT_FALSE(WriteActions(client.get(), 9, 2, many.data(), int(many.size())));
+  EXPECT_EQ(WriteActions(client.get(), 9, 2, many.data(), int(many.size())), 12);
 }
 
 TEST(ShmChannelTest, ASleepingConsumerIsWokenByAWriteAndTimesOutWithout) {

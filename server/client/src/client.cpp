@@ -1056,11 +1056,14 @@ Status Client::SendActions(const std::vector<int>& slots, const Action* actions)
   // Writes outside the lock: listeners need it to take the answers. A full
   // (or broken) channel ring sends its entries over DDS instead.
   for (Impl::Link* l : touched_shm) {
-    if (shm::WriteActions(l->shm.get(), l->shm_epoch, ++l->shm_seq, l->shm_actions.data(),
-                          int(l->shm_actions.size())))
-      continue;
-    spdlog::warn("client: shared-memory channel of '{}' full; actions go over DDS", l->id);
-    for (const shm::ActEntry& a : l->shm_actions) {
+    const int n = int(l->shm_actions.size());
+    const int sent =
+        shm::WriteActions(l->shm.get(), l->shm_epoch, ++l->shm_seq, l->shm_actions.data(), n);
+    if (sent == n) continue;
+    spdlog::warn("client: shared-memory channel of '{}' full; {} action(s) go over DDS", l->id,
+                 n - sent);
+    for (int k = sent; k < n; ++k) {
+      const shm::ActEntry& a = l->shm_actions[size_t(k)];
       msg::ActionEntry e;
       e.env_id(a.env_id);
       e.episode_id(a.episode_id);

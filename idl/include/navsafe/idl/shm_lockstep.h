@@ -79,10 +79,11 @@ class ObsWriter {
 Status ParseObsMsg(const uint8_t* p, uint32_t bytes, ObsMsgHeader* h,
                    std::vector<msg::StepHeader>* headers, const float** obs);
 
-// Writes entries [0, count) as one or more up messages; false when the ring
-// is full.
-bool WriteActions(Segment* seg, uint64_t epoch, uint64_t batch_seq, const ActEntry* entries,
-                  int count);
+// Writes entries [0, count) as one or more up messages. Returns how many
+// were written: less than count when the ring filled up (the caller sends
+// the rest another way).
+int WriteActions(Segment* seg, uint64_t epoch, uint64_t batch_seq, const ActEntry* entries,
+                 int count);
 
 // Parses one up message.
 Status ParseActMsg(const uint8_t* p, uint32_t bytes, ActMsgHeader* h, const ActEntry** entries);
