@@ -106,8 +106,12 @@ Status Segment::Create(const std::string& name, const Spec& spec, std::unique_pt
   const Geometry g = GeometryOf(spec);
   const int fd = shm_open(name.c_str(), O_RDWR | O_CREAT | O_EXCL | O_CLOEXEC, 0600);
   if (fd < 0) return Status::Unavailable(Errno("shm_open", name));
-  if (ftruncate(fd, off_t(g.total)) != 0) {
-    const std::string e = Errno("ftruncate", name);
+  // Reserve the pages now: a full /dev/shm (a container's is 64 MB) must
+  // fail here, not as SIGBUS when a ring slot is first touched.
+  const int err = posix_fallocate(fd, 0, off_t(g.total));
+  if (err != 0) {
+    const std::string e = "posix_fallocate " + name + " (" + std::to_string(g.total) +
+                          " bytes): " + std::strerror(err);
     close(fd);
     shm_unlink(name.c_str());
     return Status::Unavailable(e);
@@ -133,7 +137,7 @@ Status Segment::Create(const std::string& name, const Spec& spec, std::unique_pt
   s->down_stride_ = g.down_stride;
   s->up_off_ = g.up_off;
   s->up_stride_ = g.up_stride;
-  // ftruncate zero-fills: indices, counters and the epoch start at 0.
+  // A new file reads as zeros: indices and counters start at 0.
   Header* h = HeaderOf(s->base_);
   h->version = kVersion;
   h->header_bytes = uint32_t(sizeof(Header));

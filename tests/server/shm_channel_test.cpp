@@ -6,7 +6,10 @@
 #include <fcntl.h>
 #include <gtest/gtest.h>
 #include <sys/mman.h>
+#include <sys/resource.h>
 #include <unistd.h>
+
+#include <csignal>
 
 #include <atomic>
 #include <chrono>
@@ -191,6 +194,29 @@ TEST(ShmChannelTest, OpenRefusesMissingForeignTruncatedAndOtherInstances) {
   // Impossible geometry is refused at creation.
   EXPECT_FALSE(Segment::Create(UniqueName("zero"), SmallSpec(0, 16), &twice).ok());
   EXPECT_FALSE(Segment::Create(UniqueName("huge"), SmallSpec(2, kMaxSlotBytes + 1), &twice).ok());
+}
+
+TEST(ShmChannelTest, ASegmentThatCannotGrowIsAnErrorNotACrash) {
+  // A file size limit stands in for a full /dev/shm: creation must fail
+  // with a message (and leave no name behind), never leave a mapping whose
+  // pages fault later.
+  rlimit old{};
+  ASSERT_EQ(getrlimit(RLIMIT_FSIZE, &old), 0);
+  const auto prev = signal(SIGXFSZ, SIG_IGN);
+  rlimit small = old;
+  small.rlim_cur = 4096;
+  ASSERT_EQ(setrlimit(RLIMIT_FSIZE, &small), 0);
+  const std::string name = UniqueName("nospace");
+  std::unique_ptr<Segment> seg;
+  const Status st = Segment::Create(name, SmallSpec(16, 64 * 1024), &seg);
+  setrlimit(RLIMIT_FSIZE, &old);
+  signal(SIGXFSZ, prev);
+  EXPECT_FALSE(st.ok());
+  EXPECT_EQ(seg, nullptr);
+  EXPECT_NE(st.message().find(name), std::string::npos) << st.message();
+  const int fd = shm_open(name.c_str(), O_RDONLY, 0);
+  EXPECT_LT(fd, 0) << "the failed segment's name was left behind";
+  if (fd >= 0) close(fd);
 }
 
 msg::StepHeader HeaderOf(uint32_t env, uint32_t step) {
