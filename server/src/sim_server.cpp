@@ -789,7 +789,9 @@ void SimServer::Impl::Reply(const msg::Control& c, bool ok, const std::string& e
   reply_sample_.ok(ok);
   reply_sample_.error(error.substr(0, 255));
   reply_sample_.env_ids(envs);
-  reply_sample_.shm_epoch(ok ? reply_shm_epoch_ : 0);
+  // A grant made for this control is reported even when part of it failed
+  // (a RESET with a bad env): the envs that did reset send their rows there.
+  reply_sample_.shm_epoch(reply_shm_epoch_);
   reply_shm_epoch_ = 0;
   reply_w_->write(&reply_sample_);
   spdlog::debug("reply to '{}' request {}: {}", c.client_id().c_str(), c.request_id(),

@@ -845,8 +845,11 @@ Status Client::Impl::ResetSlots(const std::vector<int>& slots, const ResetSpec& 
       c.takeover(takeover);
       c.shm(want_shm);
       msg::ControlReply rep;
-      NAVSAFE_RETURN_IF_ERROR(Control(l, c, deadline, &rep));
+      const Status cst = Control(l, c, deadline, &rep);
+      // A refused or partly failed RESET can still carry a grant: the envs
+      // that did reset send their rows through the channel.
       NAVSAFE_RETURN_IF_ERROR(NoteShmGrant(l, envs, rep.shm_epoch()));
+      NAVSAFE_RETURN_IF_ERROR(cst);
     }
   }
   NAVSAFE_RETURN_IF_ERROR(WaitReady(slots, deadline, "reset"));
@@ -878,12 +881,13 @@ Status Client::Impl::SimpleControl(const std::vector<int>& slots, msg::ControlCo
     c.batched(batched);
     c.shm(resume && batched && slots_[size_t(group[0])].want_shm && PrepareShm(l));
     msg::ControlReply rep;
-    NAVSAFE_RETURN_IF_ERROR(Control(l, c, deadline, &rep));
+    const Status cst = Control(l, c, deadline, &rep);
     if (resume) {
       NAVSAFE_RETURN_IF_ERROR(NoteShmGrant(l, envs, rep.shm_epoch()));
-    } else if (cmd == msg::CONTROL_RELEASE) {
+    } else if (cmd == msg::CONTROL_RELEASE && cst.ok()) {
       NAVSAFE_RETURN_IF_ERROR(NoteShmGrant(l, envs, 0));
     }
+    NAVSAFE_RETURN_IF_ERROR(cst);
   }
   if (resume) {
     NAVSAFE_RETURN_IF_ERROR(WaitReady(slots, deadline, "resume"));
