@@ -600,10 +600,13 @@ int main(int argc, char** argv) {
           "\"client_compute_median_us\": %.3f, \"dds_steps_per_s\": %.1f, "
           "\"inproc_steps_per_s\": %.1f, \"throughput_ratio\": %.3f, "
           "\"protocol_overhead\": %s}\n",
-          cs.k, label.c_str(), cs.groups, o.transport.c_str(), o.threads, o.rounds, dim,
-          in.median_us, in.p99_us, pp.median_us, pp.p99_us, ls.rtt.median_us, ls.rtt.p99_us,
-          ls.compute.median_us, ls.steps_per_s, inproc_sps, ratio,
-          has_ovh ? std::to_string(overhead).c_str() : "null");
+          cs.k,
+          !cs.batched ? "per-env"
+          : cs.shm    ? "shm"
+                      : "batch",
+          cs.groups, o.transport.c_str(), o.threads, o.rounds, dim, in.median_us, in.p99_us,
+          pp.median_us, pp.p99_us, ls.rtt.median_us, ls.rtt.p99_us, ls.compute.median_us,
+          ls.steps_per_s, inproc_sps, ratio, has_ovh ? std::to_string(overhead).c_str() : "null");
     } else {
       char ovh[16];
       if (has_ovh) {
