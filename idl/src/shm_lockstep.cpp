@@ -1,6 +1,7 @@
 #include "navsafe/idl/shm_lockstep.h"
 
 #include <algorithm>
+#include <chrono>
 #include <cstring>
 #include <string>
 
@@ -114,6 +115,9 @@ int WriteActions(Segment* seg, uint64_t epoch, uint64_t batch_seq, const ActEntr
     ActMsgHeader h{};
     h.epoch = epoch;
     h.batch_seq = batch_seq;
+    h.sent_ns = std::chrono::duration_cast<std::chrono::nanoseconds>(
+                    std::chrono::steady_clock::now().time_since_epoch())
+                    .count();
     h.count = uint32_t(n);
     std::memcpy(p, &h, sizeof(h));
     std::memcpy(p + sizeof(h), entries + done, sizeof(ActEntry) * size_t(n));

@@ -1290,8 +1290,16 @@ void SimServer::Impl::RevokeShm(const char* why) {
 }
 
 void SimServer::Impl::ShmLoop() {
-  const int64_t poll_ns = int64_t(cfg_.cfg.shm_poll_us()) * 1000;
+  const int64_t max_poll_ns = int64_t(cfg_.cfg.shm_poll_us()) * 1000;
   const int64_t sleep_ns = 50 * 1000 * 1000;  // bounds how long a stop waits
+  // How long the client takes to answer a round (moving average): polling
+  // pays only when the answer comes within the budget. A learner that runs
+  // its policy for a millisecond between steps gets a sleeping server, not
+  // one that holds a core it needs for inference; a fast client gets the
+  // whole budget (a shorter one would sleep on every hiccup, and waking a
+  // thread on an idle vCPU costs 100-500 us here).
+  int64_t answer_ns = 0;
+  int64_t round_end_ns = 0;
   std::vector<ActionIn> got;
   while (!shm_stop_) {
     std::shared_ptr<shm::Segment> seg;
@@ -1306,6 +1314,7 @@ void SimServer::Impl::ShmLoop() {
       epoch = shm_epoch_;
       owner = shm_owner_;
     }
+    const int64_t poll_ns = answer_ns < max_poll_ns ? max_poll_ns : 0;
     if (!seg->Wait(shm::Dir::kUp, poll_ns, sleep_ns)) continue;
     got.clear();
     uint32_t bytes = 0;
@@ -1319,6 +1328,12 @@ void SimServer::Impl::ShmLoop() {
         spdlog::debug("shared-memory action message dropped: {}",
                       st.ok() ? "not of the current grant" : st.message());
       } else {
+        // The client's own send time, not this thread's wake-up: a slow
+        // wake-up must not make the next one likelier.
+        if (round_end_ns != 0 && h.sent_ns >= round_end_ns) {
+          const int64_t gap = std::min<int64_t>(h.sent_ns - round_end_ns, sleep_ns);
+          answer_ns = answer_ns == 0 ? gap : answer_ns + (gap - answer_ns) / 8;
+        }
         for (uint32_t k = 0; k < h.count; ++k) {
           ActionIn a;
           a.env = e[k].env_id;
@@ -1342,6 +1357,7 @@ void SimServer::Impl::ShmLoop() {
       inbox_.actions.insert(inbox_.actions.end(), got.begin(), got.end());
     }
     Deliver();
+    round_end_ns = dds::MonotonicNs();
   }
 }
 

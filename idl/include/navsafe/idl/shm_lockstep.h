@@ -36,6 +36,7 @@ struct ObsMsgHeader {
 struct ActMsgHeader {
   uint64_t epoch;
   uint64_t batch_seq;
+  int64_t sent_ns;  // CLOCK_MONOTONIC when written: the server's measure of the answer time
   uint32_t count;
   uint32_t reserved;
 };
