@@ -9,9 +9,10 @@
 #include <unistd.h>
 
 #include <cerrno>
-#include <chrono>
 #include <cstring>
 #include <fstream>
+
+#include "navsafe/idl/dds_setup.h"
 
 namespace navsafe {
 namespace shm {
@@ -22,12 +23,6 @@ constexpr char kMagic[8] = {'N', 'A', 'V', 'S', 'H', 'M', '1', '\0'};
 constexpr size_t kAlign = 64;
 
 size_t RoundUp(size_t n) { return (n + kAlign - 1) / kAlign * kAlign; }
-
-int64_t NowNs() {
-  return std::chrono::duration_cast<std::chrono::nanoseconds>(
-             std::chrono::steady_clock::now().time_since_epoch())
-      .count();
-}
 
 void FutexWait(std::atomic<uint32_t>* word, uint32_t expected, int64_t ns) {
   timespec ts{};
@@ -278,15 +273,15 @@ bool Segment::Empty(Dir d) const {
 
 bool Segment::Wait(Dir d, int64_t spin_ns, int64_t timeout_ns) {
   Ring* r = ring(d);
-  const int64_t start = NowNs();
+  const int64_t start = dds::MonotonicNs();
   const uint32_t tail = r->tail.load(std::memory_order_relaxed);
   for (int k = 0;; ++k) {
     if (r->head.load(std::memory_order_acquire) != tail) return true;
     CpuRelax();
-    if ((k & 63) == 63 && NowNs() - start >= spin_ns) break;
+    if ((k & 63) == 63 && dds::MonotonicNs() - start >= spin_ns) break;
   }
   for (;;) {
-    const int64_t left = timeout_ns - (NowNs() - start);
+    const int64_t left = timeout_ns - (dds::MonotonicNs() - start);
     if (left <= 0) return false;
     r->sleepers.fetch_add(1, std::memory_order_seq_cst);
     const uint32_t head = r->head.load(std::memory_order_seq_cst);

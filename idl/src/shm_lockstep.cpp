@@ -1,13 +1,14 @@
 #include "navsafe/idl/shm_lockstep.h"
 
 #include <algorithm>
-#include <chrono>
 #include <cstring>
 #include <string>
 
 #include <fastcdr/Cdr.h>
 #include <fastcdr/FastBuffer.h>
 #include <fastcdr/exceptions/Exception.h>
+
+#include "navsafe/idl/dds_setup.h"
 
 namespace navsafe {
 namespace shm {
@@ -36,17 +37,12 @@ ObsWriter::ObsWriter(Segment* seg, uint32_t obs_dim) : seg_(seg), obs_dim_(obs_d
   headers_.reserve(size_t(std::max(per_msg_, 0)));
 }
 
-float* ObsWriter::AddRow(const msg::StepHeader& h, uint64_t epoch, uint64_t server_instance) {
+float* ObsWriter::AddRow(const msg::StepHeader& h) {
   if (per_msg_ <= 0) return nullptr;
-  if (open_ != nullptr &&
-      (int(headers_.size()) == per_msg_ || epoch != epoch_ || server_instance != instance_)) {
-    Flush();
-  }
+  if (open_ != nullptr && int(headers_.size()) == per_msg_) Flush();
   if (open_ == nullptr) {
     open_ = seg_->BeginWrite(Dir::kDown);
     if (open_ == nullptr) return nullptr;
-    epoch_ = epoch;
-    instance_ = server_instance;
   }
   float* row = reinterpret_cast<float*>(open_ + sizeof(ObsMsgHeader)) + headers_.size() * obs_dim_;
   headers_.push_back(h);
@@ -61,8 +57,8 @@ void ObsWriter::Flush() {
   fcdr::Cdr cdr(fb, fcdr::Cdr::DEFAULT_ENDIAN, fcdr::Cdr::CORBA_CDR);
   for (const msg::StepHeader& h : headers_) h.serialize(cdr);
   ObsMsgHeader mh{};
-  mh.epoch = epoch_;
-  mh.server_instance = instance_;
+  mh.epoch = seg_->epoch();
+  mh.server_instance = seg_->spec().server_instance;
   mh.batch_seq = ++seq_;
   mh.obs_dim = obs_dim_;
   mh.rows = uint32_t(headers_.size());
@@ -115,9 +111,7 @@ int WriteActions(Segment* seg, uint64_t epoch, uint64_t batch_seq, const ActEntr
     ActMsgHeader h{};
     h.epoch = epoch;
     h.batch_seq = batch_seq;
-    h.sent_ns = std::chrono::duration_cast<std::chrono::nanoseconds>(
-                    std::chrono::steady_clock::now().time_since_epoch())
-                    .count();
+    h.sent_ns = dds::MonotonicNs();
     h.count = uint32_t(n);
     std::memcpy(p, &h, sizeof(h));
     std::memcpy(p + sizeof(h), entries + done, sizeof(ActEntry) * size_t(n));

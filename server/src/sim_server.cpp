@@ -146,8 +146,10 @@ class SimServer::Impl {
   Status CheckIdFree();
   void HandleLost(const GuidPrefix& p);
   void HandleControl(const ControlIn& in);
+  // shm_epoch: the channel grant made for this control (0: none), reported
+  // even when part of a RESET failed (the envs that did reset use it).
   void Reply(const msg::Control& c, bool ok, const std::string& error,
-             const std::vector<uint32_t>& envs);
+             const std::vector<uint32_t>& envs, uint64_t shm_epoch = 0);
   void HandleAction(const ActionIn& in, int64_t now);
   void CheckTimeouts(int64_t now);
   void Tick(int64_t now);
@@ -169,6 +171,8 @@ class SimServer::Impl {
   void ShmLoop();
   bool GrantShm(const GuidPrefix& client);
   void RevokeShm(const char* why);
+  // The current grant's epoch (0: none); in rounds.
+  uint64_t ShmEpoch() const { return shm_ ? shm_->epoch() : 0; }
 
   ResolvedServerConfig cfg_;
   std::shared_ptr<Model> model_;
@@ -269,9 +273,10 @@ class SimServer::Impl {
   std::atomic<uint64_t> samples_lost_{0};
 
   // Shared-memory lockstep channel (docs/protocol.md): the offer segment
-  // (advertised, no data) and the current grant's data segment. shm_,
-  // shm_epoch_ and shm_owner_ change in rounds, under shm_mu_ (the channel
-  // thread reads them); shm_env_ and shm_writer_ are round state.
+  // (advertised, no data) and the current grant's data segment (its epoch
+  // is the grant's). shm_ and shm_owner_ change in rounds, under shm_mu_
+  // (the channel thread reads them); shm_env_ and shm_writer_ are round
+  // state.
   std::unique_ptr<shm::Segment> shm_offer_;
   shm::Spec shm_spec_;
   std::shared_ptr<shm::Segment> shm_;
@@ -280,12 +285,10 @@ class SimServer::Impl {
   std::atomic<bool> shm_stop_{false};
   std::mutex shm_mu_;
   std::condition_variable shm_cv_;
-  uint64_t shm_epoch_ = 0;  // 0 = not granted
-  uint64_t shm_last_epoch_ = 0;
+  uint64_t shm_last_epoch_ = 0;  // the latest grant's (epochs count from 1)
   GuidPrefix shm_owner_{};
   std::vector<uint8_t> shm_env_;
   std::unique_ptr<shm::ObsWriter> shm_writer_;  // rows into shm_'s ring
-  uint64_t reply_shm_epoch_ = 0;                // for the reply being built
   uint64_t shm_grants_ = 0;
   uint64_t shm_fallbacks_ = 0;
   std::atomic<uint64_t> shm_rejected_{0};
@@ -675,7 +678,7 @@ void SimServer::Impl::PublishRow(int i, EnvOutput& o, int r) {
     if (shm_env_[i] && shm_writer_) {
       // Straight into the ring; a full ring sends the row over DDS (the
       // client reads both).
-      if (float* dst = shm_writer_->AddRow(o.header[r], shm_epoch_, instance_)) {
+      if (float* dst = shm_writer_->AddRow(o.header[r])) {
         std::memcpy(dst, o.obs[r].data(), sizeof(float) * o.obs[r].size());
         return;
       }
@@ -772,11 +775,11 @@ void SimServer::Impl::HandleLost(const GuidPrefix& p) {
     published_ns_[i] = 0;
   }
   if (owned) ++clients_lost_;
-  if (shm_epoch_ != 0 && shm_owner_ == p) RevokeShm("its client was lost");
+  if (ShmEpoch() != 0 && shm_owner_ == p) RevokeShm("its client was lost");
 }
 
 void SimServer::Impl::Reply(const msg::Control& c, bool ok, const std::string& error,
-                            const std::vector<uint32_t>& envs) {
+                            const std::vector<uint32_t>& envs, uint64_t shm_epoch) {
   if (!ok) {
     ++controls_rejected_;
     spdlog::warn("control {} from '{}' rejected: {}", int(c.command()), c.client_id().c_str(),
@@ -789,10 +792,7 @@ void SimServer::Impl::Reply(const msg::Control& c, bool ok, const std::string& e
   reply_sample_.ok(ok);
   reply_sample_.error(error.substr(0, 255));
   reply_sample_.env_ids(envs);
-  // A grant made for this control is reported even when part of it failed
-  // (a RESET with a bad env): the envs that did reset send their rows there.
-  reply_sample_.shm_epoch(reply_shm_epoch_);
-  reply_shm_epoch_ = 0;
+  reply_sample_.shm_epoch(shm_epoch);
   reply_w_->write(&reply_sample_);
   spdlog::debug("reply to '{}' request {}: {}", c.client_id().c_str(), c.request_id(),
                 ok ? "ok" : error);
@@ -875,7 +875,6 @@ void SimServer::Impl::HandleControl(const ControlIn& in) {
       Status st = host_->PrepareReset(&r);
       if (!st.ok()) return Reply(c, false, st.message(), {});
       const bool shm = !keep_owner && c.batched() && c.shm() && GrantShm(in.sender);
-      if (shm) reply_shm_epoch_ = shm_epoch_;
       std::string errors;
       for (uint32_t e : envs) {
         const int i = int(e);
@@ -897,7 +896,7 @@ void SimServer::Impl::HandleControl(const ControlIn& in) {
         const Owner& drv = host_->owner(i);
         Emit(i, !keep_owner ? &in.sender : (drv.set ? &drv.prefix : nullptr), now);
       }
-      return Reply(c, errors.empty(), errors, envs);
+      return Reply(c, errors.empty(), errors, envs, shm ? ShmEpoch() : 0);
     }
     case msg::CONTROL_PAUSE:
       for (uint32_t e : envs) {
@@ -907,7 +906,6 @@ void SimServer::Impl::HandleControl(const ControlIn& in) {
       return Reply(c, true, "", envs);
     case msg::CONTROL_RESUME: {
       const bool shm = c.batched() && c.shm() && GrantShm(in.sender);
-      if (shm) reply_shm_epoch_ = shm_epoch_;
       for (uint32_t e : envs) {
         const int i = int(e);
         host_->SetOwner(i, owner);
@@ -916,7 +914,7 @@ void SimServer::Impl::HandleControl(const ControlIn& in) {
         PrepareOutput(i);
         if (host_->Resume(i, &out_[i])) Emit(i, &in.sender, now);
       }
-      return Reply(c, true, "", envs);
+      return Reply(c, true, "", envs, shm ? ShmEpoch() : 0);
     }
     case msg::CONTROL_SET_STAGE: {
       Status st = host_->SetStage(c.stage());
@@ -1029,18 +1027,16 @@ void SimServer::Impl::StepReady() {
         since_flush = 0;
       }
     }
-    ready_.clear();
-    ready_source_.clear();
-    return;
-  }
-  pool_->Run(static_cast<int>(ready_.size()), [this](int k) {
-    const int i = ready_[k];
-    host_->Step(i, ready_source_[k], &out_[i]);
-  });
-  const int64_t now = dds::MonotonicNs();
-  for (int i : ready_) {
-    Emit(i, nullptr, now);
-    is_ready_[i] = false;
+  } else {
+    pool_->Run(static_cast<int>(ready_.size()), [this](int k) {
+      const int i = ready_[k];
+      host_->Step(i, ready_source_[k], &out_[i]);
+    });
+    const int64_t now = dds::MonotonicNs();
+    for (int i : ready_) {
+      Emit(i, nullptr, now);
+      is_ready_[i] = false;
+    }
   }
   ready_.clear();
   ready_source_.clear();
@@ -1245,8 +1241,8 @@ Status SimServer::Impl::Run() {
 
 bool SimServer::Impl::GrantShm(const GuidPrefix& client) {
   if (!shm_offer_) return false;
-  if (shm_epoch_ != 0 && shm_owner_ == client) return true;
-  if (shm_epoch_ != 0) {
+  if (ShmEpoch() != 0 && shm_owner_ == client) return true;
+  if (ShmEpoch() != 0) {
     // One client at a time: the holder keeps it while it drives envs
     // through it.
     for (int i = 0; i < host_->num_envs(); ++i) {
@@ -1268,24 +1264,23 @@ bool SimServer::Impl::GrantShm(const GuidPrefix& client) {
   shm_writer_ = std::make_unique<shm::ObsWriter>(seg.get(), uint32_t(host_->layout().size));
   std::lock_guard<std::mutex> lock(shm_mu_);
   shm_ = std::move(seg);
-  shm_last_epoch_ = shm_epoch_ = spec.epoch;
+  shm_last_epoch_ = spec.epoch;
   shm_owner_ = client;
   ++shm_grants_;
   shm_cv_.notify_all();
   spdlog::info("shared-memory channel granted to {} (epoch {})", dds::PrefixToString(client),
-               shm_epoch_);
+               shm_last_epoch_);
   return true;
 }
 
 void SimServer::Impl::RevokeShm(const char* why) {
-  spdlog::info("shared-memory channel grant {} ended: {}", shm_epoch_, why);
+  spdlog::info("shared-memory channel grant {} ended: {}", ShmEpoch(), why);
   for (int i = 0; i < host_->num_envs(); ++i) {
     if (host_->owner(i).set && host_->owner(i).prefix == shm_owner_) shm_env_[i] = 0;
   }
   shm_writer_.reset();
   std::lock_guard<std::mutex> lock(shm_mu_);
   shm_.reset();
-  shm_epoch_ = 0;
   shm_owner_ = GuidPrefix{};
 }
 
@@ -1303,7 +1298,6 @@ void SimServer::Impl::ShmLoop() {
   std::vector<ActionIn> got;
   while (!shm_stop_) {
     std::shared_ptr<shm::Segment> seg;
-    uint64_t epoch;
     GuidPrefix owner;
     {
       std::unique_lock<std::mutex> lock(shm_mu_);
@@ -1311,7 +1305,6 @@ void SimServer::Impl::ShmLoop() {
                        [this] { return shm_stop_ || shm_ != nullptr; });
       if (!shm_) continue;
       seg = shm_;
-      epoch = shm_epoch_;
       owner = shm_owner_;
     }
     const int64_t poll_ns = answer_ns < max_poll_ns ? max_poll_ns : 0;
@@ -1323,7 +1316,7 @@ void SimServer::Impl::ShmLoop() {
       shm::ActMsgHeader h;
       const shm::ActEntry* e = nullptr;
       Status st = shm::ParseActMsg(p, bytes, &h, &e);
-      if (!st.ok() || epoch == 0 || h.epoch != epoch) {
+      if (!st.ok() || h.epoch != seg->epoch()) {
         ++shm_rejected_;
         spdlog::debug("shared-memory action message dropped: {}",
                       st.ok() ? "not of the current grant" : st.message());

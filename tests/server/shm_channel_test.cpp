@@ -244,7 +244,7 @@ TEST(ShmChannelTest, ObservationRowsRoundTripInChunksAndBadMessagesAreRefused) {
   ObsWriter w(server.get(), dim);
   EXPECT_GE(w.rows_per_message(), 4);
   for (int r = 0; r < rows; ++r) {
-    float* dst = w.AddRow(HeaderOf(uint32_t(r), uint32_t(r * 2)), 3, 42);
+    float* dst = w.AddRow(HeaderOf(uint32_t(r), uint32_t(r * 2)));
     ASSERT_NE(dst, nullptr);
     for (uint32_t f = 0; f < dim; ++f) dst[f] = float(r) * 100.0f + float(f);
   }
@@ -297,9 +297,9 @@ TEST(ShmChannelTest, ObsWriterReportsAFullRing) {
   ASSERT_TRUE(Segment::Create(name, SmallSpec(2, ObsSlotBytes(1, int(dim))), &server).ok());
   ObsWriter w(server.get(), dim);
   ASSERT_EQ(w.rows_per_message(), 1);
-  EXPECT_NE(w.AddRow(HeaderOf(0, 1), 1, 42), nullptr);
-  EXPECT_NE(w.AddRow(HeaderOf(1, 1), 1, 42), nullptr);  // flushes the first
-  EXPECT_EQ(w.AddRow(HeaderOf(2, 1), 1, 42), nullptr);  // both slots taken
+  EXPECT_NE(w.AddRow(HeaderOf(0, 1)), nullptr);
+  EXPECT_NE(w.AddRow(HeaderOf(1, 1)), nullptr);  // flushes the first
+  EXPECT_EQ(w.AddRow(HeaderOf(2, 1)), nullptr);  // both slots taken
   w.Flush();
 }
 

@@ -141,14 +141,13 @@ class Client::Impl {
     uint64_t instance = 0;                          // the server instance the slots follow
     // Shared-memory lockstep channel (docs/protocol.md). shm_offer_ok: the
     // offer of server instance shm_instance could be mapped. shm: the data
-    // segment of grant shm_epoch (nullptr: none; actions go over DDS),
+    // segment of the current grant (nullptr: none; actions go over DDS),
     // drained by shm_rx (asleep on a futex) or by a user thread polling in
     // WaitReady, one at a time (shm_drain_mu).
     bool shm_offer_ok = false;
     std::unique_ptr<shm::Segment> shm;
     std::string shm_offer;
     uint64_t shm_instance = 0;
-    uint64_t shm_epoch = 0;
     uint64_t shm_seq = 0;
     std::thread shm_rx;
     std::atomic<bool> shm_stop{false};
@@ -160,7 +159,6 @@ class Client::Impl {
       if (shm_rx.joinable()) shm_rx.join();
       shm_stop = false;
       shm.reset();
-      shm_epoch = 0;
     }
   };
 
@@ -562,7 +560,7 @@ bool Client::Impl::PrepareShm(Link* l) {
 }
 
 Status Client::Impl::StartShm(Link* l, uint64_t epoch) {
-  if (l->shm != nullptr && l->shm_epoch == epoch) return Status::Ok();
+  if (l->shm != nullptr && l->shm->epoch() == epoch) return Status::Ok();
   l->StopShm();
   std::unique_ptr<shm::Segment> seg;
   const std::string name = l->shm_offer + "-" + std::to_string(epoch);
@@ -572,10 +570,6 @@ Status Client::Impl::StartShm(Link* l, uint64_t epoch) {
                                    std::to_string(seg->epoch()));
   }
   l->shm = std::move(seg);
-  {
-    std::lock_guard<std::mutex> lock(mu_);
-    l->shm_epoch = epoch;
-  }
   l->shm_rx = std::thread([this, l] {
     const int64_t sleep_ns = 50 * 1000 * 1000;  // bounds how long a stop waits
     while (!l->shm_stop) {
@@ -1034,7 +1028,7 @@ Status Client::SendActions(const std::vector<int>& slots, const Action* actions)
       if (h.done()) continue;  // finished without auto-reset: Reset it
       s.await = Impl::Await::kStep;
       s.st_ready = false;
-      if (s.shm && s.link->shm_epoch != 0) {
+      if (s.shm && s.link->shm != nullptr) {
         shm::ActEntry e{};
         e.env_id = uint32_t(s.ref.env_id);
         e.step = h.step();
@@ -1062,7 +1056,7 @@ Status Client::SendActions(const std::vector<int>& slots, const Action* actions)
   for (Impl::Link* l : touched_shm) {
     const int n = int(l->shm_actions.size());
     const int sent =
-        shm::WriteActions(l->shm.get(), l->shm_epoch, ++l->shm_seq, l->shm_actions.data(), n);
+        shm::WriteActions(l->shm.get(), l->shm->epoch(), ++l->shm_seq, l->shm_actions.data(), n);
     if (sent == n) continue;
     spdlog::warn("client: shared-memory channel of '{}' full; {} action(s) go over DDS", l->id,
                  n - sent);

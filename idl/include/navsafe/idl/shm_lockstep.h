@@ -55,13 +55,14 @@ uint32_t ActSlotBytes(int entries);
 
 // Builds down messages row by row in the ring itself: AddRow returns where
 // a row's floats go (in the open message, started on demand), Flush
-// publishes the open message. A message holds up to rows_per_message rows;
+// publishes the open message. Messages carry the segment's epoch and
+// server instance. A message holds up to rows_per_message rows;
 // AddRow flushes a full one first. nullptr: the ring is full (the caller
 // sends that row another way).
 class ObsWriter {
  public:
   ObsWriter(Segment* seg, uint32_t obs_dim);
-  float* AddRow(const msg::StepHeader& h, uint64_t epoch, uint64_t server_instance);
+  float* AddRow(const msg::StepHeader& h);
   void Flush();
   int rows_per_message() const { return per_msg_; }
 
@@ -70,7 +71,7 @@ class ObsWriter {
   uint32_t obs_dim_;
   int per_msg_ = 0;
   uint8_t* open_ = nullptr;  // payload of the open message
-  uint64_t epoch_ = 0, instance_ = 0, seq_ = 0;
+  uint64_t seq_ = 0;
   std::vector<msg::StepHeader> headers_;
 };
 
