@@ -213,12 +213,14 @@ uint64_t RemoveFile(const std::string& path) {
 ShmCleanResult CleanZombieShm(const std::string& dir, double min_age_s) {
   ShmCleanResult r;
   std::error_code ec;
-  std::vector<std::string> locks;
+  std::vector<std::string> locks, channels;
   for (std::filesystem::directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec)) {
     const std::string name = it->path().filename().string();
     if (name.size() > 12 && name.rfind("fastrtps_", 0) == 0 &&
         name.compare(name.size() - 3, 3, "_el") == 0) {
       locks.push_back(name);
+    } else if (name.rfind("navsafe-", 0) == 0) {
+      channels.push_back(name);
     }
   }
   for (const std::string& lock : locks) {
@@ -241,9 +243,7 @@ ShmCleanResult CleanZombieShm(const std::string& dir, double min_age_s) {
   // navsafe-servers' lockstep channels (shm_channel.h): the server holds a
   // shared flock on each of its segments for its lifetime, whatever PID
   // namespace it runs in.
-  for (std::filesystem::directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec)) {
-    const std::string name = it->path().filename().string();
-    if (name.rfind("navsafe-", 0) != 0) continue;
+  for (const std::string& name : channels) {
     const int fd = LockZombie(dir + "/" + name, min_age_s);
     if (fd < 0) {
       if (fd == -1) ++r.in_use;
