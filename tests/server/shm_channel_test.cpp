@@ -219,22 +219,46 @@ TEST(ShmChannelTest, ASegmentThatCannotGrowIsAnErrorNotACrash) {
   if (fd >= 0) close(fd);
 }
 
+// Every field set, each to a value of its own, so that a field the row
+// layout drops or swaps shows.
 msg::StepHeader HeaderOf(uint32_t env, uint32_t step) {
   msg::StepHeader h;
+  const double b = 1000.0 * env + step;
   h.env_id(env);
   h.episode_id(1000 + env);
   h.step(step);
   h.sim_time_s(0.1 * step);
+  h.reward().arrival(b + 0.01);
+  h.reward().collision(b + 0.02);
+  h.reward().progress(b + 0.03);
+  h.reward().static_zone(b + 0.04);
+  h.reward().dynamic_zone(b + 0.05);
+  h.reward().near_obstacle(b + 0.06);
   h.reward().total(-0.25 * env);
   h.done(step % 3 == 0);
+  h.truncated(step % 2 == 0);
   h.outcome(msg::OUTCOME_COLLISION);
   h.applied_v_mps(0.5);
+  h.applied_w_radps(-0.125);
+  h.action_source(msg::ACTION_HOLD);
+  h.action_step(step + 7);
+  h.action_clamped(step % 5 == 0);
+  h.action_rejected(step % 4 == 0);
+  h.robot().x_m(b + 0.1);
+  h.robot().y_m(b + 0.2);
+  h.robot().theta_rad(b + 0.3);
+  h.robot().v_mps(b + 0.4);
+  h.robot().w_radps(b + 0.5);
+  h.goal_x_m(b + 0.6);
+  h.goal_y_m(b + 0.7);
+  h.min_scan_m(0.75f + float(env));
+  h.num_humans_observed(env + 3);
   h.state_hash(0x1234567890abcdefull + env);
   return h;
 }
 
 TEST(ShmChannelTest, ObservationRowsRoundTripInChunksAndBadMessagesAreRefused) {
-  const uint32_t dim = 37;
+  const uint32_t dim = 37;  // odd: rows are padded to 8 bytes
   const int rows = 11;
   Spec spec = SmallSpec(8, ObsSlotBytes(4, int(dim)));  // 4 rows per message
   const std::string name = UniqueName("obs");
@@ -242,7 +266,7 @@ TEST(ShmChannelTest, ObservationRowsRoundTripInChunksAndBadMessagesAreRefused) {
   ASSERT_TRUE(Segment::Create(name, spec, &server).ok());
   ASSERT_TRUE(Segment::Open(name, 42, &client).ok());
   ObsWriter w(server.get(), dim);
-  EXPECT_GE(w.rows_per_message(), 4);
+  EXPECT_EQ(w.rows_per_message(), 4);
   for (int r = 0; r < rows; ++r) {
     float* dst = w.AddRow(HeaderOf(uint32_t(r), uint32_t(r * 2)));
     ASSERT_NE(dst, nullptr);
@@ -250,44 +274,65 @@ TEST(ShmChannelTest, ObservationRowsRoundTripInChunksAndBadMessagesAreRefused) {
   }
   w.Flush();
   int seen = 0, messages = 0;
-  std::vector<msg::StepHeader> headers;
   uint32_t bytes = 0;
   bool corrupt = false;
   while (const uint8_t* p = client->BeginRead(Dir::kDown, &bytes, &corrupt)) {
     ObsMsgHeader h;
-    const float* obs = nullptr;
-    Status st = ParseObsMsg(p, bytes, &h, &headers, &obs);
+    Status st = ParseObsMsg(p, bytes, &h);
     ASSERT_TRUE(st.ok()) << st.ToString();
     EXPECT_EQ(h.epoch, 3u);
     EXPECT_EQ(h.server_instance, 42u);
     EXPECT_EQ(h.obs_dim, dim);
+    EXPECT_EQ(h.row_bytes, RowBytes(dim));
     EXPECT_EQ(h.batch_seq, uint64_t(messages + 1));
     for (uint32_t k = 0; k < h.rows; ++k, ++seen) {
-      EXPECT_EQ(headers[k], HeaderOf(uint32_t(seen), uint32_t(seen * 2)));
-      for (uint32_t f = 0; f < dim; ++f)
-        ASSERT_EQ(obs[k * dim + f], float(seen) * 100.0f + float(f));
+      msg::StepHeader got;
+      ASSERT_TRUE(UnpackRowHeader(ObsRow(p, h, k), &got).ok());
+      EXPECT_EQ(got, HeaderOf(uint32_t(seen), uint32_t(seen * 2)));
+      const float* obs = ObsRowFloats(p, h, k);
+      for (uint32_t f = 0; f < dim; ++f) ASSERT_EQ(obs[f], float(seen) * 100.0f + float(f));
     }
-    // The same bytes, cut short or with a wrong row count: refused.
+    // The same bytes, cut short, with a wrong row count or row size: refused.
     std::vector<uint8_t> bad(p, p + bytes);
-    EXPECT_FALSE(ParseObsMsg(bad.data(), bytes - 1, &h, &headers, &obs).ok());
-    EXPECT_FALSE(ParseObsMsg(bad.data(), 8, &h, &headers, &obs).ok());
+    EXPECT_FALSE(ParseObsMsg(bad.data(), bytes - 1, &h).ok());
+    EXPECT_FALSE(ParseObsMsg(bad.data(), 8, &h).ok());
     ObsMsgHeader lie;
     std::memcpy(&lie, bad.data(), sizeof(lie));
     lie.rows += 1;
     std::memcpy(bad.data(), &lie, sizeof(lie));
-    EXPECT_FALSE(ParseObsMsg(bad.data(), bytes, &h, &headers, &obs).ok());
+    EXPECT_FALSE(ParseObsMsg(bad.data(), bytes, &h).ok());
     lie.rows -= 1;
-    lie.cdr_bytes = 3;  // header bytes that cannot hold the rows' headers
-    bad.resize(sizeof(lie) + sizeof(float) * dim * lie.rows + 3);
+    lie.row_bytes -= 8;  // rows that would not hold their floats
     std::memcpy(bad.data(), &lie, sizeof(lie));
-    Status trunc = ParseObsMsg(bad.data(), uint32_t(bad.size()), &h, &headers, &obs);
-    EXPECT_FALSE(trunc.ok());
+    EXPECT_FALSE(ParseObsMsg(bad.data(), bytes, &h).ok());
+    lie.row_bytes += 8;
+    lie.obs_dim = msg::BOUND_OBS_DIM + 1;
+    std::memcpy(bad.data(), &lie, sizeof(lie));
+    EXPECT_FALSE(ParseObsMsg(bad.data(), bytes, &h).ok());
     client->EndRead(Dir::kDown);
     ++messages;
   }
   EXPECT_FALSE(corrupt);
   EXPECT_EQ(seen, rows);
-  EXPECT_GE(messages, 3);  // 11 rows in messages of at most ~4
+  EXPECT_EQ(messages, 3);  // 11 rows in messages of 4
+}
+
+TEST(ShmChannelTest, RowHeadersWithImpossibleEnumsOrFlagsAreRefused) {
+  RowHeader r;
+  PackRowHeader(HeaderOf(2, 6), &r);
+  msg::StepHeader h;
+  ASSERT_TRUE(UnpackRowHeader(r, &h).ok());
+  RowHeader bad = r;
+  bad.outcome = uint32_t(msg::OUTCOME_ABORTED) + 1;
+  EXPECT_FALSE(UnpackRowHeader(bad, &h).ok());
+  bad = r;
+  bad.action_source = 0xffffffffu;
+  EXPECT_FALSE(UnpackRowHeader(bad, &h).ok());
+  bad = r;
+  bad.truncated = 2;
+  Status st = UnpackRowHeader(bad, &h);
+  EXPECT_FALSE(st.ok());
+  EXPECT_NE(st.message().find("env 2"), std::string::npos) << st.message();
 }
 
 TEST(ShmChannelTest, ObsWriterReportsAFullRing) {

@@ -152,7 +152,7 @@ class Client::Impl {
     std::thread shm_rx;
     std::atomic<bool> shm_stop{false};
     std::mutex shm_drain_mu;
-    std::vector<msg::StepHeader> shm_headers;
+    msg::StepHeader shm_header;
     std::vector<shm::ActEntry> shm_actions;
     void StopShm() {
       shm_stop = true;
@@ -501,8 +501,7 @@ bool Client::Impl::DrainShm(Link* l, bool blocking) {
   bool corrupt = false;
   while (const uint8_t* p = seg->BeginRead(shm::Dir::kDown, &bytes, &corrupt)) {
     shm::ObsMsgHeader h;
-    const float* obs = nullptr;
-    Status st = shm::ParseObsMsg(p, bytes, &h, &l->shm_headers, &obs);
+    Status st = shm::ParseObsMsg(p, bytes, &h);
     {
       std::lock_guard<std::mutex> lock(mu_);
       if (!st.ok()) {
@@ -512,10 +511,15 @@ bool Client::Impl::DrainShm(Link* l, bool blocking) {
         stats_.rows_stale += h.rows;
       } else {
         for (uint32_t k = 0; k < h.rows; ++k) {
-          AcceptRow(l, h.server_instance, l->shm_headers[k], obs + size_t(k) * h.obs_dim,
-                    h.obs_dim);
+          st = shm::UnpackRowHeader(shm::ObsRow(p, h, k), &l->shm_header);
+          if (!st.ok()) {
+            ++stats_.rows_malformed;
+            spdlog::debug("client: shared-memory row from '{}' dropped: {}", l->id, st.message());
+            continue;
+          }
+          AcceptRow(l, h.server_instance, l->shm_header, shm::ObsRowFloats(p, h, k), h.obs_dim);
+          any = true;
         }
-        any = any || h.rows > 0;
       }
     }
     seg->EndRead(shm::Dir::kDown);

@@ -33,7 +33,7 @@
 namespace navsafe {
 namespace shm {
 
-inline constexpr uint32_t kVersion = 1;
+inline constexpr uint32_t kVersion = 2;
 inline constexpr uint32_t kMaxSlots = 1024;
 inline constexpr uint32_t kMaxSlotBytes = 64u << 20;
 
