@@ -218,7 +218,13 @@ void EnvHost::EmitRow(int i, EnvOutput* out, const msg::StepHeader& h) {
   const int r = out->rows++;
   out->header[r] = h;
   const float* obs = s.env->observation();
-  out->obs[r].assign(obs, obs + layout_.size);
+  out->dim = layout_.size;
+  if (out->borrow) {
+    out->view[r] = obs;
+  } else {
+    out->view[r] = nullptr;
+    out->obs[r].assign(obs, obs + layout_.size);
+  }
   if (out->want_world) FillWorld(i, &out->world[r]);
   s.last_header = h;
 }
@@ -230,6 +236,7 @@ void EnvHost::TrackHumans(Slot& s) {
 }
 
 Status EnvHost::StartEpisode(int i, const ResetRequest& r, EnvOutput* out) {
+  out->Own();  // a borrowed final row: the reset overwrites what it points at
   Slot& s = slots_[i];
   const uint64_t k = uint64_t(slots_.size());
   auto sc = std::make_shared<Scenario>();

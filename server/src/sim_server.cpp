@@ -631,6 +631,7 @@ void SimServer::Impl::Emit(int i, const GuidPrefix* gate, int64_t now) {
   if (gate != nullptr && !realtime_ && !Matched(host_->batched(i), *gate)) {
     // Handshake: the requester's reader has not matched yet; publishing now
     // would lose this first observation (VOLATILE).
+    out_[i].Own();  // held past this round: no pointers into the env
     std::swap(out_[i], gated_out_[i]);
     out_[i].Clear();
     gated_[i] = true;
@@ -679,7 +680,7 @@ void SimServer::Impl::PublishRow(int i, EnvOutput& o, int r) {
       // Straight into the ring; a full ring sends the row over DDS (the
       // client reads both).
       if (float* dst = shm_writer_->AddRow(o.header[r])) {
-        std::memcpy(dst, o.obs[r].data(), sizeof(float) * o.obs[r].size());
+        std::memcpy(dst, o.row(r), sizeof(float) * size_t(o.dim));
         return;
       }
       if (shm_fallbacks_++ == 0) {
@@ -689,12 +690,12 @@ void SimServer::Impl::PublishRow(int i, EnvOutput& o, int r) {
     }
     batch_sample_.headers().push_back(o.header[r]);
     auto& f = batch_sample_.obs();
-    f.insert(f.end(), o.obs[r].begin(), o.obs[r].end());
+    f.insert(f.end(), o.row(r), o.row(r) + o.dim);
     return;
   }
   obs_sample_.env_id(uint32_t(i));
   obs_sample_.header(o.header[r]);
-  obs_sample_.obs(o.obs[r]);
+  obs_sample_.obs().assign(o.row(r), o.row(r) + o.dim);
   if (obs_w_->write(&obs_sample_, obs_handles_[i]) != ReturnCode_t::RETCODE_OK) {
     spdlog::warn("env {}: observation write failed", i);
   }
@@ -1011,7 +1012,12 @@ void SimServer::Impl::Tick(int64_t now) {
 
 void SimServer::Impl::StepReady() {
   if (ready_.empty()) return;
-  for (int i : ready_) PrepareOutput(i);
+  for (int i : ready_) {
+    PrepareOutput(i);
+    // Every env steps once and is emitted before it steps again: its rows
+    // can point into the env (one copy fewer, straight into the ring).
+    out_[i].borrow = true;
+  }
   if (pool_->threads() == 1 && shm_writer_) {
     // One stepping thread and a channel client: each env's rows go out as
     // soon as it has stepped, in messages of a few envs, so that the client

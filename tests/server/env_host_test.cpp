@@ -207,6 +207,63 @@ TEST_F(EnvHostTest, EpisodeEndEmitsFinalRowThenNextEpisode) {
   EXPECT_EQ(host_->total_episodes(), 1u);
 }
 
+// A borrowing caller gets the same rows as a copying one, also when one call
+// emits two (the final row, then the next episode's first, whose reset
+// overwrites the env's observation) and when a reset aborts an episode.
+TEST_F(EnvHostTest, BorrowedRowsEqualCopiedOnesAcrossEpisodeEnds) {
+  auto model = MakeModel(/*max_steps=*/3);
+  EnvHost copy(model, Options(1)), lend(model, Options(1));
+  ASSERT_TRUE(copy.Init().ok());
+  ASSERT_TRUE(lend.Init().ok());
+  EnvOutput a, b;
+  auto same = [&](const char* what) {
+    ASSERT_EQ(a.rows, b.rows) << what;
+    ASSERT_EQ(b.dim, a.dim) << what;
+    for (int r = 0; r < a.rows; ++r) {
+      EXPECT_EQ(a.header[r], b.header[r]) << what << " row " << r;
+      ASSERT_EQ(int(a.obs[r].size()), b.dim) << what;
+      EXPECT_EQ(std::memcmp(a.row(r), b.row(r), sizeof(float) * size_t(b.dim)), 0)
+          << what << " row " << r;
+    }
+  };
+  for (EnvHost* h : {&copy, &lend}) h->SetOwner(0, OwnerOf(kAlice));
+  a.Clear();
+  b.Clear();
+  b.borrow = true;
+  ASSERT_TRUE(copy.Reset(0, ResetRequest(), &a).ok());
+  ASSERT_TRUE(lend.Reset(0, ResetRequest(), &b).ok());
+  same("reset");
+  bool two_rows = false;
+  for (uint32_t s = 0; s < 7; ++s) {
+    for (EnvHost* h : {&copy, &lend}) {
+      ASSERT_EQ(h->Offer(0, h->episode_id(0), uint32_t(h->step(0)), Action{0.3, 0.1}, kAlice),
+                ActionVerdict::kAccepted);
+    }
+    a.Clear();
+    b.Clear();
+    b.borrow = true;
+    copy.Step(0, msg::ACTION_CLIENT, &a);
+    lend.Step(0, msg::ACTION_CLIENT, &b);
+    same("step");
+    if (b.rows == 2) {
+      two_rows = true;
+      EXPECT_EQ(b.view[0], nullptr);  // copied before the reset
+      EXPECT_NE(b.view[1], nullptr);  // the new episode's row points into the env
+    }
+  }
+  EXPECT_TRUE(two_rows);
+  ResetRequest r;
+  r.source = msg::RESET_SEED;
+  r.seed = 99;
+  a.Clear();
+  b.Clear();
+  b.borrow = true;
+  ASSERT_TRUE(copy.Reset(0, r, &a).ok());
+  ASSERT_TRUE(lend.Reset(0, r, &b).ok());
+  ASSERT_EQ(b.rows, 2);  // the aborted episode's row, then the new one
+  same("aborting reset");
+}
+
 TEST_F(EnvHostTest, WithoutAutoResetAFinishedEnvWaits) {
   HostOptions ho = Options(1);
   ho.auto_reset = false;

@@ -70,6 +70,14 @@ struct EnvOutput {
   int rows = 0;
   msg::StepHeader header[2];
   std::vector<float> obs[2];
+  // Set by the caller before Step/Reset: a row may point at the env's own
+  // observation (view[r]) instead of a copy in obs[r]. Such a row is valid
+  // until that env steps or resets, so the caller publishes it before
+  // either; EnvHost copies it first when one call emits two rows.
+  bool borrow = false;
+  const float* view[2] = {nullptr, nullptr};
+  int dim = 0;  // floats per row
+  const float* row(int r) const { return view[r] != nullptr ? view[r] : obs[r].data(); }
   bool want_world = false;  // set by the caller before Step/Reset: fill world[]
   msg::WorldState world[2];
   bool has_end = false;  // after row 0
@@ -80,6 +88,16 @@ struct EnvOutput {
     rows = 0;
     has_end = false;
     has_start = false;
+    borrow = false;
+    view[0] = view[1] = nullptr;
+  }
+  // Copies borrowed rows into obs[] (before the env they point into changes).
+  void Own() {
+    for (int r = 0; r < rows; ++r) {
+      if (view[r] == nullptr) continue;
+      obs[r].assign(view[r], view[r] + dim);
+      view[r] = nullptr;
+    }
   }
 };
 
