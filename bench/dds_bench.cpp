@@ -8,18 +8,21 @@
 //             (an Observation / ObservationBatch of K rows out, an Action /
 //             ActionBatch back), the same QoS profiles and transport, the
 //             pong answered in its listener;
-//   lockstep  a navsafe-server child process and a navsafe::client here.
+//   lockstep  a navsafe-server child process and a navsafe::client here,
+//             in blocks alternated with the in-process ones (same rounds).
 // Protocol overhead = (lockstep RTT − in-process step − client compute) ÷
 // ping-pong RTT, with medians. Prints a table; --json prints one JSON object
 // per case instead.
 //
 // Usage: navsafe-bench-dds [--ks 1,4,16] [--rounds N] [--threads T]
-//        [--transport shm_udp|udp|loopback] [--pipeline G] [--no-shm] [--json]
+//        [--transport shm_udp|udp|loopback] [--pipeline G] [--no-shm] [--no-pin]
+//        [--json]
 // --pipeline G adds, for K >= 8, a case with G groups of slots in flight
 // (Client::SendActions/AwaitStep on slot subsets). Every K also gets a
 // "shm" case: the batches through the server's shared-memory lockstep
 // channel instead of DDS (--no-shm: left out); its overhead column uses the
 // DDS ping-pong of the same K.
+#include <sched.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -82,6 +85,7 @@ struct Options {
   bool json = false;
   int pipeline = 1;  // > 1: also a pipelined case with this many groups (K >= 8)
   bool shm = true;   // also the shared-memory channel case per K
+  bool pin = true;   // --no-pin: leave placement to the scheduler
   // Pong child.
   bool pong = false;
   int domain = 0;
@@ -95,6 +99,48 @@ std::string ModelPath() {
   return std::string(NAVSAFE_SOURCE_DIR) + "/configs/profiles/paper.pbtxt";
 }
 
+// CPU placement. On a shared VM each vCPU's speed drifts on its own (here:
+// the same env steps took 18 or 25 us for seconds at a time, per vCPU), so a
+// server on one vCPU and an in-process baseline on the other compare the
+// two vCPUs, not the protocol: ratios from 53 % to 102 % in one hour. With
+// one server thread and two CPUs the bench therefore pins the stepping
+// side (the server and its pong twin, with their threads, and the
+// in-process blocks) to one CPU and the client side (this process's DDS
+// threads and the client's polling) to another: the same cores for both.
+struct Placement {
+  bool on = false;
+  int step_cpu = -1, client_cpu = -1;
+  cpu_set_t all;
+};
+Placement g_place;
+
+void PinThisThread(int cpu) {
+  if (!g_place.on) return;
+  cpu_set_t s;
+  CPU_ZERO(&s);
+  CPU_SET(cpu, &s);
+  sched_setaffinity(0, sizeof(s), &s);
+}
+
+void SetUpPlacement(const Options& o) {
+  CPU_ZERO(&g_place.all);
+  if (sched_getaffinity(0, sizeof(g_place.all), &g_place.all) != 0) return;
+  std::vector<int> cpus;
+  for (int c = 0; c < CPU_SETSIZE; ++c)
+    if (CPU_ISSET(c, &g_place.all)) cpus.push_back(c);
+  if (!o.pin || o.threads != 1 || cpus.size() < 2) return;
+  g_place.on = true;
+  g_place.step_cpu = cpus[1];
+  g_place.client_cpu = cpus[0];
+  PinThisThread(g_place.client_cpu);
+}
+
+// A child started inside this scope runs on the stepping CPU.
+struct OnStepCpu {
+  OnStepCpu() { PinThisThread(g_place.step_cpu); }
+  ~OnStepCpu() { PinThisThread(g_place.client_cpu); }
+};
+
 navsafe::Action PolicyAction(int env, uint32_t step) {
   navsafe::Action a;
   a.v_mps = 0.35 + 0.25 * std::sin(0.05 * double(step) + env);
@@ -104,38 +150,57 @@ navsafe::Action PolicyAction(int env, uint32_t step) {
 
 // ------------------------------------------------------------ in-process --
 
-Stats InProcess(const Options& o, int k, double* steps_per_s) {
-  // navsafe::VecEnv, the learner's in-process path, split over the same
-  // number of threads as the server's pool.
-  auto model = std::make_shared<navsafe::Model>();
-  if (!navsafe::LoadModel(ModelPath(), model.get()).ok()) return Stats();
-  navsafe::VecEnvOptions vo;
-  vo.num_envs = k;
-  vo.base_seed = 11;
-  navsafe::VecEnv env(model, vo);
-  if (!env.ResetAll().ok()) return Stats();
-  const int threads = std::min(o.threads, k);
-  navsafe::server::StepPool pool(threads);
-  std::vector<navsafe::Action> actions(static_cast<size_t>(k));
-  std::vector<double> t;
-  const int warm = 100;
-  double total = 0;
-  for (int r = 0; r < o.rounds + warm; ++r) {
-    for (int i = 0; i < k; ++i)
-      actions[size_t(i)] = PolicyAction(i, uint32_t(env.env(i).state().step));
-    const double t0 = NowUs();
-    pool.Run(threads, [&](int part) {
-      env.StepRange(k * part / threads, k * (part + 1) / threads, actions.data());
-    });
-    const double dt = NowUs() - t0;
-    if (r >= warm) {
-      t.push_back(dt);
-      total += dt;
+// K envs of a navsafe::VecEnv, the learner's in-process path, split over the
+// same number of threads as the server's pool. The lockstep case runs it in
+// blocks alternated with its own (Rounds), so that both see the same
+// machine: on a shared VM the speed of either drifts by a third within a
+// run, which made ratios of back-to-back measurements swing.
+class InProcess {
+ public:
+  InProcess(const Options& o, int k)
+      : k_(k), threads_(std::min(o.threads, k)), pool_(threads_), actions_(size_t(k)) {
+    auto model = std::make_shared<navsafe::Model>();
+    if (!navsafe::LoadModel(ModelPath(), model.get()).ok()) return;
+    navsafe::VecEnvOptions vo;
+    vo.num_envs = k;
+    vo.base_seed = 11;
+    env_ = std::make_unique<navsafe::VecEnv>(model, vo);
+    if (!env_->ResetAll().ok()) env_.reset();
+  }
+  bool ok() const { return env_ != nullptr; }
+
+  // n rounds of K steps; recorded unless warm-up.
+  void Rounds(int n, bool record) {
+    for (int r = 0; r < n && env_; ++r) {
+      for (int i = 0; i < k_; ++i)
+        actions_[size_t(i)] = PolicyAction(i, uint32_t(env_->env(i).state().step));
+      const double t0 = NowUs();
+      pool_.Run(threads_, [&](int part) {
+        env_->StepRange(k_ * part / threads_, k_ * (part + 1) / threads_, actions_.data());
+      });
+      const double dt = NowUs() - t0;
+      if (record) {
+        t_.push_back(dt);
+        total_us_ += dt;
+      }
     }
   }
-  *steps_per_s = double(k) * double(o.rounds) / (total * 1e-6);
-  return Summarise(t);
-}
+  Stats stats() const { return Summarise(t_); }
+  double steps_per_s() const {
+    return total_us_ > 0 ? double(k_) * double(t_.size()) / (total_us_ * 1e-6) : 0.0;
+  }
+
+ private:
+  int k_, threads_;
+  navsafe::server::StepPool pool_;
+  std::unique_ptr<navsafe::VecEnv> env_;
+  std::vector<navsafe::Action> actions_;
+  std::vector<double> t_;
+  double total_us_ = 0;
+};
+
+// Lockstep rounds and in-process rounds alternate in this many blocks.
+constexpr int kBlocks = 10;
 
 // ------------------------------------------------------------- ping-pong --
 
@@ -284,10 +349,14 @@ int PongMain(const Options& o) {
 Stats PingPong(const Options& o, const char* self, int k, bool batched, int dim, int domain,
                const std::string& partition, std::string* err) {
   navsafe::server::ChildProcess pong;
-  Status st = pong.Start({self, "--pong", "--domain", std::to_string(domain), "--partition",
-                          partition, "--transport", o.transport, "--k", std::to_string(k), "--mode",
-                          batched ? "batch" : "single", "--dim", std::to_string(dim)},
-                         {}, "/tmp/navsafe-bench-pong.log");
+  Status st;
+  {
+    OnStepCpu on_step;  // the pong, as the server
+    st = pong.Start({self, "--pong", "--domain", std::to_string(domain), "--partition", partition,
+                     "--transport", o.transport, "--k", std::to_string(k), "--mode",
+                     batched ? "batch" : "single", "--dim", std::to_string(dim)},
+                    {}, "/tmp/navsafe-bench-pong.log");
+  }
   if (!st.ok()) {
     *err = st.ToString();
     return Stats();
@@ -356,7 +425,7 @@ struct LockstepResult {
 };
 
 LockstepResult Lockstep(const Options& o, int k, bool batched, bool shm, int groups, int domain,
-                        const std::string& partition, std::string* err) {
+                        const std::string& partition, InProcess* inproc, std::string* err) {
   LockstepResult res;
   const std::string cfg_path = "/tmp/navsafe-bench-dds-" + std::to_string(getpid()) + ".pbtxt";
   {
@@ -365,10 +434,13 @@ LockstepResult Lockstep(const Options& o, int k, bool batched, bool shm, int gro
       << "\nbase_seed: 11\nworld_state_every: 0\n";
   }
   navsafe::server::ChildProcess srv;
-  Status st =
-      srv.Start({NAVSAFE_SERVER_EXE, "--config", cfg_path, "--domain", std::to_string(domain),
-                 "--partition", partition, "--transport", o.transport, "--log-level", "warn"},
-                {{"NAVSAFE_SERVER_ID", ""}}, "/tmp/navsafe-bench-server.log");
+  Status st;
+  {
+    OnStepCpu on_step;  // the server and all its threads
+    st = srv.Start({NAVSAFE_SERVER_EXE, "--config", cfg_path, "--domain", std::to_string(domain),
+                    "--partition", partition, "--transport", o.transport, "--log-level", "warn"},
+                   {{"NAVSAFE_SERVER_ID", ""}}, "/tmp/navsafe-bench-server.log");
+  }
   if (!st.ok()) {
     *err = st.ToString();
     return res;
@@ -406,62 +478,80 @@ LockstepResult Lockstep(const Options& o, int k, bool batched, bool shm, int gro
   std::vector<navsafe::Action> actions(static_cast<size_t>(k));
   std::vector<double> rtt, compute;
   const int warm = 100;
+  const int block = std::max(o.rounds / kBlocks, 1);
   double total = 0;
-  if (groups <= 1) {
-    for (int r = 0; r < o.rounds + warm; ++r) {
-      const double c0 = NowUs();
-      for (int i = 0; i < k; ++i) actions[size_t(i)] = PolicyAction(i, c->result(i).header.step());
-      const double c1 = NowUs();
-      st = c->Step(actions.data(), 10.0);
-      const double c2 = NowUs();
-      if (!st.ok()) {
-        *err = st.ToString();
-        break;
-      }
-      if (r >= warm) {
-        rtt.push_back(c2 - c1);
-        compute.push_back(c1 - c0);
-        total += c2 - c0;
-      }
-    }
-  } else {
-    // Pipelined: `groups` groups of slots in flight; each is acted on as
-    // soon as its observations are back (EnvPool-style asynchronous
-    // stepping; every env still gets exactly one action per observation).
-    std::vector<std::vector<int>> group(static_cast<size_t>(groups));
-    for (int i = 0; i < k; ++i) group[size_t(i % groups)].push_back(i);
-    std::vector<double> sent(static_cast<size_t>(groups), 0.0);
-    double t_start = 0;
-    for (int g = 0; g < groups && st.ok(); ++g) {
-      for (int i : group[size_t(g)])
-        actions[size_t(i)] = PolicyAction(i, c->result(i).header.step());
-      sent[size_t(g)] = NowUs();
-      st = c->SendActions(group[size_t(g)], actions.data());
-    }
-    for (int r = 0; r < o.rounds + warm && st.ok(); ++r) {
-      if (r == warm) t_start = NowUs();
-      for (int g = 0; g < groups && st.ok(); ++g) {
-        st = c->AwaitStep(group[size_t(g)], 10.0);
-        const double back = NowUs();
-        if (!st.ok()) break;
-        if (r >= warm) rtt.push_back(back - sent[size_t(g)]);
-        for (int i : group[size_t(g)])
+  int64_t steps = 0;  // env steps in `total`
+  std::vector<std::vector<int>> group(static_cast<size_t>(std::max(groups, 1)));
+  for (int i = 0; i < k; ++i) group[size_t(i % std::max(groups, 1))].push_back(i);
+  // One block: `n` rounds, recorded unless warm-up. Pipelined (groups > 1):
+  // `groups` groups of slots in flight, each acted on as soon as its
+  // observations are back (EnvPool-style asynchronous stepping; every env
+  // still gets exactly one action per observation); the block fills the
+  // pipeline and drains it, inside its time.
+  auto run_block = [&](int n, bool record) {
+    if (groups <= 1) {
+      for (int r = 0; r < n && st.ok(); ++r) {
+        const double c0 = NowUs();
+        for (int i = 0; i < k; ++i)
           actions[size_t(i)] = PolicyAction(i, c->result(i).header.step());
         const double c1 = NowUs();
-        if (r >= warm) compute.push_back(c1 - back);
-        sent[size_t(g)] = c1;
-        st = c->SendActions(group[size_t(g)], actions.data());
+        st = c->Step(actions.data(), 10.0);
+        const double c2 = NowUs();
+        if (st.ok() && record) {
+          rtt.push_back(c2 - c1);
+          compute.push_back(c1 - c0);
+          total += c2 - c0;
+          steps += k;
+        }
+      }
+      return;
+    }
+    std::vector<double> sent(group.size(), 0.0);
+    const double t0 = NowUs();
+    for (size_t g = 0; g < group.size() && st.ok(); ++g) {
+      for (int i : group[g]) actions[size_t(i)] = PolicyAction(i, c->result(i).header.step());
+      sent[g] = NowUs();
+      st = c->SendActions(group[g], actions.data());
+    }
+    for (int r = 0; r < n && st.ok(); ++r) {
+      for (size_t g = 0; g < group.size() && st.ok(); ++g) {
+        st = c->AwaitStep(group[g], 10.0);
+        const double back = NowUs();
+        if (!st.ok()) break;
+        if (record) rtt.push_back(back - sent[g]);
+        for (int i : group[g]) actions[size_t(i)] = PolicyAction(i, c->result(i).header.step());
+        const double c1 = NowUs();
+        if (record) compute.push_back(c1 - back);
+        sent[g] = c1;
+        st = c->SendActions(group[g], actions.data());
       }
     }
-    if (!st.ok()) *err = st.ToString();
-    total = NowUs() - t_start;
-    for (int g = 0; g < groups; ++g) c->AwaitStep(group[size_t(g)], 10.0);
+    for (size_t g = 0; g < group.size() && st.ok(); ++g) st = c->AwaitStep(group[g], 10.0);
+    if (st.ok() && record) {
+      total += NowUs() - t0;
+      steps += int64_t(k) * (n + 1);
+    }
+  };
+  auto inproc_block = [&](int n, bool record) {
+    OnStepCpu on_step;
+    inproc->Rounds(n, record);
+  };
+  // Each block starts with a few unrecorded rounds: the side that was idle
+  // wakes from its futex, its caches are cold. Neither is a cost of
+  // training, where the server never waits out another block.
+  const int lead = std::max(block / 10, 10);
+  inproc_block(warm, false);
+  run_block(warm, false);
+  for (int b = 0; b < kBlocks && st.ok(); ++b) {
+    inproc_block(lead, false);
+    inproc_block(block, true);
+    run_block(lead, false);
+    run_block(block, true);
   }
+  if (!st.ok()) *err = st.ToString();
   res.rtt = Summarise(rtt);
   res.compute = Summarise(compute);
-  res.steps_per_s =
-      rtt.empty() ? 0
-                  : double(k) * double(rtt.size()) / double(std::max(groups, 1)) / (total * 1e-6);
+  res.steps_per_s = total > 0 ? double(steps) / (total * 1e-6) : 0.0;
   c.reset();
   srv.Stop(5.0);
   std::remove(cfg_path.c_str());
@@ -489,6 +579,8 @@ bool ParseArgs(int argc, char** argv, Options* o) {
       o->json = true;
     } else if (a == "--no-shm") {
       o->shm = false;
+    } else if (a == "--no-pin") {
+      o->pin = false;
     } else if (a == "--pong") {
       o->pong = true;
     } else if (a == "--domain") {
@@ -502,9 +594,10 @@ bool ParseArgs(int argc, char** argv, Options* o) {
     } else if (a == "--dim") {
       o->dim = std::atoi(next().c_str());
     } else {
-      std::fprintf(stderr,
-                   "usage: navsafe-bench-dds [--ks 1,4,16] [--rounds N] [--threads T] "
-                   "[--transport shm_udp|udp|loopback] [--pipeline G] [--no-shm] [--json]\n");
+      std::fprintf(
+          stderr,
+          "usage: navsafe-bench-dds [--ks 1,4,16] [--rounds N] [--threads T] "
+          "[--transport shm_udp|udp|loopback] [--pipeline G] [--no-shm] [--no-pin] [--json]\n");
       return false;
     }
   }
@@ -528,6 +621,7 @@ int main(int argc, char** argv) {
   Options o;
   if (!ParseArgs(argc, argv, &o)) return 1;
   if (o.pong) return PongMain(o);
+  SetUpPlacement(o);
   std::random_device rd;
   const int domain = 201 + int(unsigned(getpid()) % 30u);
   auto model = std::make_shared<navsafe::Model>();
@@ -551,8 +645,14 @@ int main(int argc, char** argv) {
     if (o.shm && k >= 8 && o.pipeline > 1) cases.push_back({k, true, o.pipeline, true});
   }
   if (!o.json) {
-    std::printf("navsafe-bench-dds: transport %s, %d server thread(s), %d rounds, obs %d floats\n",
+    std::printf("navsafe-bench-dds: transport %s, %d server thread(s), %d rounds, obs %d floats, ",
                 o.transport.c_str(), o.threads, o.rounds, dim);
+    if (g_place.on) {
+      std::printf("stepping pinned to CPU %d (server, in-process), client to CPU %d\n",
+                  g_place.step_cpu, g_place.client_cpu);
+    } else {
+      std::printf("not pinned\n");
+    }
     std::printf("%-4s %-7s | %-19s | %-19s | %-19s | %7s | %-23s | %6s\n", "K", "topics",
                 "in-process us", "ping-pong us", "lockstep RTT us", "client",
                 "steps/s (dds/inproc)", "ovh");
@@ -570,15 +670,21 @@ int main(int argc, char** argv) {
                                   ? (cs.shm ? "shm/" : "batch/") + std::to_string(cs.groups)
                               : cs.shm ? "shm"
                                        : "batch";
-    double inproc_sps = 0;
-    const Stats in = InProcess(o, cs.k, &inproc_sps);
+    InProcess inproc(o, cs.k);
     std::string err;
+    if (!inproc.ok()) {
+      std::fprintf(stderr, "K=%d %s: cannot build the in-process envs\n", cs.k, label.c_str());
+      ++failures;
+      continue;
+    }
     const Stats pp = cs.groups > 1 || cs.shm ? last_pp
                                              : PingPong(o, argv[0], cs.k, cs.batched, dim, domain,
                                                         partition + "-pp", &err);
     last_pp = pp;
     const LockstepResult ls =
-        Lockstep(o, cs.k, cs.batched, cs.shm, cs.groups, domain, partition, &err);
+        Lockstep(o, cs.k, cs.batched, cs.shm, cs.groups, domain, partition, &inproc, &err);
+    const Stats in = inproc.stats();
+    const double inproc_sps = inproc.steps_per_s();
     if (!err.empty()) {
       std::fprintf(stderr, "K=%d %s: %s\n", cs.k, label.c_str(), err.c_str());
       ++failures;
@@ -593,7 +699,7 @@ int main(int argc, char** argv) {
     if (o.json) {
       std::printf(
           "{\"k\": %d, \"topics\": \"%s\", \"groups\": %d, \"transport\": \"%s\", "
-          "\"server_threads\": %d, \"rounds\": %d, \"obs_floats\": %d, "
+          "\"server_threads\": %d, \"rounds\": %d, \"obs_floats\": %d, \"pinned\": %s, "
           "\"inproc_step_median_us\": %.2f, \"inproc_step_p99_us\": %.2f, "
           "\"pingpong_median_us\": %.2f, \"pingpong_p99_us\": %.2f, "
           "\"lockstep_rtt_median_us\": %.2f, \"lockstep_rtt_p99_us\": %.2f, "
@@ -604,9 +710,10 @@ int main(int argc, char** argv) {
           !cs.batched ? "per-env"
           : cs.shm    ? "shm"
                       : "batch",
-          cs.groups, o.transport.c_str(), o.threads, o.rounds, dim, in.median_us, in.p99_us,
-          pp.median_us, pp.p99_us, ls.rtt.median_us, ls.rtt.p99_us, ls.compute.median_us,
-          ls.steps_per_s, inproc_sps, ratio, has_ovh ? std::to_string(overhead).c_str() : "null");
+          cs.groups, o.transport.c_str(), o.threads, o.rounds, dim, g_place.on ? "true" : "false",
+          in.median_us, in.p99_us, pp.median_us, pp.p99_us, ls.rtt.median_us, ls.rtt.p99_us,
+          ls.compute.median_us, ls.steps_per_s, inproc_sps, ratio,
+          has_ovh ? std::to_string(overhead).c_str() : "null");
     } else {
       char ovh[16];
       if (has_ovh) {
