@@ -31,3 +31,9 @@ navsafe_server_test(shm_channel_test unit 60)
 navsafe_server_test(lockstep_test integration 90)
 navsafe_server_test(robustness_test integration 90)
 navsafe_server_test(realtime_test integration 90)
+if(NAVSAFE_BUILD_BENCH)  # the target is defined in bench/, after tests/
+  navsafe_server_test(bench_dds_test integration 120)
+  target_compile_definitions(bench_dds_test PRIVATE
+                             NAVSAFE_BENCH_DDS_EXE="$<TARGET_FILE:navsafe-bench-dds>")
+  add_dependencies(bench_dds_test navsafe-bench-dds)
+endif()
