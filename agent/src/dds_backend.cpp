@@ -194,6 +194,7 @@ class DdsBackend::Impl {
     client::ClientOptions co;
     co.dds = opt.dds;
     co.apply_environment = false;
+    co.shm = opt.shm;
     co.client_id = id_prefix + "-" + std::to_string(client_counter++);
     return client::Client::Create(co, out);
   }

@@ -14,6 +14,7 @@
 #include "navsafe/agent/checkpoint.h"
 #include "navsafe/agent/dds_run.h"
 #include "navsafe/agent/distributed.h"
+#include "navsafe/client/client.h"
 #include "navsafe/common/cli.h"
 #include "navsafe/common/model.h"
 
@@ -196,6 +197,7 @@ Status DdsBackendOptionsFromFlags(const std::map<std::string, std::string>& kv,
   DdsBackendOptions o;
   NAVSAFE_RETURN_IF_ERROR(
       ResolveDdsOptions(f.Get("--domain"), f.Get("--partition"), f.Get("--transport"), &o.dds));
+  NAVSAFE_RETURN_IF_ERROR(client::ShmFromEnvironment(&o.shm));
   std::string err;
   long long v = 1;
   if (!Int(f, "--servers", 1, 64, &v, &err)) return Status::InvalidArgument(err);
@@ -232,6 +234,7 @@ int RunDdsMain(int argc, char** argv, const std::atomic<bool>* stop) {
   if (!st.ok()) return Usage(st.message());
   DdsRunOptions ro;
   ro.dds = bo.dds;
+  ro.shm = bo.shm;
   ro.server_ids = bo.server_ids;
   ro.num_servers = bo.num_servers;
   ro.discovery_timeout_s = bo.discovery_timeout_s;

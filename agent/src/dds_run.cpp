@@ -49,6 +49,7 @@ Status RunPolicyOverDds(const pb::Checkpoint& ckpt, const DdsRunOptions& opt, Dd
   client::ClientOptions co;
   co.dds = opt.dds;
   co.apply_environment = false;
+  co.shm = opt.shm;
   co.client_id = opt.client_id;
   co.subscribe_events = true;
   std::unique_ptr<client::Client> c;

@@ -16,6 +16,7 @@
 #include "agent_dds_support.h"
 #include "navsafe/agent/backend.h"
 #include "navsafe/agent/trainer.h"
+#include "navsafe/client/client.h"
 #include "navsafe/common/rng.h"
 
 namespace navsafe {
@@ -89,7 +90,24 @@ void ExpectSameRollouts(agent::EnvBackend* a, agent::EnvBackend* b, int steps, i
   }
 }
 
+// The shared-memory channel grants that server `id` has made, from a
+// heartbeat published after the call (a client of our own reads them).
+uint64_t ShmGrants(const TestDds& t, const std::string& id) {
+  std::unique_ptr<client::Client> c;
+  if (!client::Client::Create(testing::ClientOpts(t, "grants"), &c).ok()) return ~0ull;
+  client::ServerInfo si;
+  if (!testing::Eventually(10.0, [&] { return c->Server(id, &si); })) return ~0ull;
+  const uint64_t seen = si.status.heartbeat_seq();
+  if (!testing::Eventually(
+          10.0, [&] { return c->Server(id, &si) && si.status.heartbeat_seq() > seen; })) {
+    return ~0ull;
+  }
+  return si.status.counters().shm_grants();
+}
+
 // One server with 4 envs and base seed 7 is VecEnv(4, 7): its own stream.
+// With DdsBackendOptions.shm off (as NAVSAFE_SHM=0 sets it), over DDS alone:
+// the server grants no channel.
 TEST(DdsBackendTest, ServerStreamGivesTheInProcessRollouts) {
   auto t = MakeTestDds("same1");
   const std::string env = testing::WriteEnvConfig(t, "env", 60);
@@ -104,6 +122,7 @@ TEST(DdsBackendTest, ServerStreamGivesTheInProcessRollouts) {
   InProcessBackend local(model, vo, nullptr);
   DdsBackendOptions o = Options(t);
   o.seeding = DdsSeeding::kServerStream;
+  o.shm = false;
   std::unique_ptr<DdsBackend> remote;
   const Status st = DdsBackend::Create(o, model, &remote);
   ASSERT_TRUE(st.ok()) << st.ToString();
@@ -111,11 +130,14 @@ TEST(DdsBackendTest, ServerStreamGivesTheInProcessRollouts) {
   ExpectSameRollouts(&local, remote.get(), 200, &episodes);
   EXPECT_GE(episodes, 4);  // every env timed out at least once (max_steps 60)
   EXPECT_EQ(remote->stats().invalid_transitions, 0);
+  ASSERT_EQ(remote->servers().size(), 1u);
+  EXPECT_EQ(ShmGrants(t, remote->servers()[0].first), 0u);
   EXPECT_EQ(srv.Stop(5.0), 0) << srv.ReadLog();
 }
 
 // Backend seeding: two servers × 2 envs (whatever their own seeds) are
 // VecEnv(4, base_seed) — slot j's episodes are the in-process env j's.
+// With the default options, through each server's shared-memory channel.
 TEST(DdsBackendTest, BackendSeedingAcrossTwoServersGivesTheInProcessRollouts) {
   auto t = MakeTestDds("same2");
   const std::string env = testing::WriteEnvConfig(t, "env", 60);
@@ -143,6 +165,11 @@ TEST(DdsBackendTest, BackendSeedingAcrossTwoServersGivesTheInProcessRollouts) {
   ExpectSameRollouts(&local, remote.get(), 200, &episodes);
   EXPECT_GE(episodes, 4);
   EXPECT_EQ(remote->stats().reseeds, episodes);
+  for (const auto& sv : remote->servers()) {
+    const uint64_t grants = ShmGrants(t, sv.first);
+    EXPECT_GE(grants, 1u) << sv.first;
+    EXPECT_NE(grants, ~0ull) << sv.first << ": no heartbeat";
+  }
   EXPECT_EQ(a.Stop(5.0), 0) << a.ReadLog();
   EXPECT_EQ(b.Stop(5.0), 0) << b.ReadLog();
 }

@@ -1,18 +1,52 @@
 // Unit tests of the learn/act plumbing without a network: the normaliser
 // statistics merge (against hand-computed values) and the frame format
-// over a socketpair (round trip, bad magic, oversized length, truncation).
+// over a socketpair (round trip, bad magic, oversized length, truncation);
+// NAVSAFE_SHM into the DDS commands' options.
 #include <gtest/gtest.h>
 #include <sys/socket.h>
 #include <unistd.h>
 
+#include <cstdlib>
 #include <cstring>
 
 #include "distributed_wire.h"
+#include "navsafe/agent/dds_cli.h"
 #include "navsafe/agent/distributed.h"
+#include "navsafe/client/client.h"
 
 namespace navsafe {
 namespace agent {
 namespace {
+
+// NAVSAFE_SHM reaches the options of the DDS commands (train, act, run),
+// whose clients do not read the environment themselves.
+TEST(DdsFlagsTest, NavsafeShmChoosesTheChannel) {
+  const char* had = std::getenv("NAVSAFE_SHM");
+  const std::string saved = had != nullptr ? had : "";
+  DdsBackendOptions o;
+  unsetenv("NAVSAFE_SHM");
+  ASSERT_TRUE(cli::DdsBackendOptionsFromFlags({}, &o).ok());
+  EXPECT_TRUE(o.shm);  // the default
+  setenv("NAVSAFE_SHM", "0", 1);
+  ASSERT_TRUE(cli::DdsBackendOptionsFromFlags({}, &o).ok());
+  EXPECT_FALSE(o.shm);
+  setenv("NAVSAFE_SHM", "1", 1);
+  ASSERT_TRUE(cli::DdsBackendOptionsFromFlags({}, &o).ok());
+  EXPECT_TRUE(o.shm);
+  setenv("NAVSAFE_SHM", "yes", 1);
+  const Status st = cli::DdsBackendOptionsFromFlags({}, &o);
+  EXPECT_FALSE(st.ok());
+  EXPECT_NE(st.message().find("NAVSAFE_SHM"), std::string::npos) << st.message();
+  bool shm = true;
+  setenv("NAVSAFE_SHM", "0", 1);
+  ASSERT_TRUE(client::ShmFromEnvironment(&shm).ok());
+  EXPECT_FALSE(shm);
+  if (had != nullptr) {
+    setenv("NAVSAFE_SHM", saved.c_str(), 1);
+  } else {
+    unsetenv("NAVSAFE_SHM");
+  }
+}
 
 pb::RunningStats Stats(double count, std::vector<double> mean, std::vector<double> var) {
   pb::RunningStats s;

@@ -444,16 +444,21 @@ void Client::Impl::OnEvent(Link* l, fdds::DataReader* r) {
 
 // ---------------------------------------------------------------- setup --
 
+Status ShmFromEnvironment(bool* shm) {
+  const char* v = std::getenv("NAVSAFE_SHM");
+  if (v == nullptr) return Status::Ok();
+  const std::string sv = v;
+  if (sv != "0" && sv != "1") {
+    return Status::InvalidArgument("NAVSAFE_SHM='" + sv + "' must be 0 or 1");
+  }
+  *shm = sv == "1";
+  return Status::Ok();
+}
+
 Status Client::Impl::Init() {
   if (opt_.apply_environment) {
     NAVSAFE_RETURN_IF_ERROR(dds::ApplyEnvironment(&opt_.dds));
-    if (const char* v = std::getenv("NAVSAFE_SHM"); v != nullptr) {
-      const std::string sv = v;
-      if (sv != "0" && sv != "1") {
-        return Status::InvalidArgument("NAVSAFE_SHM='" + sv + "' must be 0 or 1");
-      }
-      opt_.shm = sv == "1";
-    }
+    NAVSAFE_RETURN_IF_ERROR(ShmFromEnvironment(&opt_.shm));
   }
   if (opt_.shm_poll_us < 0 || opt_.shm_poll_us > 100000) {
     return Status::InvalidArgument("shm_poll_us " + std::to_string(opt_.shm_poll_us) +

@@ -83,6 +83,10 @@ struct DdsBackendOptions {
   // Domain, partition, transport, QoS file: used as given (the caller
   // applies NAVSAFE_* variables and flags; see ResolveDdsOptions).
   dds::DdsOptions dds;
+  // Batched envs through a server's shared-memory lockstep channel when it
+  // offers one on this host (client::ClientOptions::shm; the command line
+  // takes NAVSAFE_SHM).
+  bool shm = true;
   // Prefix of the per-server client ids (max 40 chars); empty = derived.
   std::string client_id;
   // Servers to use, by id; empty = discover `num_servers` on the partition

@@ -39,6 +39,7 @@ namespace agent {
 
 struct DdsRunOptions {
   dds::DdsOptions dds;                  // used as given (see ResolveDdsOptions)
+  bool shm = true;                      // client::ClientOptions::shm
   std::string client_id;                // empty = derived
   std::vector<std::string> server_ids;  // empty: discover
   int num_servers = 1;                  // discover: wait for this many, then use every server found

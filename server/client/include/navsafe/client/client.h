@@ -39,6 +39,12 @@ struct ClientOptions {
   int shm_poll_us = 500;
 };
 
+// NAVSAFE_SHM=0|1, when set, into *shm (unset: *shm unchanged; another
+// value: an error naming it). Client::Create applies it with the other
+// NAVSAFE_* variables; programs that resolve their own options and create
+// clients with apply_environment = false call it themselves.
+Status ShmFromEnvironment(bool* shm);
+
 // One server as seen through its status heartbeat.
 struct ServerInfo {
   std::string server_id;
