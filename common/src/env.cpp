@@ -22,6 +22,28 @@ void HashBytes(uint64_t* h, const void* p, size_t n) {
 }
 void HashDouble(uint64_t* h, double v) { HashBytes(h, &v, sizeof(v)); }
 
+// The smallest range of a scan: what `for (r : v) m = std::min(m, r)` from
+// v[0] gives for ranges that are never NaN (the LiDAR clamps them), in 8
+// independent lanes instead of one long dependency chain.
+float MinRange(const std::vector<float>& v) {
+  const size_t n = v.size();
+  if (n < 8) {
+    float m = n > 0 ? v[0] : 0.0f;
+    for (float r : v) m = std::min(m, r);
+    return m;
+  }
+  float lane[8];
+  for (size_t k = 0; k < 8; ++k) lane[k] = v[k];
+  size_t i = 8;
+  for (; i + 8 <= n; i += 8) {
+    for (size_t k = 0; k < 8; ++k) lane[k] = std::min(lane[k], v[i + k]);
+  }
+  for (; i < n; ++i) lane[0] = std::min(lane[0], v[i]);
+  float m = lane[0];
+  for (size_t k = 1; k < 8; ++k) m = std::min(m, lane[k]);
+  return m;
+}
+
 }  // namespace
 
 const char* OutcomeName(Outcome o) {
@@ -266,8 +288,7 @@ StepInfo Env::Step(const Action& action) {
   Sense();
 
   // Outcome: laser collision first (safety), then goal, then timeout.
-  float min_scan = scan_[0];
-  for (float r : scan_) min_scan = std::min(min_scan, r);
+  const float min_scan = MinRange(scan_);
   info.min_scan_m = min_scan;
   const double d_r = m.cfg.robot().collision_distance_m();
   info.laser_collision = min_scan < d_r;

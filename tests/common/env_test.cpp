@@ -122,6 +122,26 @@ TEST(EnvTest, WallCollisionByLaserRule) {
   EXPECT_FALSE(info.truncated);
 }
 
+// The step's min_scan_m is the smallest range of the scan it produced,
+// wherever that beam is (the minimum is taken in lanes): a robot turning in
+// place beside a wall moves its nearest beam round the whole scan.
+TEST(EnvTest, MinScanIsTheSmallestRangeOfTheScan) {
+  auto m = LoadProfile("paper");
+  Env env(m);
+  ASSERT_TRUE(env.Reset(EmptyScenario(*m, {1.2, 10}, 0.0, {20, 10}), 1, 0).ok());
+  const int beams = env.layout().num_beams;
+  std::set<int> nearest;
+  for (int k = 0; k < 60; ++k) {
+    const StepInfo info = env.Step(Action{0.0, M_PI / 6});
+    ASSERT_FALSE(info.done);
+    const float* scan = env.scan();
+    const float* lo = std::min_element(scan, scan + beams);
+    EXPECT_EQ(info.min_scan_m, double(*lo)) << "step " << k;
+    nearest.insert(int(lo - scan));
+  }
+  EXPECT_GE(nearest.size(), 8u);  // the minimum visited many lanes and beams
+}
+
 TEST(EnvTest, SafetyStopKeepsTheRobotOffAWallItDrivesAt) {
   // The wall test above with robot.safety_stop: full speed at the wall
   // every step, and the robot stops short instead of colliding.
