@@ -36,7 +36,8 @@ using eprosima::fastrtps::types::ReturnCode_t;
 namespace {
 
 constexpr int64_t kNsPerS = 1000000000;
-// Envs per shared-memory message when one thread steps and publishes.
+// Envs per shared-memory message when one thread steps and publishes a
+// round of all of a client's channel envs (it waits for the last ones).
 constexpr int kShmRowsPerFlush = 4;
 
 int64_t SecondsToNs(double s) { return static_cast<int64_t>(std::llround(s * 1e9)); }
@@ -1022,13 +1023,21 @@ void SimServer::Impl::StepReady() {
     // One stepping thread and a channel client: each env's rows go out as
     // soon as it has stepped, in messages of a few envs, so that the client
     // copies the first rows out while the server steps the rest.
+    // A client that keeps only part of its channel envs in a round
+    // (pipelined groups) reads this round's rows while the server steps the
+    // next group: one message at the end costs it nothing and saves the
+    // server the commits in between.
+    int in_round = 0, granted = 0;
+    for (int i : ready_) in_round += shm_env_[i];
+    for (uint8_t g : shm_env_) granted += g;
+    const int per_flush = in_round < granted ? int(ready_.size()) : kShmRowsPerFlush;
     int since_flush = 0;
     for (size_t k = 0; k < ready_.size(); ++k) {
       const int i = ready_[k];
       host_->Step(i, ready_source_[k], &out_[i]);
       Emit(i, nullptr, dds::MonotonicNs());
       is_ready_[i] = false;
-      if (shm_env_[i] && ++since_flush == kShmRowsPerFlush) {
+      if (shm_env_[i] && ++since_flush == per_flush) {
         shm_writer_->Flush();
         since_flush = 0;
       }
