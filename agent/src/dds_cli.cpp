@@ -39,7 +39,8 @@ const char* const kDdsUsage =
     "DDS flags: [--servers N] [--server-ids ID,ID] [--domain D] [--partition P]\n"
     "           [--transport shm_udp|udp|loopback|discovery] [--seeding backend|server]\n"
     "           [--step-timeout S] [--discovery-timeout S]\n"
-    "(flags override NAVSAFE_DOMAIN_ID / NAVSAFE_PARTITION / NAVSAFE_TRANSPORT; the learner's\n"
+    "(flags override NAVSAFE_DOMAIN_ID / NAVSAFE_PARTITION / NAVSAFE_TRANSPORT; NAVSAFE_SHM=0\n"
+    " keeps batched envs off the servers' shared-memory channel, DDS only; the learner's\n"
     " port: --port, else NAVSAFE_LEARNER_PORT, else 17017; it listens on --bind, default\n"
     " 127.0.0.1: another address exposes an unauthenticated port, for trusted networks only)\n";
 

@@ -19,7 +19,8 @@
 // --transport shm_udp|udp|loopback|discovery, --seeding backend|server,
 // --step-timeout S, --discovery-timeout S. Flags override NAVSAFE_DOMAIN_ID,
 // NAVSAFE_PARTITION, NAVSAFE_TRANSPORT (and the other NAVSAFE_* variables of
-// dds::ApplyEnvironment), which override the defaults. The learner's port:
+// dds::ApplyEnvironment), which override the defaults; NAVSAFE_SHM=0|1
+// sets DdsBackendOptions.shm. The learner's port:
 // --port, else NAVSAFE_LEARNER_PORT, else 17017 (127.0.0.1 only).
 //
 // Thread-safety: call from main() only.
