@@ -35,8 +35,7 @@ using eprosima::fastrtps::types::ReturnCode_t;
 namespace {
 
 constexpr int64_t kNsPerS = 1000000000;
-// Envs per shared-memory message when one thread steps and publishes a
-// round of all of a client's channel envs (it waits for the last ones).
+// Envs per shared-memory message of a round's rows.
 constexpr int kShmRowsPerFlush = 4;
 
 int64_t SecondsToNs(double s) { return static_cast<int64_t>(std::llround(s * 1e9)); }
@@ -1018,38 +1017,24 @@ void SimServer::Impl::StepReady() {
     // can point into the env (one copy fewer, straight into the ring).
     out_[i].borrow = true;
   }
-  if (pool_->threads() == 1 && shm_writer_) {
-    // One stepping thread and a channel client: each env's rows go out as
-    // soon as it has stepped, in messages of a few envs, so that the client
-    // copies the first rows out while the server steps the rest.
-    // A client that keeps only part of its channel envs in a round
-    // (pipelined groups) reads this round's rows while the server steps the
-    // next group: one message at the end costs it nothing and saves the
-    // server the commits in between.
-    int in_round = 0, granted = 0;
-    for (int i : ready_) in_round += shm_env_[i];
-    for (uint8_t g : shm_env_) granted += g;
-    const int per_flush = in_round < granted ? int(ready_.size()) : kShmRowsPerFlush;
-    int since_flush = 0;
-    for (size_t k = 0; k < ready_.size(); ++k) {
-      const int i = ready_[k];
-      host_->Step(i, ready_source_[k], &out_[i]);
-      Emit(i, nullptr, dds::MonotonicNs());
-      is_ready_[i] = false;
-      if (shm_env_[i] && ++since_flush == per_flush) {
-        shm_writer_->Flush();
-        since_flush = 0;
-      }
-    }
-  } else {
-    pool_->Run(static_cast<int>(ready_.size()), [this](int k) {
-      const int i = ready_[k];
-      host_->Step(i, ready_source_[k], &out_[i]);
-    });
-    const int64_t now = dds::MonotonicNs();
-    for (int i : ready_) {
-      Emit(i, nullptr, now);
-      is_ready_[i] = false;
+  pool_->Run(static_cast<int>(ready_.size()), [this](int k) {
+    const int i = ready_[k];
+    host_->Step(i, ready_source_[k], &out_[i]);
+  });
+  // Channel rows go out in messages of a few envs, so that the client copies
+  // the first rows out while the server writes the rest. They are written
+  // only after every env of the round has stepped: writing a row stalls on
+  // the ring lines the client last read (their ownership moves back across
+  // cores), and between env steps those stalls slowed the steps as well
+  // (performance.md).
+  const int64_t now = dds::MonotonicNs();
+  int since_flush = 0;
+  for (int i : ready_) {
+    Emit(i, nullptr, now);
+    is_ready_[i] = false;
+    if (shm_writer_ && shm_env_[i] && ++since_flush == kShmRowsPerFlush) {
+      shm_writer_->Flush();
+      since_flush = 0;
     }
   }
   ready_.clear();
