@@ -21,6 +21,10 @@ constexpr size_t kMaxCheckpointBytes = size_t(1) << 30;
 constexpr char kMagic[8] = {'N', 'S', 'A', 'G', 'C', 'K', 'P', '1'};
 constexpr size_t kHeader = 24;
 
+// FNV-1a 64's step with an offset basis of 1469598103934665603: the
+// standard's 14695981039346656037 lost its last digit when this was first
+// written. Any basis detects corruption as well; it stays, since every
+// checkpoint written so far (the shipped policies among them) carries it.
 uint64_t Fnv1a(const std::string& s) {
   uint64_t h = 1469598103934665603ULL;
   for (unsigned char c : s) {

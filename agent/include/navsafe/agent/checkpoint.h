@@ -3,7 +3,8 @@
 // framed file:
 //   bytes 0..7   magic "NSAGCKP1"
 //   bytes 8..15  payload length (uint64, little-endian)
-//   bytes 16..23 FNV-1a 64 hash of the payload
+//   bytes 16..23 FNV-1a 64 hash of the payload (offset basis
+//                1469598103934665603, see checkpoint.cpp)
 //   bytes 24..   the serialised pb::Checkpoint
 // Written atomically (a temporary file in the same directory, fsync'ed,
 // then renamed over the target), so a crash never leaves a half-written
