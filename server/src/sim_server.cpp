@@ -35,7 +35,8 @@ using eprosima::fastrtps::types::ReturnCode_t;
 namespace {
 
 constexpr int64_t kNsPerS = 1000000000;
-// Envs per shared-memory message of a round's rows.
+// Envs per shared-memory message of a round of all of a client's channel
+// envs.
 constexpr int kShmRowsPerFlush = 4;
 
 int64_t SecondsToNs(double s) { return static_cast<int64_t>(std::llround(s * 1e9)); }
@@ -1021,18 +1022,29 @@ void SimServer::Impl::StepReady() {
     const int i = ready_[k];
     host_->Step(i, ready_source_[k], &out_[i]);
   });
-  // Channel rows go out in messages of a few envs, so that the client copies
-  // the first rows out while the server writes the rest. They are written
-  // only after every env of the round has stepped: writing a row stalls on
-  // the ring lines the client last read (their ownership moves back across
-  // cores), and between env steps those stalls slowed the steps as well
-  // (performance.md).
+  // The channel's rows are written only after every env of the round has
+  // stepped: writing a row stalls on the ring lines the client last read
+  // (their ownership moves back across cores), and between env steps those
+  // stalls slowed the steps as well (performance.md). A round of all of the
+  // holder's channel envs goes out in messages of a few envs, so that the
+  // client copies the first rows out while the server writes the rest. A
+  // round of only some of them (a client with groups of envs in flight)
+  // goes out as one message (FlushBatch): the client reads it while the
+  // server steps the next group, and each commit in between would cost the
+  // server a cache line the client polls.
   const int64_t now = dds::MonotonicNs();
+  int per_flush = 0;  // channel rows per message; 0: one message
+  if (shm_writer_) {
+    int in_round = 0, granted = 0;
+    for (int i : ready_) in_round += shm_env_[i];
+    for (uint8_t g : shm_env_) granted += g;
+    if (in_round == granted) per_flush = kShmRowsPerFlush;
+  }
   int since_flush = 0;
   for (int i : ready_) {
     Emit(i, nullptr, now);
     is_ready_[i] = false;
-    if (shm_writer_ && shm_env_[i] && ++since_flush == kShmRowsPerFlush) {
+    if (per_flush > 0 && shm_env_[i] && ++since_flush == per_flush) {
       shm_writer_->Flush();
       since_flush = 0;
     }
