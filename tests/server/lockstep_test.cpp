@@ -135,8 +135,8 @@ TEST(LockstepTest, SharedMemoryChannelMatchesInProcessBitForBit) {
   RunLockstep("shm4", 4, true, true, 600);
 }
 
-// One stepping thread: rows go out in messages of a few envs while the
-// rest still step (a round spans several channel messages).
+// A round that spans several channel messages (9 envs: messages of 4, 4
+// and 1), stepped by one thread.
 TEST(LockstepTest, SharedMemoryChannelWithOneThreadMatchesInProcessBitForBit) {
   RunLockstep("shm9", 9, true, true, 560, 1);
 }
