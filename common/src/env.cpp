@@ -325,14 +325,23 @@ StepInfo Env::Step(const Action& action) {
   for (size_t i = 0; i < state_.humans.size(); ++i) {
     const Human& h = state_.humans[i];
     const HumanDerived& d = derived_[i];
+    const PedClass& cls = m.classes[h.class_index];
     HumanZoneInput& z = zin[i];
     z.d_ah_m = d.d_ah_m;
-    z.d_sz_m = m.classes[h.class_index].static_zone_m;
+    z.d_sz_m = cls.static_zone_m;
     z.in_static = d.in_static;
     z.in_dynamic = d.in_dynamic;
     z.d_c_m = d.d_c_m;
     z.d_dz_m = d.dz_radius_m;
     z.human_radius_m = h.radius_m;
+    if (cls.reward_zone_m != cls.static_zone_m) {  // a training margin for this class
+      const ZoneGeometry rz =
+          DynamicZone(h.vel, cls.reward_zone_m, m.cfg.zones(), m.cfg.zones().dynamic_model());
+      z.d_sz_m = cls.reward_zone_m;
+      z.in_static = d.d_ah_m < cls.reward_zone_m;
+      z.in_dynamic = InZone(rz, h.pos, state_.robot.pos);
+      z.d_dz_m = rz.radius_m;
+    }
   }
   info.reward = ComputeReward(m.cfg.reward(), rin, zin);
   state_.prev_goal_dist_m = goal_dist;

@@ -167,6 +167,8 @@ Status Validate(const config::EnvConfig& c, const std::string& source) {
               "required, must be > 0");
     v.Require(k.has_static_zone_m() && k.static_zone_m() > 0, f + ".static_zone_m",
               k.static_zone_m(), "required, must be > 0");
+    v.Require(!k.has_reward_zone_m() || k.reward_zone_m() > 0, f + ".reward_zone_m",
+              k.reward_zone_m(), "must be > 0 when set");
   }
   const auto& sf = p.social_force();
   v.Require(sf.relaxation_time_s() > 0, "pedestrians.social_force.relaxation_time_s",
@@ -324,6 +326,7 @@ Status BuildModel(const config::EnvConfig& cfg_in, const std::string& source, Mo
     pc.desired_speed_mps = k.desired_speed_mps();
     pc.radius_m = k.radius_m();
     pc.static_zone_m = k.static_zone_m();
+    pc.reward_zone_m = k.has_reward_zone_m() ? k.reward_zone_m() : k.static_zone_m();
     m.classes.push_back(pc);
   }
   m.lidar.num_beams = cfg.lidar().num_beams();
@@ -373,6 +376,8 @@ config::EnvConfig BenchmarkEnvOf(const config::EnvConfig& trained) {
   env.mutable_scenario()->clear_wall_margin_m();
   env.mutable_scenario()->clear_spawn_clearance_factor();
   env.mutable_pedestrians()->mutable_social_force()->clear_speed_jitter_std_mps();
+  // SPEC §5's zones in the rewards (a training margin taught per class).
+  for (auto& k : *env.mutable_pedestrians()->mutable_classes()) k.clear_reward_zone_m();
   return env;
 }
 

@@ -258,6 +258,64 @@ TEST(EnvTest, ZoneRewardsOnlyInTheirVariant) {
   }
 }
 
+// A class's reward_zone_m widens the zone its rewards use, and only that: the
+// zone flags the statistics and the observation read keep static_zone_m.
+TEST(EnvTest, RewardZoneWidensOnlyTheRewardsOfItsClass) {
+  for (auto variant : {config::REWARD_STATIC, config::REWARD_DYNAMIC}) {
+    auto base = LoadProfile("paper");
+    config::EnvConfig cfg = base->cfg;
+    cfg.mutable_reward()->set_variant(variant);
+    auto wide = std::make_shared<Model>();
+    cfg.mutable_pedestrians()->mutable_classes(2)->set_reward_zone_m(4.0);
+    ASSERT_TRUE(BuildModel(cfg, "wide", wide.get()).ok());
+    ASSERT_DOUBLE_EQ(wide->classes[2].reward_zone_m, 4.0);
+    ASSERT_DOUBLE_EQ(wide->classes[0].reward_zone_m, wide->classes[0].static_zone_m);
+    cfg.mutable_pedestrians()->mutable_classes(2)->clear_reward_zone_m();
+    auto spec = std::make_shared<Model>();
+    ASSERT_TRUE(BuildModel(cfg, "spec", spec.get()).ok());
+    for (const int cls : {0, 2}) {
+      std::vector<StepInfo> infos;
+      std::vector<std::vector<float>> obs;
+      for (const auto& m : {spec, wide}) {
+        Env env(m);
+        auto sc = EmptyScenario(*m, {5, 10}, 0, {25, 10});
+        HumanSpec h;
+        h.class_index = cls;
+        h.start = {8, 10};  // 3 m ahead: outside every SPEC zone, inside 4 m
+        h.desired_speed_mps = 0.0;
+        sc->humans.push_back(h);
+        ASSERT_TRUE(env.Reset(sc, 3, 0).ok());
+        infos.push_back(env.Step(Action{0.0, 0}));
+        EXPECT_FALSE(env.derived()[0].in_static);
+        EXPECT_FALSE(env.derived()[0].in_dynamic);
+        obs.emplace_back(env.observation(), env.observation() + env.layout().size);
+      }
+      const double spec_zone = infos[0].reward.static_zone + infos[0].reward.dynamic_zone;
+      const double wide_zone = infos[1].reward.static_zone + infos[1].reward.dynamic_zone;
+      EXPECT_DOUBLE_EQ(spec_zone, 0.0);
+      if (cls == 2) {
+        EXPECT_LT(wide_zone, 0.0) << "variant " << variant;
+      } else {
+        EXPECT_DOUBLE_EQ(wide_zone, 0.0);
+      }
+      EXPECT_EQ(obs[0], obs[1]) << "the policy is told the same";
+    }
+  }
+}
+
+TEST(ConfigTest, RewardZoneIsValidatedAndClearedForTheBenchmark) {
+  auto base = LoadProfile("paper");
+  config::EnvConfig cfg = base->cfg;
+  cfg.mutable_pedestrians()->mutable_classes(1)->set_reward_zone_m(-1.0);
+  Model m;
+  const Status st = BuildModel(cfg, "bad", &m);
+  ASSERT_FALSE(st.ok());
+  EXPECT_NE(st.message().find("reward_zone_m"), std::string::npos) << st.message();
+  cfg.mutable_pedestrians()->mutable_classes(1)->set_reward_zone_m(2.5);
+  const config::EnvConfig bench = BenchmarkEnvOf(cfg);
+  for (const auto& k : bench.pedestrians().classes()) EXPECT_FALSE(k.has_reward_zone_m());
+}
+
 TEST(EnvTest, NearObstaclePenaltyInTable1) {
   auto m = LoadProfile("table1");
   Env env(m);

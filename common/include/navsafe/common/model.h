@@ -18,6 +18,7 @@ struct PedClass {
   double desired_speed_mps = 0.6;
   double radius_m = 0.3;
   double static_zone_m = 1.0;  // d_sz, also the dynamic zone's r_static
+  double reward_zone_m = 1.0;  // the zone the rewards use (= static_zone_m unless set)
 };
 
 struct Model {
