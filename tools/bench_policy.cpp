@@ -83,7 +83,8 @@ int Usage(const std::string& err, FILE* out = stderr) {
                "  obstacles, sensor noise, a map: world, lidar, pedestrians...); a change\n"
                "  to the observation's layout is refused by the policy\n"
                "  --shuffle-ablation: the same seeds with the true classes and with\n"
-               "  --class-shuffle random, and per class pair the true gap minus the\n"
+               "  the classes shuffled (--class-shuffle: random unless a fixed\n"
+               "  permutation is given), and per class pair the true gap minus the\n"
                "  shuffled one, paired by seed (OUT/true, OUT/shuffled, OUT/table1.md)\n"
                "  --humans N: the paper or hard set with N people instead of 7 or 15 (0: an\n"
                "  empty arena); the robot's start, heading and goal stay each seed's\n");
@@ -172,10 +173,6 @@ bool Parse(int argc, char** argv, Options* o, std::string* err) {
     *err = "--checkpoint is required";
     return false;
   }
-  if (o->shuffle_ablation && (o->shuffle_random || !o->shuffle.empty())) {
-    *err = "--shuffle-ablation plays both views itself: drop --class-shuffle";
-    return false;
-  }
   if (o->shuffle_ablation && !o->records.empty()) {
     *err = "--records holds one view: run it without --shuffle-ablation";
     return false;
@@ -201,9 +198,15 @@ Status PlayView(const Options& opt, const navsafe::agent::pb::Checkpoint& ckpt,
                 navsafe::config::EnvConfig env_cfg, bool shuffled, const std::string& label_suffix,
                 View* out) {
   Status st;
+  // The ablation's true view is the truth; its shuffled view, and a plain
+  // run, permute as --class-shuffle says (the ablation: random by default).
+  const bool permute = shuffled || !opt.shuffle_ablation;
   env_cfg.mutable_observation()->clear_class_permutation();
-  for (int k : opt.shuffle) env_cfg.mutable_observation()->add_class_permutation(k);
-  env_cfg.mutable_observation()->set_class_permutation_per_episode(opt.shuffle_random || shuffled);
+  if (permute) {
+    for (int k : opt.shuffle) env_cfg.mutable_observation()->add_class_permutation(k);
+  }
+  env_cfg.mutable_observation()->set_class_permutation_per_episode(
+      permute && (opt.shuffle_random || (shuffled && opt.shuffle.empty())));
   if (opt.shuffle_keeps_radius) {
     env_cfg.mutable_observation()->set_class_permutation_keeps_radius(true);
   }

@@ -121,9 +121,21 @@ TEST(BenchPolicyCli, ShuffleAblationPlaysBothViewsOnTheSameSeeds) {
   EXPECT_EQ(Read(dir + "/raw/true/episodes.csv"), Read(dir + "/raw/shuffled/episodes.csv"));
   EXPECT_NE(Read(dir + "/raw/table1.md").find("| 0.000 | [0.000, 0.000] |"), std::string::npos);
 
-  // It plays both views itself, and a record file would hold only one.
-  EXPECT_EQ(BenchPolicy(dir, set + "--shuffle-ablation --class-shuffle random", &err), 2);
-  EXPECT_NE(err.find("drop --class-shuffle"), std::string::npos) << err;
+  // With a fixed permutation its shuffled view is that permutation's run,
+  // and its true view is still the truth.
+  ASSERT_EQ(
+      BenchPolicy(dir, set + "--shuffle-ablation --class-shuffle 2,1,0 --out-dir " + dir + "/fixed",
+                  &err, "dz"),
+      0)
+      << err;
+  ASSERT_EQ(BenchPolicy(dir, set + "--class-shuffle 2,1,0 --out-dir " + dir + "/swap", &err, "dz"),
+            0)
+      << err;
+  EXPECT_EQ(Read(dir + "/fixed/true/episodes.csv"), truth);
+  EXPECT_EQ(Read(dir + "/fixed/shuffled/episodes.csv"), Read(dir + "/swap/episodes.csv"));
+  EXPECT_NE(Read(dir + "/swap/episodes.csv"), Read(dir + "/s/episodes.csv"));
+
+  // A record file would hold only one view.
   EXPECT_EQ(BenchPolicy(dir, set + "--shuffle-ablation --records " + dir + "/r.rec", &err), 2);
   EXPECT_NE(err.find("--records"), std::string::npos) << err;
   std::system(("rm -rf " + dir).c_str());
