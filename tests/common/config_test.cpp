@@ -13,6 +13,19 @@ namespace {
 using testing::LoadProfile;
 using testing::WriteTemp;
 
+TEST(ConfigTest, RewardZoneIsValidatedAndClearedForTheBenchmark) {
+  auto base = LoadProfile("paper");
+  config::EnvConfig cfg = base->cfg;
+  cfg.mutable_pedestrians()->mutable_classes(1)->set_reward_zone_m(-1.0);
+  Model m;
+  const Status st = BuildModel(cfg, "bad", &m);
+  ASSERT_FALSE(st.ok());
+  EXPECT_NE(st.message().find("reward_zone_m"), std::string::npos) << st.message();
+  cfg.mutable_pedestrians()->mutable_classes(1)->set_reward_zone_m(2.5);
+  const config::EnvConfig bench = BenchmarkEnvOf(cfg);
+  for (const auto& k : bench.pedestrians().classes()) EXPECT_FALSE(k.has_reward_zone_m());
+}
+
 TEST(ConfigTest, ProfilesLoadWithSpecValues) {
   auto paper = LoadProfile("paper");
   EXPECT_DOUBLE_EQ(paper->cfg.robot().v_max_mps(), 0.6);
