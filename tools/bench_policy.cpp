@@ -10,7 +10,7 @@
 //
 //   navsafe-bench-policy --checkpoint policies/table1/dz.ckpt [--episodes 500]
 //       [--set paper|hard|encounter|gap] [--seed 1] [--scenario FILE]...
-//       [--class-shuffle 2,1,0|random] [--shuffle-keeps-radius] [--human-range M]
+//       [--class-shuffle 2,1,0|random|derange] [--shuffle-keeps-radius] [--human-range M]
 //       [--env-overlay FILE[,FILE...]]
 //       [--label NAME] [--out-dir DIR] [--records FILE]
 //       [--stochastic | --action mean|expected] [--shuffle-ablation]
@@ -46,6 +46,7 @@ struct Options {
   std::vector<std::string> scenarios;
   std::vector<int> shuffle;
   bool shuffle_random = false;
+  bool shuffle_derange = false;       // --class-shuffle derange
   bool shuffle_keeps_radius = false;  // --shuffle-keeps-radius
   std::string label;
   std::string out_dir;
@@ -65,7 +66,7 @@ int Usage(const std::string& err, FILE* out = stderr) {
   std::fprintf(out,
                "usage: navsafe-bench-policy --checkpoint CKPT [--episodes N]\n"
                "         [--set paper|hard|encounter|gap] [--seed S] [--scenario FILE]...\n"
-               "         [--class-shuffle 2,1,0|random] [--label L] [--out-dir DIR]\n"
+               "         [--class-shuffle 2,1,0|random|derange] [--label L] [--out-dir DIR]\n"
                "         [--records FILE] [--stochastic | --action mean|expected]\n"
                "         [--human-range M] [--shuffle-keeps-radius]\n"
                "         [--env-overlay FILE[,FILE...]] [--shuffle-ablation] [--humans N]\n"
@@ -73,7 +74,8 @@ int Usage(const std::string& err, FILE* out = stderr) {
                "  seed's geometry once per class (paired); gap: two people side by side\n"
                "  across the path, each ordered pair of classes per seed; random: a fresh class\n"
                "  permutation per episode (the class-shuffle ablation); it relabels the\n"
-               "  one-hot id, r_z and the body radius r_h, --shuffle-keeps-radius all but r_h\n"
+               "  one-hot id, r_z and the body radius r_h, --shuffle-keeps-radius all but r_h;\n"
+               "  derange: a fresh one in which no class keeps its own id\n"
                "  --action expected: the deterministic action is E[clip(u)] under the\n"
                "  policy's Gaussian instead of its clipped mean (docs/evaluation.md)\n"
                "  --human-range M: the semantic stream sees only the people within M m\n"
@@ -83,8 +85,8 @@ int Usage(const std::string& err, FILE* out = stderr) {
                "  obstacles, sensor noise, a map: world, lidar, pedestrians...); a change\n"
                "  to the observation's layout is refused by the policy\n"
                "  --shuffle-ablation: the same seeds with the true classes and with\n"
-               "  the classes shuffled (--class-shuffle: random unless a fixed\n"
-               "  permutation is given), and per class pair the true gap minus the\n"
+               "  the classes shuffled (--class-shuffle: random unless derange or a\n"
+               "  fixed permutation is given), and per class pair the true gap minus the\n"
                "  shuffled one, paired by seed (OUT/true, OUT/shuffled, OUT/table1.md)\n"
                "  --humans N: the paper or hard set with N people instead of 7 or 15 (0: an\n"
                "  empty arena); the robot's start, heading and goal stay each seed's\n");
@@ -128,8 +130,9 @@ bool Parse(int argc, char** argv, Options* o, std::string* err) {
     } else if (a == "--scenario") {
       o->scenarios.push_back(v);
     } else if (a == "--class-shuffle") {
-      if (v == "random") {
+      if (v == "random" || v == "derange") {
         o->shuffle_random = true;
+        o->shuffle_derange = v == "derange";
         continue;
       }
       std::stringstream ss(v);
@@ -205,8 +208,10 @@ Status PlayView(const Options& opt, const navsafe::agent::pb::Checkpoint& ckpt,
   if (permute) {
     for (int k : opt.shuffle) env_cfg.mutable_observation()->add_class_permutation(k);
   }
-  env_cfg.mutable_observation()->set_class_permutation_per_episode(
-      permute && (opt.shuffle_random || (shuffled && opt.shuffle.empty())));
+  const bool per_episode = permute && (opt.shuffle_random || (shuffled && opt.shuffle.empty()));
+  env_cfg.mutable_observation()->set_class_permutation_per_episode(per_episode);
+  env_cfg.mutable_observation()->set_class_permutation_derangement(per_episode &&
+                                                                   opt.shuffle_derange);
   if (opt.shuffle_keeps_radius) {
     env_cfg.mutable_observation()->set_class_permutation_keeps_radius(true);
   }

@@ -162,9 +162,20 @@ Status Env::Reset(std::shared_ptr<const Scenario> scenario, uint64_t seed, uint6
     for (int32_t k = 0; k < static_cast<int32_t>(model_->classes.size()); ++k) {
       class_view_.push_back(k);
     }
-    for (int32_t k = static_cast<int32_t>(class_view_.size()) - 1; k > 0; --k) {
-      std::swap(class_view_[k], class_view_[perm_rng.UniformInt(static_cast<uint32_t>(k) + 1)]);
-    }
+    // observation.class_permutation_derangement: redraw until no class keeps
+    // its own id (rejection keeps the derangements uniform; e draws expected).
+    const bool derange = model_->cfg.observation().class_permutation_derangement();
+    const auto keeps_one = [this] {
+      for (size_t k = 0; k < class_view_.size(); ++k) {
+        if (class_view_[k] == static_cast<int32_t>(k)) return true;
+      }
+      return false;
+    };
+    do {
+      for (int32_t k = static_cast<int32_t>(class_view_.size()) - 1; k > 0; --k) {
+        std::swap(class_view_[k], class_view_[perm_rng.UniformInt(static_cast<uint32_t>(k) + 1)]);
+      }
+    } while (derange && keeps_one());
   }
   if (model_->cfg.observation().goal_guidance()) {
     const auto& o = model_->cfg.observation();

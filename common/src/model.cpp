@@ -213,6 +213,12 @@ Status Validate(const config::EnvConfig& c, const std::string& source) {
                 "must be a permutation of the class indices");
     }
   }
+  if (o.class_permutation_derangement()) {
+    v.Require(o.class_permutation_per_episode(), "observation.class_permutation_derangement", 1,
+              "needs observation.class_permutation_per_episode");
+    v.Require(p.classes_size() >= 2, "observation.class_permutation_derangement", p.classes_size(),
+              "needs at least two classes");
+  }
   v.Require(o.guidance_cell_m() >= 0.02 && o.guidance_cell_m() <= 2.0,
             "observation.guidance_cell_m", o.guidance_cell_m(), "must be in [0.02, 2] m");
   for (const auto& [name, value] :

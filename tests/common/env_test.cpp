@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <map>
 #include <set>
 #include <vector>
 
@@ -505,6 +506,46 @@ TEST(ObservationTest, PerEpisodePermutationIsSeededAndLeavesTheWorldAlone) {
     EXPECT_EQ(plain.StateHash(), a.StateHash());
   }
   EXPECT_GE(seen.size(), 5u);  // 6 permutations of 3 classes, 60 draws
+}
+
+TEST(ObservationTest, DerangementMovesEveryClassAndNeedsThePerEpisodeShuffle) {
+  auto m = testing::LoadProfile("table1");
+  config::EnvConfig c = m->cfg;
+  c.mutable_observation()->set_class_permutation_derangement(true);
+  Model bad;
+  Status st = BuildModel(c, "derange", &bad);
+  EXPECT_FALSE(st.ok());
+  EXPECT_NE(st.message().find("class_permutation_per_episode"), std::string::npos) << st.message();
+
+  c.mutable_observation()->set_class_permutation_per_episode(true);
+  auto deranged = std::make_shared<Model>();
+  ASSERT_TRUE(BuildModel(c, "derange", deranged.get()).ok());
+  std::shared_ptr<const StaticWorld> w;
+  ASSERT_TRUE(BuildConfigWorld(*m, &w).ok());
+  Env plain(m), a(deranged);
+  std::map<std::vector<int>, int> seen;
+  for (uint64_t seed = 1; seed <= 60; ++seed) {
+    auto sc = std::make_shared<Scenario>();
+    ASSERT_TRUE(GenerateBenchmarkScenario(*m, w, PaperBenchmarkSet(), seed, sc.get()).ok());
+    ASSERT_TRUE(plain.Reset(sc, seed, seed).ok());
+    ASSERT_TRUE(a.Reset(sc, seed, seed).ok());
+    std::vector<int> view;
+    for (int k = 0; k < 3; ++k) {
+      view.push_back(a.told_class(k));
+      EXPECT_NE(a.told_class(k), k) << "seed " << seed;
+    }
+    ++seen[view];
+    for (int t = 0; t < 10; ++t) {
+      plain.Step(Action{0.5, 0.1});
+      a.Step(Action{0.5, 0.1});
+    }
+    EXPECT_EQ(plain.StateHash(), a.StateHash());
+  }
+  // Only the two 3-cycles, each drawn about half the time.
+  ASSERT_EQ(seen.size(), 2u);
+  EXPECT_EQ(seen.count({1, 2, 0}) + seen.count({2, 0, 1}), 2u);
+  EXPECT_GE(seen.begin()->second, 15);
+  EXPECT_GE(seen.rbegin()->second, 15);
 }
 
 }  // namespace

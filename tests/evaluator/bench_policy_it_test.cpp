@@ -135,6 +135,21 @@ TEST(BenchPolicyCli, ShuffleAblationPlaysBothViewsOnTheSameSeeds) {
   EXPECT_EQ(Read(dir + "/fixed/shuffled/episodes.csv"), Read(dir + "/swap/episodes.csv"));
   EXPECT_NE(Read(dir + "/swap/episodes.csv"), Read(dir + "/s/episodes.csv"));
 
+  // derange: the ablation's shuffled view is the plain derange run, and it
+  // differs from the uniform shuffle (whose draws keep some classes' ids).
+  ASSERT_EQ(
+      BenchPolicy(dir,
+                  set + "--shuffle-ablation --class-shuffle derange --out-dir " + dir + "/der_ab",
+                  &err, "dz"),
+      0)
+      << err;
+  ASSERT_EQ(BenchPolicy(dir, set + "--class-shuffle derange --out-dir " + dir + "/der", &err, "dz"),
+            0)
+      << err;
+  EXPECT_EQ(Read(dir + "/der_ab/true/episodes.csv"), truth);
+  EXPECT_EQ(Read(dir + "/der_ab/shuffled/episodes.csv"), Read(dir + "/der/episodes.csv"));
+  EXPECT_NE(Read(dir + "/der/episodes.csv"), Read(dir + "/s/episodes.csv"));
+
   // A record file would hold only one view.
   EXPECT_EQ(BenchPolicy(dir, set + "--shuffle-ablation --records " + dir + "/r.rec", &err), 2);
   EXPECT_NE(err.find("--records"), std::string::npos) << err;
