@@ -9,6 +9,8 @@
 #
 #   bash scripts/semantic_ablation.sh [OUT] [SEED] [LABEL=CKPT ...]
 #   defaults: results/semantic, 1, the shipped table1 policies
+#   SHUFFLE=derange (or a fixed permutation such as 2,1,0): the shuffled
+#   view's --class-shuffle; default random (a uniform permutation per episode)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 DEFAULT_OUT=results/semantic
@@ -25,7 +27,8 @@ for run in "${RUNS[@]}"; do
     [ "$set" = paper ] && episodes=500 name=benchmark
     dir="$OUT/${label}_${name}"
     "$BENCH" --checkpoint "$ckpt" --set "$set" --episodes "$episodes" --seed "$SEED" \
-      --label "$label" --out-dir "$dir" --shuffle-ablation > /dev/null
+      --label "$label" --out-dir "$dir" --shuffle-ablation --class-shuffle "${SHUFFLE:-random}" \
+      > /dev/null
     rm -f "$dir/true/episodes.csv" "$dir/shuffled/episodes.csv"
     # The ablation's rows: true gap, shuffled gap, the paired difference.
     grep -E "^\| $label \| d_[a-z]+ − d_" "$dir/table1.md" | sed "s/^/| $set /"
