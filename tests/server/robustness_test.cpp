@@ -789,10 +789,14 @@ TEST(RobustnessTest, SharedMemoryChannelSurvivesAKilledClientAndForeignMessages)
   std::memset(p, 0xff, 4);
   seg->CommitWrite(shm::Dir::kUp, 4);
   // The heir's lockstep is unaffected: every step applies its own command.
+  // A step that ended an episode returns the next one's first observation
+  // (no action applied yet); the step's own row is its final header.
   for (int i = 0; i < 20; ++i) {
     ASSERT_TRUE(c->Step(a.data(), 5.0).ok()) << "step " << i;
-    ASSERT_EQ(c->result(0).header.action_source(), msg::ACTION_CLIENT);
-    ASSERT_NEAR(c->result(0).header.applied_v_mps(), 0.3, 1e-9);
+    const client::SlotResult& r = c->result(0);
+    const msg::StepHeader& h = r.episode_ended ? r.final_header : r.header;
+    ASSERT_EQ(h.action_source(), msg::ACTION_CLIENT) << "step " << i;
+    ASSERT_NEAR(h.applied_v_mps(), 0.3, 1e-9) << "step " << i;
   }
   ASSERT_TRUE(StatusWhere(
       *c, id, 5.0,
