@@ -121,34 +121,24 @@ TEST(BenchPolicyCli, ShuffleAblationPlaysBothViewsOnTheSameSeeds) {
   EXPECT_EQ(Read(dir + "/raw/true/episodes.csv"), Read(dir + "/raw/shuffled/episodes.csv"));
   EXPECT_NE(Read(dir + "/raw/table1.md").find("| 0.000 | [0.000, 0.000] |"), std::string::npos);
 
-  // With a fixed permutation its shuffled view is that permutation's run,
-  // and its true view is still the truth.
-  ASSERT_EQ(
-      BenchPolicy(dir, set + "--shuffle-ablation --class-shuffle 2,1,0 --out-dir " + dir + "/fixed",
-                  &err, "dz"),
-      0)
-      << err;
-  ASSERT_EQ(BenchPolicy(dir, set + "--class-shuffle 2,1,0 --out-dir " + dir + "/swap", &err, "dz"),
-            0)
-      << err;
-  EXPECT_EQ(Read(dir + "/fixed/true/episodes.csv"), truth);
-  EXPECT_EQ(Read(dir + "/fixed/shuffled/episodes.csv"), Read(dir + "/swap/episodes.csv"));
-  EXPECT_NE(Read(dir + "/swap/episodes.csv"), Read(dir + "/s/episodes.csv"));
-
-  // derange: the ablation's shuffled view is the plain derange run, and it
-  // differs from the uniform shuffle (whose draws keep some classes' ids).
-  ASSERT_EQ(
-      BenchPolicy(dir,
-                  set + "--shuffle-ablation --class-shuffle derange --out-dir " + dir + "/der_ab",
-                  &err, "dz"),
-      0)
-      << err;
-  ASSERT_EQ(BenchPolicy(dir, set + "--class-shuffle derange --out-dir " + dir + "/der", &err, "dz"),
-            0)
-      << err;
-  EXPECT_EQ(Read(dir + "/der_ab/true/episodes.csv"), truth);
-  EXPECT_EQ(Read(dir + "/der_ab/shuffled/episodes.csv"), Read(dir + "/der/episodes.csv"));
-  EXPECT_NE(Read(dir + "/der/episodes.csv"), Read(dir + "/s/episodes.csv"));
+  // With a fixed permutation (2,1,0) or a derangement per episode, the
+  // ablation's shuffled view is that shuffle's plain run, its true view is
+  // still the truth, and the run differs from the uniform shuffle's (whose
+  // draws leave some classes their own ids).
+  for (const std::string shuffle : {"2,1,0", "derange"}) {
+    const std::string ab = dir + "/ab_" + shuffle, plain = dir + "/plain_" + shuffle;
+    ASSERT_EQ(
+        BenchPolicy(dir, set + "--shuffle-ablation --class-shuffle " + shuffle + " --out-dir " + ab,
+                    &err, "dz"),
+        0)
+        << err;
+    ASSERT_EQ(
+        BenchPolicy(dir, set + "--class-shuffle " + shuffle + " --out-dir " + plain, &err, "dz"), 0)
+        << err;
+    EXPECT_EQ(Read(ab + "/true/episodes.csv"), truth) << shuffle;
+    EXPECT_EQ(Read(ab + "/shuffled/episodes.csv"), Read(plain + "/episodes.csv")) << shuffle;
+    EXPECT_NE(Read(plain + "/episodes.csv"), Read(dir + "/s/episodes.csv")) << shuffle;
+  }
 
   // A record file would hold only one view.
   EXPECT_EQ(BenchPolicy(dir, set + "--shuffle-ablation --records " + dir + "/r.rec", &err), 2);
