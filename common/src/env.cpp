@@ -64,6 +64,22 @@ const char* OutcomeName(Outcome o) {
   return "unknown";
 }
 
+// A person's zones for a zone radius: SPEC's static_zone_m for the
+// observation and the statistics (Sense), a class's reward_zone_m for the
+// rewards (Step).
+struct ZoneFlags {
+  ZoneGeometry dz;
+  bool in_static = false;
+  bool in_dynamic = false;
+};
+ZoneFlags ZonesAt(const Model& m, const Human& h, const Vec2& robot, double d_ah_m, double zone_m) {
+  ZoneFlags f;
+  f.dz = DynamicZone(h.vel, zone_m, m.cfg.zones(), m.cfg.zones().dynamic_model());
+  f.in_static = d_ah_m < zone_m;
+  f.in_dynamic = InZone(f.dz, h.pos, robot);
+  return f;
+}
+
 RobotState IntegrateUnicycle(const RobotState& s, const Action& a, double dt) {
   RobotState n = s;
   const double th = s.theta_rad;
@@ -206,13 +222,12 @@ void Env::Sense() {
     HumanDerived& d = derived_[i];
     d.d_ah_m = (h.pos - state_.robot.pos).Norm();
     d.d_c_m = d.d_ah_m - ra - h.radius_m;
-    d.in_static = d.d_ah_m < cls.static_zone_m;
-    const ZoneGeometry dz =
-        DynamicZone(h.vel, cls.static_zone_m, m.cfg.zones(), m.cfg.zones().dynamic_model());
-    d.dz_radius_m = dz.radius_m;
-    d.dz_opening_rad = dz.opening_rad;
-    d.dz_heading_rad = dz.heading_rad;
-    d.in_dynamic = InZone(dz, h.pos, state_.robot.pos);
+    const ZoneFlags z = ZonesAt(m, h, state_.robot.pos, d.d_ah_m, cls.static_zone_m);
+    d.in_static = z.in_static;
+    d.in_dynamic = z.in_dynamic;
+    d.dz_radius_m = z.dz.radius_m;
+    d.dz_opening_rad = z.dz.opening_rad;
+    d.dz_heading_rad = z.dz.heading_rad;
   }
   const bool noisy = m.lidar.noise_std_m > 0 || m.lidar.dropout_prob > 0;
   lidar_.Scan(state_.robot.pos, state_.robot.theta_rad, *scenario_->world, human_circles_,
@@ -346,12 +361,11 @@ StepInfo Env::Step(const Action& action) {
     z.d_dz_m = d.dz_radius_m;
     z.human_radius_m = h.radius_m;
     if (cls.reward_zone_m != cls.static_zone_m) {  // a training margin for this class
-      const ZoneGeometry rz =
-          DynamicZone(h.vel, cls.reward_zone_m, m.cfg.zones(), m.cfg.zones().dynamic_model());
+      const ZoneFlags rz = ZonesAt(m, h, state_.robot.pos, d.d_ah_m, cls.reward_zone_m);
       z.d_sz_m = cls.reward_zone_m;
-      z.in_static = d.d_ah_m < cls.reward_zone_m;
-      z.in_dynamic = InZone(rz, h.pos, state_.robot.pos);
-      z.d_dz_m = rz.radius_m;
+      z.in_static = rz.in_static;
+      z.in_dynamic = rz.in_dynamic;
+      z.d_dz_m = rz.dz.radius_m;
     }
   }
   info.reward = ComputeReward(m.cfg.reward(), rin, zin);
