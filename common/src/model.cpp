@@ -248,6 +248,8 @@ Status Validate(const config::EnvConfig& c, const std::string& source) {
             s.empty_fraction(), "must be in [0, 1]");
   v.Require(s.standing_pair_fraction() >= 0 && s.standing_pair_fraction() <= 1,
             "scenario.standing_pair_fraction", s.standing_pair_fraction(), "must be in [0, 1]");
+  v.Require(s.crossing_fraction() >= 0 && s.crossing_fraction() <= 1, "scenario.crossing_fraction",
+            s.crossing_fraction(), "must be in [0, 1]");
   v.Require(s.standing_pair_gap_min_m() > 0, "scenario.standing_pair_gap_min_m",
             s.standing_pair_gap_min_m(), "must be > 0");
   v.Require(s.standing_pair_gap_max_m() >= s.standing_pair_gap_min_m(),

@@ -164,6 +164,68 @@ void MaybeStandPairOnPath(const Model& m, uint64_t seed, Scenario* s) {
   }
 }
 
+// With probability crossing_fraction per walking human (its own stream of
+// the episode seed), sends the human across the robot's start–goal segment
+// first: from a start to one side, through a point on the segment timed to
+// meet the robot there at its top speed, to a waypoint beyond; its random
+// waypoints follow. Start and waypoint must be free of the geometry, and
+// the start clear of the robot's start, the goal and the other humans;
+// after a few tries that fail the human walks as before.
+void MaybeCrossPath(const Model& m, uint64_t seed, Scenario* s) {
+  const double share = m.cfg.scenario().crossing_fraction();
+  if (!(share > 0.0) || s->humans.empty()) return;
+  const Vec2 d = s->goal - s->robot_start;
+  const double len = d.Norm();
+  const double v_robot = m.cfg.robot().v_max_mps();
+  if (len <= 0.0 || !(v_robot > 0.0)) return;
+  const Vec2 dir = d * (1.0 / len);
+  const Vec2 left(-dir.y, dir.x);
+  Rng rng(MixSeed(seed, 0xc7055ULL));
+  const size_t n = s->humans.size();
+  std::vector<Vec2> placed(n);
+  std::vector<double> radii(n);
+  for (size_t k = 0; k < n; ++k) {
+    placed[k] = s->humans[k].start;
+    radii[k] = m.classes[s->humans[k].class_index].radius_m;
+  }
+  for (size_t k = 0; k < n; ++k) {
+    HumanSpec& h = s->humans[k];
+    const PedClass& cls = m.classes[h.class_index];
+    const double v_h = h.desired_speed_mps >= 0.0 ? h.desired_speed_mps : cls.desired_speed_mps;
+    if (!(v_h > 0.0) || rng.Uniform() >= share) continue;
+    // The others, this human left out (it is being moved).
+    std::vector<Vec2> others;
+    std::vector<double> others_r;
+    for (size_t j = 0; j < n; ++j) {
+      if (j == k) continue;
+      others.push_back(placed[j]);
+      others_r.push_back(radii[j]);
+    }
+    const double hmargin = m.cfg.scenario().wall_margin_m() * 0.5 + cls.radius_m;
+    for (int t = 0; t < 10; ++t) {
+      const double f = rng.Uniform(0.3, 0.7);
+      const Vec2 c = s->robot_start + dir * (len * f) + left * rng.Uniform(-0.5, 0.5);
+      // The robot turns and slows on its way: it arrives a little later.
+      const double t_meet = f * len / v_robot * rng.Uniform(0.8, 1.5);
+      const double before = std::clamp(v_h * t_meet, 1.5, 15.0);
+      const double beyond = rng.Uniform(3.0, 8.0);
+      const double side = rng.Uniform() < 0.5 ? 1.0 : -1.0;
+      const double a = rng.Uniform(-0.25 * kPi, 0.25 * kPi);
+      const Vec2 u = dir * std::sin(a) + left * (side * std::cos(a));  // from c towards the start
+      const Vec2 start = c + u * before, wp = c - u * beyond;
+      Vec2 away;
+      if (!StandingSpotFree(m, *s, cls, start, others, others_r, others.size())) continue;
+      if (s->world->PointInsideSolid(wp) || s->world->NearestObstacle(wp, &away) < hmargin) {
+        continue;
+      }
+      h.start = start;
+      placed[k] = start;
+      h.waypoints.insert(h.waypoints.begin(), wp);
+      break;
+    }
+  }
+}
+
 Status GenerateImpl(const Model& m, const std::shared_ptr<const StaticWorld>& base_world,
                     int num_humans, bool round_robin, double standing_fraction, uint64_t seed,
                     Scenario* out) {
@@ -301,6 +363,7 @@ Status GenerateRandomScenario(const Model& m, const std::shared_ptr<const Static
                                        m.cfg.scenario().classes_round_robin(),
                                        m.cfg.scenario().standing_fraction(), seed, out));
   MaybeStandPairOnPath(m, seed, out);
+  MaybeCrossPath(m, seed, out);
   return Status::Ok();
 }
 

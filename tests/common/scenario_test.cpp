@@ -522,5 +522,113 @@ TEST(ScenarioTest, StandingPairStandsTwoClassesAcrossThePath) {
   }
 }
 
+// crossing_fraction: a walker so chosen starts to one side of the robot's
+// start–goal segment and walks first to a waypoint on the other side,
+// crossing the segment at 30–70 % of its length (±0.5 m), then along the
+// random waypoints it had; the others are as without the option. Timed to
+// meet the robot: a robot driving straight at its top speed passes such a
+// walker (walking straight, at its class's speed) far closer than the
+// walkers without the option. The share holds, standing people never
+// cross, the benchmark set ignores it and the validator bounds it.
+TEST(ScenarioTest, CrossingSendsWalkersAcrossTheRobotsPath) {
+  std::shared_ptr<const StaticWorld> world;
+  auto plain = LoadProfile("table1");
+  ASSERT_TRUE(BuildConfigWorld(*plain, &world).ok());
+  const double v_robot = plain->cfg.robot().v_max_mps();
+  // Closest approach of a robot driving start → goal at v_robot and a
+  // person walking from `a` towards `b` at `v`, over the robot's drive.
+  const auto closest = [&](const Scenario& s, const Vec2& a, const Vec2& b, double v) {
+    const Vec2 d = s.goal - s.robot_start;
+    const double len = d.Norm(), seg = (b - a).Norm();
+    double best = 1e9;
+    for (double t = 0; t <= len / v_robot; t += 0.05) {
+      const Vec2 r = s.robot_start + d * (t * v_robot / len);
+      const Vec2 h = a + (b - a) * (std::min(t * v, seg) / seg);
+      best = std::min(best, (r - h).Norm());
+    }
+    return best;
+  };
+  for (const double share : {1.0, 0.5}) {
+    auto m = LoadProfile("table1");
+    m->cfg.mutable_scenario()->set_crossing_fraction(share);
+    m->cfg.mutable_scenario()->set_standing_fraction(0.2);
+    plain->cfg.mutable_scenario()->set_standing_fraction(0.2);
+    int walkers = 0, crossers = 0;
+    double near_cross = 0, near_plain = 0;
+    const int kSeeds = 100;
+    for (uint64_t seed = 0; seed < kSeeds; ++seed) {
+      Scenario s, p, again;
+      ASSERT_TRUE(GenerateRandomScenario(*m, world, 7, seed, &s).ok());
+      ASSERT_TRUE(GenerateRandomScenario(*m, world, 7, seed, &again).ok());
+      ASSERT_TRUE(GenerateRandomScenario(*plain, world, 7, seed, &p).ok());
+      ASSERT_EQ(s.humans.size(), p.humans.size());
+      const Vec2 d = s.goal - s.robot_start;
+      const double len = d.Norm();
+      const Vec2 dir = d * (1.0 / len);
+      const Vec2 left(-dir.y, dir.x);
+      const auto along = [&](const Vec2& q) { return (q - s.robot_start).Dot(dir); };
+      const auto lateral = [&](const Vec2& q) { return (q - s.robot_start).Dot(left); };
+      for (size_t i = 0; i < s.humans.size(); ++i) {
+        const HumanSpec &h = s.humans[i], &ph = p.humans[i];
+        EXPECT_EQ(h.start.x, again.humans[i].start.x);  // deterministic in the seed
+        EXPECT_EQ(h.class_index, ph.class_index);
+        EXPECT_EQ(h.desired_speed_mps, ph.desired_speed_mps);
+        const bool moved = h.start.x != ph.start.x || h.start.y != ph.start.y;
+        if (ph.desired_speed_mps == 0.0) {
+          EXPECT_FALSE(moved) << "a standing person was sent walking, seed " << seed;
+          continue;
+        }
+        ++walkers;
+        const PedClass& c = m->classes[h.class_index];
+        if (!moved) {
+          EXPECT_EQ(h.waypoints.size(), ph.waypoints.size());
+          continue;
+        }
+        ++crossers;
+        ASSERT_EQ(h.waypoints.size(), ph.waypoints.size() + 1);
+        for (size_t k = 0; k < ph.waypoints.size(); ++k) {
+          EXPECT_EQ(h.waypoints[k + 1].x, ph.waypoints[k].x);  // then its own route
+        }
+        const Vec2 wp = h.waypoints[0];
+        ASSERT_LT(lateral(h.start) * lateral(wp), 0.0) << "seed " << seed;  // across the path
+        const double t = lateral(h.start) / (lateral(h.start) - lateral(wp));
+        const double at = along(h.start + (wp - h.start) * t);
+        EXPECT_GE(at, 0.3 * len - 0.5 - 1e-9);
+        EXPECT_LE(at, 0.7 * len + 0.5 + 1e-9);
+        EXPECT_GE((h.start - s.robot_start).Norm(),
+                  m->cfg.scenario().spawn_clearance_factor() * c.static_zone_m +
+                      m->cfg.robot().radius_m() - 1e-9);
+        EXPECT_FALSE(world->PointInsideSolid(h.start));
+        EXPECT_FALSE(world->PointInsideSolid(wp));
+        near_cross += closest(s, h.start, wp, c.desired_speed_mps);
+        near_plain += closest(p, ph.start, ph.waypoints[0], c.desired_speed_mps);
+      }
+    }
+    ASSERT_GT(crossers, 0);
+    const double got = double(crossers) / walkers;
+    EXPECT_GT(got, share * 0.75) << crossers << " of " << walkers;
+    EXPECT_LE(got, std::min(1.0, share * 1.25)) << crossers << " of " << walkers;
+    // Met on the way: under a metre and a half on average (0.7 m when
+    // written), against about 8.6 m for the same people without the option.
+    EXPECT_LT(near_cross / crossers, 1.5);
+    EXPECT_GT(near_plain / crossers, 4.0 * near_cross / crossers);
+    for (uint64_t seed = 0; seed < 20; ++seed) {
+      Scenario b, pb;
+      ASSERT_TRUE(GenerateBenchmarkScenario(*m, world, PaperBenchmarkSet(), seed, &b).ok());
+      ASSERT_TRUE(GenerateBenchmarkScenario(*plain, world, PaperBenchmarkSet(), seed, &pb).ok());
+      for (size_t i = 0; i < b.humans.size(); ++i) {
+        EXPECT_EQ(b.humans[i].start.x, pb.humans[i].start.x);
+        EXPECT_EQ(b.humans[i].waypoints.size(), pb.humans[i].waypoints.size());
+      }
+    }
+  }
+  Model built;
+  auto bad = LoadProfile("table1");
+  bad->cfg.mutable_scenario()->set_crossing_fraction(1.5);
+  const Status st = BuildModel(bad->cfg, "test", &built);
+  EXPECT_FALSE(st.ok());
+  EXPECT_NE(st.ToString().find("scenario.crossing_fraction"), std::string::npos) << st.ToString();
+}
+
 }  // namespace
 }  // namespace navsafe
