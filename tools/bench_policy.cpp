@@ -9,7 +9,7 @@
 // scenario files.
 //
 //   navsafe-bench-policy --checkpoint policies/table1/dz.ckpt [--episodes 500]
-//       [--set paper|hard|encounter|gap] [--seed 1] [--scenario FILE]...
+//       [--set paper|hard|crossing|encounter|gap] [--seed 1] [--scenario FILE]...
 //       [--class-shuffle 2,1,0|random|derange] [--shuffle-keeps-radius] [--human-range M]
 //       [--env-overlay FILE[,FILE...]]
 //       [--label NAME] [--out-dir DIR] [--records FILE]
@@ -65,11 +65,14 @@ int Usage(const std::string& err, FILE* out = stderr) {
   if (!err.empty()) std::fprintf(stderr, "navsafe-bench-policy: %s\n", err.c_str());
   std::fprintf(out,
                "usage: navsafe-bench-policy --checkpoint CKPT [--episodes N]\n"
-               "         [--set paper|hard|encounter|gap] [--seed S] [--scenario FILE]...\n"
-               "         [--class-shuffle 2,1,0|random|derange] [--label L] [--out-dir DIR]\n"
+               "         [--set paper|hard|crossing|encounter|gap] [--seed S]\n"
+               "         [--scenario FILE]... [--class-shuffle 2,1,0|random|derange]\n"
+               "         [--label L] [--out-dir DIR]\n"
                "         [--records FILE] [--stochastic | --action mean|expected]\n"
                "         [--human-range M] [--shuffle-keeps-radius]\n"
                "         [--env-overlay FILE[,FILE...]] [--shuffle-ablation] [--humans N]\n"
+               "  crossing: the paper set with half of the walkers crossing the robot's\n"
+               "  way first, timed to meet it (the same seeds, robots and people);\n"
                "  encounter: one standing human per episode on the robot's path, each\n"
                "  seed's geometry once per class (paired); gap: two people side by side\n"
                "  across the path, each ordered pair of classes per seed; random: a fresh class\n"
@@ -88,8 +91,9 @@ int Usage(const std::string& err, FILE* out = stderr) {
                "  the classes shuffled (--class-shuffle: random unless derange or a\n"
                "  fixed permutation is given), and per class pair the true gap minus the\n"
                "  shuffled one, paired by seed (OUT/true, OUT/shuffled, OUT/table1.md)\n"
-               "  --humans N: the paper or hard set with N people instead of 7 or 15 (0: an\n"
-               "  empty arena); the robot's start, heading and goal stay each seed's\n");
+               "  --humans N: the paper, hard or crossing set with N people instead of 7\n"
+               "  or 15 (0: an empty arena); the robot's start, heading and goal stay\n"
+               "  each seed's\n");
   return out == stderr ? 2 : 0;
 }
 
@@ -120,8 +124,8 @@ bool Parse(int argc, char** argv, Options* o, std::string* err) {
       if (!navsafe::ParseIntArg("--episodes", v, 1, 100000000, &n, err)) return false;
       o->episodes = static_cast<int>(n);
     } else if (a == "--set") {
-      if (v != "paper" && v != "hard" && v != "encounter" && v != "gap") {
-        *err = "--set must be paper, hard, encounter or gap";
+      if (v != "paper" && v != "hard" && v != "crossing" && v != "encounter" && v != "gap") {
+        *err = "--set must be paper, hard, crossing, encounter or gap";
         return false;
       }
       o->set = v;
@@ -180,9 +184,10 @@ bool Parse(int argc, char** argv, Options* o, std::string* err) {
     *err = "--records holds one view: run it without --shuffle-ablation";
     return false;
   }
-  if (o->humans >= 0 && ((o->set != "paper" && o->set != "hard") || !o->scenarios.empty())) {
-    *err = "--humans changes the people of the paper or hard set: not with --set " + o->set +
-           " or --scenario";
+  if (o->humans >= 0 &&
+      ((o->set != "paper" && o->set != "hard" && o->set != "crossing") || !o->scenarios.empty())) {
+    *err = "--humans changes the people of the paper, hard or crossing set: not with --set " +
+           o->set + " or --scenario";
     return false;
   }
   return true;
@@ -238,8 +243,9 @@ Status PlayView(const Options& opt, const navsafe::agent::pb::Checkpoint& ckpt,
     files.push_back(sc);
   }
   const int total = files.empty() ? opt.episodes : static_cast<int>(files.size());
-  navsafe::BenchmarkSet set =
-      opt.set == "hard" ? navsafe::HardBenchmarkSet() : navsafe::PaperBenchmarkSet();
+  navsafe::BenchmarkSet set = opt.set == "hard"       ? navsafe::HardBenchmarkSet()
+                              : opt.set == "crossing" ? navsafe::CrossingBenchmarkSet()
+                                                      : navsafe::PaperBenchmarkSet();
   if (opt.humans >= 0) set.num_humans = opt.humans;
 
   navsafe::eval::AggregateConfig acfg;
@@ -248,6 +254,7 @@ Status PlayView(const Options& opt, const navsafe::agent::pb::Checkpoint& ckpt,
   acfg.profile = model->cfg.profile();
   acfg.set_name = !files.empty()           ? "scenarios"
                   : opt.set == "hard"      ? "hard-" + std::to_string(set.num_humans)
+                  : opt.set == "crossing"  ? "crossing-" + std::to_string(set.num_humans)
                   : opt.set == "encounter" ? "encounter"
                   : opt.set == "gap"       ? "encounter-gap"
                                            : "benchmark-" + std::to_string(set.num_humans);

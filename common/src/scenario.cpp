@@ -164,15 +164,14 @@ void MaybeStandPairOnPath(const Model& m, uint64_t seed, Scenario* s) {
   }
 }
 
-// With probability crossing_fraction per walking human (its own stream of
+// With probability `share` per walking human (its own stream of
 // the episode seed), sends the human across the robot's start–goal segment
 // first: from a start to one side, through a point on the segment timed to
 // meet the robot there at its top speed, to a waypoint beyond; its random
 // waypoints follow. Start and waypoint must be free of the geometry, and
 // the start clear of the robot's start, the goal and the other humans;
 // after a few tries that fail the human walks as before.
-void MaybeCrossPath(const Model& m, uint64_t seed, Scenario* s) {
-  const double share = m.cfg.scenario().crossing_fraction();
+void MaybeCrossPath(const Model& m, double share, uint64_t seed, Scenario* s) {
   if (!(share > 0.0) || s->humans.empty()) return;
   const Vec2 d = s->goal - s->robot_start;
   const double len = d.Norm();
@@ -363,18 +362,20 @@ Status GenerateRandomScenario(const Model& m, const std::shared_ptr<const Static
                                        m.cfg.scenario().classes_round_robin(),
                                        m.cfg.scenario().standing_fraction(), seed, out));
   MaybeStandPairOnPath(m, seed, out);
-  MaybeCrossPath(m, seed, out);
+  MaybeCrossPath(m, m.cfg.scenario().crossing_fraction(), seed, out);
   return Status::Ok();
 }
 
 BenchmarkSet PaperBenchmarkSet() { return BenchmarkSet{7, true}; }
 BenchmarkSet HardBenchmarkSet() { return BenchmarkSet{15, false}; }
+BenchmarkSet CrossingBenchmarkSet() { return BenchmarkSet{7, true, 0.5}; }
 
 Status GenerateBenchmarkScenario(const Model& m,
                                  const std::shared_ptr<const StaticWorld>& base_world,
                                  const BenchmarkSet& set, uint64_t seed, Scenario* out) {
   NAVSAFE_RETURN_IF_ERROR(
       GenerateImpl(m, base_world, set.num_humans, set.classes_round_robin, 0.0, seed, out));
+  MaybeCrossPath(m, set.crossing_fraction, seed, out);
   out->name = set.num_humans == 7 && set.classes_round_robin ? "benchmark7" : "benchmark";
   return Status::Ok();
 }

@@ -630,5 +630,43 @@ TEST(ScenarioTest, CrossingSendsWalkersAcrossTheRobotsPath) {
   EXPECT_NE(st.ToString().find("scenario.crossing_fraction"), std::string::npos) << st.ToString();
 }
 
+// The crossing evaluation set: the paper set's seeds, robots, goals and
+// people, with about half of the walkers crossing the robot's way first;
+// whatever the config's training option says.
+TEST(ScenarioTest, CrossingSetIsThePaperSetWithHalfTheWalkersCrossing) {
+  std::shared_ptr<const StaticWorld> world;
+  auto m = LoadProfile("paper");
+  ASSERT_TRUE(BuildConfigWorld(*m, &world).ok());
+  auto trained = LoadProfile("paper");
+  trained->cfg.mutable_scenario()->set_crossing_fraction(1.0);  // ignored by the sets
+  const BenchmarkSet set = CrossingBenchmarkSet();
+  EXPECT_EQ(set.num_humans, PaperBenchmarkSet().num_humans);
+  EXPECT_EQ(set.classes_round_robin, PaperBenchmarkSet().classes_round_robin);
+  int walkers = 0, crossers = 0;
+  for (uint64_t seed = 0; seed < 100; ++seed) {
+    Scenario c, c2, p;
+    ASSERT_TRUE(GenerateBenchmarkScenario(*m, world, set, seed, &c).ok());
+    ASSERT_TRUE(GenerateBenchmarkScenario(*trained, world, set, seed, &c2).ok());
+    ASSERT_TRUE(GenerateBenchmarkScenario(*m, world, PaperBenchmarkSet(), seed, &p).ok());
+    EXPECT_EQ(c.robot_start.x, p.robot_start.x);
+    EXPECT_EQ(c.goal.y, p.goal.y);
+    EXPECT_EQ(c.robot_heading_rad, p.robot_heading_rad);
+    ASSERT_EQ(c.humans.size(), p.humans.size());
+    for (size_t i = 0; i < c.humans.size(); ++i) {
+      EXPECT_EQ(c.humans[i].start.x, c2.humans[i].start.x);
+      EXPECT_EQ(c.humans[i].class_index, p.humans[i].class_index);
+      ++walkers;
+      if (c.humans[i].waypoints.size() == p.humans[i].waypoints.size() + 1) {
+        ++crossers;
+        EXPECT_EQ(c.humans[i].waypoints.back().x, p.humans[i].waypoints.back().x);
+      } else {
+        EXPECT_EQ(c.humans[i].start.x, p.humans[i].start.x);
+      }
+    }
+  }
+  EXPECT_GT(crossers, walkers * 35 / 100) << crossers << " of " << walkers;
+  EXPECT_LT(crossers, walkers * 65 / 100) << crossers << " of " << walkers;
+}
+
 }  // namespace
 }  // namespace navsafe

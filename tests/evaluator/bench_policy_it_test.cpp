@@ -200,6 +200,41 @@ TEST(BenchPolicyCli, HumansSetsTheBenchmarkCrowd) {
   std::system(("rm -rf " + dir).c_str());
 }
 
+// --set crossing: the paper set's seeds and crowds, half of the walkers
+// crossing the robot's way first. The same policy then meets people far
+// closer than on the paper set.
+TEST(BenchPolicyCli, CrossingSetBringsWalkersIntoTheRobotsWay) {
+  const std::string dir = TempDir();
+  std::string err;
+  ASSERT_EQ(BenchPolicy(dir, "--episodes 20 --out-dir " + dir + "/paper", &err), 0) << err;
+  ASSERT_EQ(BenchPolicy(dir, "--set crossing --episodes 20 --out-dir " + dir + "/cross", &err), 0)
+      << err;
+  const std::string paper = Read(dir + "/paper/episodes.csv"),
+                    cross = Read(dir + "/cross/episodes.csv");
+  std::vector<std::string> sp = Column(paper, "seed"), sc = Column(cross, "seed");
+  std::sort(sp.begin(), sp.end());
+  std::sort(sc.begin(), sc.end());
+  ASSERT_EQ(sp.size(), 20u);
+  EXPECT_EQ(sp, sc);  // the same seeds
+  for (const std::string& n : Column(cross, "adult_count")) EXPECT_EQ(n, "3");
+  // Mean over the episodes of the nearest any person came.
+  const auto nearest = [](const std::string& csv) {
+    double sum = 0;
+    const auto a = Column(csv, "adult_min_dist_m"), c = Column(csv, "child_min_dist_m"),
+               e = Column(csv, "elder_min_dist_m");
+    for (size_t i = 0; i < a.size(); ++i) {
+      sum += std::min({std::stod(a[i]), std::stod(c[i]), std::stod(e[i])});
+    }
+    return sum / double(a.size());
+  };
+  EXPECT_LT(nearest(cross), 0.7 * nearest(paper)) << nearest(cross) << " vs " << nearest(paper);
+  EXPECT_NE(Read(dir + "/cross/table1.md").find("crossing-7"), std::string::npos);
+  EXPECT_EQ(BenchPolicy(dir, "--set crossed", &err), 2);
+  EXPECT_NE(err.find("--set must be paper, hard, crossing, encounter or gap"), std::string::npos)
+      << err;
+  std::system(("rm -rf " + dir).c_str());
+}
+
 }  // namespace
 }  // namespace eval
 }  // namespace navsafe

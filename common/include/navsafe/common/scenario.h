@@ -59,9 +59,16 @@ Status GenerateRandomScenario(const Model& m, const std::shared_ptr<const Static
 struct BenchmarkSet {
   int num_humans = 7;
   bool classes_round_robin = true;
+  // Share of the walkers sent across the robot's way first (as the
+  // training option scenario.crossing_fraction; 0 for SPEC's sets).
+  double crossing_fraction = 0.0;
 };
 BenchmarkSet PaperBenchmarkSet();
 BenchmarkSet HardBenchmarkSet();
+// The paper's set with half of the walkers crossing the robot's way, timed
+// to meet it (docs/evaluation.md, "Crossing walkers"): the same seeds,
+// robots and people as PaperBenchmarkSet, the crossers' first leg aside.
+BenchmarkSet CrossingBenchmarkSet();
 Status GenerateBenchmarkScenario(const Model& m,
                                  const std::shared_ptr<const StaticWorld>& base_world,
                                  const BenchmarkSet& set, uint64_t seed, Scenario* out);
