@@ -120,13 +120,13 @@ TEST(AgentConfigTest, ErrorsNameFileFieldAndValue) {
     std::remove(p.c_str());
 }
 
-// Every agent config the project ships (configs/agent/ and beside each
-// shipped policy) loads and passes validation.
+// Every agent config the project ships (configs/agent/ with its folders,
+// and beside each shipped policy) loads and passes validation.
 TEST(AgentConfigTest, EveryShippedAgentConfigLoads) {
   namespace fs = std::filesystem;
   const fs::path root(NAVSAFE_SOURCE_DIR);
   std::vector<fs::path> files;
-  for (const auto& e : fs::directory_iterator(root / "configs/agent")) {
+  for (const auto& e : fs::recursive_directory_iterator(root / "configs/agent")) {
     if (e.path().extension() == ".pbtxt") files.push_back(e.path());
   }
   for (const char* profile : {"table1", "paper"}) {
@@ -136,7 +136,7 @@ TEST(AgentConfigTest, EveryShippedAgentConfigLoads) {
         files.push_back(e.path());
     }
   }
-  EXPECT_GE(files.size(), 12u);  // 6 in configs/agent, 7 shipped policies
+  EXPECT_GE(files.size(), 25u);  // 11 in configs/agent, 6 in paper_polish/, 8 policies
   for (const auto& f : files) {
     pb::AgentConfig c;
     const Status st = LoadAgentConfig(f.string(), &c);
