@@ -446,6 +446,54 @@ TEST(ScenarioTest, StandingOnPathPutsStandingHumansInTheRobotsWay) {
   EXPECT_LT(on_path[0], total[0] / 10) << on_path[0] << " of " << total[0];
 }
 
+// The robot's start–goal segment as a frame: how far along it a point
+// lies, and how far to its left.
+struct PathFrame {
+  explicit PathFrame(const Scenario& s)
+      : start(s.robot_start), len((s.goal - s.robot_start).Norm()) {
+    dir = (s.goal - s.robot_start) * (1.0 / len);
+    left = Vec2(-dir.y, dir.x);
+  }
+  double Along(const Vec2& q) const { return (q - start).Dot(dir); }
+  double Lateral(const Vec2& q) const { return (q - start).Dot(left); }
+  Vec2 start, dir, left;
+  double len;
+};
+
+// One seed's random scenario with an option (`m`, twice: it must be
+// deterministic) and without it (`plain`), the same people in both.
+void GenerateWithAndWithout(const Model& m, const Model& plain,
+                            const std::shared_ptr<const StaticWorld>& world, uint64_t seed,
+                            Scenario* s, Scenario* p) {
+  Scenario again;
+  ASSERT_TRUE(GenerateRandomScenario(m, world, 7, seed, s).ok());
+  ASSERT_TRUE(GenerateRandomScenario(m, world, 7, seed, &again).ok());
+  ASSERT_TRUE(GenerateRandomScenario(plain, world, 7, seed, p).ok());
+  ASSERT_EQ(s->humans.size(), p->humans.size());
+  for (size_t i = 0; i < s->humans.size(); ++i) {
+    EXPECT_EQ(s->humans[i].start.x, again.humans[i].start.x);  // deterministic in the seed
+    EXPECT_EQ(s->humans[i].class_index, p->humans[i].class_index);
+  }
+}
+
+// The benchmark set ignores the training options of `m`: its scenarios are
+// those of `plain`, person for person.
+void ExpectBenchmarkIgnoresTheOption(const Model& m, const Model& plain,
+                                     const std::shared_ptr<const StaticWorld>& world) {
+  for (uint64_t seed = 0; seed < 20; ++seed) {
+    Scenario b, pb;
+    ASSERT_TRUE(GenerateBenchmarkScenario(m, world, PaperBenchmarkSet(), seed, &b).ok());
+    ASSERT_TRUE(GenerateBenchmarkScenario(plain, world, PaperBenchmarkSet(), seed, &pb).ok());
+    ASSERT_EQ(b.humans.size(), pb.humans.size());
+    for (size_t i = 0; i < b.humans.size(); ++i) {
+      EXPECT_EQ(b.humans[i].start.x, pb.humans[i].start.x);
+      EXPECT_EQ(b.humans[i].start.y, pb.humans[i].start.y);
+      EXPECT_EQ(b.humans[i].waypoints.size(), pb.humans[i].waypoints.size());
+      EXPECT_EQ(b.humans[i].desired_speed_mps, pb.humans[i].desired_speed_mps);
+    }
+  }
+}
+
 // standing_pair_fraction: in that share of episodes exactly two people of
 // different classes stand across the start–goal segment, on opposite sides
 // of it, their spacing in the configured range and every spot clear of the
@@ -464,15 +512,11 @@ TEST(ScenarioTest, StandingPairStandsTwoClassesAcrossThePath) {
   int pairs = 0;
   const int kSeeds = 200;
   for (uint64_t seed = 0; seed < kSeeds; ++seed) {
-    Scenario s, p, again;
-    ASSERT_TRUE(GenerateRandomScenario(*m, world, 7, seed, &s).ok());
-    ASSERT_TRUE(GenerateRandomScenario(*m, world, 7, seed, &again).ok());
-    ASSERT_TRUE(GenerateRandomScenario(*plain, world, 7, seed, &p).ok());
-    ASSERT_EQ(s.humans.size(), p.humans.size());
+    Scenario s, p;
+    GenerateWithAndWithout(*m, *plain, world, seed, &s, &p);
+    if (HasFatalFailure()) return;
     std::vector<size_t> moved;
     for (size_t i = 0; i < s.humans.size(); ++i) {
-      EXPECT_EQ(s.humans[i].start.x, again.humans[i].start.x);  // deterministic in the seed
-      EXPECT_EQ(s.humans[i].class_index, p.humans[i].class_index);
       if (s.humans[i].start.x != p.humans[i].start.x || s.humans[i].start.y != p.humans[i].start.y)
         moved.push_back(i);
     }
@@ -481,12 +525,10 @@ TEST(ScenarioTest, StandingPairStandsTwoClassesAcrossThePath) {
     ++pairs;
     const HumanSpec &a = s.humans[moved[0]], &b = s.humans[moved[1]];
     EXPECT_NE(a.class_index, b.class_index);
-    const Vec2 d = s.goal - s.robot_start;
-    const double len = d.Norm();
-    const Vec2 dir = d * (1.0 / len);
-    const Vec2 left(-dir.y, dir.x);
-    const auto along = [&](const Vec2& q) { return (q - s.robot_start).Dot(dir); };
-    const auto lateral = [&](const Vec2& q) { return (q - s.robot_start).Dot(left); };
+    const PathFrame f(s);
+    const double len = f.len;
+    const auto along = [&](const Vec2& q) { return f.Along(q); };
+    const auto lateral = [&](const Vec2& q) { return f.Lateral(q); };
     for (const HumanSpec* h : {&a, &b}) {
       EXPECT_EQ(h->desired_speed_mps, 0.0);
       ASSERT_EQ(h->waypoints.size(), 1u);
@@ -511,15 +553,7 @@ TEST(ScenarioTest, StandingPairStandsTwoClassesAcrossThePath) {
   }
   EXPECT_GT(pairs, kSeeds * 3 / 10);
   EXPECT_LT(pairs, kSeeds * 6 / 10);
-  for (uint64_t seed = 0; seed < 20; ++seed) {
-    Scenario b, pb;
-    ASSERT_TRUE(GenerateBenchmarkScenario(*m, world, PaperBenchmarkSet(), seed, &b).ok());
-    ASSERT_TRUE(GenerateBenchmarkScenario(*plain, world, PaperBenchmarkSet(), seed, &pb).ok());
-    for (size_t i = 0; i < b.humans.size(); ++i) {
-      EXPECT_EQ(b.humans[i].start.x, pb.humans[i].start.x);
-      EXPECT_LT(b.humans[i].desired_speed_mps, 0.0);
-    }
-  }
+  ExpectBenchmarkIgnoresTheOption(*m, *plain, world);
 }
 
 // crossing_fraction: a walker so chosen starts to one side of the robot's
@@ -557,21 +591,15 @@ TEST(ScenarioTest, CrossingSendsWalkersAcrossTheRobotsPath) {
     double near_cross = 0, near_plain = 0;
     const int kSeeds = 100;
     for (uint64_t seed = 0; seed < kSeeds; ++seed) {
-      Scenario s, p, again;
-      ASSERT_TRUE(GenerateRandomScenario(*m, world, 7, seed, &s).ok());
-      ASSERT_TRUE(GenerateRandomScenario(*m, world, 7, seed, &again).ok());
-      ASSERT_TRUE(GenerateRandomScenario(*plain, world, 7, seed, &p).ok());
-      ASSERT_EQ(s.humans.size(), p.humans.size());
-      const Vec2 d = s.goal - s.robot_start;
-      const double len = d.Norm();
-      const Vec2 dir = d * (1.0 / len);
-      const Vec2 left(-dir.y, dir.x);
-      const auto along = [&](const Vec2& q) { return (q - s.robot_start).Dot(dir); };
-      const auto lateral = [&](const Vec2& q) { return (q - s.robot_start).Dot(left); };
+      Scenario s, p;
+      GenerateWithAndWithout(*m, *plain, world, seed, &s, &p);
+      if (HasFatalFailure()) return;
+      const PathFrame f(s);
+      const double len = f.len;
+      const auto along = [&](const Vec2& q) { return f.Along(q); };
+      const auto lateral = [&](const Vec2& q) { return f.Lateral(q); };
       for (size_t i = 0; i < s.humans.size(); ++i) {
         const HumanSpec &h = s.humans[i], &ph = p.humans[i];
-        EXPECT_EQ(h.start.x, again.humans[i].start.x);  // deterministic in the seed
-        EXPECT_EQ(h.class_index, ph.class_index);
         EXPECT_EQ(h.desired_speed_mps, ph.desired_speed_mps);
         const bool moved = h.start.x != ph.start.x || h.start.y != ph.start.y;
         if (ph.desired_speed_mps == 0.0) {
@@ -612,15 +640,7 @@ TEST(ScenarioTest, CrossingSendsWalkersAcrossTheRobotsPath) {
     // written), against about 8.6 m for the same people without the option.
     EXPECT_LT(near_cross / crossers, 1.5);
     EXPECT_GT(near_plain / crossers, 4.0 * near_cross / crossers);
-    for (uint64_t seed = 0; seed < 20; ++seed) {
-      Scenario b, pb;
-      ASSERT_TRUE(GenerateBenchmarkScenario(*m, world, PaperBenchmarkSet(), seed, &b).ok());
-      ASSERT_TRUE(GenerateBenchmarkScenario(*plain, world, PaperBenchmarkSet(), seed, &pb).ok());
-      for (size_t i = 0; i < b.humans.size(); ++i) {
-        EXPECT_EQ(b.humans[i].start.x, pb.humans[i].start.x);
-        EXPECT_EQ(b.humans[i].waypoints.size(), pb.humans[i].waypoints.size());
-      }
-    }
+    ExpectBenchmarkIgnoresTheOption(*m, *plain, world);
   }
   Model built;
   auto bad = LoadProfile("table1");
