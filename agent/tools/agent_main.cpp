@@ -5,7 +5,7 @@
 //                       [--seed S] [--resume runs/dz/latest.ckpt] [--threads 2]
 //                       [--num-envs N] [--quiet] [--backend inprocess|dds [DDS flags]]
 //   navsafe-agent run --checkpoint runs/dz/final.ckpt [--episodes 500]
-//                     [--deterministic | --stochastic] [--set paper|hard|random]
+//                     [--deterministic | --stochastic] [--set paper|hard|crossing|random]
 //                     [--humans N] [--env profile.pbtxt] [--seed S]
 //                     [--threads 2] [--num-envs 16]
 //
@@ -53,7 +53,8 @@ const char* kUsage =
     "                      [--num-envs N] [--quiet] [--backend inprocess|dds]\n"
     "  navsafe-agent run --checkpoint CKPT [--episodes N] [--deterministic|--stochastic]\n"
     "                    [--action mean|expected]\n"
-    "                    [--set paper|hard|random] [--humans N] [--env PROFILE] [--seed S]\n"
+    "                    [--set paper|hard|crossing|random] [--humans N] [--env PROFILE]\n"
+    "                    [--seed S]\n"
     "                    [--threads 1|2] [--num-envs N]\n";
 
 struct Args {
@@ -263,10 +264,12 @@ int Run(int argc, char** argv) {
     eo.set = PaperBenchmarkSet();
   } else if (set == "hard") {
     eo.set = HardBenchmarkSet();
+  } else if (set == "crossing") {
+    eo.set = CrossingBenchmarkSet();
   } else if (set == "random") {
     eo.benchmark = false;
   } else {
-    return Usage("--set '" + set + "': expected paper, hard or random");
+    return Usage("--set '" + set + "': expected paper, hard, crossing or random");
   }
   if (a.Has("--humans")) {
     if (set != "random") return Usage("--humans applies to --set random only");

@@ -347,8 +347,8 @@ int CmdBenchmark(int argc, char** argv, std::atomic<bool>* stop) {
     const bool has = i + 1 < argc;
     if (a == "--set" && has) {
       set = argv[++i];
-      if (set != "paper" && set != "hard") {
-        std::fprintf(stderr, "navsafe-eval benchmark: --set must be paper or hard\n");
+      if (set != "paper" && set != "hard" && set != "crossing") {
+        std::fprintf(stderr, "navsafe-eval benchmark: --set must be paper, hard or crossing\n");
         return 2;
       }
     } else if (a == "--episodes" && has) {
@@ -372,19 +372,20 @@ int CmdBenchmark(int argc, char** argv, std::atomic<bool>* stop) {
                      a.c_str());
       std::fprintf(
           help ? stdout : stderr,
-          "usage: navsafe-eval benchmark [--set paper|hard] [--episodes 500] [--base-seed S]\n"
+          "usage: navsafe-eval benchmark [--set paper|hard|crossing] [--episodes 500]\n"
+          "                              [--base-seed S]\n"
           "                              [--server-cmd CMD] [--planner-cmd CMD] [--timeout S]\n"
           "                              [--schedule] [options]\n%s"
           "The set: EpisodeSeed(evaluation, base_seed, 0..episodes-1).\n"
           "--schedule: the evaluator starts every episode itself (a keep_owner RESET_BENCHMARK\n"
           "through the control topic, to each env as soon as it is free), so the planner only\n"
           "drives; the servers run lockstep without auto_reset (configs/server/benchmark.pbtxt;\n"
-          "benchmark_hard for --set hard).\n"
+          "benchmark_hard for --set hard, benchmark_crossing for --set crossing).\n"
           "Without it the servers play the benchmark stream (server config: evaluation_stream,\n"
-          "stream_benchmark [, benchmark_hard], base_seed = --base-seed; the planner resets\n"
-          "with the stream): the set as above when every env plays (or one env); else the\n"
-          "first episodes of the envs that play, in VecEnv's order. CMDs are split on spaces\n"
-          "(no shell).\n",
+          "stream_benchmark [, benchmark_hard | benchmark_crossing], base_seed = --base-seed;\n"
+          "the planner resets with the stream): the set as above when every env plays (or one\n"
+          "env); else the first episodes of the envs that play, in VecEnv's order. CMDs are\n"
+          "split on spaces (no shell).\n",
           kCommonHelp);
       return help ? 0 : 2;
     }
@@ -396,8 +397,10 @@ int CmdBenchmark(int argc, char** argv, std::atomic<bool>* stop) {
   const size_t set_humans = set == "hard" ? size_t(HardBenchmarkSet().num_humans)
                                           : size_t(PaperBenchmarkSet().num_humans);
   if (c.agg.label.empty()) c.agg.label = "ours-" + c.agg.variant;
-  c.agg.set_name = (set == "hard" ? "hard-" : "benchmark-") + std::to_string(set_humans) + " x" +
-                   std::to_string(episodes);
+  c.agg.set_name = (set == "hard"       ? "hard-"
+                    : set == "crossing" ? "crossing-"
+                                        : "benchmark-") +
+                   std::to_string(set_humans) + " x" + std::to_string(episodes);
   Status st = ApplyProfile(&c);
   if (!st.ok()) return Fail(st);
 

@@ -121,6 +121,9 @@ Status ResolveServerConfig(const server_config::ServerConfig& cfg_in, const std:
   if (c.shm_poll_us() < 0 || c.shm_poll_us() > 100000) {
     return Field("shm_poll_us", std::to_string(c.shm_poll_us()), "is out of [0, 100000]");
   }
+  if (c.benchmark_hard() && c.benchmark_crossing()) {
+    return Field("benchmark_crossing", "true", "does not go with benchmark_hard (one set)");
+  }
   if (c.env_config().empty()) return Field("env_config", "\"\"", "must name an EnvConfig file");
   r.env_config_path = Join(config_dir, c.env_config());
   r.scenario_dir = Join(config_dir, c.scenario_dir());

@@ -442,7 +442,9 @@ Status SimServer::Impl::Init() {
   ho.stream = c.evaluation_stream() ? SeedStream::kEvaluation : SeedStream::kTraining;
   ho.num_humans = c.num_humans();
   ho.stream_benchmark = c.stream_benchmark();
-  ho.benchmark_set = c.benchmark_hard() ? HardBenchmarkSet() : PaperBenchmarkSet();
+  ho.benchmark_set = c.benchmark_hard()       ? HardBenchmarkSet()
+                     : c.benchmark_crossing() ? CrossingBenchmarkSet()
+                                              : PaperBenchmarkSet();
   ho.auto_reset = c.auto_reset();
   ho.realtime = realtime_;
   ho.scenario_dir = cfg_.scenario_dir;

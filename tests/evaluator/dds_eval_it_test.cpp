@@ -248,18 +248,21 @@ TEST(DdsEval, RestartedEvaluatorResumesWithoutDoubleCounting) {
   srv.Stop(5.0);
 }
 
-TEST(DdsEval, ScheduledBenchmarkStartsEveryEpisodeWhileThePlannerDrives) {
-  // The evaluator schedules the seeded set itself (keep_owner resets through
-  // the control topic) on a server that never starts an episode by itself;
-  // our agent follows without resetting and keeps the envs.
-  const Rig rig = MakeRig(4);
+// The evaluator schedules the seeded set itself (keep_owner resets through
+// the control topic) on a server that never starts an episode by itself;
+// our agent follows without resetting and keeps the envs. `set` is the
+// evaluator's --set, `server_line` what the server config adds for it.
+void ExpectScheduledBenchmark(const std::string& set, const std::string& server_line,
+                              const std::string& set_name) {
+  const Rig rig = MakeRig(set == "paper" ? 4 : 8);
   const std::string cfg = rig.dir + "/sched_server.pbtxt";
   // The env the dz policy was trained on (its observation's zone model).
   WriteTextFile(cfg, "env_config: \"" + kSrc +
                          "/policies/table1/dz.env_config.pbtxt\"\n"
                          "num_envs: 2\nmode: MODE_LOCKSTEP\nthreads: 1\nauto_reset: false\n"
                          "action_timeout_s: 5.0\ntimeout_policy: TIMEOUT_STOP\n"
-                         "client_lost_policy: CLIENT_LOST_RESET\nstatus_period_s: 0.5\n");
+                         "client_lost_policy: CLIENT_LOST_RESET\nstatus_period_s: 0.5\n" +
+                         server_line);
   std::vector<std::string> server = {kBin + "/server/navsafe-server", "--config", cfg,
                                      "--server-id", rig.server_id};
   std::vector<std::string> planner = {
@@ -270,6 +273,8 @@ TEST(DdsEval, ScheduledBenchmarkStartsEveryEpisodeWhileThePlannerDrives) {
     planner.push_back(d);
   }
   std::vector<std::string> args = {"benchmark",
+                                   "--set",
+                                   set,
                                    "--schedule",
                                    "--episodes",
                                    "6",
@@ -291,6 +296,7 @@ TEST(DdsEval, ScheduledBenchmarkStartsEveryEpisodeWhileThePlannerDrives) {
   const AggregateResult a = LoadResult(rig.dir + "/result.json");
   EXPECT_EQ(a.episodes, 6);
   EXPECT_EQ(a.complete, 6);
+  EXPECT_EQ(a.config.set_name, set_name);
   // Exactly the set's seeds 0..5, whatever env played them.
   std::string csv;
   ASSERT_TRUE(ReadTextFile(rig.dir + "/episodes.csv", &csv).ok());
@@ -305,6 +311,17 @@ TEST(DdsEval, ScheduledBenchmarkStartsEveryEpisodeWhileThePlannerDrives) {
   std::string plog;
   ASSERT_TRUE(ReadTextFile(rig.dir + "/planner.log", &plog).ok());
   EXPECT_NE(plog.find("episode 6:"), std::string::npos) << plog;
+}
+
+TEST(DdsEval, ScheduledBenchmarkStartsEveryEpisodeWhileThePlannerDrives) {
+  ExpectScheduledBenchmark("paper", "", "benchmark-7 x6");
+}
+
+// The crossing set over DDS: the server's benchmark_crossing makes its
+// RESET_BENCHMARK play it (EnvHostTest.BenchmarkResetPlaysTheHostsSet
+// checks the people), the evaluator names it.
+TEST(DdsEval, ScheduledCrossingSetOverDds) {
+  ExpectScheduledBenchmark("crossing", "benchmark_crossing: true\n", "crossing-7 x6");
 }
 
 TEST(DdsEval, DeadServerLeavesItsEpisodeIncomplete) {

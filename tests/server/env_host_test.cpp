@@ -7,6 +7,7 @@
 #include <cstring>
 #include <limits>
 
+#include "navsafe/common/scenario.h"
 #include "navsafe/common/vec_env.h"
 
 namespace navsafe {
@@ -114,6 +115,41 @@ TEST_F(EnvHostTest, EvaluationStreamUsesTheEvaluationGoalRadius) {
     ASSERT_TRUE(host_->Reset(0, eval, &out_[0]).ok());
     EXPECT_DOUBLE_EQ(out_[0].world[out_[0].rows - 1].goal_radius_m(), 0.6);
   }
+}
+
+// A RESET_BENCHMARK plays the host's set: with the crossing set
+// (server config benchmark_crossing) the people stand where
+// GenerateBenchmarkScenario puts them for that set, not the paper set's.
+TEST_F(EnvHostTest, BenchmarkResetPlaysTheHostsSet) {
+  std::shared_ptr<const StaticWorld> world;
+  const auto m = MakeModel();
+  ASSERT_TRUE(BuildConfigWorld(*m, &world).ok());
+  const uint64_t seed = EpisodeSeed(SeedStream::kEvaluation, 1, 3);
+  int moved = 0;
+  for (const BenchmarkSet& set : {PaperBenchmarkSet(), CrossingBenchmarkSet()}) {
+    HostOptions o = Options(1);
+    o.benchmark_set = set;
+    Make(m, o);
+    host_->SetOwner(0, OwnerOf(kAlice));
+    out_[0].Clear();
+    out_[0].want_world = true;
+    ResetRequest r;
+    r.source = msg::RESET_BENCHMARK;
+    r.seed = seed;
+    r.evaluation = true;
+    ASSERT_TRUE(host_->Reset(0, r, &out_[0]).ok());
+    Scenario want, paper;
+    ASSERT_TRUE(GenerateBenchmarkScenario(*m, world, set, seed, &want).ok());
+    ASSERT_TRUE(GenerateBenchmarkScenario(*m, world, PaperBenchmarkSet(), seed, &paper).ok());
+    const auto& humans = out_[0].world[0].humans();
+    ASSERT_EQ(humans.size(), want.humans.size());
+    for (size_t k = 0; k < humans.size(); ++k) {
+      EXPECT_NEAR(humans[k].x_m(), want.humans[k].start.x, 1e-9);
+      EXPECT_NEAR(humans[k].y_m(), want.humans[k].start.y, 1e-9);
+      if (std::abs(want.humans[k].start.x - paper.humans[k].start.x) > 1e-9) ++moved;
+    }
+  }
+  EXPECT_GT(moved, 0);  // the crossing set moved somebody
 }
 
 TEST_F(EnvHostTest, ClassifiesActions) {

@@ -83,6 +83,7 @@ TEST_F(ServerConfigTest, RejectsOutOfRangeFieldsByName) {
       {"dds { domain_id: 300 }", "domain_id"},
       {"dds { partition: \"has space\" }", "partition"},
       {"dds { transport: TRANSPORT_DISCOVERY discovery_server: \"nohost\" }", "discovery_server"},
+      {"benchmark_hard: true benchmark_crossing: true", "benchmark_crossing"},
   };
   for (const Case& k : cases) {
     server_config::ServerConfig c;
