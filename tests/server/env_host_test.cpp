@@ -51,6 +51,13 @@ class EnvHostTest : public ::testing::Test {
     ASSERT_TRUE(host_->Init().ok());
     out_.assign(size_t(o.num_envs), EnvOutput());
   }
+  // One env, owned by Alice, its next output with world states.
+  void MakeOwnedWithWorld(std::shared_ptr<Model> m, const HostOptions& o) {
+    Make(m, o);
+    host_->SetOwner(0, OwnerOf(kAlice));
+    out_[0].Clear();
+    out_[0].want_world = true;
+  }
   void ResetAll() {
     for (int i = 0; i < host_->num_envs(); ++i) {
       host_->SetOwner(i, OwnerOf(kAlice));
@@ -100,10 +107,7 @@ TEST_F(EnvHostTest, EvaluationStreamUsesTheEvaluationGoalRadius) {
   for (const SeedStream stream : {SeedStream::kTraining, SeedStream::kEvaluation}) {
     HostOptions o = Options(1);
     o.stream = stream;
-    Make(m, o);
-    host_->SetOwner(0, OwnerOf(kAlice));
-    out_[0].Clear();
-    out_[0].want_world = true;
+    MakeOwnedWithWorld(m, o);
     ASSERT_TRUE(host_->Reset(0, ResetRequest(), &out_[0]).ok());
     EXPECT_DOUBLE_EQ(out_[0].world[0].goal_radius_m(),
                      stream == SeedStream::kEvaluation ? 0.6 : 0.5);
@@ -129,10 +133,7 @@ TEST_F(EnvHostTest, BenchmarkResetPlaysTheHostsSet) {
   for (const BenchmarkSet& set : {PaperBenchmarkSet(), CrossingBenchmarkSet()}) {
     HostOptions o = Options(1);
     o.benchmark_set = set;
-    Make(m, o);
-    host_->SetOwner(0, OwnerOf(kAlice));
-    out_[0].Clear();
-    out_[0].want_world = true;
+    MakeOwnedWithWorld(m, o);
     ResetRequest r;
     r.source = msg::RESET_BENCHMARK;
     r.seed = seed;
