@@ -432,12 +432,27 @@ int CmdBenchmark(int argc, char** argv, std::atomic<bool>* stop) {
   std::map<std::pair<std::string, uint32_t>, uint64_t> scheduled;
   int64_t next_k = 0;
   int64_t refused = 0;
+  // The set's id in ServerStatus.benchmark_set; a server that plays another
+  // set (by its config) is told once in the log and never scheduled.
+  const int32_t set_id = set == "hard" ? 1 : set == "crossing" ? 2 : 0;
+  std::set<std::string> other_set;
   auto schedule_free_envs = [&] {
     std::set<std::pair<std::string, uint64_t>> ended;  // (server id, seed)
     for (const EpisodeResult& r : ev.Episodes())
       ended.insert({r.key.server.substr(0, r.key.server.find('@')), r.seed});
     for (const DdsServerView& v : src->Servers()) {
       if (!v.alive) continue;
+      if (v.benchmark_set != set_id) {
+        if (other_set.insert(v.server_id).second) {
+          static const char* kSets[] = {"paper", "hard", "crossing"};
+          const int32_t b = v.benchmark_set;
+          spdlog::warn(
+              "schedule: server {} plays the {} set, not --set {} (its config's "
+              "benchmark_hard / benchmark_crossing): not scheduled",
+              v.server_id, b >= 0 && b <= 2 ? kSets[b] : "unknown", set);
+        }
+        continue;
+      }
       for (uint32_t e = 0; e < v.num_envs && next_k < episodes; ++e) {
         auto it = scheduled.find({v.server_id, e});
         if (it != scheduled.end() && !ended.count({v.server_id, it->second})) continue;
@@ -484,13 +499,21 @@ int CmdBenchmark(int argc, char** argv, std::atomic<bool>* stop) {
   // missing. The first complete result per seed counts.
   // The results of the set's seeds with stream index below `max_index`, one
   // per seed (a complete one over an incomplete one); episodes with another
-  // human count than the set's are counted in *wrong and left out.
+  // human count than the set's, or from a server that plays another set
+  // (ServerStatus.benchmark_set), are counted in *wrong and left out.
   auto best_per_seed = [&](int64_t max_index, int64_t* wrong) {
     std::map<uint64_t, EpisodeResult> best;
+    std::map<std::string, int32_t> set_of;  // by server id
+    for (const DdsServerView& v : src->Servers()) set_of[v.server_id] = v.benchmark_set;
     *wrong = 0;
     for (const EpisodeResult& r : ev.Episodes()) {
       auto it = index_of.find(r.seed);
       if (it == index_of.end() || it->second >= max_index) continue;
+      auto sit = set_of.find(r.key.server.substr(0, r.key.server.find('@')));
+      if (sit != set_of.end() && sit->second != set_id) {
+        ++*wrong;
+        continue;
+      }
       size_t humans = 0;
       for (const ClassEpisodeStats& cs : r.classes) humans += size_t(cs.count);
       if (humans != set_humans) {
@@ -584,7 +607,7 @@ int CmdBenchmark(int argc, char** argv, std::atomic<bool>* stop) {
       std::printf(
           "benchmark: %zu / %lld episodes of the set (%lld complete)%s\n", chosen.size(),
           (long long)episodes, (long long)complete,
-          wrong ? (", " + std::to_string(wrong) + " with the wrong human count").c_str() : "");
+          wrong ? (", " + std::to_string(wrong) + " of another set or human count").c_str() : "");
       std::fflush(stdout);
     }
     if (!planner_cmd.empty() && !planner_p.running()) {
@@ -639,6 +662,10 @@ int CmdBenchmark(int argc, char** argv, std::atomic<bool>* stop) {
         "scheduled %lld episode(s) through the control topic (%lld reset(s) refused and "
         "retried: env busy or not reachable yet)\n",
         (long long)next_k, (long long)refused);
+    if (!other_set.empty()) {
+      std::printf("%zu server(s) not scheduled: they play another set than --set %s\n",
+                  other_set.size(), set.c_str());
+    }
   }
   if (!st.ok()) return Fail(st);
   return done ? 0 : 1;

@@ -276,6 +276,7 @@ void DdsSource::Impl::OnStatus(fdds::DataReader* r) {
     for (size_t i = 0; i < s.prefix.size(); ++i) s.prefix[i] = st.participant_guid_prefix()[i];
     s.view.dt_s = st.dt_s();
     s.view.num_envs = st.num_envs();
+    s.view.benchmark_set = st.benchmark_set();
     s.view.class_names.clear();
     for (const auto& n : st.class_names()) s.view.class_names.push_back(n.c_str());
     s.robot_radius_m = st.robot_radius_m();

@@ -9,6 +9,7 @@
 #include <signal.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdlib>
 #include <set>
@@ -322,6 +323,62 @@ TEST(DdsEval, ScheduledBenchmarkStartsEveryEpisodeWhileThePlannerDrives) {
 // checks the people), the evaluator names it.
 TEST(DdsEval, ScheduledCrossingSetOverDds) {
   ExpectScheduledBenchmark("crossing", "benchmark_crossing: true\n", "crossing-7 x6");
+}
+
+// A server that plays another set than the evaluator's --set (here the
+// paper set, its config without benchmark_crossing) is told in the log and
+// never scheduled: no paper episode is counted as a crossing one.
+TEST(DdsEval, ScheduleSkipsAServerOfAnotherSet) {
+  const Rig rig = MakeRig(9);
+  const std::string cfg = rig.dir + "/paper_server.pbtxt";
+  WriteTextFile(cfg, "env_config: \"" + kSrc +
+                         "/policies/table1/dz.env_config.pbtxt\"\n"
+                         "num_envs: 1\nmode: MODE_LOCKSTEP\nthreads: 1\nauto_reset: false\n"
+                         "status_period_s: 0.5\n");
+  std::vector<std::string> server = {kBin + "/server/navsafe-server", "--config", cfg,
+                                     "--server-id", rig.server_id};
+  for (const auto& d : rig.Dds()) server.push_back(d);
+  std::vector<std::string> args = {"benchmark",
+                                   "--set",
+                                   "crossing",
+                                   "--schedule",
+                                   "--episodes",
+                                   "2",
+                                   "--variant",
+                                   "dz",
+                                   "--config",
+                                   kSrc + "/configs/profiles/table1.pbtxt",
+                                   "--out-dir",
+                                   rig.dir,
+                                   "--no-monitor",
+                                   "--timeout",
+                                   "8",
+                                   "--server-cmd",
+                                   rig.Join(server)};
+  for (const auto& d : rig.Dds()) args.push_back(d);
+  EXPECT_EQ(RunEval(rig, args, "other_set.log", 60), 1);  // the set was not done
+  std::string log;
+  ASSERT_TRUE(ReadTextFile(rig.dir + "/other_set.log", &log).ok());
+  EXPECT_NE(log.find("plays the paper set, not --set crossing"), std::string::npos) << log;
+  EXPECT_NE(log.find("scheduled 0 episode(s)"), std::string::npos) << log;
+  EXPECT_NE(log.find("1 server(s) not scheduled"), std::string::npos) << log;
+}
+
+// Without --schedule the servers play their own stream: the episodes of a
+// server that plays the paper set do not count for --set crossing, though
+// their seeds and crowds are the set's.
+TEST(DdsEval, StreamEpisodesOfAnotherSetAreLeftOut) {
+  const Rig rig = MakeRig(6);
+  std::vector<std::string> args = BenchmarkArgs(rig, 4, rig.dir);
+  args.insert(args.begin() + 1, {"--set", "crossing"});
+  const auto t = std::find(args.begin(), args.end(), "--timeout");
+  ASSERT_NE(t, args.end());
+  *(t + 1) = "10";
+  EXPECT_EQ(RunEval(rig, args, "stream_other.log", 60), 1);  // the set was not done
+  std::string log;
+  ASSERT_TRUE(ReadTextFile(rig.dir + "/stream_other.log", &log).ok());
+  EXPECT_NE(log.find("0 / 4 episodes of the set"), std::string::npos) << log;
+  EXPECT_NE(log.find("of another set or human count"), std::string::npos) << log;
 }
 
 TEST(DdsEval, DeadServerLeavesItsEpisodeIncomplete) {

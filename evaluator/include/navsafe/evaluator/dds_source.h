@@ -63,6 +63,7 @@ struct DdsServerView {
   double dt_s = 0.0;
   uint32_t num_envs = 0;
   std::vector<std::string> class_names;
+  int32_t benchmark_set = 0;  // ServerStatus.benchmark_set: 0 paper, 1 hard, 2 crossing
 };
 
 struct DdsSourceStats {
