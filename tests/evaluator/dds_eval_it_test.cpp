@@ -249,15 +249,10 @@ TEST(DdsEval, RestartedEvaluatorResumesWithoutDoubleCounting) {
   srv.Stop(5.0);
 }
 
-// The evaluator schedules the seeded set itself (keep_owner resets through
-// the control topic) on a server that never starts an episode by itself;
-// our agent follows without resetting and keeps the envs. `set` is the
-// evaluator's --set, `server_line` what the server config adds for it.
-void ExpectScheduledBenchmark(const std::string& set, const std::string& server_line,
-                              const std::string& set_name) {
-  const Rig rig = MakeRig(set == "paper" ? 4 : 8);
+// A lockstep server on the dz policy's env (its observation's zone model)
+// that starts no episode by itself; `server_line` adds to its config.
+std::vector<std::string> SchedServerArgv(const Rig& rig, const std::string& server_line) {
   const std::string cfg = rig.dir + "/sched_server.pbtxt";
-  // The env the dz policy was trained on (its observation's zone model).
   WriteTextFile(cfg, "env_config: \"" + kSrc +
                          "/policies/table1/dz.env_config.pbtxt\"\n"
                          "num_envs: 2\nmode: MODE_LOCKSTEP\nthreads: 1\nauto_reset: false\n"
@@ -266,19 +261,20 @@ void ExpectScheduledBenchmark(const std::string& set, const std::string& server_
                          server_line);
   std::vector<std::string> server = {kBin + "/server/navsafe-server", "--config", cfg,
                                      "--server-id", rig.server_id};
-  std::vector<std::string> planner = {
-      kBin + "/agent/navsafe-agent",     "run",        "--backend", "dds", "--checkpoint",
-      kSrc + "/policies/table1/dz.ckpt", "--episodes", "100000"};
-  for (const auto& d : rig.Dds()) {
-    server.push_back(d);
-    planner.push_back(d);
-  }
+  for (const auto& d : rig.Dds()) server.push_back(d);
+  return server;
+}
+
+// navsafe-eval benchmark --schedule over `episodes` of `set` on `server`
+// (the DDS flags appended; no planner yet).
+std::vector<std::string> SchedArgs(const Rig& rig, const std::string& set, int episodes,
+                                   int timeout_s, const std::vector<std::string>& server) {
   std::vector<std::string> args = {"benchmark",
                                    "--set",
                                    set,
                                    "--schedule",
                                    "--episodes",
-                                   "6",
+                                   std::to_string(episodes),
                                    "--variant",
                                    "dz",
                                    "--config",
@@ -287,12 +283,28 @@ void ExpectScheduledBenchmark(const std::string& set, const std::string& server_
                                    rig.dir,
                                    "--no-monitor",
                                    "--timeout",
-                                   "90",
+                                   std::to_string(timeout_s),
                                    "--server-cmd",
-                                   rig.Join(server),
-                                   "--planner-cmd",
-                                   rig.Join(planner)};
+                                   rig.Join(server)};
   for (const auto& d : rig.Dds()) args.push_back(d);
+  return args;
+}
+
+// The evaluator schedules the seeded set itself (keep_owner resets through
+// the control topic) on a server that never starts an episode by itself;
+// our agent follows without resetting and keeps the envs. `set` is the
+// evaluator's --set, `server_line` what the server config adds for it.
+void ExpectScheduledBenchmark(const std::string& set, const std::string& server_line,
+                              const std::string& set_name) {
+  const Rig rig = MakeRig(set == "paper" ? 4 : 8);
+  const std::vector<std::string> server = SchedServerArgv(rig, server_line);
+  std::vector<std::string> planner = {
+      kBin + "/agent/navsafe-agent",     "run",        "--backend", "dds", "--checkpoint",
+      kSrc + "/policies/table1/dz.ckpt", "--episodes", "100000"};
+  for (const auto& d : rig.Dds()) planner.push_back(d);
+  std::vector<std::string> args = SchedArgs(rig, set, 6, 90, server);
+  args.push_back("--planner-cmd");
+  args.push_back(rig.Join(planner));
   ASSERT_EQ(RunEval(rig, args, "sched.log", 120), 0);
   const AggregateResult a = LoadResult(rig.dir + "/result.json");
   EXPECT_EQ(a.episodes, 6);
@@ -330,32 +342,7 @@ TEST(DdsEval, ScheduledCrossingSetOverDds) {
 // never scheduled: no paper episode is counted as a crossing one.
 TEST(DdsEval, ScheduleSkipsAServerOfAnotherSet) {
   const Rig rig = MakeRig(9);
-  const std::string cfg = rig.dir + "/paper_server.pbtxt";
-  WriteTextFile(cfg, "env_config: \"" + kSrc +
-                         "/policies/table1/dz.env_config.pbtxt\"\n"
-                         "num_envs: 1\nmode: MODE_LOCKSTEP\nthreads: 1\nauto_reset: false\n"
-                         "status_period_s: 0.5\n");
-  std::vector<std::string> server = {kBin + "/server/navsafe-server", "--config", cfg,
-                                     "--server-id", rig.server_id};
-  for (const auto& d : rig.Dds()) server.push_back(d);
-  std::vector<std::string> args = {"benchmark",
-                                   "--set",
-                                   "crossing",
-                                   "--schedule",
-                                   "--episodes",
-                                   "2",
-                                   "--variant",
-                                   "dz",
-                                   "--config",
-                                   kSrc + "/configs/profiles/table1.pbtxt",
-                                   "--out-dir",
-                                   rig.dir,
-                                   "--no-monitor",
-                                   "--timeout",
-                                   "8",
-                                   "--server-cmd",
-                                   rig.Join(server)};
-  for (const auto& d : rig.Dds()) args.push_back(d);
+  const std::vector<std::string> args = SchedArgs(rig, "crossing", 2, 8, SchedServerArgv(rig, ""));
   EXPECT_EQ(RunEval(rig, args, "other_set.log", 60), 1);  // the set was not done
   std::string log;
   ASSERT_TRUE(ReadTextFile(rig.dir + "/other_set.log", &log).ok());
