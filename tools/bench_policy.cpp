@@ -243,9 +243,9 @@ Status PlayView(const Options& opt, const navsafe::agent::pb::Checkpoint& ckpt,
     files.push_back(sc);
   }
   const int total = files.empty() ? opt.episodes : static_cast<int>(files.size());
-  navsafe::BenchmarkSet set = opt.set == "hard"       ? navsafe::HardBenchmarkSet()
-                              : opt.set == "crossing" ? navsafe::CrossingBenchmarkSet()
-                                                      : navsafe::PaperBenchmarkSet();
+  // paper, hard or crossing (the encounter and gap sets do not use it).
+  navsafe::BenchmarkSet set = navsafe::PaperBenchmarkSet();
+  navsafe::BenchmarkSetByName(opt.set, &set);
   if (opt.humans >= 0) set.num_humans = opt.humans;
 
   navsafe::eval::AggregateConfig acfg;
@@ -253,11 +253,9 @@ Status PlayView(const Options& opt, const navsafe::agent::pb::Checkpoint& ckpt,
   acfg.variant = variant;
   acfg.profile = model->cfg.profile();
   acfg.set_name = !files.empty()           ? "scenarios"
-                  : opt.set == "hard"      ? "hard-" + std::to_string(set.num_humans)
-                  : opt.set == "crossing"  ? "crossing-" + std::to_string(set.num_humans)
                   : opt.set == "encounter" ? "encounter"
                   : opt.set == "gap"       ? "encounter-gap"
-                                           : "benchmark-" + std::to_string(set.num_humans);
+                                           : navsafe::BenchmarkSetLabel(set);
   const int num_classes = static_cast<int>(model->classes.size());
   // The gap set's groups: every ordered pair of distinct classes.
   std::vector<std::vector<int>> groups;

@@ -260,15 +260,9 @@ int Run(int argc, char** argv) {
     threads = int(v);
   }
   const std::string set = a.Has("--set") ? a.kv["--set"] : "paper";
-  if (set == "paper") {
-    eo.set = PaperBenchmarkSet();
-  } else if (set == "hard") {
-    eo.set = HardBenchmarkSet();
-  } else if (set == "crossing") {
-    eo.set = CrossingBenchmarkSet();
-  } else if (set == "random") {
+  if (set == "random") {
     eo.benchmark = false;
-  } else {
+  } else if (!BenchmarkSetByName(set, &eo.set)) {
     return Usage("--set '" + set + "': expected paper, hard, crossing or random");
   }
   if (a.Has("--humans")) {

@@ -77,15 +77,20 @@ bool SpawnClear(const Model& m, const Scenario& s, const PedClass& cls, const Ve
   return true;
 }
 
-// Whether a standing human of class `cls` may be moved to `p`: outside
-// every solid, its spawn margin (half the wall margin plus its radius) from
-// the geometry, and SpawnClear of the first `n` humans placed.
-bool StandingSpotFree(const Model& m, const Scenario& s, const PedClass& cls, const Vec2& p,
-                      const std::vector<Vec2>& placed, const std::vector<double>& radii, size_t n) {
+// Whether a human of class `cls` may stand or walk at `p` as far as the
+// geometry goes: outside every solid, and its spawn margin (half the wall
+// margin plus its radius) from it.
+bool ClearOfGeometry(const Model& m, const Scenario& s, const PedClass& cls, const Vec2& p) {
   Vec2 away;
   const double hmargin = m.cfg.scenario().wall_margin_m() * 0.5 + cls.radius_m;
-  return !s.world->PointInsideSolid(p) && s.world->NearestObstacle(p, &away) >= hmargin &&
-         SpawnClear(m, s, cls, p, placed, radii, n);
+  return !s.world->PointInsideSolid(p) && s.world->NearestObstacle(p, &away) >= hmargin;
+}
+
+// Whether a standing human of class `cls` may be moved to `p`:
+// ClearOfGeometry, and SpawnClear of the first `n` humans placed.
+bool StandingSpotFree(const Model& m, const Scenario& s, const PedClass& cls, const Vec2& p,
+                      const std::vector<Vec2>& placed, const std::vector<double>& radii, size_t n) {
+  return ClearOfGeometry(m, s, cls, p) && SpawnClear(m, s, cls, p, placed, radii, n);
 }
 
 // A free spot for a standing human of class `cls` in the robot's way: on
@@ -200,7 +205,6 @@ void MaybeCrossPath(const Model& m, double share, uint64_t seed, Scenario* s) {
       others.push_back(placed[j]);
       others_r.push_back(radii[j]);
     }
-    const double hmargin = m.cfg.scenario().wall_margin_m() * 0.5 + cls.radius_m;
     for (int t = 0; t < 10; ++t) {
       const double f = rng.Uniform(0.3, 0.7);
       const Vec2 c = s->robot_start + dir * (len * f) + left * rng.Uniform(-0.5, 0.5);
@@ -212,9 +216,8 @@ void MaybeCrossPath(const Model& m, double share, uint64_t seed, Scenario* s) {
       const double a = rng.Uniform(-0.25 * kPi, 0.25 * kPi);
       const Vec2 u = dir * std::sin(a) + left * (side * std::cos(a));  // from c towards the start
       const Vec2 start = c + u * before, wp = c - u * beyond;
-      Vec2 away;
-      if (!StandingSpotFree(m, *s, cls, start, others, others_r, others.size())) continue;
-      if (s->world->PointInsideSolid(wp) || s->world->NearestObstacle(wp, &away) < hmargin) {
+      if (!StandingSpotFree(m, *s, cls, start, others, others_r, others.size()) ||
+          !ClearOfGeometry(m, *s, cls, wp)) {
         continue;
       }
       h.start = start;
@@ -366,9 +369,29 @@ Status GenerateRandomScenario(const Model& m, const std::shared_ptr<const Static
   return Status::Ok();
 }
 
-BenchmarkSet PaperBenchmarkSet() { return BenchmarkSet{7, true}; }
-BenchmarkSet HardBenchmarkSet() { return BenchmarkSet{15, false}; }
-BenchmarkSet CrossingBenchmarkSet() { return BenchmarkSet{7, true, 0.5}; }
+BenchmarkSet PaperBenchmarkSet() { return BenchmarkSet{7, true, 0.0, 0}; }
+BenchmarkSet HardBenchmarkSet() { return BenchmarkSet{15, false, 0.0, 1}; }
+BenchmarkSet CrossingBenchmarkSet() { return BenchmarkSet{7, true, 0.5, 2}; }
+
+bool BenchmarkSetByName(const std::string& name, BenchmarkSet* out) {
+  for (const BenchmarkSet& s : {PaperBenchmarkSet(), HardBenchmarkSet(), CrossingBenchmarkSet()}) {
+    if (name == BenchmarkSetName(s.id)) {
+      *out = s;
+      return true;
+    }
+  }
+  return false;
+}
+
+const char* BenchmarkSetName(int32_t id) {
+  static const char* kNames[] = {"paper", "hard", "crossing"};
+  return id >= 0 && id <= 2 ? kNames[id] : "unknown";
+}
+
+std::string BenchmarkSetLabel(const BenchmarkSet& set) {
+  const std::string name = BenchmarkSetName(set.id);
+  return (name == "paper" ? std::string("benchmark") : name) + "-" + std::to_string(set.num_humans);
+}
 
 Status GenerateBenchmarkScenario(const Model& m,
                                  const std::shared_ptr<const StaticWorld>& base_world,

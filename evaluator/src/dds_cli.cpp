@@ -330,6 +330,7 @@ int CmdBenchmark(int argc, char** argv, std::atomic<bool>* stop) {
   Common c;
   c.agg.label = "";
   std::string set = "paper", server_cmd, planner_cmd;
+  BenchmarkSet bset = PaperBenchmarkSet();
   int64_t episodes = 500;
   uint64_t base_seed = 1;
   double timeout_s = 0.0;
@@ -347,7 +348,7 @@ int CmdBenchmark(int argc, char** argv, std::atomic<bool>* stop) {
     const bool has = i + 1 < argc;
     if (a == "--set" && has) {
       set = argv[++i];
-      if (set != "paper" && set != "hard" && set != "crossing") {
+      if (!BenchmarkSetByName(set, &bset)) {
         std::fprintf(stderr, "navsafe-eval benchmark: --set must be paper, hard or crossing\n");
         return 2;
       }
@@ -394,13 +395,9 @@ int CmdBenchmark(int argc, char** argv, std::atomic<bool>* stop) {
     std::fprintf(stderr, "navsafe-eval benchmark: --episodes must be >= 1\n");
     return 2;
   }
-  const size_t set_humans = set == "hard" ? size_t(HardBenchmarkSet().num_humans)
-                                          : size_t(PaperBenchmarkSet().num_humans);
+  const size_t set_humans = size_t(bset.num_humans);
   if (c.agg.label.empty()) c.agg.label = "ours-" + c.agg.variant;
-  c.agg.set_name = (set == "hard"       ? "hard-"
-                    : set == "crossing" ? "crossing-"
-                                        : "benchmark-") +
-                   std::to_string(set_humans) + " x" + std::to_string(episodes);
+  c.agg.set_name = BenchmarkSetLabel(bset) + " x" + std::to_string(episodes);
   Status st = ApplyProfile(&c);
   if (!st.ok()) return Fail(st);
 
@@ -434,7 +431,7 @@ int CmdBenchmark(int argc, char** argv, std::atomic<bool>* stop) {
   int64_t refused = 0;
   // The set's id in ServerStatus.benchmark_set; a server that plays another
   // set (by its config) is told once in the log and never scheduled.
-  const int32_t set_id = set == "hard" ? 1 : set == "crossing" ? 2 : 0;
+  const int32_t set_id = bset.id;
   std::set<std::string> other_set;
   auto schedule_free_envs = [&] {
     std::set<std::pair<std::string, uint64_t>> ended;  // (server id, seed)
@@ -444,12 +441,10 @@ int CmdBenchmark(int argc, char** argv, std::atomic<bool>* stop) {
       if (!v.alive) continue;
       if (v.benchmark_set != set_id) {
         if (other_set.insert(v.server_id).second) {
-          static const char* kSets[] = {"paper", "hard", "crossing"};
-          const int32_t b = v.benchmark_set;
           spdlog::warn(
               "schedule: server {} plays the {} set, not --set {} (its config's "
               "benchmark_hard / benchmark_crossing): not scheduled",
-              v.server_id, b >= 0 && b <= 2 ? kSets[b] : "unknown", set);
+              v.server_id, BenchmarkSetName(v.benchmark_set), set);
         }
         continue;
       }

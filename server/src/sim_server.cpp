@@ -1081,7 +1081,7 @@ void SimServer::Impl::PublishStatus(msg::ServerState state) {
   s.goal_radius_m(m.cfg.scenario().goal_radius_m());
   s.observation_zone_model(int32_t(m.cfg.observation().zone_model()));
   s.reward_variant(int32_t(m.cfg.reward().variant()));
-  s.benchmark_set(cfg_.cfg.benchmark_hard() ? 1 : cfg_.cfg.benchmark_crossing() ? 2 : 0);
+  s.benchmark_set(host_->options().benchmark_set.id);
   s.lidar_first_beam_rad(m.cfg.lidar().first_beam_rad());
   s.lidar_range_max_m(m.cfg.lidar().range_max_m());
   s.realtime_rate_hz(realtime_ ? double(kNsPerS) / double(tick_ns_ > 0 ? tick_ns_ : kNsPerS) : 0.0);

@@ -62,6 +62,9 @@ struct BenchmarkSet {
   // Share of the walkers sent across the robot's way first (as the
   // training option scenario.crossing_fraction; 0 for SPEC's sets).
   double crossing_fraction = 0.0;
+  // Which of the sets below (ServerStatus.benchmark_set): 0 paper, 1 hard,
+  // 2 crossing.
+  int32_t id = 0;
 };
 BenchmarkSet PaperBenchmarkSet();
 BenchmarkSet HardBenchmarkSet();
@@ -69,6 +72,15 @@ BenchmarkSet HardBenchmarkSet();
 // to meet it (docs/evaluation.md, "Crossing walkers"): the same seeds,
 // robots and people as PaperBenchmarkSet, the crossers' first leg aside.
 BenchmarkSet CrossingBenchmarkSet();
+// The set a command line names ("paper", "hard" or "crossing"); false for
+// any other name.
+bool BenchmarkSetByName(const std::string& name, BenchmarkSet* out);
+// The name of the set with this id ("paper", "hard", "crossing"), or
+// "unknown".
+const char* BenchmarkSetName(int32_t id);
+// The set's label in reports: "benchmark-7", "hard-15", "crossing-7" (its
+// human count, which --humans may change).
+std::string BenchmarkSetLabel(const BenchmarkSet& set);
 Status GenerateBenchmarkScenario(const Model& m,
                                  const std::shared_ptr<const StaticWorld>& base_world,
                                  const BenchmarkSet& set, uint64_t seed, Scenario* out);
