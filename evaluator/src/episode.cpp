@@ -240,7 +240,8 @@ SampleVerdict EpisodeAccumulator::Add(const WorldSample& s) {
     ++result_.gaps;
     verdict = SampleVerdict::kGap;
   }
-  if (first_seen_step_ < 0) {
+  const bool first_sample = first_seen_step_ < 0;
+  if (first_sample) {
     first_seen_step_ = s.step;
     result_.start_goal_m = (info_.goal - s.robot_pos).Norm();
   } else {
@@ -293,6 +294,7 @@ SampleVerdict EpisodeAccumulator::Add(const WorldSample& s) {
     ++counts[c];
     const double d2 = (h.pos - s.robot_pos).SquaredNorm();
     if (d2 < min_d2_[c]) min_d2_[c] = d2;
+    if (first_sample && !(d2 >= cs.start_dist_m * cs.start_dist_m)) cs.start_dist_m = std::sqrt(d2);
     bool zs = h.in_static, zd = h.in_dynamic;
     if (own_zones_) {
       const double dsz = info_.class_static_zone_m[c];
@@ -399,6 +401,15 @@ void EpisodeAccumulator::AttributeCollision() {
 
 void EpisodeAccumulator::Finish() {
   AttributeCollision();
+  if (result_.samples > 0) {
+    for (const HumanSample& h : last_.humans) {
+      const size_t c = size_t(h.class_index);
+      if (c >= result_.classes.size()) continue;
+      const double d = (h.pos - last_.robot_pos).Norm();
+      double& e = result_.classes[c].end_dist_m;
+      if (!(d >= e)) e = d;
+    }
+  }
   for (size_t c = 0; c < result_.classes.size(); ++c) {
     ClassEpisodeStats& cs = result_.classes[c];
     if (cs.present) {

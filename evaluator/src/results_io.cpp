@@ -144,9 +144,9 @@ std::string EpisodesCsv(const std::vector<EpisodeResult>& episodes) {
        "collision_with,collision_class,robot_closing_mps,human_closing_mps,"
        "robot_speed_at_collision_mps,pedestrian_driven";
   for (const std::string& n : names)
-    o << "," << n << "_count," << n << "_min_dist_m," << n << "_human_steps_static_s," << n
-      << "_human_steps_dynamic_s," << n << "_any_steps_static_s," << n << "_any_steps_dynamic_s,"
-      << n << "_closer";
+    o << "," << n << "_count," << n << "_min_dist_m," << n << "_start_dist_m," << n
+      << "_end_dist_m," << n << "_human_steps_static_s," << n << "_human_steps_dynamic_s," << n
+      << "_any_steps_static_s," << n << "_any_steps_dynamic_s," << n << "_closer";
   o << "\n";
   for (const EpisodeResult& r : episodes) {
     o << CsvStr(r.key.server) << "," << r.key.env << "," << r.key.episode << "," << r.seed << ","
@@ -168,12 +168,12 @@ std::string EpisodesCsv(const std::vector<EpisodeResult>& episodes) {
       for (size_t k = 0; k < r.class_names.size(); ++k)
         if (r.class_names[k] == n) c = int(k);
       if (c < 0 || size_t(c) >= r.classes.size() || !r.classes[size_t(c)].present) {
-        o << ",0,,,,,,";
+        o << ",0,,,,,,,,";
         continue;
       }
       const ClassEpisodeStats& cs = r.classes[size_t(c)];
-      o << "," << cs.count << "," << CsvNum(cs.min_dist_m) << ","
-        << CsvNum(r.ZoneSeconds(cs.human_steps_static)) << ","
+      o << "," << cs.count << "," << CsvNum(cs.min_dist_m) << "," << CsvNum(cs.start_dist_m) << ","
+        << CsvNum(cs.end_dist_m) << "," << CsvNum(r.ZoneSeconds(cs.human_steps_static)) << ","
         << CsvNum(r.ZoneSeconds(cs.human_steps_dynamic)) << ","
         << CsvNum(r.ZoneSeconds(cs.any_steps_static)) << ","
         << CsvNum(r.ZoneSeconds(cs.any_steps_dynamic)) << "," << (cs.closer_than_threshold ? 1 : 0);
@@ -366,7 +366,9 @@ std::string EpisodeJsonLine(const EpisodeResult& r) {
     o << (c ? ", " : "")
       << "{\"name\": " << JsonString(c < r.class_names.size() ? r.class_names[c] : "")
       << ", \"present\": " << (cs.present ? "true" : "false") << ", \"count\": " << cs.count
-      << ", \"min_dist_m\": " << JsonNumber(cs.min_dist_m) << ", \"hs\": " << cs.human_steps_static
+      << ", \"min_dist_m\": " << JsonNumber(cs.min_dist_m)
+      << ", \"start_m\": " << JsonNumber(cs.start_dist_m)
+      << ", \"end_m\": " << JsonNumber(cs.end_dist_m) << ", \"hs\": " << cs.human_steps_static
       << ", \"hd\": " << cs.human_steps_dynamic << ", \"as\": " << cs.any_steps_static
       << ", \"ad\": " << cs.any_steps_dynamic
       << ", \"closer\": " << (cs.closer_than_threshold ? "true" : "false") << "}";
@@ -421,6 +423,8 @@ Status EpisodeFromJson(const JsonValue& j, EpisodeResult* out) {
       cs.present = cj.BoolOr("present", false);
       cs.count = int32_t(IntOr(cj, "count", 0));
       cs.min_dist_m = cj.NumberOr("min_dist_m", kNaN);
+      cs.start_dist_m = cj.NumberOr("start_m", kNaN);
+      cs.end_dist_m = cj.NumberOr("end_m", kNaN);
       cs.human_steps_static = IntOr(cj, "hs", 0);
       cs.human_steps_dynamic = IntOr(cj, "hd", 0);
       cs.any_steps_static = IntOr(cj, "as", 0);

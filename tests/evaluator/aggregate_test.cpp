@@ -233,7 +233,10 @@ TEST(Outputs, MarkdownHasPaperRowsBesideOurs) {
 }
 
 TEST(Outputs, EpisodeCsvRows) {
-  const std::string csv = EpisodesCsv(HandEpisodes());
+  std::vector<EpisodeResult> eps = HandEpisodes();
+  eps[1].classes[1].start_dist_m = 4.5;  // episode 2's child at the start and at the end
+  eps[1].classes[1].end_dist_m = 2.25;
+  const std::string csv = EpisodesCsv(eps);
   std::vector<std::string> lines;
   size_t p = 0;
   while (p < csv.size()) {
@@ -243,12 +246,22 @@ TEST(Outputs, EpisodeCsvRows) {
   }
   ASSERT_EQ(lines.size(), 6u);
   EXPECT_EQ(lines[0].rfind("server,env,episode,seed,scenario,outcome,complete", 0), 0u);
-  EXPECT_NE(lines[0].find("child_min_dist_m"), std::string::npos);
+  EXPECT_NE(lines[0].find("child_count,child_min_dist_m,child_start_dist_m,child_end_dist_m,"),
+            std::string::npos);
   // Episode 2: success, 200 steps, 20 s; child present at 1.2 m.
   EXPECT_EQ(lines[2].rfind("srv,0,2,1002,,success,1,,200,20,12,", 0), 0u) << lines[2];
-  EXPECT_NE(lines[2].find(",1,1.2,0.6,0.8,0.6,0.8,1"), std::string::npos) << lines[2];
-  // Episode 1: child absent: empty cells.
-  EXPECT_NE(lines[1].find(",0,,,,,,"), std::string::npos) << lines[1];
+  EXPECT_NE(lines[2].find(",1,1.2,4.5,2.25,0.6,0.8,0.6,0.8,1"), std::string::npos) << lines[2];
+  // Episode 1: child absent: empty cells (the adult's unknown start and end too).
+  EXPECT_NE(lines[1].find(",1,1,,,1,2,0.5,1.5,1,0,,,,,,,,,"), std::string::npos) << lines[1];
+
+  // The episode lines keep the start and end distances (NaN stays unknown).
+  JsonValue line;
+  ASSERT_TRUE(ParseJson(EpisodeJsonLine(eps[1]), &line).ok());
+  EpisodeResult back;
+  ASSERT_TRUE(EpisodeFromJson(line, &back).ok());
+  EXPECT_DOUBLE_EQ(back.classes[1].start_dist_m, 4.5);
+  EXPECT_DOUBLE_EQ(back.classes[1].end_dist_m, 2.25);
+  EXPECT_TRUE(std::isnan(back.classes[0].start_dist_m));
   EXPECT_NE(lines[5].find("aborted,0,server lost"), std::string::npos) << lines[5];
 }
 

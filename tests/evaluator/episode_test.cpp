@@ -87,8 +87,15 @@ TEST(EpisodeAccumulator, ZoneTimeConventionsDistancesAbsentClass) {
   EXPECT_EQ(adult.any_steps_dynamic, 1);
   EXPECT_NEAR(adult.min_dist_m, std::sqrt(17.0), 1e-12);  // step 4: (2,0)->(3,4)
   EXPECT_FALSE(adult.closer_than_threshold);
+  // The nearest of the class where the robot started, (0,0), and ended, (2,0).
+  EXPECT_NEAR(adult.start_dist_m, 5.0, 1e-12);
+  EXPECT_NEAR(adult.end_dist_m, std::sqrt(17.0), 1e-12);
+  EXPECT_NEAR(elder.start_dist_m, std::sqrt(2.0), 1e-12);  // elder1, not elder2's sqrt(13)
+  EXPECT_NEAR(elder.end_dist_m, std::sqrt(2.0), 1e-12);    // elder1, not elder2's 3
 
   EXPECT_FALSE(r.classes[kChild].present);
+  EXPECT_TRUE(std::isnan(r.classes[kChild].start_dist_m));
+  EXPECT_TRUE(std::isnan(r.classes[kChild].end_dist_m));
   EXPECT_EQ(r.classes[kChild].human_steps_static, 0);
   EXPECT_EQ(r.contact_steps, 0);
   EXPECT_EQ(r.disagreement, Disagreement::kNone);

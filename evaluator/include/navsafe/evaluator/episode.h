@@ -83,9 +83,14 @@ const char* SampleVerdictName(SampleVerdict v);
 
 // Per class, one episode.
 struct ClassEpisodeStats {
-  bool present = false;                // any human of the class in any sample
-  int32_t count = 0;                   // humans of the class (max over samples)
-  double min_dist_m = 0.0;             // valid when present
+  bool present = false;     // any human of the class in any sample
+  int32_t count = 0;        // humans of the class (max over samples)
+  double min_dist_m = 0.0;  // valid when present
+  // Centre distance to the nearest human of the class in the episode's
+  // first and last accepted samples (the robot at its start, and where it
+  // ended: at the goal for a success); NaN when the class is absent there.
+  double start_dist_m = std::numeric_limits<double>::quiet_NaN();
+  double end_dist_m = std::numeric_limits<double>::quiet_NaN();
   int64_t human_steps_static = 0;      // authors' convention, static zone
   int64_t human_steps_dynamic = 0;     // authors' convention, dynamic zone
   int64_t any_steps_static = 0;        // plain convention, static zone
