@@ -11,6 +11,7 @@ add_library(navsafe_evaluator STATIC
   src/episode.cpp
   src/stats.cpp
   src/aggregate.cpp
+  src/shuffle_ceiling.cpp
   src/json.cpp
   src/results_io.cpp
   src/record_replay.cpp

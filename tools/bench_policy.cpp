@@ -13,10 +13,11 @@
 //       [--class-shuffle 2,1,0|random|derange] [--shuffle-keeps-radius] [--human-range M]
 //       [--env-overlay FILE[,FILE...]]
 //       [--label NAME] [--out-dir DIR] [--records FILE]
-//       [--stochastic | --action mean|expected] [--shuffle-ablation]
+//       [--stochastic | --action mean|expected] [--shuffle-ablation] [--shuffle-ceiling]
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <limits>
 #include <memory>
 #include <sstream>
 #include <string>
@@ -33,6 +34,7 @@
 #include "navsafe/evaluator/env_adapter.h"
 #include "navsafe/evaluator/episode.h"
 #include "navsafe/evaluator/results_io.h"
+#include "navsafe/evaluator/shuffle_ceiling.h"
 
 namespace {
 
@@ -58,6 +60,7 @@ struct Options {
   double human_range_m = 0;       // --human-range; 0 = the checkpoint's
   std::string env_overlay;        // --env-overlay
   bool shuffle_ablation = false;  // --shuffle-ablation: true and shuffled views, paired
+  bool shuffle_ceiling = false;   // --shuffle-ceiling: what a berth per class could make
   int humans = -1;                // --humans: the benchmark set with this many people
 };
 
@@ -71,6 +74,7 @@ int Usage(const std::string& err, FILE* out = stderr) {
                "         [--records FILE] [--stochastic | --action mean|expected]\n"
                "         [--human-range M] [--shuffle-keeps-radius]\n"
                "         [--env-overlay FILE[,FILE...]] [--shuffle-ablation] [--humans N]\n"
+               "         [--shuffle-ceiling]\n"
                "  crossing: the paper set with half of the walkers crossing the robot's\n"
                "  way first, timed to meet it (the same seeds, robots and people);\n"
                "  encounter: one standing human per episode on the robot's path, each\n"
@@ -91,6 +95,10 @@ int Usage(const std::string& err, FILE* out = stderr) {
                "  the classes shuffled (--class-shuffle: random unless derange or a\n"
                "  fixed permutation is given), and per class pair the true gap minus the\n"
                "  shuffled one, paired by seed (OUT/true, OUT/shuffled, OUT/table1.md)\n"
+               "  --shuffle-ceiling: after the run, what the class-shuffle ablation could\n"
+               "  remove of the elder-adult gap at best on this set: a robot keeping a\n"
+               "  berth per label as far as its start and goal allow, from this run's\n"
+               "  successful episodes (OUT/shuffle_ceiling.md; docs/evaluation.md)\n"
                "  --humans N: the paper, hard or crossing set with N people instead of 7\n"
                "  or 15 (0: an empty arena); the robot's start, heading and goal stay\n"
                "  each seed's\n");
@@ -110,6 +118,10 @@ bool Parse(int argc, char** argv, Options* o, std::string* err) {
     }
     if (a == "--shuffle-ablation") {
       o->shuffle_ablation = true;
+      continue;
+    }
+    if (a == "--shuffle-ceiling") {
+      o->shuffle_ceiling = true;
       continue;
     }
     if (i + 1 >= argc) {
@@ -178,6 +190,12 @@ bool Parse(int argc, char** argv, Options* o, std::string* err) {
   }
   if (o->checkpoint.empty()) {
     *err = "--checkpoint is required";
+    return false;
+  }
+  if (o->shuffle_ceiling && (o->shuffle_ablation || o->shuffle_random || !o->shuffle.empty())) {
+    *err =
+        "--shuffle-ceiling reads a run with the true classes: not with --shuffle-ablation or "
+        "--class-shuffle";
     return false;
   }
   if (o->shuffle_ablation && !o->records.empty()) {
@@ -388,6 +406,29 @@ Status WriteView(const std::string& dir, const navsafe::eval::Aggregator& agg,
   return w;
 }
 
+// The class-shuffle ceiling of the run's set (--shuffle-ceiling): the
+// elder-adult gap of a robot keeping a berth per label, read with the true
+// labels and under the ablation's three readings.
+Status CeilingSection(const navsafe::eval::Aggregator& agg, std::string* out) {
+  constexpr double kInf = std::numeric_limits<double>::infinity();
+  const std::vector<navsafe::eval::EpisodeResult>& eps = agg.episodes();
+  const std::vector<std::string> names =
+      eps.empty() ? std::vector<std::string>() : eps.front().class_names;
+  const auto berths = navsafe::eval::StandardCeilingBerths(
+      names, "elder", "adult", {0.0, 2.0, 3.0, 4.0, 5.0, 6.0, 8.0, 10.0, kInf});
+  navsafe::eval::ShuffleCeiling c;
+  const Status st = navsafe::eval::ComputeShuffleCeiling(eps, "elder", "adult", berths, &c);
+  if (!st.ok()) return st;
+  *out = "**Class-shuffle ceiling** (" + agg.config().set_name + ", " + std::to_string(c.episodes) +
+         " successful episodes): a robot that keeps a berth R per label from everybody it is "
+         "told is of that class, as far as its start and goal allow (∞: as far as they "
+         "allow), and is otherwise this run; per class D = min(cap, max(d, R)), cap the "
+         "smaller of the distances at the start and at the end. What each reading of the "
+         "ablation would remove of its elder–adult gap.\n\n" +
+         navsafe::eval::ShuffleCeilingMarkdown(c);
+  return Status::Ok();
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -425,6 +466,16 @@ int main(int argc, char** argv) {
     if (!opt.out_dir.empty()) {
       st = WriteView(opt.out_dir, v.agg, res, table);
       if (!st.ok()) return Usage(st.ToString());
+    }
+    if (opt.shuffle_ceiling) {
+      std::string ceiling;
+      st = CeilingSection(v.agg, &ceiling);
+      if (!st.ok()) return Usage(st.ToString());
+      std::printf("%s\n", ceiling.c_str());
+      if (!opt.out_dir.empty()) {
+        st = navsafe::eval::WriteTextFile(opt.out_dir + "/shuffle_ceiling.md", ceiling);
+        if (!st.ok()) return Usage(st.ToString());
+      }
     }
     return 0;
   }

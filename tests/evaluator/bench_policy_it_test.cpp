@@ -6,6 +6,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cstdio>
 #include <cstdlib>
 #include <fstream>
 #include <sstream>
@@ -232,6 +233,50 @@ TEST(BenchPolicyCli, CrossingSetBringsWalkersIntoTheRobotsWay) {
   EXPECT_EQ(BenchPolicy(dir, "--set crossed", &err), 2);
   EXPECT_NE(err.find("--set must be paper, hard, crossing, encounter or gap"), std::string::npos)
       << err;
+  std::system(("rm -rf " + dir).c_str());
+}
+
+TEST(BenchPolicyCli, ShuffleCeilingReadsTheRunsSuccessfulEpisodes) {
+  const std::string dir = TempDir();
+  std::string err;
+  ASSERT_EQ(BenchPolicy(dir, "--episodes 20 --shuffle-ceiling --out-dir " + dir + "/c", &err), 0)
+      << err;
+  const std::string csv = Read(dir + "/c/episodes.csv");
+  const auto outcome = Column(csv, "outcome"), elder = Column(csv, "elder_min_dist_m");
+  const auto start = Column(csv, "elder_start_dist_m"), end = Column(csv, "elder_end_dist_m");
+  ASSERT_EQ(outcome.size(), 20u);
+  ASSERT_EQ(start.size(), 20u);
+  int n = 0;
+  double sum = 0;
+  for (size_t i = 0; i < outcome.size(); ++i) {
+    // The nearest elder at the start and at the end is never nearer than the
+    // episode's closest approach.
+    EXPECT_GE(std::stod(start[i]) + 1e-9, std::stod(elder[i]));
+    EXPECT_GE(std::stod(end[i]) + 1e-9, std::stod(elder[i]));
+    if (outcome[i] != "success") continue;
+    ++n;
+    sum += std::stod(elder[i]);
+  }
+  ASSERT_GT(n, 10);
+  const std::string md = Read(dir + "/c/shuffle_ceiling.md");
+  EXPECT_NE(md.find("**Class-shuffle ceiling** (benchmark-7, " + std::to_string(n) +
+                    " successful episodes)"),
+            std::string::npos)
+      << md;
+  // Without berths the robot is the run itself, and no reading removes anything.
+  char row[96];
+  std::snprintf(row, sizeof(row), "| 0.0 / 0.0 / 0.0 | %.2f |", sum / n);
+  const size_t at = md.find(row);
+  ASSERT_NE(at, std::string::npos) << row << "\n" << md;
+  const std::string line = md.substr(at, md.find('\n', at) - at);
+  EXPECT_NE(line.find("| 0 % | 0 % | 0 % |"), std::string::npos) << line;
+  EXPECT_NE(md.find("| 0.0 / ∞ / ∞ |"), std::string::npos) << md;
+
+  // It reads the true classes of a plain run.
+  EXPECT_EQ(BenchPolicy(dir, "--episodes 4 --shuffle-ceiling --shuffle-ablation", &err), 2);
+  EXPECT_NE(err.find("--shuffle-ceiling reads a run with the true classes"), std::string::npos)
+      << err;
+  EXPECT_EQ(BenchPolicy(dir, "--episodes 4 --shuffle-ceiling --class-shuffle derange", &err), 2);
   std::system(("rm -rf " + dir).c_str());
 }
 
