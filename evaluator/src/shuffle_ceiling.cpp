@@ -17,7 +17,7 @@ int IndexOf(const std::vector<std::string>& names, const std::string& n) {
 
 // One used episode: per class its minimum distance and its cap.
 struct CeilingEpisode {
-  std::vector<double> d, cap;  // NaN: the class is absent
+  std::vector<double> d, cap;  // per class index; every class is present
 };
 
 // Mean over the episodes of D_k(label) for the class k told `label`.

@@ -36,14 +36,15 @@ struct CeilingReading {
 struct ShuffleCeiling {
   std::vector<std::string> class_names;  // of the episodes used
   std::string hi, lo;                    // the gap's classes (d_hi − d_lo)
-  int64_t episodes = 0;                  // complete successful episodes with both classes
+  int64_t episodes = 0;                  // complete successful episodes used
   std::vector<CeilingReading> readings;  // one per berth vector asked for
 };
 
 // `berths`: one vector per reading, a berth per class index of the
 // episodes' class names. Uses the complete successful episodes whose class
-// names are the first such episode's and which hold both hi and lo, with
-// their start and end distances. An error when there is none, when hi or lo
+// names are the first such episode's and which hold every class (the
+// uniform reading tells hi and lo each label), with their start and end
+// distances. An error when there is none, when hi or lo
 // is not a class, when a berth vector has the wrong size or a negative or
 // NaN berth, or when there are more than 6 classes (720 permutations).
 Status ComputeShuffleCeiling(const std::vector<EpisodeResult>& episodes, const std::string& hi,
