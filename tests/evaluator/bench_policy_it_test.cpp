@@ -277,6 +277,15 @@ TEST(BenchPolicyCli, ShuffleCeilingReadsTheRunsSuccessfulEpisodes) {
   EXPECT_NE(err.find("--shuffle-ceiling reads a run with the true classes"), std::string::npos)
       << err;
   EXPECT_EQ(BenchPolicy(dir, "--episodes 4 --shuffle-ceiling --class-shuffle derange", &err), 2);
+
+  // An encounter episode holds one person: the ceiling cannot be read, says
+  // so, and the run's own files are kept.
+  EXPECT_EQ(
+      BenchPolicy(dir, "--set encounter --episodes 3 --shuffle-ceiling --out-dir " + dir + "/e",
+                  &err),
+      2);
+  EXPECT_NE(err.find("no complete successful episode holds every class"), std::string::npos) << err;
+  EXPECT_EQ(Column(Read(dir + "/e/episodes.csv"), "outcome").size(), 3u);
   std::system(("rm -rf " + dir).c_str());
 }
 
