@@ -66,22 +66,19 @@ Status ComputeShuffleCeiling(const std::vector<EpisodeResult>& episodes, const s
   std::vector<CeilingEpisode> eps;
   for (const EpisodeResult& r : episodes) {
     if (!r.complete || !r.success() || r.class_names != names || r.classes.size() != k) continue;
-    if (!r.classes[size_t(h)].present || !r.classes[size_t(l)].present) continue;
-    bool all = true;
+    // The uniform reading tells hi and lo every label: an episode without
+    // some class cannot say what that class's label would do, so it is left out.
+    if (!std::all_of(r.classes.begin(), r.classes.end(),
+                     [](const ClassEpisodeStats& cs) { return cs.present; }))
+      continue;
     CeilingEpisode e;
     for (const ClassEpisodeStats& cs : r.classes) {
-      if (!cs.present) {
-        all = false;
-        break;
-      }
       double cap = std::fmin(cs.start_dist_m, cs.end_dist_m);  // fmin skips one NaN
       if (std::isnan(cap)) cap = cs.min_dist_m;
       e.d.push_back(cs.min_dist_m);
       e.cap.push_back(std::max(cap, cs.min_dist_m));
     }
-    // The uniform reading tells hi and lo every label: an episode without
-    // some class cannot say what that class's label would do, so it is left out.
-    if (all) eps.push_back(std::move(e));
+    eps.push_back(std::move(e));
   }
   out->episodes = int64_t(eps.size());
   if (eps.empty())
