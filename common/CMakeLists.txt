@@ -39,6 +39,7 @@ add_library(navsafe_common STATIC
   src/rewards.cpp
   src/observation.cpp
   src/scenario.cpp
+  src/crowd_suite.cpp
   src/env.cpp
   src/vec_env.cpp
   src/curriculum.cpp

@@ -62,13 +62,19 @@ struct Options {
   bool shuffle_ablation = false;  // --shuffle-ablation: true and shuffled views, paired
   bool shuffle_ceiling = false;   // --shuffle-ceiling: what a berth per class could make
   int humans = -1;                // --humans: the benchmark set with this many people
+  bool straight = false;          // --planner straight: the straight-to-goal planner
+  std::string env_profile;        // --env: its env config (profile and overlays)
+  std::string floor = "auto";     // --floor: the straight-to-goal floor beside the result
 };
 
 int Usage(const std::string& err, FILE* out = stderr) {
   if (!err.empty()) std::fprintf(stderr, "navsafe-bench-policy: %s\n", err.c_str());
   std::fprintf(out,
                "usage: navsafe-bench-policy --checkpoint CKPT [--episodes N]\n"
-               "         [--set paper|hard|crossing|encounter|gap] [--seed S]\n"
+               "         [--set paper|hard|crossing|dense|circle|flows|standing|corridor|\n"
+               "                clutter|fast|crowd|encounter|gap|trio] [--seed S]\n"
+               "         [--planner policy|straight --env PROFILE[,OVERLAY...]]\n"
+               "         [--floor auto|on|off]\n"
                "         [--scenario FILE]... [--class-shuffle 2,1,0|random|derange]\n"
                "         [--label L] [--out-dir DIR]\n"
                "         [--records FILE] [--stochastic | --action mean|expected]\n"
@@ -99,9 +105,15 @@ int Usage(const std::string& err, FILE* out = stderr) {
                "  remove of the elder-adult gap at best on this set: a robot keeping a\n"
                "  berth per label as far as its start and goal allow, from this run's\n"
                "  successful episodes (OUT/shuffle_ceiling.md; docs/evaluation.md)\n"
-               "  --humans N: the paper, hard or crossing set with N people instead of 7\n"
-               "  or 15 (0: an empty arena); the robot's start, heading and goal stay\n"
-               "  each seed's\n");
+               "  --humans N: the paper, hard, crossing or dense set with N people instead\n"
+               "  of 7 or 15 (0: an empty arena; the robot's start, heading and goal stay\n"
+               "  each seed's), or the circle with N (5, 10, 20; the radius follows)\n"
+               "  dense, circle ... crowd: the paper's density and the crowd suite\n"
+               "  (docs/scenarios.md); trio: an adult, a child and an elder standing\n"
+               "  around the path, the labels rotated over their spots (paired)\n"
+               "  --planner straight: the straight-to-goal planner on the env of --env\n"
+               "  --floor: beside a crowd set's result (auto), or always (on), the\n"
+               "  straight-to-goal planner's result on the same seeds (OUT/floor)\n");
   return out == stderr ? 2 : 0;
 }
 
@@ -136,8 +148,10 @@ bool Parse(int argc, char** argv, Options* o, std::string* err) {
       if (!navsafe::ParseIntArg("--episodes", v, 1, 100000000, &n, err)) return false;
       o->episodes = static_cast<int>(n);
     } else if (a == "--set") {
-      if (v != "paper" && v != "hard" && v != "crossing" && v != "encounter" && v != "gap") {
-        *err = "--set must be paper, hard, crossing, encounter or gap";
+      navsafe::BenchmarkSet named;
+      if (!navsafe::BenchmarkSetByName(v, &named) && v != "encounter" && v != "gap" &&
+          v != "trio") {
+        *err = "--set must be one of " + navsafe::BenchmarkSetNames() + "|encounter|gap|trio";
         return false;
       }
       o->set = v;
@@ -170,6 +184,20 @@ bool Parse(int argc, char** argv, Options* o, std::string* err) {
       long long n = 0;
       if (!navsafe::ParseIntArg("--humans", v, 0, 200, &n, err)) return false;
       o->humans = static_cast<int>(n);
+    } else if (a == "--planner") {
+      if (v != "straight" && v != "policy") {
+        *err = "--planner must be policy (the checkpoint's) or straight";
+        return false;
+      }
+      o->straight = v == "straight";
+    } else if (a == "--env") {
+      o->env_profile = v;
+    } else if (a == "--floor") {
+      if (v != "on" && v != "off" && v != "auto") {
+        *err = "--floor must be on, off or auto";
+        return false;
+      }
+      o->floor = v;
     } else if (a == "--human-range") {
       if (!navsafe::ParseDoubleArg("--human-range", v, 0, 1e9, &o->human_range_m, err))
         return false;
@@ -188,8 +216,23 @@ bool Parse(int argc, char** argv, Options* o, std::string* err) {
       return false;
     }
   }
-  if (o->checkpoint.empty()) {
-    *err = "--checkpoint is required";
+  if (o->checkpoint.empty() != o->straight) {
+    *err = o->straight ? "--planner straight runs without --checkpoint"
+                       : "--checkpoint is required (or --planner straight with --env PROFILE)";
+    return false;
+  }
+  if (o->straight && o->env_profile.empty()) {
+    *err =
+        "--planner straight needs --env PROFILE[,OVERLAY...] (e.g. configs/profiles/table1.pbtxt)";
+    return false;
+  }
+  if (!o->env_profile.empty() && !o->straight) {
+    *err = "--env goes with --planner straight (a checkpoint carries its own env)";
+    return false;
+  }
+  if (o->straight &&
+      (o->shuffle_ablation || o->shuffle_ceiling || !o->shuffle.empty() || o->shuffle_random)) {
+    *err = "--planner straight is blind to classes: no class-shuffle options";
     return false;
   }
   if (o->shuffle_ceiling && (o->shuffle_ablation || o->shuffle_random || !o->shuffle.empty())) {
@@ -202,10 +245,13 @@ bool Parse(int argc, char** argv, Options* o, std::string* err) {
     *err = "--records holds one view: run it without --shuffle-ablation";
     return false;
   }
-  if (o->humans >= 0 &&
-      ((o->set != "paper" && o->set != "hard" && o->set != "crossing") || !o->scenarios.empty())) {
-    *err = "--humans changes the people of the paper, hard or crossing set: not with --set " +
-           o->set + " or --scenario";
+  if (o->humans >= 0 && ((o->set != "paper" && o->set != "hard" && o->set != "crossing" &&
+                          o->set != "dense" && o->set != "circle") ||
+                         !o->scenarios.empty())) {
+    *err =
+        "--humans changes the people of the paper, hard, crossing, dense or circle set: not "
+        "with --set " +
+        o->set + " or --scenario";
     return false;
   }
   return true;
@@ -243,11 +289,14 @@ Status PlayView(const Options& opt, const navsafe::agent::pb::Checkpoint& ckpt,
   st = navsafe::BuildModel(env_cfg, opt.checkpoint + " (env)", model.get());
   if (!st.ok()) return st;
   std::unique_ptr<navsafe::agent::Policy> policy;
-  st = navsafe::agent::MakePolicyFromCheckpoint(ckpt, navsafe::MakeObsLayout(*model), &policy);
-  if (!st.ok()) return st;
-  policy->set_deterministic_action(opt.action);
+  if (!opt.straight) {
+    st = navsafe::agent::MakePolicyFromCheckpoint(ckpt, navsafe::MakeObsLayout(*model), &policy);
+    if (!st.ok()) return st;
+    policy->set_deterministic_action(opt.action);
+  }
   const navsafe::agent::ActionBox box = navsafe::agent::ActionBoxFrom(model->cfg.robot());
-  const std::string variant = navsafe::agent::VariantName(ckpt.agent().variant());
+  const std::string variant =
+      opt.straight ? "straight" : navsafe::agent::VariantName(ckpt.agent().variant());
 
   // The episodes: scenario files once each, else the benchmark set.
   std::shared_ptr<const navsafe::StaticWorld> world;
@@ -273,6 +322,7 @@ Status PlayView(const Options& opt, const navsafe::agent::pb::Checkpoint& ckpt,
   acfg.set_name = !files.empty()           ? "scenarios"
                   : opt.set == "encounter" ? "encounter"
                   : opt.set == "gap"       ? "encounter-gap"
+                  : opt.set == "trio"      ? "trio"
                                            : navsafe::BenchmarkSetLabel(set);
   const int num_classes = static_cast<int>(model->classes.size());
   // The gap set's groups: every ordered pair of distinct classes.
@@ -283,10 +333,15 @@ Status PlayView(const Options& opt, const navsafe::agent::pb::Checkpoint& ckpt,
         if (a != b) groups.push_back({a, b});
       }
     }
+  } else if (opt.set == "trio") {
+    // The three rotations of the labels over the trio's spots.
+    if (num_classes < 3) return Status::InvalidArgument("--set trio needs three classes");
+    groups = {{0, 1, 2}, {1, 2, 0}, {2, 0, 1}};
   } else {
     for (int a = 0; a < num_classes; ++a) groups.push_back({a});
   }
-  const bool encounter = files.empty() && (opt.set == "encounter" || opt.set == "gap");
+  const bool encounter =
+      files.empty() && (opt.set == "encounter" || opt.set == "gap" || opt.set == "trio");
   out->agg = navsafe::eval::Aggregator(acfg);
   navsafe::eval::Aggregator& agg = out->agg;
   navsafe::RecordWriter rec;
@@ -354,8 +409,14 @@ Status PlayView(const Options& opt, const navsafe::agent::pb::Checkpoint& ckpt,
                 obs.data() + size_t(active.size()) * dim);
       active.push_back(i);
     }
-    policy->Act(obs.data(), static_cast<int>(active.size()), opt.deterministic, &rng, box,
-                actions.data(), nullptr);
+    if (opt.straight) {
+      for (size_t j = 0; j < active.size(); ++j) {
+        actions[j] = navsafe::StraightToGoalAction(*envs[active[j]]);
+      }
+    } else {
+      policy->Act(obs.data(), static_cast<int>(active.size()), opt.deterministic, &rng, box,
+                  actions.data(), nullptr);
+    }
     for (size_t j = 0; j < active.size(); ++j) {
       const int i = active[j];
       const navsafe::StepInfo info = envs[i]->Step(actions[j]);
@@ -438,7 +499,12 @@ int main(int argc, char** argv) {
   if (!Parse(argc, argv, &opt, &err)) return Usage(err);
 
   navsafe::agent::pb::Checkpoint ckpt;
-  Status st = navsafe::agent::ReadCheckpointFile(opt.checkpoint, &ckpt);
+  Status st;
+  if (opt.straight) {
+    st = navsafe::LoadEnvConfig(opt.env_profile, ckpt.mutable_env());
+  } else {
+    st = navsafe::agent::ReadCheckpointFile(opt.checkpoint, &ckpt);
+  }
   if (!st.ok()) return Usage(st.ToString());
   // The empty arena of SPEC §8, whatever obstacles training had, unless
   // --env-overlay asks for some.
@@ -451,8 +517,34 @@ int main(int argc, char** argv) {
     // The policy's variant decides its reward and the zone model it
     // observes, whatever an overlay says (another policy's env config laid
     // on it would switch them silently); as navsafe-agent run does.
-    navsafe::agent::pb::AgentConfig agent = ckpt.agent();
-    navsafe::agent::ApplyVariant(agent.variant(), &agent, &env_cfg);
+    if (!opt.straight) {
+      navsafe::agent::pb::AgentConfig agent = ckpt.agent();
+      navsafe::agent::ApplyVariant(agent.variant(), &agent, &env_cfg);
+    }
+  }
+  // The straight-to-goal floor of a crowd set (the set's difficulty,
+  // pinned without a learned policy), on the same seeds.
+  std::string floor_line;
+  navsafe::BenchmarkSet named;
+  const bool crowd_set = opt.scenarios.empty() && navsafe::BenchmarkSetByName(opt.set, &named) &&
+                         named.family != navsafe::SetFamily::kRandom;
+  if (!opt.straight && (opt.floor == "on" || (opt.floor == "auto" && crowd_set))) {
+    Options fo = opt;
+    fo.straight = true;
+    fo.records.clear();
+    fo.shuffle.clear();
+    fo.shuffle_random = false;
+    View fv;
+    st = PlayView(fo, ckpt, env_cfg, false, "", &fv);
+    if (!st.ok()) return Usage(st.ToString());
+    const navsafe::eval::AggregateResult fr = fv.agg.Compute();
+    floor_line = navsafe::eval::FloorLine(fr);
+    std::printf("%s\n", floor_line.c_str());
+    if (!opt.out_dir.empty()) {
+      st = WriteView(opt.out_dir + "/floor", fv.agg, fr,
+                     navsafe::eval::TableOneMarkdown({fr}, true));
+      if (!st.ok()) return Usage(st.ToString());
+    }
   }
   if (!opt.shuffle_ablation) {
     View v;
@@ -460,6 +552,7 @@ int main(int argc, char** argv) {
     if (!st.ok()) return Usage(st.ToString());
     const navsafe::eval::AggregateResult res = v.agg.Compute();
     std::string table = navsafe::eval::TableOneMarkdown({res}, true);
+    if (!floor_line.empty()) table += "\n" + floor_line + "\n";
     // The semantic-margin statistic: class gaps paired by geometry.
     if (v.encounter) table += PairedGapsSection(v.agg);
     std::printf("%s\n", table.c_str());
@@ -505,7 +598,8 @@ int main(int argc, char** argv) {
       "share removed = (true − shuffled) ÷ true.\n\n" +
       navsafe::eval::ShuffleEffectsMarkdown(
           {{label,
-            navsafe::eval::PairedShuffleEffects(truth.agg.episodes(), shuffled.agg.episodes())}});
+            navsafe::eval::PairedShuffleEffects(truth.agg.episodes(), shuffled.agg.episodes())}}) +
+      (floor_line.empty() ? "" : "\n" + floor_line + "\n");
   std::printf("%s\n", table.c_str());
   if (!opt.out_dir.empty()) {
     st = WriteView(opt.out_dir + "/true", truth.agg, rt, tt);

@@ -394,4 +394,15 @@ uint64_t Env::StateHash() const {
   return h;
 }
 
+Action StraightToGoalAction(const Env& env) {
+  const WorldState& s = env.state();
+  const auto& r = env.model().cfg.robot();
+  const Vec2 g = s.goal - s.robot.pos;
+  const double phi = std::remainder(std::atan2(g.y, g.x) - s.robot.theta_rad, 2 * M_PI);
+  Action a;
+  a.w_radps = 2.0 * phi;
+  a.v_mps = r.v_max_mps() * std::max(0.0, std::cos(phi));
+  return a;
+}
+
 }  // namespace navsafe

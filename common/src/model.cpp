@@ -10,6 +10,7 @@
 #include <sstream>
 
 #include "navsafe/common/file_io.h"
+#include "navsafe/common/scenario.h"
 
 namespace navsafe {
 namespace {
@@ -269,6 +270,87 @@ Status Validate(const config::EnvConfig& c, const std::string& source) {
             "must be > 0");
   v.Require(s.encounter_gap_max_m() >= s.encounter_gap_min_m(), "scenario.encounter_gap_max_m",
             s.encounter_gap_max_m(), "must be >= scenario.encounter_gap_min_m");
+  v.Require(s.suite_fraction() >= 0 && s.suite_fraction() <= 1, "scenario.suite_fraction",
+            s.suite_fraction(), "must be in [0, 1]");
+  v.Require(s.suite_density_min() > 0 && s.suite_density_min() <= 10, "scenario.suite_density_min",
+            s.suite_density_min(), "must be in (0, 10]");
+  v.Require(s.suite_density_max() >= s.suite_density_min() && s.suite_density_max() <= 10,
+            "scenario.suite_density_max", s.suite_density_max(),
+            "must be in [scenario.suite_density_min, 10]");
+  for (int i = 0; i < s.suite_families_size(); ++i) {
+    BenchmarkSet set;
+    v.RequireStr(BenchmarkSetByName(s.suite_families(i), &set) && set.family != SetFamily::kRandom,
+                 "scenario.suite_families[" + std::to_string(i) + "]", s.suite_families(i),
+                 "must be one of dense, circle, flows, standing, corridor, clutter, fast, crowd");
+  }
+  {
+    const auto& q = s.suite();
+    v.Require(q.path_length_m() >= 2 && q.path_length_m() <= 100, "scenario.suite.path_length_m",
+              q.path_length_m(), "must be in [2, 100] m");
+    v.Require(q.heading_noise_rad() >= 0 && q.heading_noise_rad() <= 3.1416,
+              "scenario.suite.heading_noise_rad", q.heading_noise_rad(), "must be in [0, pi]");
+    for (const auto& [name, value] :
+         {std::pair<const char*, double>{"dense_meet_fraction", q.dense_meet_fraction()},
+          {"dense_along_min", q.dense_along_min()},
+          {"dense_along_max", q.dense_along_max()},
+          {"flows_head_on_fraction", q.flows_head_on_fraction()}}) {
+      v.Require(value >= 0 && value <= 1, std::string("scenario.suite.") + name, value,
+                "must be in [0, 1]");
+    }
+    v.Require(q.dense_along_max() >= q.dense_along_min(), "scenario.suite.dense_along_max",
+              q.dense_along_max(), "must be >= dense_along_min");
+    v.Require(q.dense_beyond_max_m() >= q.dense_beyond_min_m(), "scenario.suite.dense_beyond_max_m",
+              q.dense_beyond_max_m(), "must be >= dense_beyond_min_m");
+    v.Require(q.dense_speed_factor() >= 0.1 && q.dense_speed_factor() <= 1,
+              "scenario.suite.dense_speed_factor", q.dense_speed_factor(), "must be in [0.1, 1]");
+    for (const auto& [name, value] :
+         {std::pair<const char*, double>{"dense_lateral_m", q.dense_lateral_m()},
+          {"dense_min_approach_m", q.dense_min_approach_m()},
+          {"dense_beyond_min_m", q.dense_beyond_min_m()},
+          {"dense_beyond_max_m", q.dense_beyond_max_m()},
+          {"circle_radius_5_m", q.circle_radius_5_m()},
+          {"circle_radius_10_m", q.circle_radius_10_m()},
+          {"circle_radius_20_m", q.circle_radius_20_m()},
+          {"circle_jitter_m", q.circle_jitter_m()},
+          {"flows_lateral_m", q.flows_lateral_m()},
+          {"flows_spacing_m", q.flows_spacing_m()},
+          {"standing_lateral_m", q.standing_lateral_m()},
+          {"corridor_length_m", q.corridor_length_m()},
+          {"clutter_band_m", q.clutter_band_m()},
+          {"trio_lateral_max_m", q.trio_lateral_max_m()}}) {
+      v.Require(value >= 0 && value <= 50, std::string("scenario.suite.") + name, value,
+                "must be in [0, 50] m");
+    }
+    v.Require(
+        q.circle_radius_5_m() >= 1 && q.circle_radius_10_m() >= 1 && q.circle_radius_20_m() >= 1,
+        "scenario.suite.circle_radius_5_m", q.circle_radius_5_m(),
+        "every circle radius must be >= 1 m");
+    v.Require(q.corridor_width_min_m() >= 1 && q.corridor_width_min_m() <= 20,
+              "scenario.suite.corridor_width_min_m", q.corridor_width_min_m(),
+              "must be in [1, 20] m");
+    v.Require(
+        q.corridor_width_max_m() >= q.corridor_width_min_m() && q.corridor_width_max_m() <= 20,
+        "scenario.suite.corridor_width_max_m", q.corridor_width_max_m(),
+        "must be in [corridor_width_min_m, 20] m");
+    v.Require(q.clutter_min_size_m() > 0 && q.clutter_max_size_m() >= q.clutter_min_size_m() &&
+                  q.clutter_max_size_m() <= 20,
+              "scenario.suite.clutter_max_size_m", q.clutter_max_size_m(),
+              "must be in [clutter_min_size_m > 0, 20] m");
+    v.Require(q.fast_speed_min_mps() >= 0 && q.fast_speed_max_mps() >= q.fast_speed_min_mps() &&
+                  q.fast_speed_max_mps() <= 5,
+              "scenario.suite.fast_speed_max_mps", q.fast_speed_max_mps(),
+              "must be in [fast_speed_min_mps >= 0, 5] m/s");
+    for (const auto& [name, value] : {std::pair<const char*, int>{"flows_groups", q.flows_groups()},
+                                      {"standing_units", q.standing_units()},
+                                      {"corridor_walkers", q.corridor_walkers()},
+                                      {"corridor_standing", q.corridor_standing()},
+                                      {"clutter_obstacles", q.clutter_obstacles()},
+                                      {"clutter_walkers", q.clutter_walkers()},
+                                      {"fast_walkers", q.fast_walkers()}}) {
+      v.Require(value >= 0 && value <= 100, std::string("scenario.suite.") + name, value,
+                "must be in [0, 100]");
+    }
+  }
   v.Require(s.spawn_clearance_factor() >= 0, "scenario.spawn_clearance_factor",
             s.spawn_clearance_factor(), "must be >= 0");
   v.Require(c.eval_goal_radius_m() >= 0, "eval_goal_radius_m", c.eval_goal_radius_m(),

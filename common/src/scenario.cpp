@@ -11,6 +11,7 @@
 #include "navsafe/common/pedestrians.h"
 #include "navsafe/common/rng.h"
 #include "navsafe/scenario.pb.h"
+#include "scenario_internal.h"
 
 namespace navsafe {
 namespace {
@@ -60,6 +61,10 @@ Status BuildWorld(const Model& m, int random_obstacles, Rng* rng,
   *out = std::move(world);
   return Status::Ok();
 }
+
+}  // namespace
+
+namespace internal {
 
 // Whether a human of class `cls` may spawn at `p`: clear of the robot's
 // start by spawn_clearance_factor × its zone, of the goal by its zone, and
@@ -169,14 +174,15 @@ void MaybeStandPairOnPath(const Model& m, uint64_t seed, Scenario* s) {
   }
 }
 
-// With probability `share` per walking human (its own stream of
+// With probability cp.share per walking human (its own stream of
 // the episode seed), sends the human across the robot's start–goal segment
 // first: from a start to one side, through a point on the segment timed to
 // meet the robot there at its top speed, to a waypoint beyond; its random
 // waypoints follow. Start and waypoint must be free of the geometry, and
 // the start clear of the robot's start, the goal and the other humans;
 // after a few tries that fail the human walks as before.
-void MaybeCrossPath(const Model& m, double share, uint64_t seed, Scenario* s) {
+void CrossPaths(const Model& m, const CrossParams& cp, uint64_t seed, Scenario* s) {
+  const double share = cp.share;
   if (!(share > 0.0) || s->humans.empty()) return;
   const Vec2 d = s->goal - s->robot_start;
   const double len = d.Norm();
@@ -206,12 +212,13 @@ void MaybeCrossPath(const Model& m, double share, uint64_t seed, Scenario* s) {
       others_r.push_back(radii[j]);
     }
     for (int t = 0; t < 10; ++t) {
-      const double f = rng.Uniform(0.3, 0.7);
-      const Vec2 c = s->robot_start + dir * (len * f) + left * rng.Uniform(-0.5, 0.5);
+      const double f = rng.Uniform(cp.along_min, cp.along_max);
+      const Vec2 c =
+          s->robot_start + dir * (len * f) + left * rng.Uniform(-cp.lateral_m, cp.lateral_m);
       // The robot turns and slows on its way: it arrives a little later.
-      const double t_meet = f * len / v_robot * rng.Uniform(0.8, 1.5);
-      const double before = std::clamp(v_h * t_meet, 1.5, 15.0);
-      const double beyond = rng.Uniform(3.0, 8.0);
+      const double t_meet = f * len / (v_robot * cp.speed_factor) * rng.Uniform(0.8, 1.5);
+      const double before = std::clamp(v_h * t_meet, cp.min_approach_m, 15.0);
+      const double beyond = rng.Uniform(cp.beyond_min_m, cp.beyond_max_m);
       const double side = rng.Uniform() < 0.5 ? 1.0 : -1.0;
       const double a = rng.Uniform(-0.25 * kPi, 0.25 * kPi);
       const Vec2 u = dir * std::sin(a) + left * (side * std::cos(a));  // from c towards the start
@@ -222,7 +229,13 @@ void MaybeCrossPath(const Model& m, double share, uint64_t seed, Scenario* s) {
       }
       h.start = start;
       placed[k] = start;
-      h.waypoints.insert(h.waypoints.begin(), wp);
+      if (cp.shuttle) {
+        // Back and forth across the robot's way, through the meeting point.
+        h.waypoints = {wp, start};
+        h.mode = WaypointMode::kLoop;
+      } else {
+        h.waypoints.insert(h.waypoints.begin(), wp);
+      }
       break;
     }
   }
@@ -321,6 +334,31 @@ Status GenerateImpl(const Model& m, const std::shared_ptr<const StaticWorld>& ba
   return Status::Ok();
 }
 
+bool PlaceSegment(const StaticWorld& world, double len, double margin, Rng* rng, Scenario* s,
+                  Vec2* dir_out) {
+  for (int t = 0; t < kMaxTries; ++t) {
+    if (!SampleFreePoint(world, margin, rng, &s->robot_start)) return false;
+    const double a = rng->Uniform(-kPi, kPi);
+    const Vec2 dir(std::cos(a), std::sin(a));
+    s->goal = s->robot_start + dir * len;
+    const Vec2 lo = world.min_corner() + Vec2(margin, margin);
+    const Vec2 hi = world.max_corner() - Vec2(margin, margin);
+    Vec2 away;
+    if (s->goal.x > lo.x && s->goal.y > lo.y && s->goal.x < hi.x && s->goal.y < hi.y &&
+        !world.PointInsideSolid(s->goal) && world.NearestObstacle(s->goal, &away) >= margin) {
+      if (dir_out != nullptr) *dir_out = dir;
+      return true;
+    }
+  }
+  return false;
+}
+
+}  // namespace internal
+
+namespace {
+
+using namespace internal;
+
 Status CheckPoint(const std::string& path, const std::string& field, bool present,
                   const scenario::Point& p) {
   if (!present || !p.has_x() || !p.has_y()) {
@@ -336,6 +374,8 @@ Status CheckPoint(const std::string& path, const std::string& field, bool presen
 }
 
 }  // namespace
+
+using namespace internal;
 
 uint64_t EpisodeSeed(SeedStream stream, uint64_t base_seed, uint64_t index) {
   const uint64_t h = MixSeed(base_seed, index) >> 1;
@@ -353,6 +393,25 @@ Status BuildConfigWorld(const Model& m, std::shared_ptr<const StaticWorld>* out)
 
 Status GenerateRandomScenario(const Model& m, const std::shared_ptr<const StaticWorld>& base_world,
                               int num_humans, uint64_t seed, Scenario* out) {
+  const auto& gen = m.cfg.scenario();
+  if (gen.suite_fraction() > 0.0) {
+    // A curriculum over the crowd suite's families: its own stream, so
+    // that with the option off every scenario stays as it was.
+    Rng pick(MixSeed(seed, 0x5717eULL));
+    if (pick.Uniform() < gen.suite_fraction()) {
+      BenchmarkSet set = SuiteBenchmarkSet(SetFamily::kCrowd);
+      if (gen.suite_families_size() > 0) {
+        const std::string& name =
+            gen.suite_families(int(pick.UniformInt(uint32_t(gen.suite_families_size()))));
+        if (!BenchmarkSetByName(name, &set) || set.family == SetFamily::kRandom) {
+          return Status::InvalidArgument("scenario.suite_families: unknown family \"" + name +
+                                         "\"");
+        }
+      }
+      set.density = pick.Uniform(gen.suite_density_min(), gen.suite_density_max());
+      return GenerateSuiteScenario(m, base_world, set, seed, out);
+    }
+  }
   const int lo = m.cfg.scenario().num_humans_min();
   if (lo > 0 && lo < num_humans) {
     // Its own stream: with the option off every scenario stays as it was.
@@ -365,18 +424,53 @@ Status GenerateRandomScenario(const Model& m, const std::shared_ptr<const Static
                                        m.cfg.scenario().classes_round_robin(),
                                        m.cfg.scenario().standing_fraction(), seed, out));
   MaybeStandPairOnPath(m, seed, out);
-  MaybeCrossPath(m, m.cfg.scenario().crossing_fraction(), seed, out);
+  CrossPaths(m, CrossParams{m.cfg.scenario().crossing_fraction()}, seed, out);
   return Status::Ok();
 }
 
-BenchmarkSet PaperBenchmarkSet() { return BenchmarkSet{7, true, 0.0, 0}; }
-BenchmarkSet HardBenchmarkSet() { return BenchmarkSet{15, false, 0.0, 1}; }
-BenchmarkSet CrossingBenchmarkSet() { return BenchmarkSet{7, true, 0.5, 2}; }
+namespace {
+
+struct NamedSet {
+  const char* name;
+  BenchmarkSet set;
+};
+
+// Every named set, indexed by its id.
+const std::vector<NamedSet>& NamedSets() {
+  static const std::vector<NamedSet> kSets = {
+      {"paper", {7, true, 0.0, 0, SetFamily::kRandom, 1.0}},
+      {"hard", {15, false, 0.0, 1, SetFamily::kRandom, 1.0}},
+      {"crossing", {7, true, 0.5, 2, SetFamily::kRandom, 1.0}},
+      {"dense", {7, true, 0.0, 3, SetFamily::kDense, 1.0}},
+      {"circle", {10, true, 0.0, 4, SetFamily::kCircle, 1.0}},
+      {"flows", {-1, true, 0.0, 5, SetFamily::kFlows, 1.0}},
+      {"standing", {-1, true, 0.0, 6, SetFamily::kStanding, 1.0}},
+      {"corridor", {-1, true, 0.0, 7, SetFamily::kCorridor, 1.0}},
+      {"clutter", {-1, true, 0.0, 8, SetFamily::kClutter, 1.0}},
+      {"fast", {-1, true, 0.0, 9, SetFamily::kFast, 1.0}},
+      {"crowd", {-1, true, 0.0, 10, SetFamily::kCrowd, 1.0}},
+  };
+  return kSets;
+}
+
+}  // namespace
+
+BenchmarkSet PaperBenchmarkSet() { return NamedSets()[0].set; }
+BenchmarkSet HardBenchmarkSet() { return NamedSets()[1].set; }
+BenchmarkSet CrossingBenchmarkSet() { return NamedSets()[2].set; }
+BenchmarkSet DenseBenchmarkSet() { return NamedSets()[3].set; }
+
+BenchmarkSet SuiteBenchmarkSet(SetFamily family) {
+  for (const NamedSet& n : NamedSets()) {
+    if (n.set.family == family) return n.set;
+  }
+  return PaperBenchmarkSet();
+}
 
 bool BenchmarkSetByName(const std::string& name, BenchmarkSet* out) {
-  for (const BenchmarkSet& s : {PaperBenchmarkSet(), HardBenchmarkSet(), CrossingBenchmarkSet()}) {
-    if (name == BenchmarkSetName(s.id)) {
-      *out = s;
+  for (const NamedSet& n : NamedSets()) {
+    if (name == n.name) {
+      *out = n.set;
       return true;
     }
   }
@@ -384,21 +478,37 @@ bool BenchmarkSetByName(const std::string& name, BenchmarkSet* out) {
 }
 
 const char* BenchmarkSetName(int32_t id) {
-  static const char* kNames[] = {"paper", "hard", "crossing"};
-  return id >= 0 && id <= 2 ? kNames[id] : "unknown";
+  const auto& sets = NamedSets();
+  return id >= 0 && id < static_cast<int32_t>(sets.size()) ? sets[size_t(id)].name : "unknown";
+}
+
+std::string BenchmarkSetNames() {
+  std::string out;
+  for (const NamedSet& n : NamedSets()) out += (out.empty() ? "" : "|") + std::string(n.name);
+  return out;
+}
+
+bool IsSuiteSet(const BenchmarkSet& set) {
+  return set.family != SetFamily::kRandom && set.family != SetFamily::kDense;
 }
 
 std::string BenchmarkSetLabel(const BenchmarkSet& set) {
   const std::string name = BenchmarkSetName(set.id);
-  return (name == "paper" ? std::string("benchmark") : name) + "-" + std::to_string(set.num_humans);
+  if (set.family == SetFamily::kRandom || set.family == SetFamily::kDense ||
+      set.family == SetFamily::kCircle) {
+    return (name == "paper" ? std::string("benchmark") : name) + "-" +
+           std::to_string(set.num_humans);
+  }
+  return name;
 }
 
 Status GenerateBenchmarkScenario(const Model& m,
                                  const std::shared_ptr<const StaticWorld>& base_world,
                                  const BenchmarkSet& set, uint64_t seed, Scenario* out) {
+  if (set.family != SetFamily::kRandom) return GenerateSuiteScenario(m, base_world, set, seed, out);
   NAVSAFE_RETURN_IF_ERROR(
       GenerateImpl(m, base_world, set.num_humans, set.classes_round_robin, 0.0, seed, out));
-  MaybeCrossPath(m, set.crossing_fraction, seed, out);
+  CrossPaths(m, CrossParams{set.crossing_fraction}, seed, out);
   out->name = set.num_humans == 7 && set.classes_round_robin ? "benchmark7" : "benchmark";
   return Status::Ok();
 }
@@ -412,8 +522,8 @@ Status GenerateEncounterScenario(const Model& m,
 Status GenerateEncounterScenario(const Model& m,
                                  const std::shared_ptr<const StaticWorld>& base_world,
                                  const std::vector<int>& classes, uint64_t seed, Scenario* out) {
-  if (classes.empty() || classes.size() > 2) {
-    return Status::InvalidArgument("encounter scenario: needs one or two classes");
+  if (classes.empty() || classes.size() > 3) {
+    return Status::InvalidArgument("encounter scenario: needs one, two or three classes");
   }
   for (int c : classes) {
     if (c < 0 || c >= static_cast<int>(m.classes.size())) {
@@ -427,25 +537,13 @@ Status GenerateEncounterScenario(const Model& m,
   // of one seed differ in the class of the standing human alone.
   Rng rng(MixSeed(seed, 0xe7c0417eULL));
   Scenario s;
-  s.name = "encounter";
+  s.name = classes.size() == 3 ? "trio" : "encounter";
   for (int c : classes) s.name += "_" + m.classes[c].name;
   s.world = base_world;
   const double len = gen.encounter_start_goal_m();
   const double margin = gen.wall_margin_m() + m.cfg.robot().radius_m();
-  bool ok = false;
   Vec2 dir;
-  for (int t = 0; t < kMaxTries && !ok; ++t) {
-    if (!SampleFreePoint(*s.world, margin, &rng, &s.robot_start)) break;
-    const double a = rng.Uniform(-kPi, kPi);
-    dir = Vec2(std::cos(a), std::sin(a));
-    s.goal = s.robot_start + dir * len;
-    const Vec2 lo = s.world->min_corner() + Vec2(margin, margin);
-    const Vec2 hi = s.world->max_corner() - Vec2(margin, margin);
-    Vec2 away;
-    ok = s.goal.x > lo.x && s.goal.y > lo.y && s.goal.x < hi.x && s.goal.y < hi.y &&
-         !s.world->PointInsideSolid(s.goal) && s.world->NearestObstacle(s.goal, &away) >= margin;
-  }
-  if (!ok) {
+  if (!PlaceSegment(*s.world, len, margin, &rng, &s, &dir)) {
     return Status::InvalidArgument("encounter scenario: no start/goal pair of " +
                                    std::to_string(len) + " m fits the world");
   }
@@ -458,9 +556,26 @@ Status GenerateEncounterScenario(const Model& m,
   // centred on it: where the robot passes tells whom it gives more room.
   const double gap = rng.Uniform(gen.encounter_gap_min_m(), gen.encounter_gap_max_m());
   const Vec2 left(-dir.y, dir.x);
+  // The trio's spots: 30, 50 and 70 % of the path, alternately to either
+  // side (which side first, from the seed).
+  double trio_lateral[3] = {0, 0, 0};
+  if (classes.size() == 3) {
+    const double first = rng.Uniform() < 0.5 ? 1.0 : -1.0;
+    for (int i = 0; i < 3; ++i) {
+      trio_lateral[i] =
+          (i % 2 == 0 ? first : -first) * rng.Uniform(0.0, gen.suite().trio_lateral_max_m());
+    }
+  }
   for (size_t i = 0; i < classes.size(); ++i) {
     HumanSpec h;
     h.class_index = classes[i];
+    if (classes.size() == 3) {
+      h.start = s.robot_start + dir * (len * (0.3 + 0.2 * double(i))) + left * trio_lateral[i];
+      h.waypoints.push_back(h.start);
+      h.desired_speed_mps = 0.0;
+      s.humans.push_back(std::move(h));
+      continue;
+    }
     const double offset = classes.size() == 1 ? side : (i == 0 ? 0.5 : -0.5) * gap;
     h.start = s.robot_start + dir * along + left * offset;
     h.waypoints.push_back(h.start);

@@ -92,17 +92,6 @@ bool Parse(int argc, char** argv, Options* o) {
   return true;
 }
 
-// Straight to the goal: turn toward it, slow down while misaligned.
-navsafe::Action StraightToGoal(const navsafe::Env& env) {
-  const auto& s = env.state();
-  const auto& r = env.model().cfg.robot();
-  const navsafe::Vec2 g = s.goal - s.robot.pos;
-  const double phi = std::remainder(std::atan2(g.y, g.x) - s.robot.theta_rad, 2 * M_PI);
-  navsafe::Action a;
-  a.w_radps = 2.0 * phi;
-  a.v_mps = r.v_max_mps() * std::max(0.0, std::cos(phi));
-  return a;
-}
 
 }  // namespace
 
@@ -181,7 +170,7 @@ int main(int argc, char** argv) {
     navsafe::StepInfo info;
     double ret = 0;
     do {
-      info = env.Step(StraightToGoal(env));
+      info = env.Step(navsafe::StraightToGoalAction(env));
       ret += info.reward.total;
       if (!opt.record.empty()) writer.AddStep(env, info);
     } while (!info.done);

@@ -592,5 +592,16 @@ Status ReadTextFile(const std::string& path, std::string* text) {
   return ReadWholeFile(path, "file", kMaxTextFileBytes, text);
 }
 
+std::string FloorLine(const AggregateResult& r) {
+  char buf[256];
+  std::snprintf(buf, sizeof buf,
+                "**Straight-to-goal floor** (%s, %lld episodes): success %.1f %% [%.1f, %.1f], "
+                "collision %.1f %%, timeout %.1f %%",
+                r.config.set_name.c_str(), static_cast<long long>(r.complete),
+                100.0 * r.success_rate.value, 100.0 * r.success_rate.lo, 100.0 * r.success_rate.hi,
+                100.0 * r.collision_rate.value, 100.0 * r.timeout_rate.value);
+  return buf;
+}
+
 }  // namespace eval
 }  // namespace navsafe

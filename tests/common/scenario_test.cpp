@@ -309,7 +309,7 @@ TEST(EncounterScenarioTest, GapFormPutsTwoPeopleSideBySideAcrossThePath) {
   }
   Scenario bad;
   EXPECT_FALSE(GenerateEncounterScenario(*m, world, std::vector<int>{}, 1, &bad).ok());
-  EXPECT_FALSE(GenerateEncounterScenario(*m, world, std::vector<int>{0, 1, 2}, 1, &bad).ok());
+  EXPECT_FALSE(GenerateEncounterScenario(*m, world, std::vector<int>{0, 1, 2, 0}, 1, &bad).ok());
 }
 
 TEST(ScenarioTest, StandingFractionInTrainingOnly) {

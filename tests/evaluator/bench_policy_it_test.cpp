@@ -231,8 +231,59 @@ TEST(BenchPolicyCli, CrossingSetBringsWalkersIntoTheRobotsWay) {
   EXPECT_LT(nearest(cross), 0.7 * nearest(paper)) << nearest(cross) << " vs " << nearest(paper);
   EXPECT_NE(Read(dir + "/cross/table1.md").find("crossing-7"), std::string::npos);
   EXPECT_EQ(BenchPolicy(dir, "--set crossed", &err), 2);
-  EXPECT_NE(err.find("--set must be paper, hard, crossing, encounter or gap"), std::string::npos)
+  EXPECT_NE(err.find("--set must be one of paper|hard|crossing|dense"), std::string::npos) << err;
+  std::system(("rm -rf " + dir).c_str());
+}
+
+// A crowd-suite set: the policy's result, and beside it the straight-to-goal
+// floor on the same seeds (OUT/floor), which the planner alone also gives.
+TEST(BenchPolicyCli, SuiteSetPrintsTheStraightToGoalFloorOnTheSameSeeds) {
+  const std::string dir = TempDir();
+  std::string err;
+  ASSERT_EQ(BenchPolicy(dir, "--set standing --episodes 12 --out-dir " + dir + "/run", &err), 0)
       << err;
+  const std::string table = Read(dir + "/run/table1.md");
+  EXPECT_NE(table.find("Straight-to-goal floor** (standing, 12 episodes)"), std::string::npos)
+      << table;
+  std::vector<std::string> sp = Column(Read(dir + "/run/episodes.csv"), "seed"),
+                           sf = Column(Read(dir + "/run/floor/episodes.csv"), "seed");
+  std::sort(sp.begin(), sp.end());
+  std::sort(sf.begin(), sf.end());
+  ASSERT_EQ(sp.size(), 12u);
+  EXPECT_EQ(sp, sf);
+  // The planner alone, from a profile, gives the same floor.
+  const std::string cmd = "timeout 60 " + std::string(NAVSAFE_BINARY_DIR) +
+                          "/tools/navsafe-bench-policy --planner straight --env " +
+                          NAVSAFE_SOURCE_DIR + "/configs/profiles/table1.pbtxt --set standing " +
+                          "--episodes 12 --out-dir " + dir + "/straight > /dev/null 2>&1";
+  ASSERT_EQ(std::system(cmd.c_str()), 0);
+  EXPECT_EQ(Read(dir + "/straight/episodes.csv"), Read(dir + "/run/floor/episodes.csv"));
+  // Off, no floor; a planner that is not one is refused.
+  ASSERT_EQ(
+      BenchPolicy(dir, "--set standing --episodes 4 --floor off --out-dir " + dir + "/off", &err),
+      0);
+  EXPECT_EQ(Read(dir + "/off/table1.md").find("Straight-to-goal floor"), std::string::npos);
+  EXPECT_EQ(BenchPolicy(dir, "--planner bug2", &err), 2);
+  EXPECT_NE(err.find("--planner must be policy"), std::string::npos) << err;
+  EXPECT_EQ(BenchPolicy(dir, "--planner straight", &err), 2);
+  EXPECT_NE(err.find("runs without --checkpoint"), std::string::npos) << err;
+  std::system(("rm -rf " + dir).c_str());
+}
+
+// The trio set: each seed three times, the labels rotated over the same
+// spots, every episode holding all three classes.
+TEST(BenchPolicyCli, TrioSetRotatesTheLabelsPerSeed) {
+  const std::string dir = TempDir();
+  std::string err;
+  ASSERT_EQ(BenchPolicy(dir, "--set trio --episodes 9 --out-dir " + dir, &err, "dz"), 0) << err;
+  const std::string csv = Read(dir + "/episodes.csv");
+  std::vector<std::string> seeds = Column(csv, "seed");
+  ASSERT_EQ(seeds.size(), 9u);
+  std::sort(seeds.begin(), seeds.end());
+  EXPECT_EQ(seeds[0], seeds[2]);  // three episodes a seed
+  EXPECT_NE(seeds[2], seeds[3]);
+  for (const std::string& n : Column(csv, "elder_count")) EXPECT_EQ(n, "1");
+  EXPECT_NE(Read(dir + "/table1.md").find("Paired class gaps** (trio)"), std::string::npos);
   std::system(("rm -rf " + dir).c_str());
 }
 

@@ -100,4 +100,9 @@ class Env {
   bool has_episode_ = false;
 };
 
+// The straight-to-goal planner (navsafe-sim's, and the floor printed beside
+// the crowd suite's results): turns toward the goal at twice the heading
+// error and drives at v_max · max(0, cos(error)); blind to people and walls.
+Action StraightToGoalAction(const Env& env);
+
 }  // namespace navsafe

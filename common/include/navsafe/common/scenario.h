@@ -55,7 +55,22 @@ Status BuildConfigWorld(const Model& m, std::shared_ptr<const StaticWorld>* out)
 Status GenerateRandomScenario(const Model& m, const std::shared_ptr<const StaticWorld>& base_world,
                               int num_humans, uint64_t seed, Scenario* out);
 
-// SPEC §8 benchmark generators. `hard` = 15 humans, classes uniform.
+// The generator behind a named set: SPEC §8's random episodes (paper, hard,
+// crossing), the dense set, or one of the crowd suite's families
+// (docs/scenarios.md, "The crowd suite").
+enum class SetFamily : int32_t {
+  kRandom = 0,    // random routes (GenerateRandomScenario's, benchmark form)
+  kDense = 1,     // the §8 set, the walkers' routes made to meet the robot's way
+  kCircle = 2,    // CrowdNav's circle crossing
+  kFlows = 3,     // groups walking head-on and overtaking
+  kStanding = 4,  // individuals, pairs and groups standing on and beside the path
+  kCorridor = 5,  // a corridor or doorway with walkers and standing people
+  kClutter = 6,   // random static obstacles near the path, with walkers
+  kFast = 7,      // fast walkers crossing the robot's way
+  kCrowd = 8,     // each episode one of circle..fast, drawn from its seed
+};
+
+// A named evaluation set. `hard` = 15 humans, classes uniform.
 struct BenchmarkSet {
   int num_humans = 7;
   bool classes_round_robin = true;
@@ -63,8 +78,13 @@ struct BenchmarkSet {
   // training option scenario.crossing_fraction; 0 for SPEC's sets).
   double crossing_fraction = 0.0;
   // Which of the sets below (ServerStatus.benchmark_set): 0 paper, 1 hard,
-  // 2 crossing.
+  // 2 crossing, 3 dense, 4 circle, 5 flows, 6 standing, 7 corridor,
+  // 8 clutter, 9 fast, 10 crowd.
   int32_t id = 0;
+  SetFamily family = SetFamily::kRandom;
+  // Scales a suite family's default density (people, groups, obstacles):
+  // 1 for the evaluation sets; training draws it (scenario.suite_density_*).
+  double density = 1.0;
 };
 BenchmarkSet PaperBenchmarkSet();
 BenchmarkSet HardBenchmarkSet();
@@ -72,14 +92,26 @@ BenchmarkSet HardBenchmarkSet();
 // to meet it (docs/evaluation.md, "Crossing walkers"): the same seeds,
 // robots and people as PaperBenchmarkSet, the crossers' first leg aside.
 BenchmarkSet CrossingBenchmarkSet();
-// The set a command line names ("paper", "hard" or "crossing"); false for
-// any other name.
+// The paper's density (docs/scenarios.md, "dense"): the §8 set with every
+// walker's route made to meet the robot's way (scenario.suite.dense_*).
+BenchmarkSet DenseBenchmarkSet();
+// A crowd-suite family at its default density (kCircle .. kCrowd); the
+// circle's crowd is scenario.suite.circle_humans unless num_humans is set.
+BenchmarkSet SuiteBenchmarkSet(SetFamily family);
+// The set a command line names ("paper", "hard", "crossing", "dense",
+// "circle", "flows", "standing", "corridor", "clutter", "fast", "crowd");
+// false for any other name.
 bool BenchmarkSetByName(const std::string& name, BenchmarkSet* out);
-// The name of the set with this id ("paper", "hard", "crossing"), or
-// "unknown".
+// The name of the set with this id, or "unknown".
 const char* BenchmarkSetName(int32_t id);
-// The set's label in reports: "benchmark-7", "hard-15", "crossing-7" (its
-// human count, which --humans may change).
+// Every name BenchmarkSetByName takes, "a|b|c" (for usage lines).
+std::string BenchmarkSetNames();
+// Whether the set is one of the crowd suite's (its straight-to-goal floor
+// is printed beside its results).
+bool IsSuiteSet(const BenchmarkSet& set);
+// The set's label in reports: "benchmark-7", "hard-15", "crossing-7",
+// "dense-7", "circle-10" (their human count, which --humans may change);
+// "flows", "standing", ... for the other families.
 std::string BenchmarkSetLabel(const BenchmarkSet& set);
 Status GenerateBenchmarkScenario(const Model& m,
                                  const std::shared_ptr<const StaticWorld>& base_world,
@@ -96,10 +128,16 @@ Status GenerateEncounterScenario(const Model& m,
                                  int class_index, uint64_t seed, Scenario* out);
 // The gap form: two people of `classes` (left, right) stand side by side
 // across the path, encounter_gap_{min,max}_m apart, the gap centred on it.
-// One class = the form above. The geometry comes from `seed` alone.
+// One class = the form above, three = the trio form below. The geometry
+// comes from `seed` alone.
 Status GenerateEncounterScenario(const Model& m,
                                  const std::shared_ptr<const StaticWorld>& base_world,
                                  const std::vector<int>& classes, uint64_t seed, Scenario* out);
+
+// The trio form (three classes): an adult, a child and an elder standing
+// around the path at 30 %, 50 % and 70 % of it, alternately to either side
+// (scenario.suite.trio_lateral_max_m); classes[i] stands at position i, so
+// the rotations of one seed differ in the labels alone.
 
 // Loads a scenario file (.json or text-format). Errors name the file, the
 // field and the bad value (unknown class, NaN coordinate, missing field).

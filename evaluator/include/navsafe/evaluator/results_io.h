@@ -52,6 +52,11 @@ Status LoadEpisodeLines(const std::string& path, std::vector<EpisodeResult>* out
 // integrity counters. `with_paper` = false leaves the paper's rows out.
 std::string TableOneMarkdown(const std::vector<AggregateResult>& results, bool with_paper = true);
 
+// One line saying a crowd set's straight-to-goal floor from that planner's
+// result on the same seeds: "Straight-to-goal floor (SET, N episodes):
+// success S % [lo, hi], collision C %, timeout T %".
+std::string FloorLine(const AggregateResult& straight);
+
 // Whole-file helpers. Errors name the path.
 Status WriteTextFile(const std::string& path, const std::string& text);
 Status AppendTextFile(const std::string& path, const std::string& text);
