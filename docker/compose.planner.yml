@@ -40,7 +40,9 @@ services:
   planner:
     <<: *navsafe
     depends_on: [discovery, server]
-    command: ["navsafe-example-planner"]
+    # Until stopped (--episodes 0): the evaluator decides when the set is
+    # done, and --abort-on-container-exit then stops the planner.
+    command: ["navsafe-example-planner", "--episodes", "0"]
 
   evaluator:
     <<: *navsafe

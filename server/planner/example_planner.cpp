@@ -6,7 +6,8 @@
 // LiDAR scan (slow down and veer to the freer side when the front is close).
 //
 // Works in lockstep (answers every observation) and real time (answers the
-// newest observation). Runs until SIGINT/SIGTERM, --episodes or --steps.
+// newest observation). Runs until SIGINT/SIGTERM (the default: --episodes 0),
+// or until --episodes E finished episodes or --steps N steps.
 // With --no-reset it joins the running episode and never resets (someone
 // else owns the episodes). Prints one line per episode and a summary:
 //   summary: episodes=E success=S collision=C timeout=T aborted=A steps=N
@@ -49,7 +50,7 @@ struct Args {
   nd::DdsOptions dds;
   std::string server_id;  // empty: the first server found
   int env_id = 0;
-  int episodes = 1;   // stop after this many finished episodes (0 = forever)
+  int episodes = 0;   // stop after this many finished episodes (0 = until stopped)
   int max_steps = 0;  // stop after this many steps (0 = no limit)
   bool reset = true;  // RESET the env first (take ownership)
   uint64_t seed = 0;  // 0: the server's seed stream, else RESET_SEED

@@ -3,7 +3,8 @@
 //
 //   navsafe demo    [--episodes 50] [--policy policies/table1/dz.ckpt] [--port 8080]
 //                   [--out out/demo] [--planner agent|example]
-//   navsafe eval    --policy CKPT [--episodes 500] [--set paper|hard] [--out DIR] [--port 0]
+//   navsafe eval    --policy CKPT [--episodes 500] [--set paper|hard|crossing] [--out DIR] [--port
+//   0]
 //                   [--planner agent|example] [--label NAME] [--variant raw|sz|dz]
 //   navsafe train   --variant raw|sz|dz [--profile table1|paper] [--servers N]
 //                   [--steps N] [--out DIR]
@@ -203,13 +204,30 @@ std::string PolicyEnvConfig(const std::string& ckpt) {
   return "";
 }
 
+// The evaluation server config (configs/server/) whose seed stream plays
+// the benchmark set `set` ("" for an unknown set).
+std::string EvaluationServerConfig(const std::string& set) {
+  if (set == "paper") return "evaluation.pbtxt";
+  if (set == "hard") return "evaluation_hard.pbtxt";
+  if (set == "crossing") return "evaluation_crossing.pbtxt";
+  return "";
+}
+
 // Server + planner + evaluator in benchmark mode; then the report.
 int RunEvaluation(const Args& a, const std::string& default_out, int default_episodes, bool demo) {
   const std::string root = SourceRoot();
   const std::string out = a.Get("out", default_out);
-  if (const navsafe::Status st = navsafe::MakeOutDir(out); !st.ok()) return Fail(st.message());
   const std::string episodes = a.Get("episodes", std::to_string(default_episodes));
   const std::string set = a.Get("set", "paper");
+  // The server must play the set the evaluator counts: each set has its
+  // evaluation server config (stream_benchmark with benchmark_hard /
+  // benchmark_crossing), else the evaluator waits for episodes that never come.
+  const std::string server_config = EvaluationServerConfig(set);
+  if (server_config.empty()) {
+    Fail("--set must be paper, hard or crossing, got '" + set + "'");
+    return Usage();
+  }
+  if (const navsafe::Status st = navsafe::MakeOutDir(out); !st.ok()) return Fail(st.message());
   std::string planner = a.Get("planner", "agent");
   std::string policy = a.Get("policy", root + "/policies/table1/dz.ckpt");
   if (planner == "agent" && ::access(policy.c_str(), R_OK) != 0) {
@@ -231,7 +249,7 @@ int RunEvaluation(const Args& a, const std::string& default_out, int default_epi
   // Our agent needs the server to observe as its policy was trained (dz:
   // dynamic zone radii): the checkpoint's env config beside it.
   std::vector<std::string> server = {FindProgram("navsafe-server"), "--config",
-                                     root + "/configs/server/evaluation.pbtxt"};
+                                     root + "/configs/server/" + server_config};
   if (planner == "agent") {
     const std::string env = PolicyEnvConfig(policy);
     if (env.empty()) {
@@ -262,7 +280,8 @@ int RunEvaluation(const Args& a, const std::string& default_out, int default_epi
       st = sup.Start("agent", {FindProgram("navsafe-agent"), "run", "--backend", "dds",
                                "--checkpoint", policy, "--deterministic", "--reset"});
     } else {
-      st = sup.Start("planner", {FindProgram("navsafe-example-planner")});
+      // Until stopped: the evaluator decides when the set is done.
+      st = sup.Start("planner", {FindProgram("navsafe-example-planner"), "--episodes", "0"});
     }
   }
   if (!st.ok()) return Fail(st.ToString());
@@ -392,15 +411,16 @@ int CmdCompare(int argc, char** argv) {
 }
 
 int Usage(FILE* out) {
-  std::fprintf(out,
-               "usage: navsafe demo|eval|train|compare [flags]\n"
-               "  demo    [--episodes 50] [--policy CKPT] [--port 8080] [--out out/demo]\n"
-               "          [--planner agent|example]\n"
-               "  eval    [--policy CKPT] [--episodes 500] [--set paper|hard] [--out DIR]\n"
-               "          [--planner agent|example] [--label NAME] [--port 0]\n"
-               "  train   [--variant raw|sz|dz] [--profile table1|paper] [--servers N]\n"
-               "          [--steps N] [--out DIR]\n"
-               "  compare RESULT.json... [--out FILE]\n");
+  std::fprintf(
+      out,
+      "usage: navsafe demo|eval|train|compare [flags]\n"
+      "  demo    [--episodes 50] [--policy CKPT] [--port 8080] [--out out/demo]\n"
+      "          [--planner agent|example]\n"
+      "  eval    [--policy CKPT] [--episodes 500] [--set paper|hard|crossing] [--out DIR]\n"
+      "          [--planner agent|example] [--label NAME] [--port 0]\n"
+      "  train   [--variant raw|sz|dz] [--profile table1|paper] [--servers N]\n"
+      "          [--steps N] [--out DIR]\n"
+      "  compare RESULT.json... [--out FILE]\n");
   return out == stderr ? 2 : 0;
 }
 
