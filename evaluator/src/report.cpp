@@ -523,9 +523,9 @@ std::string CurvePlot(const std::vector<TrainingCurve>& cs, bool rates) {
     for (size_t i = 0; i < c.step.size(); ++i) {
       if (!std::isfinite(c.step[i])) continue;
       xmax = std::max(xmax, c.step[i]);
-      if (!rates && std::isfinite(c.mean_reward[i])) {
-        ymin = std::min(ymin, c.mean_reward[i]);
-        ymax = std::max(ymax, c.mean_reward[i]);
+      if (!rates && std::isfinite(c.mean_return[i])) {
+        ymin = std::min(ymin, c.mean_return[i]);
+        ymax = std::max(ymax, c.mean_return[i]);
         any = true;
       }
     }
@@ -541,8 +541,8 @@ std::string CurvePlot(const std::vector<TrainingCurve>& cs, bool rates) {
   ax.y0 = rates ? 0.0 : ymin - 0.05 * (ymax - ymin);
   ax.y1 = rates ? 100.0 : ymax + 0.05 * (ymax - ymin);
   Svg s(ax.left + ax.width + 16, ax.top + ax.height + 46,
-        rates ? "training success and collision rates" : "training mean reward");
-  ax.Draw(&s, "environment steps", rates ? "rate [%]" : "mean episode reward");
+        rates ? "training success and collision rates" : "training mean return");
+  ax.Draw(&s, "environment steps", rates ? "rate [%]" : "mean episode return");
   std::vector<std::pair<std::string, std::string>> pl;
   for (size_t k = 0; k < cs.size(); ++k) {
     const TrainingCurve& c = cs[k];
@@ -563,7 +563,7 @@ std::string CurvePlot(const std::vector<TrainingCurve>& cs, bool rates) {
       series(c.collision_rate, 100.0, "5,3");
       pl.emplace_back(c.label + " success", PlannerColor(k));
     } else {
-      series(c.mean_reward, 1.0, "");
+      series(c.mean_return, 1.0, "");
       pl.emplace_back(c.label, PlannerColor(k));
     }
   }
@@ -643,7 +643,11 @@ TrainingCurve ParseTrainingLog(const std::string& text, const std::string& label
     c.step.push_back(step);
     c.success_rate.push_back(j.NumberOr("success_rate", kNaN));
     c.collision_rate.push_back(j.NumberOr("collision_rate", kNaN));
-    c.mean_reward.push_back(j.NumberOr("mean_reward", kNaN));
+    // The trainer's field is mean_return (mean episode return of the
+    // update's finished episodes); mean_reward is read from other logs.
+    double ret = j.NumberOr("mean_return", kNaN);
+    if (!std::isfinite(ret)) ret = j.NumberOr("mean_reward", kNaN);
+    c.mean_return.push_back(ret);
   }
   return c;
 }

@@ -41,9 +41,37 @@ TEST(TrainingLog, TolerantOfExtraMissingAndBrokenFields) {
   EXPECT_EQ(c.step[2], 3000.0);
   EXPECT_EQ(c.success_rate[1], 0.2);
   EXPECT_TRUE(std::isnan(c.collision_rate[1]));
-  EXPECT_TRUE(std::isnan(c.mean_reward[1]));
-  EXPECT_EQ(c.mean_reward[2], -1.0);
+  EXPECT_TRUE(std::isnan(c.mean_return[1]));
+  EXPECT_EQ(c.mean_return[2], -1.0);
   EXPECT_EQ(c.label, "dz");
+}
+
+// The trainer's own log, as navsafe-agent train writes it ("mean_return"):
+// the shipped dz policy's learning curve draws a line in the mean-return
+// plot, one point per logged update.
+TEST(TrainingLog, TheTrainersLogDrawsTheMeanReturnPlot) {
+  const std::string log = testutil::SourcePath("policies/table1/dz.train_log.jsonl");
+  TrainingCurve c;
+  int64_t bad = -1;
+  ASSERT_TRUE(LoadTrainingLog(log, "dz", &c, &bad).ok());
+  EXPECT_EQ(bad, 0);
+  ASSERT_GT(c.step.size(), 10u);
+  size_t finite = 0;
+  for (double v : c.mean_return) finite += std::isfinite(v) ? 1 : 0;
+  EXPECT_EQ(finite, c.step.size()) << "updates without a mean return";
+
+  ReportInput in;
+  in.curves.push_back(c);
+  const std::string html = RenderReport(in);
+  const size_t at = html.find("aria-label=\"training mean return\"");
+  ASSERT_NE(at, std::string::npos);
+  const std::string svg = html.substr(at, html.find("</svg>", at) - at);
+  EXPECT_NE(svg.find("mean episode return"), std::string::npos);
+  const size_t pl = svg.find("<polyline");
+  ASSERT_NE(pl, std::string::npos) << "the mean-return plot draws no line";
+  const size_t p0 = svg.find("points=\"", pl) + 8;
+  const std::string points = svg.substr(p0, svg.find('"', p0) - p0);
+  EXPECT_EQ(Count(points, ","), finite);
 }
 
 TEST(Report, TracksFromRealRecordsAndPageStructure) {

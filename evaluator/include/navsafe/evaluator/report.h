@@ -36,11 +36,13 @@ Status LoadTracks(const std::string& record_path, const std::string& planner,
                   std::vector<EpisodeTrack>* out);
 
 // One training run's curves from the agent's JSON-lines log. Tolerant: the
-// step is read from "step" (else "env_steps", "timesteps"); missing fields
-// are NaN for that point; unparsable lines are skipped and counted.
+// step is read from "step" (else "env_steps", "timesteps"), the mean
+// episode return from "mean_return" (what navsafe-agent train writes; else
+// "mean_reward"); missing fields are NaN for that point; unparsable lines
+// are skipped and counted.
 struct TrainingCurve {
   std::string label;
-  std::vector<double> step, success_rate, collision_rate, mean_reward;
+  std::vector<double> step, success_rate, collision_rate, mean_return;
 };
 Status LoadTrainingLog(const std::string& path, const std::string& label, TrainingCurve* out,
                        int64_t* bad_lines);
