@@ -97,6 +97,11 @@ class DdsSource::Impl {
   friend ParticipantCb;
 
   bool Wanted(const std::string& id) const { return filter_.empty() || filter_.count(id); }
+  // A server id outside the protocol's rule ([A-Za-z0-9._-], 1..47
+  // characters, dds::ValidateServerId; what every navsafe-server enforces
+  // for itself) is no server's: the sample is malformed and dropped, so that
+  // no markup or control character reaches the live page or the results.
+  static bool ValidId(const std::string& id) { return dds::ValidateServerId(id).ok(); }
   void OnStatus(fdds::DataReader* r);
   void OnWorld(fdds::DataReader* r);
   void OnWorldBatch(fdds::DataReader* r);
@@ -255,6 +260,10 @@ void DdsSource::Impl::OnStatus(fdds::DataReader* r) {
     const std::string id = st.server_id().c_str();
     std::lock_guard<std::mutex> l(mu_);
     ++stats_.status_samples;
+    if (!ValidId(id)) {
+      ++stats_.malformed;
+      continue;
+    }
     if (!Wanted(id)) {
       ++stats_.filtered;
       continue;
@@ -317,6 +326,10 @@ void DdsSource::Impl::OnWorld(fdds::DataReader* r) {
     {
       std::lock_guard<std::mutex> l(mu_);
       ++stats_.world_samples;
+      if (!ValidId(id)) {
+        ++stats_.malformed;
+        continue;
+      }
       if (!Wanted(id)) {
         ++stats_.filtered;
         continue;
@@ -339,6 +352,10 @@ void DdsSource::Impl::OnWorldBatch(fdds::DataReader* r) {
       std::lock_guard<std::mutex> l(mu_);
       ++stats_.world_batches;
       stats_.world_samples += int64_t(b.states().size());
+      if (!ValidId(id)) {
+        stats_.malformed += int64_t(b.states().size());
+        continue;
+      }
       if (!Wanted(id)) {
         stats_.filtered += int64_t(b.states().size());
         continue;
@@ -401,6 +418,10 @@ void DdsSource::Impl::OnEvent(fdds::DataReader* r) {
     {
       std::lock_guard<std::mutex> l(mu_);
       ++stats_.episode_events;
+      if (!ValidId(id)) {
+        ++stats_.malformed;
+        continue;
+      }
       if (!Wanted(id)) {
         ++stats_.filtered;
         continue;

@@ -1,5 +1,10 @@
 // The live page served at "/": one HTML document with a canvas scene and a
 // metrics panel, both fed by the server-sent events of "/events".
+//
+// Every string from the wire (server ids, class names) is text, never
+// markup: the page writes it with textContent or through esc(), so a peer
+// on the DDS domain cannot script the page (the evaluator also drops samples
+// whose server id breaks the protocol's rule, DdsSource).
 #include "navsafe/evaluator/monitor.h"
 
 namespace navsafe {
@@ -29,7 +34,16 @@ td:first-child,th:first-child{text-align:left}
 "use strict";
 const COLORS = {adult: "#9467bd", child: "#ff7f0e", elder: "#8c564b"};
 const EXTRA = ["#e377c2", "#006d2c", "#fdae6b", "#17becf"];
-function classColor(name, i) { return COLORS[name] || EXTRA[i % EXTRA.length]; }
+function classColor(name, i) {
+  if (Object.prototype.hasOwnProperty.call(COLORS, name)) return COLORS[name];
+  const k = Number.isInteger(i) && i >= 0 ? i : 0;
+  return EXTRA[k % EXTRA.length];
+}
+// Text for HTML: what innerHTML gets from the wire goes through here.
+function esc(v) {
+  return String(v).replace(/[&<>"']/g, c => ({"&": "&amp;", "<": "&lt;", ">": "&gt;", '"': "&quot;", "'": "&#39;"})[c]);
+}
+function int(v) { return Number.isFinite(v) ? String(Math.trunc(v)) : "–"; }
 function fmt(v, d) { return (v === null || v === undefined || !isFinite(v)) ? "–" : Number(v).toFixed(d); }
 function pct(v) { return (v === null || v === undefined || !isFinite(v)) ? "–" : (100 * v).toFixed(1) + " %"; }
 let bounds = null;
@@ -92,28 +106,38 @@ function drawScene(s) {
   document.getElementById("scenetext").textContent =
     "server " + s.server + ", env " + s.env + ", episode " + s.episode + ", step " + s.step +
     " (t = " + fmt(s.t, 1) + " s), v = " + fmt(s.robot.v, 2) + " m/s, w = " + fmt(s.robot.w, 2) + " rad/s";
-  document.getElementById("legend").innerHTML = s.classes.map((n, i) =>
-    '<span><span class="dot" style="background:' + classColor(n, i) + '"></span>' + n + '</span>').join("") +
-    '<span><span class="dot" style="background:#1f77b4"></span>robot</span>' +
-    '<span>dashed: static zone, filled sector: dynamic zone (bold: robot inside), red: scan</span>';
+  const legend = document.getElementById("legend");
+  legend.replaceChildren();
+  const item = (color, text) => {
+    const span = document.createElement("span");
+    if (color) {
+      const dot = document.createElement("span");
+      dot.className = "dot"; dot.style.background = color; span.appendChild(dot);
+    }
+    span.appendChild(document.createTextNode(text)); legend.appendChild(span);
+  };
+  s.classes.forEach((n, i) => item(classColor(n, i), String(n)));
+  item("#1f77b4", "robot");
+  item("", "dashed: static zone, filled sector: dynamic zone (bold: robot inside), red: scan");
 }
 function drawMetrics(m) {
-  let h = "<table><tr><th>complete episodes</th><td>" + m.complete + "</td></tr>" +
-    "<tr><th>incomplete</th><td>" + m.incomplete + "</td></tr>" +
-    "<tr><th>open</th><td>" + m.open + "</td></tr>" +
-    "<tr><th>success (all)</th><td>" + m.success + "</td></tr>" +
-    "<tr><th>collision (all)</th><td>" + m.collision + "</td></tr>" +
-    "<tr><th>timeout (all)</th><td>" + m.timeout + "</td></tr>" +
-    "<tr><th>rolling success (last " + m.rolling.n + ")</th><td>" + pct(m.rolling.success) + "</td></tr>" +
+  // Counts through int(), names through esc(): nothing from the wire is markup.
+  let h = "<table><tr><th>complete episodes</th><td>" + int(m.complete) + "</td></tr>" +
+    "<tr><th>incomplete</th><td>" + int(m.incomplete) + "</td></tr>" +
+    "<tr><th>open</th><td>" + int(m.open) + "</td></tr>" +
+    "<tr><th>success (all)</th><td>" + int(m.success) + "</td></tr>" +
+    "<tr><th>collision (all)</th><td>" + int(m.collision) + "</td></tr>" +
+    "<tr><th>timeout (all)</th><td>" + int(m.timeout) + "</td></tr>" +
+    "<tr><th>rolling success (last " + int(m.rolling.n) + ")</th><td>" + pct(m.rolling.success) + "</td></tr>" +
     "<tr><th>rolling collision</th><td>" + pct(m.rolling.collision) + "</td></tr>" +
     "<tr><th>rolling timeout</th><td>" + pct(m.rolling.timeout) + "</td></tr>" +
-    "<tr><th>rejected samples</th><td>" + m.rejected + "</td></tr>" +
-    "<tr><th>laser-only / geometry-only</th><td>" + m.laser_only + " / " + m.geometry_only + "</td></tr></table>";
+    "<tr><th>rejected samples</th><td>" + int(m.rejected) + "</td></tr>" +
+    "<tr><th>laser-only / geometry-only</th><td>" + int(m.laser_only) + " / " + int(m.geometry_only) + "</td></tr></table>";
   h += "<h4>Servers</h4><table><tr><th>server</th><th>samples</th><th>steps/s</th></tr>" +
-    m.servers.map(s => "<tr><td>" + s.name + "</td><td>" + s.samples + "</td><td>" + fmt(s.steps_per_s, 0) + "</td></tr>").join("") + "</table>";
+    m.servers.map(s => "<tr><td>" + esc(s.name) + "</td><td>" + int(s.samples) + "</td><td>" + fmt(s.steps_per_s, 0) + "</td></tr>").join("") + "</table>";
   h += "<h4>Per class (mean per episode)</h4><table><tr><th>class</th><th>episodes</th><th>min dist m</th>" +
     "<th>t human-steps static s</th><th>t human-steps dynamic s</th><th>t any-step static s</th><th>t any-step dynamic s</th></tr>" +
-    m.classes.map(c => "<tr><td>" + c.name + "</td><td>" + c.episodes + "</td><td>" + fmt(c.min_dist, 2) + "</td><td>" +
+    m.classes.map(c => "<tr><td>" + esc(c.name) + "</td><td>" + int(c.episodes) + "</td><td>" + fmt(c.min_dist, 2) + "</td><td>" +
       fmt(c.t_hs, 2) + "</td><td>" + fmt(c.t_hd, 2) + "</td><td>" + fmt(c.t_as, 2) + "</td><td>" + fmt(c.t_ad, 2) + "</td></tr>").join("") + "</table>";
   document.getElementById("metrics").innerHTML = h;
 }

@@ -74,7 +74,8 @@ struct DdsSourceStats {
   int64_t status_samples = 0;
   int64_t observations = 0;
   int64_t filtered = 0;   // samples of servers not listed in `servers`
-  int64_t malformed = 0;  // batch rows of another server than their batch
+  int64_t malformed = 0;  // batch rows of another server than their batch; samples whose
+                          // server id breaks dds::ValidateServerId (dropped)
   int64_t servers_lost = 0;
 };
 
