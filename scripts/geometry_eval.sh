@@ -5,8 +5,9 @@
 # process, and the straight-to-goal planner as a floor. Writes
 # OUT/<label>_<world>/{result.json,table1.md} and prints one row each.
 #
-#   bash scripts/geometry_eval.sh [OUT] [SEED] [LABEL=CKPT ...]
-#   defaults: results/geometry, 1, the shipped table1 dz policies and raw
+#   bash scripts/geometry_eval.sh [--ship] [OUT] [SEED] [LABEL=CKPT ...]
+#   defaults: runs/geometry (results/geometry with --ship), 1, the shipped
+#   table1 dz policies and raw
 set -euo pipefail
 cd "$(dirname "$0")/.."
 DEFAULT_OUT=results/geometry

@@ -7,8 +7,9 @@
 # and the set's table1.md beside them, and prints per class pair the true
 # gap, the shuffled one and their paired difference.
 #
-#   bash scripts/semantic_ablation.sh [OUT] [SEED] [LABEL=CKPT ...]
-#   defaults: results/semantic, 1, the shipped table1 policies
+#   bash scripts/semantic_ablation.sh [--ship] [OUT] [SEED] [LABEL=CKPT ...]
+#   defaults: runs/semantic (results/semantic with --ship), 1, the shipped
+#   table1 policies
 #   SHUFFLE=derange (or a fixed permutation such as 2,1,0): the shuffled
 #   view's --class-shuffle, and a suffix on the directories (_derange, _2_1_0);
 #   default random (a uniform permutation per episode), no suffix

@@ -5,8 +5,8 @@
 # episode, fewer people) and on the hard set, in process. Writes
 # OUT/<label>_<humans>/{result.json,table1.md} and prints one row each.
 #
-#   bash scripts/sparse_eval.sh [OUT] [SEED] [LABEL=CKPT ...]
-#   defaults: results/sparse, 1, the shipped policies
+#   bash scripts/sparse_eval.sh [--ship] [OUT] [SEED] [LABEL=CKPT ...]
+#   defaults: runs/sparse (results/sparse with --ship), 1, the shipped policies
 set -euo pipefail
 cd "$(dirname "$0")/.."
 DEFAULT_OUT=results/sparse
