@@ -450,7 +450,9 @@ Status Monitor::Start() {
                        : (impl->server.bind_to_port(cfg_.bind_address, cfg_.port) ? cfg_.port : -1);
   if (port <= 0)
     return Status::Unavailable("monitor: cannot bind " + cfg_.bind_address + ":" +
-                               std::to_string(cfg_.port));
+                               std::to_string(cfg_.port) +
+                               " (in use by another evaluator or program?): pass --port 0 for a "
+                               "free port, or --no-monitor");
   port_ = port;
   impl->thread = std::thread([impl] { impl->server.listen_after_bind(); });
   // Wait until the accept loop runs: httplib's stop() before that point is

@@ -2,19 +2,25 @@
 // machine, forwards SIGINT/SIGTERM, and leaves nothing running.
 //
 //   navsafe demo    [--episodes 50] [--policy policies/table1/dz.ckpt] [--port 8080]
-//                   [--out out/demo] [--planner agent|example]
-//   navsafe eval    --policy CKPT [--episodes 500] [--set paper|hard|crossing] [--out DIR] [--port
-//   0]
-//                   [--planner agent|example] [--label NAME] [--variant raw|sz|dz]
-//   navsafe train   --variant raw|sz|dz [--profile table1|paper] [--servers N]
+//                   [--out out/demo] [--planner agent|example] [--set paper|hard|crossing]
+//   navsafe eval    [--policy CKPT] [--episodes 500] [--set paper|hard|crossing] [--out DIR]
+//                   [--port 0] [--planner agent|example] [--label NAME] [--variant raw|sz|dz]
+//   navsafe train   [--variant raw|sz|dz] [--profile table1|paper] [--servers N]
 //                   [--steps N] [--out DIR]
-//   navsafe compare RESULT.json... [--out FILE]
+//   navsafe compare RESULT.json... [--out FILE] [--no-paper]
+//   navsafe --version | navsafe [SUBCOMMAND] --help
 //
+// The command line goes through CLI11: -h/--help per subcommand on stdout
+// (exit 0); a bad argument prints the error and that subcommand's usage on
+// stderr (exit 2). Messages are coloured on a terminal only, never with
+// NO_COLOR set.
 // Every job gets its own DDS domain id and partition (NAVSAFE_DOMAIN_ID /
 // NAVSAFE_PARTITION, derived from the launcher's pid unless set), so jobs
 // and test runs on one machine never see each other. Child logs go to
 // <out>/<name>.log; the evaluator's output is shown on the terminal.
+#include <netinet/in.h>
 #include <signal.h>
+#include <sys/socket.h>
 #include <unistd.h>
 
 #include <atomic>
@@ -30,9 +36,12 @@
 #include <thread>
 #include <vector>
 
+#include <CLI/CLI.hpp>
+
 #include "navsafe/common/cli.h"
 #include "navsafe/common/file_io.h"
 #include "navsafe/server/child_process.h"
+#include "navsafe_launcher_version.h"
 
 namespace {
 
@@ -72,37 +81,37 @@ std::string SourceRoot() {
   return SelfDir() + "/../..";
 }
 
-struct Args {
-  std::map<std::string, std::string> kv;
-  std::vector<std::string> positional;
-  std::string Get(const std::string& k, const std::string& def) const {
-    auto it = kv.find(k);
-    return it == kv.end() ? def : it->second;
-  }
+// What `navsafe demo` and `navsafe eval` run (their flags).
+struct EvalArgs {
+  std::string episodes;  // default: demo 50, eval 500
+  std::string policy;    // default: <root>/policies/table1/dz.ckpt
+  std::string port;      // default: demo 8080, eval 0 (ephemeral)
+  std::string out;       // default: out/demo, out/eval
+  std::string planner = "agent";
+  std::string set = "paper";
+  std::string label, variant;
 };
 
-bool ParseArgs(int argc, char** argv, const std::vector<std::string>& flags, Args* out,
-               std::string* err) {
-  for (int i = 0; i < argc; ++i) {
-    std::string a = argv[i];
-    if (a.rfind("--", 0) != 0) {
-      out->positional.push_back(a);
-      continue;
-    }
-    a = a.substr(2);
-    bool known = false;
-    for (const auto& f : flags) known = known || f == a;
-    if (!known) {
-      *err = "unknown flag --" + a;
-      return false;
-    }
-    if (i + 1 >= argc) {
-      *err = "--" + a + " needs a value";
-      return false;
-    }
-    out->kv[a] = argv[++i];
-  }
-  return true;
+struct TrainArgs {
+  std::string variant = "dz", profile = "table1", servers = "0", steps = "6000000", out;
+};
+
+// Colour on a terminal only, and never with NO_COLOR set (no-color.org) or
+// TERM=dumb.
+bool UseColor(FILE* f) {
+  const char* no = std::getenv("NO_COLOR");
+  if (no != nullptr && *no != '\0') return false;
+  const char* term = std::getenv("TERM");
+  if (term != nullptr && std::string(term) == "dumb") return false;
+  return ::isatty(::fileno(f)) == 1;
+}
+
+// "[navsafe] ..." on stderr (the tag bold cyan on a terminal).
+void Note(const std::string& msg) {
+  if (UseColor(stderr))
+    std::fprintf(stderr, "\033[1;36m[navsafe]\033[0m %s\n", msg.c_str());
+  else
+    std::fprintf(stderr, "[navsafe] %s\n", msg.c_str());
 }
 
 // The processes of one job, stopped in reverse start order.
@@ -124,8 +133,10 @@ class Supervisor {
     const std::string log = show ? "" : out_ + "/" + name + ".log";
     Status st = c->Start(argv, env_, log);
     if (!st.ok()) return Status::Internal(name + ": " + st.message());
-    std::fprintf(stderr, "[navsafe] started %-10s pid %d%s%s\n", name.c_str(), c->pid(),
-                 show ? "" : "  log ", show ? "" : log.c_str());
+    char line[512];
+    std::snprintf(line, sizeof(line), "started %-10s pid %d%s%s", name.c_str(), c->pid(),
+                  show ? "" : "  log ", show ? "" : log.c_str());
+    Note(line);
     names_.push_back(name);
     procs_.push_back(std::move(c));
     return Status::Ok();
@@ -152,7 +163,7 @@ class Supervisor {
     for (size_t i = procs_.size(); i-- > 0;) {
       if (procs_[i]->running()) {
         procs_[i]->Stop(5.0);
-        std::fprintf(stderr, "[navsafe] stopped %s\n", names_[i].c_str());
+        Note("stopped " + names_[i]);
       }
     }
     procs_.clear();
@@ -174,11 +185,37 @@ class Supervisor {
   std::vector<std::unique_ptr<ChildProcess>> procs_;
 };
 
-int Usage(FILE* out = stderr);
-
 int Fail(const std::string& msg) {
-  std::fprintf(stderr, "navsafe: %s\n", msg.c_str());
+  if (UseColor(stderr))
+    std::fprintf(stderr, "\033[1;31mnavsafe: error:\033[0m %s\n", msg.c_str());
+  else
+    std::fprintf(stderr, "navsafe: error: %s\n", msg.c_str());
   return 1;
+}
+
+// A command-line error found after parsing: the message and the
+// subcommand's usage on stderr, exit 2 (as CLI11's own errors).
+int BadArgs(const CLI::App& sub, const std::string& msg) {
+  Fail(msg);
+  // The parent's help names the whole command ("navsafe demo ...").
+  std::fputs((sub.get_parent() ? sub.get_parent()->help() : sub.help()).c_str(), stderr);
+  return 2;
+}
+
+// Whether `port` on 127.0.0.1 can be bound now (the live page's port,
+// checked before any process starts).
+bool PortFree(int port) {
+  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
+  if (fd < 0) return true;
+  int yes = 1;
+  ::setsockopt(fd, SOL_SOCKET, SO_REUSEADDR, &yes, sizeof(yes));
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  a.sin_port = htons(uint16_t(port));
+  const bool ok = ::bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof(a)) == 0;
+  ::close(fd);
+  return ok;
 }
 
 void PrintFile(const std::string& path) {
@@ -214,38 +251,47 @@ std::string EvaluationServerConfig(const std::string& set) {
 }
 
 // Server + planner + evaluator in benchmark mode; then the report.
-int RunEvaluation(const Args& a, const std::string& default_out, int default_episodes, bool demo) {
+int RunEvaluation(const CLI::App& cmd, const EvalArgs& a, bool demo) {
   const std::string root = SourceRoot();
-  const std::string out = a.Get("out", default_out);
-  const std::string episodes = a.Get("episodes", std::to_string(default_episodes));
-  const std::string set = a.Get("set", "paper");
+  const std::string out = !a.out.empty() ? a.out : demo ? "out/demo" : "out/eval";
+  const std::string episodes = !a.episodes.empty() ? a.episodes : demo ? "50" : "500";
+  const std::string port = !a.port.empty() ? a.port : demo ? "8080" : "0";
+  long long n = 0;
+  std::string err;
+  if (!navsafe::ParseIntArg("--episodes", episodes, 1, 100000000, &n, &err) ||
+      !navsafe::ParseIntArg("--port", port, 0, 65535, &n, &err)) {
+    return BadArgs(cmd, err);
+  }
   // The server must play the set the evaluator counts: each set has its
   // evaluation server config (stream_benchmark with benchmark_hard /
   // benchmark_crossing), else the evaluator waits for episodes that never come.
-  const std::string server_config = EvaluationServerConfig(set);
+  const std::string server_config = EvaluationServerConfig(a.set);
   if (server_config.empty()) {
-    Fail("--set must be paper, hard or crossing, got '" + set + "'");
-    return Usage();
+    return BadArgs(cmd, "--set must be paper, hard or crossing, got '" + a.set + "'");
+  }
+  // The live page's port, before anything starts.
+  if (n > 0 && !PortFree(int(n))) {
+    return Fail("cannot bind the live page to 127.0.0.1:" + port +
+                ": the port is in use (another navsafe demo or evaluator?); pass --port 0 for a "
+                "free port, or --port N for another one");
   }
   if (const navsafe::Status st = navsafe::MakeOutDir(out); !st.ok()) return Fail(st.message());
-  std::string planner = a.Get("planner", "agent");
-  std::string policy = a.Get("policy", root + "/policies/table1/dz.ckpt");
+  std::string planner = a.planner;
+  const std::string policy = !a.policy.empty() ? a.policy : root + "/policies/table1/dz.ckpt";
   if (planner == "agent" && ::access(policy.c_str(), R_OK) != 0) {
-    std::fprintf(stderr,
-                 "[navsafe] no trained policy at %s: using the example planner instead "
-                 "(goal seeking with reactive avoidance)\n",
-                 policy.c_str());
+    Note("no trained policy at " + policy +
+         ": using the example planner instead (goal seeking with reactive avoidance)");
     planner = "example";
   }
-  if (planner != "agent" && planner != "example") return Fail("--planner must be agent or example");
-  const std::string label = a.Get("label", planner == "agent" ? "dz (shipped)" : "example planner");
+  const std::string label = !a.label.empty()     ? a.label
+                            : planner == "agent" ? "dz (shipped)"
+                                                 : "example planner";
   // The zone that counts for Table I's t_* columns (the policy's own reward).
-  const std::string variant = a.Get("variant", planner == "agent" ? "dz" : "raw");
+  const std::string variant = !a.variant.empty() ? a.variant : planner == "agent" ? "dz" : "raw";
 
   Supervisor sup(out);
-  std::fprintf(stderr, "[navsafe] DDS domain %s, partition %s\n",
-               sup.env().at("NAVSAFE_DOMAIN_ID").c_str(),
-               sup.env().at("NAVSAFE_PARTITION").c_str());
+  Note("DDS domain " + sup.env().at("NAVSAFE_DOMAIN_ID") + ", partition " +
+       sup.env().at("NAVSAFE_PARTITION"));
   // Our agent needs the server to observe as its policy was trained (dz:
   // dynamic zone radii): the checkpoint's env config beside it.
   std::vector<std::string> server = {FindProgram("navsafe-server"), "--config",
@@ -253,10 +299,8 @@ int RunEvaluation(const Args& a, const std::string& default_out, int default_epi
   if (planner == "agent") {
     const std::string env = PolicyEnvConfig(policy);
     if (env.empty()) {
-      std::fprintf(stderr,
-                   "[navsafe] no env config beside %s (<name>.env_config.pbtxt or "
-                   "env_config.pbtxt): the server uses the table1 profile\n",
-                   policy.c_str());
+      Note("no env config beside " + policy +
+           " (<name>.env_config.pbtxt or env_config.pbtxt): the server uses the table1 profile");
     } else {
       // Training's random obstacles stay out of the benchmark's empty arena.
       server.insert(server.end(),
@@ -268,11 +312,11 @@ int RunEvaluation(const Args& a, const std::string& default_out, int default_epi
   // topic before the planner's reset starts the first episodes (otherwise
   // their first steps are missed and they count as incomplete).
   if (st.ok()) {
-    st = sup.Start("evaluator",
-                   {FindProgram("navsafe-eval"), "benchmark", "--set", set, "--episodes", episodes,
-                    "--label", label, "--variant", variant, "--port",
-                    a.Get("port", demo ? "8080" : "0"), "--out-dir", out},
-                   /*show=*/true);
+    st =
+        sup.Start("evaluator",
+                  {FindProgram("navsafe-eval"), "benchmark", "--set", a.set, "--episodes", episodes,
+                   "--label", label, "--variant", variant, "--port", port, "--out-dir", out},
+                  /*show=*/true);
   }
   if (st.ok()) {
     std::this_thread::sleep_for(std::chrono::seconds(2));
@@ -288,7 +332,7 @@ int RunEvaluation(const Args& a, const std::string& default_out, int default_epi
   std::string who;
   const int code = sup.WaitFor("evaluator", &who);
   if (code == -1) {
-    std::fprintf(stderr, "[navsafe] interrupted: stopping\n");
+    Note("interrupted: stopping");
     return 130;
   }
   if (code == -2) {
@@ -332,21 +376,20 @@ int RunEvaluation(const Args& a, const std::string& default_out, int default_epi
   if (rc == 0)
     std::printf("report:  %s/report.html\n", out.c_str());
   else
-    std::fprintf(stderr, "[navsafe] report failed, see %s/report.log\n", out.c_str());
+    Note("report failed, see " + out + "/report.log");
   return 0;
 }
 
-int CmdTrain(const Args& a) {
+int CmdTrain(const CLI::App& cmd, const TrainArgs& a) {
   const std::string root = SourceRoot();
-  const std::string variant = a.Get("variant", "dz");
-  const std::string profile = a.Get("profile", "table1");
-  const std::string out = a.Get("out", "runs/" + variant + "_" + profile);
-  long long servers = 0;
+  const std::string out = !a.out.empty() ? a.out : "runs/" + a.variant + "_" + a.profile;
+  long long servers = 0, steps = 0;
   std::string err;
-  if (!navsafe::ParseIntArg("--servers", a.Get("servers", "0"), 0, 64, &servers, &err)) {
-    Fail(err);
-    return Usage();
+  if (!navsafe::ParseIntArg("--servers", a.servers, 0, 64, &servers, &err) ||
+      !navsafe::ParseIntArg("--steps", a.steps, 1, 1000000000000LL, &steps, &err)) {
+    return BadArgs(cmd, err);
   }
+  const std::string variant = a.variant, profile = a.profile;
   if (const navsafe::Status st = navsafe::MakeOutDir(out); !st.ok()) return Fail(st.message());
   Supervisor sup(out);
   std::vector<std::string> train = {FindProgram("navsafe-agent"),
@@ -360,7 +403,7 @@ int CmdTrain(const Args& a) {
                                     "--out",
                                     out,
                                     "--total-steps",
-                                    a.Get("steps", "6000000")};
+                                    a.steps};
   if (::access((out + "/latest.ckpt").c_str(), R_OK) == 0) {
     train.push_back("--resume");
     train.push_back(out + "/latest.ckpt");
@@ -397,9 +440,11 @@ int CmdTrain(const Args& a) {
   return code == -1 ? 130 : code;
 }
 
-int CmdCompare(int argc, char** argv) {
+int CmdCompare(const std::vector<std::string>& results, const std::string& out, bool no_paper) {
   std::vector<std::string> args = {FindProgram("navsafe-eval"), "compare"};
-  for (int i = 0; i < argc; ++i) args.push_back(argv[i]);
+  args.insert(args.end(), results.begin(), results.end());
+  if (!out.empty()) args.insert(args.end(), {"--out", out});
+  if (no_paper) args.push_back("--no-paper");
   ChildProcess c;
   Status st = c.Start(args, {}, "");
   if (!st.ok()) return Fail(st.ToString());
@@ -410,50 +455,112 @@ int CmdCompare(int argc, char** argv) {
   return rc;
 }
 
-int Usage(FILE* out) {
-  std::fprintf(
-      out,
-      "usage: navsafe demo|eval|train|compare [flags]\n"
-      "  demo    [--episodes 50] [--policy CKPT] [--port 8080] [--out out/demo]\n"
-      "          [--planner agent|example]\n"
-      "  eval    [--policy CKPT] [--episodes 500] [--set paper|hard|crossing] [--out DIR]\n"
-      "          [--planner agent|example] [--label NAME] [--port 0]\n"
-      "  train   [--variant raw|sz|dz] [--profile table1|paper] [--servers N]\n"
-      "          [--steps N] [--out DIR]\n"
-      "  compare RESULT.json... [--out FILE]\n");
-  return out == stderr ? 2 : 0;
+// "navsafe <git describe> (<build type>, <ISA level>)".
+std::string VersionString() {
+  return std::string("navsafe ") + NAVSAFE_GIT_DESCRIBE + " (" + NAVSAFE_BUILD_TYPE + ", " +
+         NAVSAFE_ISA_LEVEL + ")";
+}
+
+void AddEvalFlags(CLI::App* c, EvalArgs* a, bool demo) {
+  c->add_option("--episodes", a->episodes,
+                std::string("benchmark episodes (default ") + (demo ? "50" : "500") + ")")
+      ->type_name("N");
+  c->add_option("--policy", a->policy,
+                "checkpoint the agent plays (default policies/table1/dz.ckpt; when absent, the "
+                "example planner plays)")
+      ->type_name("CKPT");
+  c->add_option("--port", a->port,
+                std::string("live page and /metrics port on 127.0.0.1 (default ") +
+                    (demo ? "8080" : "0") + "; 0 = a free port)")
+      ->type_name("PORT");
+  c->add_option(
+       "--out", a->out,
+       std::string("results, report and logs (default ") + (demo ? "out/demo" : "out/eval") + ")")
+      ->type_name("DIR");
+  c->add_option("--planner", a->planner, "who drives: agent (the policy) or example")
+      ->type_name("agent|example")
+      ->check(CLI::IsMember({"agent", "example"}).description(""));
+  c->add_option("--set", a->set, "benchmark set: paper, hard or crossing (default paper)")
+      ->type_name("SET");
+  c->add_option("--label", a->label, "planner name in tables (default: dz (shipped))")
+      ->type_name("NAME");
+  c->add_option("--variant", a->variant,
+                "raw|sz|dz: the zone that counts for Table I's t_* columns (default dz; raw "
+                "for the example planner)")
+      ->type_name("raw|sz|dz")
+      ->check(CLI::IsMember({"raw", "sz", "dz"}).description(""));
 }
 
 }  // namespace
 
 int main(int argc, char** argv) {
-  if (argc < 2) return Usage();
-  if (navsafe::WantsHelp(argc, argv) || std::string(argv[1]) == "help") return Usage(stdout);
+  CLI::App app{
+      "navsafe: starts and supervises the processes of one navsafe job on this machine "
+      "(its own DDS domain and partition), forwards Ctrl-C / SIGTERM and leaves nothing "
+      "running.",
+      "navsafe"};
+  app.get_formatter()->label("Usage", "usage");
+  app.get_formatter()->column_width(34);
+  app.failure_message(CLI::FailureMessage::help);
+  app.require_subcommand(1);
+  app.set_version_flag("--version", VersionString(),
+                       "print the version (git describe, build "
+                       "type, ISA level) and exit");
+  EvalArgs demo_args, eval_args;
+  TrainArgs train_args;
+  std::vector<std::string> compare_results;
+  std::string compare_out;
+  bool compare_no_paper = false;
+  CLI::App* demo =
+      app.add_subcommand("demo",
+                         "the shipped policy on the benchmark set, with the live page, the Table I "
+                         "comparison and the HTML report");
+  AddEvalFlags(demo, &demo_args, true);
+  CLI::App* eval = app.add_subcommand(
+      "eval",
+      "a policy (or the example planner) on a benchmark set over DDS: result.json, "
+      "episodes.csv, table1.md and report.html");
+  AddEvalFlags(eval, &eval_args, false);
+  CLI::App* train = app.add_subcommand("train",
+                                       "trains a policy (in process, or over "
+                                       "--servers N navsafe-servers)");
+  train->add_option("--variant", train_args.variant, "raw|sz|dz reward variant (default dz)")
+      ->type_name("raw|sz|dz")
+      ->check(CLI::IsMember({"raw", "sz", "dz"}).description(""));
+  train
+      ->add_option("--profile", train_args.profile,
+                   "env profile configs/profiles/<name>.pbtxt (default table1)")
+      ->type_name("NAME");
+  train
+      ->add_option("--servers", train_args.servers,
+                   "DDS servers to start and train on; 0 = in process (default 0)")
+      ->type_name("N");
+  train->add_option("--steps", train_args.steps, "total env steps (default 6000000)")
+      ->type_name("N");
+  train->add_option("--out", train_args.out, "run folder (default runs/<variant>_<profile>)")
+      ->type_name("DIR");
+  CLI::App* compare = app.add_subcommand("compare", "Table I of result JSONs side by side");
+  compare->add_option("results", compare_results, "result.json files")
+      ->type_name("RESULT.json...")
+      ->required();
+  compare->add_option("--out", compare_out, "write the table to this file")->type_name("FILE");
+  compare->add_flag("--no-paper", compare_no_paper, "without the paper's rows");
+  for (CLI::App* sub : {demo, eval, train, compare}) sub->fallthrough(false);
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    // Help and version on stdout (exit 0); errors, with the usage of the
+    // subcommand at hand, on stderr (exit 2).
+    const int rc = e.get_exit_code() == 0 ? app.exit(e) : (app.exit(e, std::cerr, std::cerr), 2);
+    return rc;
+  }
   struct sigaction sa {};
   sa.sa_handler = OnSignal;
   sigaction(SIGINT, &sa, nullptr);
   sigaction(SIGTERM, &sa, nullptr);
-  const std::string cmd = argv[1];
-  Args a;
-  std::string err;
-  if (cmd == "compare") return CmdCompare(argc - 2, argv + 2);
-  if (cmd == "demo" || cmd == "eval") {
-    if (!ParseArgs(argc - 2, argv + 2,
-                   {"episodes", "policy", "port", "out", "planner", "set", "label", "variant"}, &a,
-                   &err)) {
-      Fail(err);
-      return Usage();
-    }
-    return cmd == "demo" ? RunEvaluation(a, "out/demo", 50, true)
-                         : RunEvaluation(a, "out/eval", 500, false);
-  }
-  if (cmd == "train") {
-    if (!ParseArgs(argc - 2, argv + 2, {"variant", "profile", "servers", "steps", "out"}, &a,
-                   &err)) {
-      Fail(err);
-      return Usage();
-    }
-    return CmdTrain(a);
-  }
-  return Usage();
+  if (*demo) return RunEvaluation(*demo, demo_args, true);
+  if (*eval) return RunEvaluation(*eval, eval_args, false);
+  if (*train) return CmdTrain(*train, train_args);
+  return CmdCompare(compare_results, compare_out, compare_no_paper);
 }

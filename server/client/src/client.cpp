@@ -926,7 +926,10 @@ Status Client::WaitForServers(int n, double timeout_s) {
     return Status::Unavailable("fewer than " + std::to_string(n) + " server(s) found in domain " +
                                std::to_string(impl_->opt_.dds.domain_id) + ", partition '" +
                                impl_->opt_.dds.partition + "' within " + std::to_string(timeout_s) +
-                               " s");
+                               " s: start one there (navsafe-server --config "
+                               "configs/server/lockstep.pbtxt, with the same NAVSAFE_DOMAIN_ID / "
+                               "NAVSAFE_PARTITION or --domain / --partition), or let the launcher "
+                               "start them (navsafe train --servers N, navsafe eval)");
   }
   return Status::Ok();
 }
