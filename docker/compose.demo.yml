@@ -64,6 +64,7 @@ services:
       - >-
         navsafe-eval benchmark --set paper --episodes "${NAVSAFE_EPISODES:-50}"
         --label dz --bind 0.0.0.0 --port 8080
+        --config /opt/navsafe/policies/table1/dz.env_config.pbtxt
         --out-dir /var/lib/navsafe/results &&
         navsafe-eval report --result /var/lib/navsafe/results/result.json
         --out /var/lib/navsafe/results/report.html

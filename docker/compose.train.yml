@@ -84,7 +84,9 @@ services:
   evaluator:
     <<: *navsafe
     depends_on: [discovery]
-    command: ["navsafe-eval", "live", "--bind", "0.0.0.0", "--port", "8080"]
+    # --config: the servers' env, for the live page's walls and zones.
+    command: ["navsafe-eval", "live", "--bind", "0.0.0.0", "--port", "8080",
+              "--config", "/opt/navsafe/policies/table1/dz.env_config.pbtxt"]
     ports:
       - "${NAVSAFE_EVAL_BIND:-127.0.0.1}:${NAVSAFE_EVAL_PORT:-8081}:8080"
 

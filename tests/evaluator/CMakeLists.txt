@@ -33,6 +33,11 @@ foreach(src ${NAVSAFE_EVAL_TESTS})
     add_dependencies(${tname} navsafe navsafe-bench-policy navsafe-server navsafe-agent
                      navsafe-eval navsafe-sim navsafe-example-planner)
   endif()
+  # launcher_live_page: decodes Chromium's screenshots (PNG) with zlib.
+  if(name STREQUAL "launcher_live_page_it_test")
+    find_package(ZLIB REQUIRED)
+    target_link_libraries(${tname} PRIVATE ZLIB::ZLIB)
+  endif()
   if(name MATCHES "_it_test$")
     gtest_discover_tests(${tname} PROPERTIES LABELS integration TIMEOUT 120
                          DISCOVERY_TIMEOUT 60)

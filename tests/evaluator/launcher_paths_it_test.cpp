@@ -70,6 +70,7 @@ TEST(LauncherPaths, DemoWithTheExamplePlannerRunsEveryEpisodeAndEnds) {
   ASSERT_EQ(r.rc, 0) << r.log;
   ASSERT_TRUE(r.has_result) << r.log;
   EXPECT_EQ(r.result.complete, 3) << r.log;
+  EXPECT_NE(r.log.find("not a terminal: the demo ends here"), std::string::npos) << r.log;
   Shell("rm -rf " + dir);
 }
 

@@ -90,6 +90,10 @@ struct EvalArgs {
   std::string planner = "agent";
   std::string set = "paper";
   std::string label, variant;
+  // demo only: what happens after the benchmark (see Interactive()).
+  bool watch = false;    // no benchmark: watch until Ctrl-C
+  bool wait = false;     // keep watching after the benchmark, terminal or not
+  bool no_wait = false;  // end after the benchmark, even on a terminal
 };
 
 struct TrainArgs {
@@ -250,6 +254,94 @@ std::string EvaluationServerConfig(const std::string& set) {
   return "";
 }
 
+// Someone is there to watch and to press Ctrl-C: stdin and stdout are
+// terminals, and no CI system says otherwise (CI=...).
+bool Interactive() {
+  const char* ci = std::getenv("CI");
+  if (ci != nullptr && *ci != '\0' && std::string(ci) != "0" && std::string(ci) != "false")
+    return false;
+  return ::isatty(STDIN_FILENO) == 1 && ::isatty(STDOUT_FILENO) == 1;
+}
+
+// What the demo's watch phase plays.
+struct WatchPlan {
+  std::string root, out, planner, policy;
+  std::string env;   // the server's env config (also the evaluator's --config)
+  std::string port;  // the live page's
+  std::string label, variant;
+  std::string record;  // agent: recorded episodes to replay ("" = record them first)
+};
+
+// The paper's six qualitative scenarios (Fig. 3), as scenario files.
+std::vector<std::string> QualitativeScenarioArgs(const std::string& root) {
+  std::vector<std::string> v;
+  for (const char* s : {"side_3", "side_6", "side_9", "front_3", "front_6", "front_9"}) {
+    v.push_back("--scenario");
+    v.push_back(root + "/configs/scenarios/" + s + ".json");
+  }
+  return v;
+}
+
+// Keeps the live page up with episodes at the pace of real time until
+// Ctrl-C / SIGTERM (exit 0 then). The example planner drives a real-time
+// server (configs/server/watch.pbtxt) watched by `navsafe-eval live`; our
+// agent drives lockstep servers only, so its episodes (the six qualitative
+// scenarios, played by the same policy in process) are replayed to the page
+// at 1 / dt by `navsafe-eval serve-replay --loop`.
+int Watch(const WatchPlan& w) {
+  Supervisor sup(w.out);
+  Status st;
+  if (w.planner == "agent") {
+    std::string rec = w.record;
+    if (rec.empty()) {
+      rec = w.out + "/watch.navrec";
+      std::vector<std::string> cmd = {FindProgram("navsafe-bench-policy"), "--checkpoint", w.policy,
+                                      "--records", rec};
+      for (const std::string& s : QualitativeScenarioArgs(w.root)) cmd.push_back(s);
+      ChildProcess tr;
+      int trc = 1;
+      Note("recording the policy's episodes for the live page (" + w.out + "/watch.log)");
+      if (!tr.Start(cmd, {}, w.out + "/watch.log").ok() || !tr.Wait(300, &trc) || trc != 0) {
+        tr.Kill();
+        return Fail("recording the policy's episodes failed; its log ends with:\n" + tr.ReadLog());
+      }
+    }
+    st = sup.Start("replay",
+                   {FindProgram("navsafe-eval"), "serve-replay", "--records", rec, "--rate", "10",
+                    "--loop", "--config", w.env, "--port", w.port},
+                   /*show=*/true);
+    if (st.ok()) Note("watching: the policy's episodes replayed at real time (10 Hz)");
+  } else {
+    st = sup.Start("server", {FindProgram("navsafe-server"), "--config",
+                              w.root + "/configs/server/watch.pbtxt", "--env-config", w.env});
+    if (st.ok()) {
+      st = sup.Start(
+          "evaluator",
+          // Normal priority: the page is what the user watches (live's
+          // default, idle, yields to training and starves on a busy machine).
+          {FindProgram("navsafe-eval"), "live", "--priority", "normal", "--config", w.env, "--port",
+           w.port, "--label", w.label, "--variant", w.variant, "--out-dir", w.out + "/watch"},
+          /*show=*/true);
+    }
+    if (st.ok()) {
+      std::this_thread::sleep_for(std::chrono::seconds(2));
+      st = sup.Start("planner", {FindProgram("navsafe-example-planner"), "--episodes", "0"});
+    }
+    if (st.ok()) Note("watching: benchmark episodes in real time (10 Hz)");
+  }
+  if (!st.ok()) return Fail(st.ToString());
+  Note("the live page (address above) stays up until Ctrl-C");
+  std::string who;
+  if (sup.WaitFor("", &who) == -2) {
+    const std::string tail = sup.LogTail(who);
+    sup.StopAll();
+    return Fail(who + " exited unexpectedly; its log ends with:\n" + tail);
+  }
+  sup.StopAll();
+  Note("stopped watching");
+  return 0;
+}
+
 // Server + planner + evaluator in benchmark mode; then the report.
 int RunEvaluation(const CLI::App& cmd, const EvalArgs& a, bool demo) {
   const std::string root = SourceRoot();
@@ -296,6 +388,10 @@ int RunEvaluation(const CLI::App& cmd, const EvalArgs& a, bool demo) {
   // dynamic zone radii): the checkpoint's env config beside it.
   std::vector<std::string> server = {FindProgram("navsafe-server"), "--config",
                                      root + "/configs/server/" + server_config};
+  // The env the server plays, which the evaluator also reads (--config):
+  // the walls, zones and classes the live page draws and the own-zone check
+  // use. Without it the page shows bare dots.
+  std::string server_env = root + "/configs/profiles/table1.pbtxt";  // evaluation*.pbtxt's
   if (planner == "agent") {
     const std::string env = PolicyEnvConfig(policy);
     if (env.empty()) {
@@ -303,20 +399,22 @@ int RunEvaluation(const CLI::App& cmd, const EvalArgs& a, bool demo) {
            " (<name>.env_config.pbtxt or env_config.pbtxt): the server uses the table1 profile");
     } else {
       // Training's random obstacles stay out of the benchmark's empty arena.
-      server.insert(server.end(),
-                    {"--env-config", env + "," + root + "/configs/eval/empty_arena.pbtxt"});
+      server_env = env + "," + root + "/configs/eval/empty_arena.pbtxt";
+      server.insert(server.end(), {"--env-config", server_env});
     }
   }
+  WatchPlan watch{root, out, planner, policy, server_env, port, label, variant, ""};
+  if (demo && a.watch) return Watch(watch);
   Status st = sup.Start("server", server);
   // The evaluator first, so that it has matched the server's world-state
   // topic before the planner's reset starts the first episodes (otherwise
   // their first steps are missed and they count as incomplete).
   if (st.ok()) {
-    st =
-        sup.Start("evaluator",
-                  {FindProgram("navsafe-eval"), "benchmark", "--set", a.set, "--episodes", episodes,
-                   "--label", label, "--variant", variant, "--port", port, "--out-dir", out},
-                  /*show=*/true);
+    st = sup.Start("evaluator",
+                   {FindProgram("navsafe-eval"), "benchmark", "--set", a.set, "--episodes",
+                    episodes, "--label", label, "--variant", variant, "--port", port, "--out-dir",
+                    out, "--config", server_env},
+                   /*show=*/true);
   }
   if (st.ok()) {
     std::this_thread::sleep_for(std::chrono::seconds(2));
@@ -351,10 +449,7 @@ int RunEvaluation(const CLI::App& cmd, const EvalArgs& a, bool demo) {
   if (planner == "agent") {
     std::vector<std::string> tracks = {FindProgram("navsafe-bench-policy"), "--checkpoint", policy,
                                        "--records", out + "/scenarios.navrec"};
-    for (const char* s : {"side_3", "side_6", "side_9", "front_3", "front_6", "front_9"}) {
-      tracks.push_back("--scenario");
-      tracks.push_back(root + "/configs/scenarios/" + s + ".json");
-    }
+    for (const std::string& s : QualitativeScenarioArgs(root)) tracks.push_back(s);
     ChildProcess tr;
     int trc = 1;
     if (tr.Start(tracks, {}, out + "/scenarios.log").ok()) tr.Wait(120, &trc);
@@ -377,7 +472,16 @@ int RunEvaluation(const CLI::App& cmd, const EvalArgs& a, bool demo) {
     std::printf("report:  %s/report.html\n", out.c_str());
   else
     Note("report failed, see " + out + "/report.log");
-  return 0;
+  std::fflush(stdout);
+  if (!demo || g_signal) return 0;
+  if (a.no_wait || !(a.wait || Interactive())) {
+    if (!a.no_wait)
+      Note("not a terminal: the demo ends here (--wait keeps the live page up, watching)");
+    return 0;
+  }
+  if (::access((out + "/scenarios.navrec").c_str(), R_OK) == 0)
+    watch.record = out + "/scenarios.navrec";
+  return Watch(watch);
 }
 
 int CmdTrain(const CLI::App& cmd, const TrainArgs& a) {
@@ -516,6 +620,16 @@ int main(int argc, char** argv) {
                          "the shipped policy on the benchmark set, with the live page, the Table I "
                          "comparison and the HTML report");
   AddEvalFlags(demo, &demo_args, true);
+  demo->add_flag("--watch", demo_args.watch,
+                 "no benchmark: keep the live page up with episodes at real time until Ctrl-C");
+  demo->add_flag("--wait", demo_args.wait,
+                 "after the benchmark, keep watching until Ctrl-C even without a terminal");
+  demo->add_flag("--no-wait", demo_args.no_wait,
+                 "end after the benchmark and the report, even on a terminal");
+  demo->footer(
+      "On a terminal (stdin and stdout, CI unset) the demo keeps its live page up after the "
+      "benchmark, showing episodes at real time, until Ctrl-C; otherwise it ends after the "
+      "report. The page draws walls, zones, scan and people from the server's env config.");
   CLI::App* eval = app.add_subcommand(
       "eval",
       "a policy (or the example planner) on a benchmark set over DDS: result.json, "
