@@ -3,6 +3,7 @@
 //
 //   navsafe demo    [--episodes 50] [--policy policies/table1/dz.ckpt] [--port 8080]
 //                   [--out out/demo] [--planner agent|example] [--set paper|hard|crossing]
+//                   [--watch | --wait | --no-wait]
 //   navsafe eval    [--policy CKPT] [--episodes 500] [--set paper|hard|crossing] [--out DIR]
 //                   [--port 0] [--planner agent|example] [--label NAME] [--variant raw|sz|dz]
 //   navsafe train   [--variant raw|sz|dz] [--profile table1|paper] [--servers N]
@@ -14,6 +15,12 @@
 // (exit 0); a bad argument prints the error and that subcommand's usage on
 // stderr (exit 2). Messages are coloured on a terminal only, never with
 // NO_COLOR set.
+//
+// `navsafe demo` on a terminal (stdin and stdout, CI unset) or with --wait
+// keeps its live page up after the report, with episodes at real time,
+// until Ctrl-C / SIGTERM (exit 0); elsewhere, or with --no-wait, it ends
+// after the report. --watch skips the benchmark.
+//
 // Every job gets its own DDS domain id and partition (NAVSAFE_DOMAIN_ID /
 // NAVSAFE_PARTITION, derived from the launcher's pid unless set), so jobs
 // and test runs on one machine never see each other. Child logs go to
@@ -147,7 +154,8 @@ class Supervisor {
   }
 
   // Waits until `name` exits (returns its exit code), a signal arrives (-1),
-  // or another process exits unexpectedly (-2, naming it in *who).
+  // or another process exits unexpectedly (-2, naming it in *who). With
+  // `name` empty every exit is unexpected: only a signal ends it normally.
   int WaitFor(const std::string& name, std::string* who) {
     while (true) {
       if (g_signal) return -1;
