@@ -192,6 +192,7 @@ class Child {
     }
   }
   ~Child() { Stop(SIGKILL, 5.0); }
+  pid_t pid() const { return pid_; }
   // Sends `sig` and waits up to `wait_s`; the exit code, or -1 if still
   // running (then SIGKILL to its group).
   int Stop(int sig, double wait_s) {
@@ -252,15 +253,15 @@ bool WaitForScene(int port, std::string* last) {
   return false;
 }
 
-Image Screenshot(const std::string& dir, const std::string& name, int port) {
+Image Screenshot(const std::string& dir, const std::string& name, int port, int timeout_ms) {
   const std::string png = dir + "/" + name + ".png";
   const std::string cmd =
       "timeout 90 chromium --headless --no-sandbox --disable-gpu --disable-quic --no-first-run "
       "--disable-background-networking --disable-component-update --disable-sync "
       "--user-data-dir=" +
-      dir + "/profile_" + name + " --window-size=1200,900 --timeout=8000 --screenshot=" + png +
-      " http://127.0.0.1:" + std::to_string(port) + "/ > " + dir + "/chromium_" + name +
-      ".log 2>&1";
+      dir + "/profile_" + name + " --window-size=1200,900 --timeout=" + std::to_string(timeout_ms) +
+      " --screenshot=" + png + " http://127.0.0.1:" + std::to_string(port) + "/ > " + dir +
+      "/chromium_" + name + ".log 2>&1";
   EXPECT_EQ(std::system(cmd.c_str()), 0) << cmd;
   std::string bytes;
   EXPECT_TRUE(ReadTextFile(png, &bytes).ok()) << png;
@@ -299,9 +300,17 @@ TEST(LauncherLivePage, TheDemosPageDrawsWallsPeopleAndScan) {
   std::string control_scene;
   ASSERT_TRUE(WaitForScene(control_port, &control_scene)) << control_scene.substr(0, 400);
 
-  const Image page = Screenshot(dir, "demo", port);
-  const Image bare = Screenshot(dir, "control", control_port);
-  const Drawn d = Inspect(page), c = Inspect(bare);
+  // A busy machine may start Chromium slowly: take a screenshot again, later,
+  // while the page has drawn no scene yet (no people at all).
+  Drawn d, c;
+  for (int timeout_ms : {8000, 20000}) {
+    d = Inspect(Screenshot(dir, "demo", port, timeout_ms));
+    if (d.people > 0) break;
+  }
+  for (int timeout_ms : {8000, 20000}) {
+    c = Inspect(Screenshot(dir, "control", control_port, timeout_ms));
+    if (c.people > 0) break;
+  }
   std::printf("demo page: walls %d px, people %d px (%d classes), scan %d px\n", d.wall, d.people,
               d.classes, d.scan);
   std::printf("control (no --config): walls %d px, people %d px, scan %d px\n", c.wall, c.people,
@@ -371,6 +380,47 @@ TEST(LauncherLivePage, TheDemoKeepsItsPageUpAfterTheBenchmarkUntilStopped) {
   EXPECT_FALSE(scene.empty()) << "no scene with people and walls on the kept page";
   EXPECT_EQ(launcher.Stop(SIGTERM, 30.0), 0);
   ReadTextFile(dir + "/launcher.log", &log);
+  EXPECT_NE(log.find("stopped watching"), std::string::npos) << log;
+  if (!HasFailure()) std::system(("rm -rf " + dir).c_str());
+}
+
+// On a terminal (a pseudo-terminal from util-linux `script`, as the README's
+// `bash scripts/demo.sh` gets one) the demo waits by itself after the
+// benchmark, and Ctrl-C (SIGINT to the launcher) ends it with exit 0.
+TEST(LauncherLivePage, OnATerminalTheDemoWaitsUntilCtrlC) {
+  if (std::system("command -v script > /dev/null 2>&1") != 0) {
+    GTEST_SKIP() << "util-linux `script` is not installed";
+  }
+  const std::string dir = testutil::MakeTempDir("navsafe_demo_tty");
+  const std::string bin = NAVSAFE_BINARY_DIR;
+  const std::string dds = "NAVSAFE_TRANSPORT=loopback NAVSAFE_DOMAIN_ID=" +
+                          std::to_string(10 + (::getpid() * 11 + 13) % 200) +
+                          " NAVSAFE_PARTITION=demo-tty-" + std::to_string(::getpid()) + " ";
+  const int port = FreePort();
+  ASSERT_GT(port, 0);
+  // `script` runs the launcher on the pty and writes what it shows to the log.
+  Child term("env -u CI " + dds + "TERM=dumb script -qefc 'exec " + bin +
+                 "/tools/navsafe demo --planner example --episodes 2 --port " +
+                 std::to_string(port) + " --out " + dir + "/out' " + dir + "/tty.log",
+             dir + "/script.log");
+  std::string log;
+  const auto until = Clock::now() + std::chrono::seconds(80);
+  while (Clock::now() < until && log.find("stays up until Ctrl-C") == std::string::npos) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(300));
+    ReadTextFile(dir + "/tty.log", &log);
+  }
+  ASSERT_NE(log.find("stays up until Ctrl-C"), std::string::npos) << log;
+  EXPECT_EQ(log.find("not a terminal"), std::string::npos) << log;
+  // Ctrl-C: SIGINT to the launcher (the child of `script`).
+  const std::string pids = dir + "/pids";
+  std::system(("pgrep -P " + std::to_string(term.pid()) + " > " + pids).c_str());
+  std::string launcher_pid;
+  ReadTextFile(pids, &launcher_pid);
+  ASSERT_FALSE(launcher_pid.empty()) << "no launcher under script";
+  ASSERT_EQ(::kill(std::stoi(launcher_pid), SIGINT), 0);
+  // script -e exits with the launcher's code.
+  EXPECT_EQ(term.Stop(0, 30.0), 0);
+  ReadTextFile(dir + "/tty.log", &log);
   EXPECT_NE(log.find("stopped watching"), std::string::npos) << log;
   if (!HasFailure()) std::system(("rm -rf " + dir).c_str());
 }

@@ -2,9 +2,9 @@
 // on the live page, never markup. A real Monitor serves the page and its
 // event stream on 127.0.0.1 with a server id and class names that carry
 // <img onerror=...> payloads; headless Chromium (Debian's `chromium`) loads
-// the page, runs its script on the events for 10 s and dumps the DOM. A payload that
-// ran would mark <body data-xss=...>; the escaped names must be shown as
-// text. Bounded by `timeout`.
+// the page, runs its script on the events for 8 s (longer on a busy machine) and dumps the DOM. A
+// payload that ran would mark <body data-xss=...>; the escaped names must be shown as text. Bounded
+// by `timeout`.
 #include <gtest/gtest.h>
 #include <httplib.h>
 
@@ -24,18 +24,25 @@ namespace {
 const char* kServer = "srv<img src=x onerror=\"document.body.setAttribute('data-xss','server')\">";
 const char* kClass = "adult<img src=x onerror=\"document.body.setAttribute('data-xss','class')\">";
 
-std::string DumpDom(const std::string& dir, const std::string& url) {
+// The page after `timeout_ms` of running on its events (--timeout: the
+// event stream never ends, so the load never completes).
+std::string DumpDom(const std::string& dir, const std::string& url, int timeout_ms) {
   const std::string out = dir + "/dom.html";
   const std::string cmd =
-      "timeout 60 chromium --headless --no-sandbox --disable-gpu --disable-quic --no-first-run "
+      "timeout 90 chromium --headless --no-sandbox --disable-gpu --disable-quic --no-first-run "
       "--disable-background-networking --disable-component-update --disable-sync "
       "--user-data-dir=" +
-      dir + "/profile --timeout=10000 --dump-dom " + url + " > " + out + " 2> " + dir +
-      "/chromium.log";
+      dir + "/profile --timeout=" + std::to_string(timeout_ms) + " --dump-dom " + url + " > " +
+      out + " 2> " + dir + "/chromium.log";
   EXPECT_EQ(std::system(cmd.c_str()), 0) << cmd;
   std::string dom;
   ReadTextFile(out, &dom);
   return dom;
+}
+
+bool Drawn(const std::string& dom) {
+  return dom.find("<div id=\"metrics\"><table>") != std::string::npos &&
+         dom.find("<div class=\"legend\" id=\"legend\"><span>") != std::string::npos;
 }
 
 TEST(LivePageXss, ServerIdsAndClassNamesAreTextNotMarkup) {
@@ -78,7 +85,13 @@ TEST(LivePageXss, ServerIdsAndClassNamesAreTextNotMarkup) {
   ASSERT_NE(scene->body.find("onerror"), std::string::npos) << scene->body;
 
   const std::string dir = testutil::MakeTempDir("navsafe_live_xss");
-  const std::string dom = DumpDom(dir, mon.url());
+  // A busy machine may start Chromium slowly: wait longer until the page
+  // has drawn both events (the checks below need a drawn page).
+  std::string dom;
+  for (int timeout_ms : {8000, 20000}) {
+    dom = DumpDom(dir, mon.url(), timeout_ms);
+    if (Drawn(dom)) break;
+  }
   ASSERT_NE(dom.find("navsafe live evaluator"), std::string::npos) << dom;
   // The page drew the metrics (its script ran on the event stream) ...
   ASSERT_NE(dom.find("<div id=\"metrics\"><table>"), std::string::npos)

@@ -681,6 +681,9 @@ int main(int argc, char** argv) {
   sa.sa_handler = OnSignal;
   sigaction(SIGINT, &sa, nullptr);
   sigaction(SIGTERM, &sa, nullptr);
+  // The terminal closed (a watched demo's window): stop as for Ctrl-C,
+  // leaving nothing running.
+  sigaction(SIGHUP, &sa, nullptr);
   if (*demo) return RunEvaluation(*demo, demo_args, true);
   if (*eval) return RunEvaluation(*eval, eval_args, false);
   if (*train) return CmdTrain(*train, train_args);
