@@ -14,6 +14,7 @@ PKGS=(
   libcpp-httplib-dev
   clang-format
   libcli11-dev
+  zlib1g-dev
 )
 # Optional extras for the evaluator's tests (real Prometheus scrape, headless
 # report rendering, compose validation). Skipped with NAVSAFE_SETUP_MINIMAL=1.
