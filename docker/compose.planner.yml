@@ -40,7 +40,9 @@ services:
   planner:
     <<: *navsafe
     depends_on: [discovery, server]
-    command: ["navsafe-example-planner"]
+    # Until stopped (--episodes 0): the evaluator decides when the set is
+    # done, and --abort-on-container-exit then stops the planner.
+    command: ["navsafe-example-planner", "--episodes", "0"]
 
   evaluator:
     <<: *navsafe
@@ -52,6 +54,7 @@ services:
       - >-
         navsafe-eval benchmark --set paper --episodes "${NAVSAFE_EPISODES:-50}"
         --label example-planner --bind 0.0.0.0 --port 8080
+        --config /opt/navsafe/configs/profiles/table1.pbtxt
         --out-dir /var/lib/navsafe/results &&
         navsafe-eval report --result /var/lib/navsafe/results/result.json
         --out /var/lib/navsafe/results/report.html
