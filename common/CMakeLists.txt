@@ -42,7 +42,8 @@ add_library(navsafe_common STATIC
   src/env.cpp
   src/vec_env.cpp
   src/curriculum.cpp
-  src/record.cpp)
+  src/record.cpp
+  src/progress.cpp)
 add_library(navsafe::common ALIAS navsafe_common)
 target_include_directories(navsafe_common PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(navsafe_common PUBLIC navsafe::proto box2d::box2d spdlog::spdlog)

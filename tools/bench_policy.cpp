@@ -28,6 +28,7 @@
 #include "navsafe/agent/policy.h"
 #include "navsafe/common/cli.h"
 #include "navsafe/common/env.h"
+#include "navsafe/common/progress.h"
 #include "navsafe/common/record.h"
 #include "navsafe/common/scenario.h"
 #include "navsafe/evaluator/aggregate.h"
@@ -341,6 +342,13 @@ Status PlayView(const Options& opt, const navsafe::agent::pb::Checkpoint& ckpt,
     st = start_next(i);
     if (!st.ok()) return st;
   }
+  // Rate and ETA on stderr (stdout holds the tables): one rewritten line on
+  // a terminal, a line every 10 % or 10 s otherwise.
+  navsafe::ProgressOptions po;
+  po.prefix = "navsafe-bench-policy: " + acfg.label + ": ";
+  po.total = total;
+  po.tty = navsafe::ProgressReporter::IsTerminal(stderr);
+  navsafe::ProgressReporter progress(po, stderr, navsafe::ProgressReporter::MonotonicSeconds);
   const int dim = envs[0]->layout().size;
   std::vector<float> obs(size_t(n) * dim);
   std::vector<navsafe::Action> actions(n);
@@ -371,11 +379,13 @@ Status PlayView(const Options& opt, const navsafe::agent::pb::Checkpoint& ckpt,
         rec.EndEpisode(info.outcome, envs[i]->state().step, envs[i]->state().path_length_m);
       }
       ++done;
+      progress.Update(done);
       st = start_next(i);
       if (!st.ok()) return st;
     }
   }
   if (!opt.records.empty()) rec.Close();
+  progress.Finish(done);
 
   out->encounter = encounter;
   return Status::Ok();

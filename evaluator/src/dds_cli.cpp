@@ -26,6 +26,7 @@
 #include "navsafe/common/cli.h"
 #include "navsafe/common/file_io.h"
 #include "navsafe/common/model.h"
+#include "navsafe/common/progress.h"
 #include "navsafe/common/scenario.h"
 #include "navsafe/evaluator/dds_source.h"
 #include "navsafe/evaluator/env_adapter.h"
@@ -578,11 +579,24 @@ int CmdBenchmark(int argc, char** argv, std::atomic<bool>* stop) {
     *done = int64_t(by_index.size()) >= episodes;
   };
   const double t0 = DdsSource::Now();
-  double last_print = t0;
   std::vector<EpisodeResult> chosen;
   int64_t complete = 0, wrong = 0;
   bool done = false;
   std::string end_reason = "stopped";
+  // Rate and ETA: one rewritten line on a terminal, a line every 10 % or 5 s
+  // in a log.
+  ProgressOptions po;
+  po.prefix = "benchmark: ";
+  po.unit = "episodes of the set";
+  po.rate_unit = "episodes";
+  po.total = episodes;
+  po.tty = ProgressReporter::IsTerminal(stdout);
+  po.plain_interval_s = 5.0;
+  ProgressReporter progress(po, stdout, [] { return DdsSource::Now(); });
+  auto progress_suffix = [&] {
+    return ", " + std::to_string(complete) + " complete" +
+           (wrong ? ", " + std::to_string(wrong) + " of another set or human count" : "");
+  };
   while (!*stop) {
     std::this_thread::sleep_for(std::chrono::milliseconds(100));
     src->Poll();
@@ -597,14 +611,7 @@ int CmdBenchmark(int argc, char** argv, std::atomic<bool>* stop) {
       end_reason = "every episode of the set finished";
       break;
     }
-    if (now - last_print >= 5.0) {
-      last_print = now;
-      std::printf(
-          "benchmark: %zu / %lld episodes of the set (%lld complete)%s\n", chosen.size(),
-          (long long)episodes, (long long)complete,
-          wrong ? (", " + std::to_string(wrong) + " of another set or human count").c_str() : "");
-      std::fflush(stdout);
-    }
+    progress.Update(int64_t(chosen.size()), progress_suffix());
     if (!planner_cmd.empty() && !planner_p.running()) {
       end_reason = "the planner exited";
       break;
@@ -637,6 +644,7 @@ int CmdBenchmark(int argc, char** argv, std::atomic<bool>* stop) {
     covered(&chosen, &complete, &wrong, &done);
   }
   src.reset();
+  progress.Finish(int64_t(chosen.size()), progress_suffix());
   Aggregator agg(c.agg);
   for (const EpisodeResult& r : chosen) agg.Add(r);
   AggregateResult a = agg.Compute();
