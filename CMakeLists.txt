@@ -29,6 +29,7 @@ find_package(box2d REQUIRED)
 find_package(Protobuf REQUIRED)
 find_package(spdlog REQUIRED)
 find_package(Threads REQUIRED)
+find_package(CLI11 REQUIRED)
 
 add_subdirectory(common)
 if(NAVSAFE_BUILD_AGENT)

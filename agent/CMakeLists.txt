@@ -44,7 +44,7 @@ target_compile_options(navsafe_agent PRIVATE ${NAVSAFE_WARNINGS} -O3 -funroll-lo
 set_target_properties(navsafe_agent PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
 add_executable(navsafe-agent tools/agent_main.cpp)
-target_link_libraries(navsafe-agent PRIVATE navsafe::agent)
+target_link_libraries(navsafe-agent PRIVATE navsafe::agent navsafe::cli)
 target_compile_options(navsafe-agent PRIVATE ${NAVSAFE_WARNINGS})
 
 # navsafe::agent_dds — the learner's DDS half: DdsBackend (EnvBackend over
@@ -74,7 +74,7 @@ if(NAVSAFE_BUILD_DDS AND EXISTS ${PROJECT_SOURCE_DIR}/server/client/CMakeLists.t
     src/distributed_worker.cpp)
   add_library(navsafe::agent_dds ALIAS navsafe_agent_dds)
   target_include_directories(navsafe_agent_dds PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-  target_link_libraries(navsafe_agent_dds PUBLIC navsafe::agent navsafe::client
+  target_link_libraries(navsafe_agent_dds PUBLIC navsafe::agent navsafe::cli navsafe::client
                         navsafe_agent_dist_proto spdlog::spdlog)
   target_compile_options(navsafe_agent_dds PRIVATE ${NAVSAFE_WARNINGS})
 

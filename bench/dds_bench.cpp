@@ -45,6 +45,8 @@
 #include <fastdds/dds/subscriber/SampleInfo.hpp>
 
 #include "navsafe/client/client.h"
+#include "navsafe/common/cli.h"
+#include "navsafe/common/cli_app.h"
 #include "navsafe/common/vec_env.h"
 #include "navsafe/msg/protocolPubSubTypes.h"
 #include "navsafe/server/child_process.h"
@@ -558,68 +560,67 @@ LockstepResult Lockstep(const Options& o, int k, bool batched, bool shm, int gro
   return res;
 }
 
-bool ParseArgs(int argc, char** argv, Options* o) {
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    auto next = [&]() -> std::string { return i + 1 < argc ? argv[++i] : ""; };
-    if (a == "--ks") {
-      o->ks.clear();
-      std::stringstream ss(next());
-      std::string item;
-      while (std::getline(ss, item, ',')) o->ks.push_back(std::atoi(item.c_str()));
-    } else if (a == "--rounds") {
-      o->rounds = std::max(100, std::atoi(next().c_str()));
-    } else if (a == "--threads") {
-      o->threads = std::max(1, std::atoi(next().c_str()));
-    } else if (a == "--transport") {
-      o->transport = next();
-    } else if (a == "--pipeline") {
-      o->pipeline = std::max(1, std::atoi(next().c_str()));
-    } else if (a == "--json") {
-      o->json = true;
-    } else if (a == "--no-shm") {
-      o->shm = false;
-    } else if (a == "--no-pin") {
-      o->pin = false;
-    } else if (a == "--pong") {
-      o->pong = true;
-    } else if (a == "--domain") {
-      o->domain = std::atoi(next().c_str());
-    } else if (a == "--partition") {
-      o->partition = next();
-    } else if (a == "--k") {
-      o->k = std::atoi(next().c_str());
-    } else if (a == "--mode") {
-      o->batched = next() == "batch";
-    } else if (a == "--dim") {
-      o->dim = std::atoi(next().c_str());
-    } else {
-      std::fprintf(
-          stderr,
-          "usage: navsafe-bench-dds [--ks 1,4,16] [--rounds N] [--threads T] "
-          "[--transport shm_udp|udp|loopback] [--pipeline G] [--no-shm] [--no-pin] [--json]\n");
-      return false;
-    }
-  }
-  for (int k : o->ks) {
-    if (k < 1 || k > 64) {
-      std::fprintf(stderr, "K=%d is out of [1, 64]\n", k);
-      return false;
-    }
-  }
-  navsafe::dds::Transport t;
-  if (!navsafe::dds::ParseTransport(o->transport, &t).ok()) {
-    std::fprintf(stderr, "unknown transport %s\n", o->transport.c_str());
-    return false;
-  }
-  return true;
+// The command line into `o`; -1 to go on, else the exit code (1: a bad
+// command line).
+int ParseArgs(int argc, char** argv, Options* o) {
+  namespace cli = navsafe::cli;
+  CLI::App app(
+      "The DDS service's cost: per K, the in-process step, a DDS ping-pong and the lockstep "
+      "round trip through navsafe-server (docs/performance.md).",
+      "navsafe-bench-dds");
+  cli::Configure(&app);
+  cli::AddParsed(
+      &app, "--ks",
+      [o](const std::string& v) {
+        o->ks.clear();
+        std::stringstream ss(v);
+        std::string item;
+        while (std::getline(ss, item, ',')) {
+          long long k = 0;
+          std::string err;
+          if (!navsafe::ParseIntArg("--ks", item, 1, 64, &k, &err)) return err;
+          o->ks.push_back(int(k));
+        }
+        return o->ks.empty() ? "--ks '" + v + "': no K given" : std::string();
+      },
+      "Env counts K per server", "K,K,...")
+      ->default_str("1,4,16");
+  cli::AddInt(&app, "--rounds", &o->rounds, 1, 100000000, "Rounds per case (at least 100)");
+  cli::AddInt(&app, "--threads", &o->threads, 1, 64, "Server threads");
+  cli::AddChoice(&app, "--transport", &o->transport, {"shm_udp", "udp", "loopback"},
+                 "DDS transports");
+  cli::AddInt(&app, "--pipeline", &o->pipeline, 1, 64,
+              "> 1: also a case with this many groups of slots in flight (K >= 8)");
+  cli::AddFlag(&app, "--json", &o->json, "One JSON line per case");
+  bool no_shm = false, no_pin = false;
+  cli::AddFlag(&app, "--no-shm", &no_shm, "Leave out the shared-memory channel cases");
+  cli::AddFlag(&app, "--no-pin", &no_pin, "Leave placement to the scheduler");
+  // The ping-pong child (started by the benchmark itself): not in --help.
+  cli::AddFlag(&app, "--pong", &o->pong, "")->group("");
+  cli::AddInt(&app, "--domain", &o->domain, 0, 232, "")->group("");
+  cli::AddString(&app, "--partition", &o->partition, "")->group("");
+  cli::AddInt(&app, "--k", &o->k, 1, 64, "")->group("");
+  cli::AddParsed(
+      &app, "--mode",
+      [o](const std::string& v) {
+        o->batched = v == "batch";
+        return std::string();
+      },
+      "")
+      ->group("");
+  cli::AddInt(&app, "--dim", &o->dim, 1, 1 << 20, "")->group("");
+  const int rc = cli::Parse(&app, argc, argv, 1);
+  o->rounds = std::max(100, o->rounds);
+  o->shm = !no_shm;
+  o->pin = !no_pin;
+  return rc;
 }
 
 }  // namespace
 
 int main(int argc, char** argv) {
   Options o;
-  if (!ParseArgs(argc, argv, &o)) return 1;
+  if (const int rc = ParseArgs(argc, argv, &o); rc >= 0) return rc;
   if (o.pong) return PongMain(o);
   SetUpPlacement(o);
   std::random_device rd;

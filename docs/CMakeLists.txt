@@ -12,7 +12,7 @@ if(TARGET navsafe-config-doc)
 endif()
 
 add_executable(navsafe-config-doc tools/config_doc.cpp)
-target_link_libraries(navsafe-config-doc PRIVATE protobuf::libprotobuf)
+target_link_libraries(navsafe-config-doc PRIVATE protobuf::libprotobuf navsafe::cli)
 target_compile_options(navsafe-config-doc PRIVATE ${NAVSAFE_WARNINGS})
 
 # Order of the page: the env config first, then scenario, server, learner,

@@ -27,7 +27,7 @@ target_link_libraries(navsafe_evaluator PUBLIC navsafe::common navsafe::proto Th
 target_compile_options(navsafe_evaluator PRIVATE ${NAVSAFE_WARNINGS})
 
 add_executable(navsafe-eval tools/eval_main.cpp)
-target_link_libraries(navsafe-eval PRIVATE navsafe::evaluator)
+target_link_libraries(navsafe-eval PRIVATE navsafe::evaluator navsafe::cli)
 target_compile_options(navsafe-eval PRIVATE ${NAVSAFE_WARNINGS})
 
 # The DDS adapter and the live / benchmark subcommands: only with the DDS
@@ -36,7 +36,7 @@ target_compile_options(navsafe-eval PRIVATE ${NAVSAFE_WARNINGS})
 if(TARGET navsafe_client AND TARGET navsafe_server)
   add_library(navsafe_evaluator_dds STATIC src/dds_source.cpp src/dds_cli.cpp)
   add_library(navsafe::evaluator_dds ALIAS navsafe_evaluator_dds)
-  target_link_libraries(navsafe_evaluator_dds PUBLIC navsafe::evaluator navsafe::idl
+  target_link_libraries(navsafe_evaluator_dds PUBLIC navsafe::evaluator navsafe::cli navsafe::idl
                         PRIVATE navsafe::client navsafe::server spdlog::spdlog)
   target_compile_options(navsafe_evaluator_dds PRIVATE ${NAVSAFE_WARNINGS})
   target_link_libraries(navsafe-eval PRIVATE navsafe::evaluator_dds)

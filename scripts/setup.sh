@@ -12,6 +12,7 @@ PKGS=(
   libspdlog-dev libfmt-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   libcpp-httplib-dev
+  libcli11-dev nlohmann-json3-dev libyaml-cpp-dev
   clang-format
 )
 # Optional extras for the evaluator's tests (real Prometheus scrape, headless

@@ -31,12 +31,12 @@ target_link_libraries(navsafe_server PUBLIC navsafe::idl navsafe::common navsafe
 target_compile_options(navsafe_server PRIVATE ${NAVSAFE_WARNINGS})
 
 add_executable(navsafe-server tools/server_main.cpp)
-target_link_libraries(navsafe-server PRIVATE navsafe::server)
+target_link_libraries(navsafe-server PRIVATE navsafe::server navsafe::cli)
 target_compile_options(navsafe-server PRIVATE ${NAVSAFE_WARNINGS})
 
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/client/CMakeLists.txt)
   add_subdirectory(client)
   add_executable(navsafe-example-planner planner/example_planner.cpp)
-  target_link_libraries(navsafe-example-planner PRIVATE navsafe::client)
+  target_link_libraries(navsafe-example-planner PRIVATE navsafe::client navsafe::cli)
   target_compile_options(navsafe-example-planner PRIVATE ${NAVSAFE_WARNINGS})
 endif()

@@ -16,7 +16,7 @@ function(navsafe_add_test_dir dir label libs)
   endforeach()
 endfunction()
 
-navsafe_add_test_dir(common unit "navsafe::common")
+navsafe_add_test_dir(common unit "navsafe::common;navsafe::cli")
 if(TARGET navsafe_agent)
   navsafe_add_test_dir(agent unit "navsafe::agent")
 endif()

@@ -8,6 +8,6 @@ target_compile_options(navsafe PRIVATE ${NAVSAFE_WARNINGS})
 # evaluator's metrics (benchmark set, scenario files, class-shuffle ablation).
 if(TARGET navsafe_agent AND TARGET navsafe_evaluator)
   add_executable(navsafe-bench-policy bench_policy.cpp)
-  target_link_libraries(navsafe-bench-policy PRIVATE navsafe::agent navsafe::evaluator)
+  target_link_libraries(navsafe-bench-policy PRIVATE navsafe::agent navsafe::evaluator navsafe::cli)
   target_compile_options(navsafe-bench-policy PRIVATE ${NAVSAFE_WARNINGS})
 endif()

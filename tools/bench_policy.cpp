@@ -27,6 +27,7 @@
 #include "navsafe/agent/checkpoint.h"
 #include "navsafe/agent/policy.h"
 #include "navsafe/common/cli.h"
+#include "navsafe/common/cli_app.h"
 #include "navsafe/common/env.h"
 #include "navsafe/common/progress.h"
 #include "navsafe/common/record.h"
@@ -65,151 +66,125 @@ struct Options {
   int humans = -1;                // --humans: the benchmark set with this many people
 };
 
-int Usage(const std::string& err, FILE* out = stderr) {
-  if (!err.empty()) std::fprintf(stderr, "navsafe-bench-policy: %s\n", err.c_str());
-  std::fprintf(out,
-               "usage: navsafe-bench-policy --checkpoint CKPT [--episodes N]\n"
-               "         [--set paper|hard|crossing|encounter|gap] [--seed S]\n"
-               "         [--scenario FILE]... [--class-shuffle 2,1,0|random|derange]\n"
-               "         [--label L] [--out-dir DIR]\n"
-               "         [--records FILE] [--stochastic | --action mean|expected]\n"
-               "         [--human-range M] [--shuffle-keeps-radius]\n"
-               "         [--env-overlay FILE[,FILE...]] [--shuffle-ablation] [--humans N]\n"
-               "         [--shuffle-ceiling]\n"
-               "  crossing: the paper set with half of the walkers crossing the robot's\n"
-               "  way first, timed to meet it (the same seeds, robots and people);\n"
-               "  encounter: one standing human per episode on the robot's path, each\n"
-               "  seed's geometry once per class (paired); gap: two people side by side\n"
-               "  across the path, each ordered pair of classes per seed; random: a fresh class\n"
-               "  permutation per episode (the class-shuffle ablation); it relabels the\n"
-               "  one-hot id, r_z and the body radius r_h, --shuffle-keeps-radius all but r_h;\n"
-               "  derange: a fresh one in which no class keeps its own id\n"
-               "  --action expected: the deterministic action is E[clip(u)] under the\n"
-               "  policy's Gaussian instead of its clipped mean (docs/evaluation.md)\n"
-               "  --human-range M: the semantic stream sees only the people within M m\n"
-               "  (observation.human_range_m; a tiny M hides them all: the scan still\n"
-               "  shows them; the rewards and the statistics are unchanged)\n"
-               "  --env-overlay: env config files laid over the checkpoint's (random\n"
-               "  obstacles, sensor noise, a map: world, lidar, pedestrians...); a change\n"
-               "  to the observation's layout is refused by the policy\n"
-               "  --shuffle-ablation: the same seeds with the true classes and with\n"
-               "  the classes shuffled (--class-shuffle: random unless derange or a\n"
-               "  fixed permutation is given), and per class pair the true gap minus the\n"
-               "  shuffled one, paired by seed (OUT/true, OUT/shuffled, OUT/table1.md)\n"
-               "  --shuffle-ceiling: after the run, what the class-shuffle ablation could\n"
-               "  remove of the elder-adult gap at best on this set: a robot keeping a\n"
-               "  berth per label as far as its start and goal allow, from this run's\n"
-               "  successful episodes (OUT/shuffle_ceiling.md; docs/evaluation.md)\n"
-               "  --humans N: the paper, hard or crossing set with N people instead of 7\n"
-               "  or 15 (0: an empty arena); the robot's start, heading and goal stay\n"
-               "  each seed's\n");
-  return out == stderr ? 2 : 0;
-}
-
-bool Parse(int argc, char** argv, Options* o, std::string* err) {
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    if (a == "--stochastic") {
-      o->deterministic = false;
-      continue;
-    }
-    if (a == "--shuffle-keeps-radius") {
-      o->shuffle_keeps_radius = true;
-      continue;
-    }
-    if (a == "--shuffle-ablation") {
-      o->shuffle_ablation = true;
-      continue;
-    }
-    if (a == "--shuffle-ceiling") {
-      o->shuffle_ceiling = true;
-      continue;
-    }
-    if (i + 1 >= argc) {
-      *err = a + " needs a value";
-      return false;
-    }
-    const std::string v = argv[++i];
-    if (a == "--checkpoint") {
-      o->checkpoint = v;
-    } else if (a == "--episodes") {
-      long long n = 0;
-      if (!navsafe::ParseIntArg("--episodes", v, 1, 100000000, &n, err)) return false;
-      o->episodes = static_cast<int>(n);
-    } else if (a == "--set") {
-      if (v != "paper" && v != "hard" && v != "crossing" && v != "encounter" && v != "gap") {
-        *err = "--set must be paper, hard, crossing, encounter or gap";
-        return false;
-      }
-      o->set = v;
-    } else if (a == "--seed") {
-      if (!navsafe::ParseU64Arg("--seed", v, &o->seed, err)) return false;
-    } else if (a == "--scenario") {
-      o->scenarios.push_back(v);
-    } else if (a == "--class-shuffle") {
-      if (v == "random" || v == "derange") {
-        o->shuffle_random = true;
-        o->shuffle_derange = v == "derange";
-        continue;
-      }
-      std::stringstream ss(v);
-      std::string tok;
-      while (std::getline(ss, tok, ',')) {
-        long long k = 0;
-        if (!navsafe::ParseIntArg("--class-shuffle", tok, 0, 4095, &k, err)) return false;
-        o->shuffle.push_back(static_cast<int>(k));
-      }
-    } else if (a == "--label") {
-      o->label = v;
-    } else if (a == "--out-dir") {
-      o->out_dir = v;
-    } else if (a == "--records") {
-      o->records = v;
-    } else if (a == "--env-overlay") {
-      o->env_overlay = v;
-    } else if (a == "--humans") {
-      long long n = 0;
-      if (!navsafe::ParseIntArg("--humans", v, 0, 200, &n, err)) return false;
-      o->humans = static_cast<int>(n);
-    } else if (a == "--human-range") {
-      if (!navsafe::ParseDoubleArg("--human-range", v, 0, 1e9, &o->human_range_m, err))
-        return false;
-      if (!(o->human_range_m > 0)) {
-        *err = "--human-range must be a finite distance > 0";
-        return false;
-      }
-    } else if (a == "--action") {
-      const navsafe::Status st = navsafe::agent::ParseDeterministicAction(v, &o->action);
-      if (!st.ok()) {
-        *err = st.message();
-        return false;
-      }
-    } else {
-      *err = "unknown flag " + a;
-      return false;
-    }
-  }
-  if (o->checkpoint.empty()) {
-    *err = "--checkpoint is required";
-    return false;
-  }
+// The command line into `o`; -1 to go on, else the exit code (2: a bad
+// command line).
+int Parse(int argc, char** argv, Options* o) {
+  namespace cli = navsafe::cli;
+  CLI::App app(
+      "The results benchmark of a trained policy, in process: the benchmark set (or scenario "
+      "files) from the evaluation seed stream, judged with the evaluator's metrics (Table I); "
+      "writes result.json, episodes.csv and table1.md. Progress (rate, ETA) goes to stderr.",
+      "navsafe-bench-policy");
+  cli::Configure(&app);
+  cli::AddString(&app, "--checkpoint", &o->checkpoint, "The policy", "CKPT")->required();
+  cli::AddInt(&app, "--episodes", &o->episodes, 1, 100000000, "Episodes of the set");
+  cli::AddParsedAs(
+      &app, "--set",
+      [o](const std::string& flag, const std::string& v) {
+        if (v != "paper" && v != "hard" && v != "crossing" && v != "encounter" && v != "gap") {
+          return flag + " must be paper, hard, crossing, encounter or gap, not '" + v + "'";
+        }
+        o->set = v;
+        return std::string();
+      },
+      "crossing: the paper set with half of the walkers crossing the robot's way first, timed "
+      "to meet it (the same seeds, robots and people); encounter: one standing human per "
+      "episode on the robot's path, each seed's geometry once per class (paired); gap: two "
+      "people side by side across the path, each ordered pair of classes per seed",
+      "paper|hard|crossing|encounter|gap")
+      ->default_str("paper");
+  cli::AddU64(&app, "--seed", &o->seed, "Base seed of the evaluation stream");
+  cli::AddRepeated(&app, "--scenario", &o->scenarios,
+                   "A scenario file played once (repeatable); replaces the set", "FILE");
+  cli::AddParsed(
+      &app, "--class-shuffle",
+      [o](const std::string& v) {
+        if (v == "random" || v == "derange") {
+          o->shuffle_random = true;
+          o->shuffle_derange = v == "derange";
+          return std::string();
+        }
+        std::stringstream ss(v);
+        std::string tok, err;
+        o->shuffle.clear();
+        while (std::getline(ss, tok, ',')) {
+          long long k = 0;
+          if (!navsafe::ParseIntArg("--class-shuffle", tok, 0, 4095, &k, &err)) return err;
+          o->shuffle.push_back(static_cast<int>(k));
+        }
+        return std::string();
+      },
+      "A fixed class permutation; random: a fresh one per episode (the class-shuffle "
+      "ablation: it relabels the one-hot id, r_z and the body radius r_h); derange: a fresh "
+      "one in which no class keeps its own id",
+      "2,1,0|random|derange");
+  cli::AddFlag(&app, "--shuffle-keeps-radius", &o->shuffle_keeps_radius,
+               "The shuffle relabels all but the body radius r_h");
+  cli::AddString(&app, "--label", &o->label, "Row label (default: the variant)", "L");
+  cli::AddString(&app, "--out-dir", &o->out_dir, "Write result.json, episodes.csv, table1.md here",
+                 "DIR");
+  cli::AddString(&app, "--records", &o->records, "Record the episodes to this file", "FILE");
+  bool stochastic = false;
+  cli::AddFlag(&app, "--stochastic", &stochastic, "Sample the actions");
+  cli::AddParsed(
+      &app, "--action",
+      [o](const std::string& v) {
+        const navsafe::Status st = navsafe::agent::ParseDeterministicAction(v, &o->action);
+        return st.ok() ? std::string() : st.message();
+      },
+      "expected: the deterministic action is E[clip(u)] under the policy's Gaussian instead of "
+      "its clipped mean (docs/evaluation.md)",
+      "mean|expected");
+  cli::AddParsed(
+      &app, "--human-range",
+      [o](const std::string& v) {
+        std::string err;
+        if (!navsafe::ParseDoubleArg("--human-range", v, 0, 1e9, &o->human_range_m, &err))
+          return err;
+        if (!(o->human_range_m > 0))
+          return std::string("--human-range must be a finite distance > 0");
+        return std::string();
+      },
+      "The semantic stream sees only the people within M m (observation.human_range_m; the scan "
+      "still shows them; the rewards and the statistics are unchanged)",
+      "M");
+  cli::AddString(&app, "--env-overlay", &o->env_overlay,
+                 "Env config files laid over the checkpoint's (random obstacles, sensor noise, a "
+                 "map...); a change to the observation's layout is refused by the policy",
+                 "FILE[,FILE...]");
+  cli::AddFlag(&app, "--shuffle-ablation", &o->shuffle_ablation,
+               "The same seeds with the true classes and with the classes shuffled, and per "
+               "class pair the true gap minus the shuffled one, paired by seed (OUT/true, "
+               "OUT/shuffled, OUT/table1.md)");
+  cli::AddFlag(&app, "--shuffle-ceiling", &o->shuffle_ceiling,
+               "After the run, what the class-shuffle ablation could remove of the elder-adult "
+               "gap at best on this set (OUT/shuffle_ceiling.md; docs/evaluation.md)");
+  cli::AddInt(&app, "--humans", &o->humans, 0, 200,
+              "The paper, hard or crossing set with N people instead of 7 or 15 (0: an empty "
+              "arena); the robot's start, heading and goal stay each seed's")
+      ->default_str("");
+  if (const int rc = cli::Parse(&app, argc, argv); rc >= 0) return rc;
+  o->deterministic = !stochastic;
+  std::string err;
   if (o->shuffle_ceiling && (o->shuffle_ablation || o->shuffle_random || !o->shuffle.empty())) {
-    *err =
+    err =
         "--shuffle-ceiling reads a run with the true classes: not with --shuffle-ablation or "
         "--class-shuffle";
-    return false;
+  } else if (o->shuffle_ablation && !o->records.empty()) {
+    err = "--records holds one view: run it without --shuffle-ablation";
+  } else if (o->humans >= 0 && ((o->set != "paper" && o->set != "hard" && o->set != "crossing") ||
+                                !o->scenarios.empty())) {
+    err = "--humans changes the people of the paper, hard or crossing set: not with --set " +
+          o->set + " or --scenario";
   }
-  if (o->shuffle_ablation && !o->records.empty()) {
-    *err = "--records holds one view: run it without --shuffle-ablation";
-    return false;
-  }
-  if (o->humans >= 0 &&
-      ((o->set != "paper" && o->set != "hard" && o->set != "crossing") || !o->scenarios.empty())) {
-    *err = "--humans changes the people of the paper, hard or crossing set: not with --set " +
-           o->set + " or --scenario";
-    return false;
-  }
-  return true;
+  return err.empty() ? -1 : cli::UsageError(&app, err);
+}
+
+// A run that cannot go on: the error (no usage: the command line was
+// fine), exit code 2 as before.
+int Fail(const Status& st) {
+  std::fprintf(stderr, "navsafe-bench-policy: %s\n", st.ToString().c_str());
+  return 2;
 }
 
 // The judged episodes of one view, and whether its set is paired.
@@ -443,20 +418,18 @@ Status CeilingSection(const navsafe::eval::Aggregator& agg, std::string* out) {
 
 int main(int argc, char** argv) {
   Options opt;
-  std::string err;
-  if (navsafe::WantsHelp(argc, argv)) return Usage("", stdout);
-  if (!Parse(argc, argv, &opt, &err)) return Usage(err);
+  if (const int rc = Parse(argc, argv, &opt); rc >= 0) return rc;
 
   navsafe::agent::pb::Checkpoint ckpt;
   Status st = navsafe::agent::ReadCheckpointFile(opt.checkpoint, &ckpt);
-  if (!st.ok()) return Usage(st.ToString());
+  if (!st.ok()) return Fail(st);
   // The empty arena of SPEC §8, whatever obstacles training had, unless
   // --env-overlay asks for some.
   navsafe::config::EnvConfig env_cfg = navsafe::BenchmarkEnvOf(ckpt.env());
   if (!opt.env_overlay.empty()) {
     navsafe::config::EnvConfig overlay;
     st = navsafe::LoadEnvConfig(opt.env_overlay, &overlay);
-    if (!st.ok()) return Usage(st.ToString());
+    if (!st.ok()) return Fail(st);
     navsafe::OverlayEnvConfig(overlay, &env_cfg);
     // The policy's variant decides its reward and the zone model it
     // observes, whatever an overlay says (another policy's env config laid
@@ -467,7 +440,7 @@ int main(int argc, char** argv) {
   if (!opt.shuffle_ablation) {
     View v;
     st = PlayView(opt, ckpt, env_cfg, false, "", &v);
-    if (!st.ok()) return Usage(st.ToString());
+    if (!st.ok()) return Fail(st);
     const navsafe::eval::AggregateResult res = v.agg.Compute();
     std::string table = navsafe::eval::TableOneMarkdown({res}, true);
     // The semantic-margin statistic: class gaps paired by geometry.
@@ -475,16 +448,16 @@ int main(int argc, char** argv) {
     std::printf("%s\n", table.c_str());
     if (!opt.out_dir.empty()) {
       st = WriteView(opt.out_dir, v.agg, res, table);
-      if (!st.ok()) return Usage(st.ToString());
+      if (!st.ok()) return Fail(st);
     }
     if (opt.shuffle_ceiling) {
       std::string ceiling;
       st = CeilingSection(v.agg, &ceiling);
-      if (!st.ok()) return Usage(st.ToString());
+      if (!st.ok()) return Fail(st);
       std::printf("%s\n", ceiling.c_str());
       if (!opt.out_dir.empty()) {
         st = navsafe::eval::WriteTextFile(opt.out_dir + "/shuffle_ceiling.md", ceiling);
-        if (!st.ok()) return Usage(st.ToString());
+        if (!st.ok()) return Fail(st);
       }
     }
     return 0;
@@ -495,7 +468,7 @@ int main(int argc, char** argv) {
   View truth, shuffled;
   st = PlayView(opt, ckpt, env_cfg, false, " (true)", &truth);
   if (st.ok()) st = PlayView(opt, ckpt, env_cfg, true, " (shuffled)", &shuffled);
-  if (!st.ok()) return Usage(st.ToString());
+  if (!st.ok()) return Fail(st);
   const navsafe::eval::AggregateResult rt = truth.agg.Compute(), rs = shuffled.agg.Compute();
   const std::string tt = navsafe::eval::TableOneMarkdown({rt}, true) + PairedGapsSection(truth.agg);
   const std::string ts =
@@ -521,7 +494,7 @@ int main(int argc, char** argv) {
     st = WriteView(opt.out_dir + "/true", truth.agg, rt, tt);
     if (st.ok()) st = WriteView(opt.out_dir + "/shuffled", shuffled.agg, rs, ts);
     if (st.ok()) st = navsafe::eval::WriteTextFile(opt.out_dir + "/table1.md", table);
-    if (!st.ok()) return Usage(st.ToString());
+    if (!st.ok()) return Fail(st);
   }
   return 0;
 }

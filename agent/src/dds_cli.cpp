@@ -16,72 +16,21 @@
 #include "navsafe/agent/distributed.h"
 #include "navsafe/client/client.h"
 #include "navsafe/common/cli.h"
+#include "navsafe/common/cli_app.h"
 #include "navsafe/common/model.h"
 
 namespace navsafe {
 namespace agent {
 namespace cli {
 
-const char* const kDdsUsage =
-    "  navsafe-agent train --backend dds ... [DDS flags]   (envs of navsafe-servers)\n"
-    "  navsafe-agent run --backend dds --checkpoint CKPT [--deterministic|--stochastic]\n"
-    "                    [--action mean|expected]\n"
-    "                    [--episodes N] [--reset] [--takeover] [--seed S] [--threads 1|2]\n"
-    "                    [--idle-timeout S] [--quiet] [DDS flags]\n"
-    "  navsafe-agent learn --env PROFILE --variant raw|sz|dz [--agent AGENT_CFG] --out DIR\n"
-    "                      [--total-steps N] [--seed S] [--resume CKPT] [--threads 1|2]\n"
-    "                      [--num-envs N] [--port P] [--port-file F] [--workers W]\n"
-    "                      [--bind ADDR]\n"
-    "                      [--fragments-per-update K] [--worker-timeout S] [--quiet]\n"
-    "  navsafe-agent act [--port P | --port-file F] [--host HOST] [--backend inprocess|dds]\n"
-    "                    [--threads 1|2] [--name NAME] [--connect-timeout S] [DDS flags]\n"
-    "  navsafe-agent env-config --env PROFILE --variant raw|sz|dz [--out FILE]\n"
-    "DDS flags: [--servers N] [--server-ids ID,ID] [--domain D] [--partition P]\n"
-    "           [--transport shm_udp|udp|loopback|discovery] [--seeding backend|server]\n"
-    "           [--step-timeout S] [--discovery-timeout S]\n"
-    "(flags override NAVSAFE_DOMAIN_ID / NAVSAFE_PARTITION / NAVSAFE_TRANSPORT; NAVSAFE_SHM=0\n"
-    " keeps batched envs off the servers' shared-memory channel, DDS only; the learner's\n"
-    " port: --port, else NAVSAFE_LEARNER_PORT, else 17017; it listens on --bind, default\n"
-    " 127.0.0.1: another address exposes an unauthenticated port, for trusted networks only)\n";
-
 namespace {
 
 constexpr int kDefaultLearnerPort = 17017;
 
-const std::vector<std::string> kDdsValued = {"--servers",      "--server-ids",       "--domain",
-                                             "--partition",    "--transport",        "--seeding",
-                                             "--step-timeout", "--discovery-timeout"};
+using Flags = FlagValues;
 
-struct Flags {
-  std::map<std::string, std::string> kv;
-  std::set<std::string> on;
-  bool Has(const std::string& k) const { return kv.count(k) != 0; }
-  std::string Get(const std::string& k, const std::string& def = "") const {
-    auto it = kv.find(k);
-    return it == kv.end() ? def : it->second;
-  }
-  bool On(const std::string& f) const { return on.count(f) != 0; }
-};
-
-bool Parse(int argc, char** argv, std::vector<std::string> valued,
-           const std::vector<std::string>& boolean, Flags* out, std::string* err) {
-  for (int i = 2; i < argc; ++i) {
-    const std::string a = argv[i];
-    if (std::find(valued.begin(), valued.end(), a) != valued.end()) {
-      if (i + 1 >= argc) {
-        *err = a + " needs a value";
-        return false;
-      }
-      out->kv[a] = argv[++i];
-    } else if (std::find(boolean.begin(), boolean.end(), a) != boolean.end()) {
-      out->on.insert(a);
-    } else {
-      *err = "unknown argument '" + a + "'";
-      return false;
-    }
-  }
-  return true;
-}
+// The subcommand being run, for usage errors found after parsing.
+const CLI::App* g_cmd = nullptr;
 
 bool Int(const Flags& f, const std::string& name, long long lo, long long hi, long long* out,
          std::string* err) {
@@ -120,10 +69,7 @@ int Fail(const Status& st) {
   return 1;
 }
 
-int Usage(const std::string& err) {
-  std::fprintf(stderr, "navsafe-agent: %s\nusage:\n%s", err.c_str(), kDdsUsage);
-  return 2;
-}
+int Usage(const std::string& err) { return navsafe::cli::UsageError(g_cmd, err); }
 
 // --port, else NAVSAFE_LEARNER_PORT, else the default.
 bool LearnerPort(const Flags& f, long long* port, std::string* err) {
@@ -175,20 +121,40 @@ Status TrainingConfig(const Flags& a, pb::AgentConfig* agent, std::shared_ptr<Mo
 
 }  // namespace
 
-const std::vector<std::string>& TrainDdsFlags() {
-  static const std::vector<std::string> v = [] {
-    std::vector<std::string> f = {"--backend"};
-    f.insert(f.end(), kDdsValued.begin(), kDdsValued.end());
-    return f;
-  }();
+const std::vector<FlagSpec>& DdsFlagSpecs() {
+  static const std::vector<FlagSpec> v = {
+      {"--servers", "N", "Servers to use (default 1)"},
+      {"--server-ids", "ID,ID", "Exactly these servers"},
+      {"--domain", "D", "DDS domain id (over NAVSAFE_DOMAIN_ID)"},
+      {"--partition", "P", "DDS partition (over NAVSAFE_PARTITION)"},
+      {"--transport", "shm_udp|udp|loopback|discovery", "DDS transports (over NAVSAFE_TRANSPORT)"},
+      {"--seeding", "backend|server", "Who seeds the episodes"},
+      {"--step-timeout", "S", "Seconds to wait for a step's observations"},
+      {"--discovery-timeout", "S", "Seconds to wait for the servers"},
+  };
   return v;
 }
 
-bool WantsDdsBackend(int argc, char** argv) {
-  for (int i = 2; i + 1 < argc; ++i) {
-    if (std::string(argv[i]) == "--backend" && std::string(argv[i + 1]) == "dds") return true;
-  }
-  return false;
+const std::vector<FlagSpec>& RunDdsSpecs() {
+  static const std::vector<FlagSpec> v = [] {
+    std::vector<FlagSpec> f = {
+        {"--backend", "inprocess|dds", "Where the envs run"},
+        {"--checkpoint", "CKPT", "The policy; required"},
+        {"--deterministic", "", "The deterministic action (the default)"},
+        {"--stochastic", "", "Sample the actions"},
+        {"--action", "mean|expected", "Which deterministic action"},
+        {"--episodes", "N", "Episodes to play"},
+        {"--reset", "", "--backend dds: reset the envs (take ownership) instead of following"},
+        {"--takeover", "", "--backend dds: take envs another client owns"},
+        {"--seed", "S", "Base seed"},
+        {"--threads", "1|2", "Threads"},
+        {"--idle-timeout", "S", "--backend dds: stop after this long without an observation"},
+        {"--quiet", "", "--backend dds: no line per episode"},
+    };
+    f.insert(f.end(), DdsFlagSpecs().begin(), DdsFlagSpecs().end());
+    return f;
+  }();
+  return v;
 }
 
 Status DdsBackendOptionsFromFlags(const std::map<std::string, std::string>& kv,
@@ -216,16 +182,9 @@ Status DdsBackendOptionsFromFlags(const std::map<std::string, std::string>& kv,
   return Status::Ok();
 }
 
-int RunDdsMain(int argc, char** argv, const std::atomic<bool>* stop) {
-  Flags a;
+int RunDdsMain(const CLI::App* cmd, const FlagValues& a, const std::atomic<bool>* stop) {
+  g_cmd = cmd;
   std::string err;
-  std::vector<std::string> valued = {"--backend", "--checkpoint",   "--episodes", "--seed",
-                                     "--threads", "--idle-timeout", "--action"};
-  valued.insert(valued.end(), kDdsValued.begin(), kDdsValued.end());
-  if (!Parse(argc, argv, valued,
-             {"--deterministic", "--stochastic", "--reset", "--takeover", "--quiet"}, &a, &err)) {
-    return Usage(err);
-  }
   if (!a.Has("--checkpoint")) return Usage("run needs --checkpoint");
   if (a.On("--deterministic") && a.On("--stochastic")) {
     return Usage("--deterministic and --stochastic exclude each other");
@@ -241,7 +200,7 @@ int RunDdsMain(int argc, char** argv, const std::atomic<bool>* stop) {
   ro.discovery_timeout_s = bo.discovery_timeout_s;
   ro.deterministic = !a.On("--stochastic");
   if (a.Has("--action")) {
-    st = ParseDeterministicAction(a.kv["--action"], &ro.action);
+    st = ParseDeterministicAction(a.Get("--action"), &ro.action);
     if (!st.ok()) return Usage(st.message());
   }
   ro.reset = a.On("--reset");
@@ -278,18 +237,10 @@ int RunDdsMain(int argc, char** argv, const std::atomic<bool>* stop) {
   return 0;
 }
 
-int LearnMain(int argc, char** argv, const std::atomic<bool>* stop) {
-  Flags a;
+static int LearnMain(const FlagValues& a, const std::atomic<bool>* stop) {
   std::string err;
-  if (!Parse(argc, argv,
-             {"--env", "--variant", "--agent", "--out", "--total-steps", "--seed", "--resume",
-              "--threads", "--num-envs", "--port", "--port-file", "--workers", "--bind",
-              "--fragments-per-update", "--worker-timeout"},
-             {"--quiet"}, &a, &err)) {
-    return Usage(err);
-  }
   if (!a.Has("--env")) return Usage("learn needs --env");
-  if (!a.Has("--out")) return Usage("learn needs --out");
+  if (!a.Has("--out-dir")) return Usage("learn needs --out-dir");
   LearnerOptions lo;
   std::shared_ptr<Model> model;
   Status st = TrainingConfig(a, &lo.agent, &model, &err);
@@ -306,7 +257,7 @@ int LearnMain(int argc, char** argv, const std::atomic<bool>* stop) {
   if (!Seconds(a, "--worker-timeout", &lo.worker_timeout_s, &err)) return Usage(err);
   lo.env = model->cfg;
   lo.env_source = a.Get("--env");
-  lo.out_dir = a.Get("--out");
+  lo.out_dir = a.Get("--out-dir");
   lo.port_file = a.Get("--port-file");
   lo.bind = a.Get("--bind", "127.0.0.1");
   lo.progress = !a.On("--quiet");
@@ -326,13 +277,8 @@ int LearnMain(int argc, char** argv, const std::atomic<bool>* stop) {
   return 0;
 }
 
-int ActMain(int argc, char** argv, const std::atomic<bool>* stop) {
-  Flags a;
+static int ActMain(const FlagValues& a, const std::atomic<bool>* stop) {
   std::string err;
-  std::vector<std::string> valued = {"--port", "--port-file", "--backend",        "--threads",
-                                     "--name", "--host",      "--connect-timeout"};
-  valued.insert(valued.end(), kDdsValued.begin(), kDdsValued.end());
-  if (!Parse(argc, argv, valued, {}, &a, &err)) return Usage(err);
   WorkerOptions wo;
   wo.backend = a.Get("--backend", "inprocess");
   if (wo.backend != "inprocess" && wo.backend != "dds") {
@@ -367,10 +313,7 @@ int ActMain(int argc, char** argv, const std::atomic<bool>* stop) {
   return 0;
 }
 
-int EnvConfigMain(int argc, char** argv) {
-  Flags a;
-  std::string err;
-  if (!Parse(argc, argv, {"--env", "--variant", "--out"}, {}, &a, &err)) return Usage(err);
+static int EnvConfigMain(const FlagValues& a) {
   if (!a.Has("--env") || !a.Has("--variant")) return Usage("env-config needs --env and --variant");
   pb::Variant variant;
   Status st = ParseVariant(a.Get("--variant"), &variant);
@@ -403,6 +346,76 @@ int EnvConfigMain(int argc, char** argv) {
   f << text;
   if (!f) return Fail(Status::IoError(a.Get("--out") + ": cannot write"));
   return 0;
+}
+
+DdsCommands::DdsCommands(CLI::App* app) {
+  learn_ = app->add_subcommand(
+      "learn", "Train as a learner that actors (act) feed over TCP (docs/deployment.md)");
+  AddFlags(learn_,
+           {
+               {"--env", "PROFILE", "Env profile (EnvConfig .pbtxt); required"},
+               {"--variant", "raw|sz|dz", "The variant (default: the agent config's)"},
+               {"--agent", "AGENT_CFG", "Agent config (AgentConfig .pbtxt)"},
+               {"--out-dir", "DIR", "Run directory; required", {"--out"}},
+               {"--total-steps", "N", "Env steps to train for"},
+               {"--seed", "S", "Seed of the run"},
+               {"--resume", "CKPT", "Continue from this checkpoint"},
+               {"--threads", "1|2", "Threads"},
+               {"--num-envs", "N", "Environments per rollout"},
+               {"--port", "P", "Port (else NAVSAFE_LEARNER_PORT, else 17017; 0: any free port)"},
+               {"--port-file", "F", "Write the port listened on to this file"},
+               {"--workers", "W", "Actors to wait for"},
+               {"--bind", "ADDR",
+                "Address to listen on (default 127.0.0.1; another exposes an unauthenticated "
+                "port, for trusted networks only)"},
+               {"--fragments-per-update", "K", "Rollout fragments per update"},
+               {"--worker-timeout", "S", "An actor silent this long is dropped"},
+               {"--quiet", "", "No progress lines"},
+           },
+           &learn_v_);
+  act_ = app->add_subcommand("act", "Collect rollouts for a learner (learn)");
+  std::vector<FlagSpec> act = {
+      {"--port", "P", "The learner's port"},
+      {"--port-file", "F", "Read the learner's port from this file"},
+      {"--host", "HOST", "The learner's address (default 127.0.0.1)"},
+      {"--backend", "inprocess|dds", "Where the envs run (default inprocess)"},
+      {"--threads", "1|2", "Threads"},
+      {"--name", "NAME", "This actor's name"},
+      {"--connect-timeout", "S", "Seconds to wait for the learner"},
+  };
+  act.insert(act.end(), DdsFlagSpecs().begin(), DdsFlagSpecs().end());
+  AddFlags(act_, act, &act_v_);
+  env_config_ = app->add_subcommand(
+      "env-config",
+      "Print (or write) the env config a variant trains on: the profile with the "
+      "variant's reward and observation zone model applied");
+  AddFlags(env_config_,
+           {
+               {"--env", "PROFILE", "Env profile; required"},
+               {"--variant", "raw|sz|dz", "The variant; required"},
+               {"--out", "FILE", "Write here instead of stdout"},
+           },
+           &env_config_v_);
+  app->footer(
+      "DDS flags override NAVSAFE_DOMAIN_ID / NAVSAFE_PARTITION / NAVSAFE_TRANSPORT; "
+      "NAVSAFE_SHM=0 keeps batched envs off the servers' shared-memory channel, DDS only. "
+      "Exit status: 0 ok, 1 error, 2 bad command line.");
+}
+
+int DdsCommands::Run(const std::atomic<bool>* stop) {
+  if (learn_->parsed()) {
+    g_cmd = learn_;
+    return LearnMain(learn_v_, stop);
+  }
+  if (act_->parsed()) {
+    g_cmd = act_;
+    return ActMain(act_v_, stop);
+  }
+  if (env_config_->parsed()) {
+    g_cmd = env_config_;
+    return EnvConfigMain(env_config_v_);
+  }
+  return 2;
 }
 
 }  // namespace cli

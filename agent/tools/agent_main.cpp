@@ -1,7 +1,7 @@
 // navsafe-agent: train a PPO policy in process, or run (evaluate) one.
 //
 //   navsafe-agent train --env configs/profiles/table1.pbtxt --variant dz
-//                       [--agent agent.pbtxt] --out runs/dz [--total-steps N]
+//                       [--agent agent.pbtxt] --out-dir runs/dz [--total-steps N]
 //                       [--seed S] [--resume runs/dz/latest.ckpt] [--threads 2]
 //                       [--num-envs N] [--quiet] [--backend inprocess|dds [DDS flags]]
 //   navsafe-agent run --checkpoint runs/dz/final.ckpt [--episodes 500]
@@ -12,9 +12,9 @@
 // With the DDS service built (NAVSAFE_AGENT_WITH_DDS): `train --backend dds`,
 // `run --backend dds`, `learn`, `act` and `env-config` (navsafe/agent/dds_cli.h).
 //
-// main() parses the command line into an options struct and runs one app
-// function; SIGINT/SIGTERM stop training after the current update (a
-// checkpoint is written). Exit status: 0 ok, 1 error, 2 bad command line.
+// main() parses the command line (CLI11, navsafe/agent/cli_flags.h) and runs
+// one app function; --help of each subcommand lists its flags; SIGINT/SIGTERM stop training after
+// the current update (a checkpoint is written). Exit status: 0 ok, 1 error, 2 bad command line.
 #include <spdlog/spdlog.h>
 
 #include <atomic>
@@ -29,6 +29,7 @@
 #include "navsafe/agent/agent_config.h"
 #include "navsafe/agent/backend.h"
 #include "navsafe/agent/checkpoint.h"
+#include "navsafe/agent/cli_flags.h"
 #include "navsafe/agent/evaluate.h"
 #include "navsafe/agent/trainer.h"
 #include "navsafe/common/cli.h"
@@ -42,89 +43,69 @@ namespace {
 
 using namespace navsafe;
 using namespace navsafe::agent;
+namespace acli = navsafe::agent::cli;
 
 std::atomic<bool> g_stop{false};
 void OnSignal(int) { g_stop.store(true); }
 
-const char* kUsage =
-    "usage:\n"
-    "  navsafe-agent train --env PROFILE --variant raw|sz|dz [--agent AGENT_CFG] --out DIR\n"
-    "                      [--total-steps N] [--seed S] [--resume CKPT] [--threads 1|2]\n"
-    "                      [--num-envs N] [--quiet] [--backend inprocess|dds]\n"
-    "  navsafe-agent run --checkpoint CKPT [--episodes N] [--deterministic|--stochastic]\n"
-    "                    [--action mean|expected]\n"
-    "                    [--set paper|hard|crossing|random] [--humans N] [--env PROFILE]\n"
-    "                    [--seed S]\n"
-    "                    [--threads 1|2] [--num-envs N]\n";
+using acli::FlagSpec;
+using acli::FlagValues;
 
-struct Args {
-  std::map<std::string, std::string> kv;
-  std::vector<std::string> flags;
-  bool Has(const std::string& k) const { return kv.count(k) > 0; }
-  bool Flag(const std::string& f) const {
-    for (const auto& x : flags)
-      if (x == f) return true;
-    return false;
-  }
-};
-
-bool ParseArgs(int argc, char** argv, const std::vector<std::string>& valued,
-               const std::vector<std::string>& boolean, Args* out, std::string* err) {
-  for (int i = 2; i < argc; ++i) {
-    const std::string a = argv[i];
-    bool known = false;
-    for (const auto& v : valued) {
-      if (a == v) {
-        if (i + 1 >= argc) {
-          *err = a + " needs a value";
-          return false;
-        }
-        out->kv[a] = argv[++i];
-        known = true;
-        break;
-      }
-    }
-    if (known) continue;
-    for (const auto& b : boolean) {
-      if (a == b) {
-        out->flags.push_back(a);
-        known = true;
-        break;
-      }
-    }
-    if (!known) {
-      *err = "unknown argument '" + a + "'";
-      return false;
-    }
-  }
-  return true;
-}
+// The subcommand being run, for usage errors found after parsing.
+const CLI::App* g_cmd = nullptr;
 
 int Fail(const Status& st) {
   std::fprintf(stderr, "navsafe-agent: %s\n", st.ToString().c_str());
   return 1;
 }
 
-int Usage(const std::string& err) {
-  std::fprintf(stderr, "navsafe-agent: %s\n%s", err.c_str(), kUsage);
-  return 2;
-}
+int Usage(const std::string& err) { return navsafe::cli::UsageError(g_cmd, err); }
 
-std::vector<std::string> TrainFlags() {
-  std::vector<std::string> v = {"--env",  "--variant", "--agent",   "--out",      "--total-steps",
-                                "--seed", "--resume",  "--threads", "--num-envs", "--backend"};
+const std::vector<FlagSpec>& TrainSpecs() {
+  static const std::vector<FlagSpec> v = [] {
+    std::vector<FlagSpec> f = {
+        {"--env", "PROFILE", "Env profile (EnvConfig .pbtxt); required"},
+        {"--variant", "raw|sz|dz", "The variant (default: the agent config's)"},
+        {"--agent", "AGENT_CFG", "Agent config (AgentConfig .pbtxt)"},
+        {"--out-dir", "DIR", "Run directory (checkpoints, train_log.jsonl); required", {"--out"}},
+        {"--total-steps", "N", "Env steps to train for"},
+        {"--seed", "S", "Seed of the run"},
+        {"--resume", "CKPT", "Continue from this checkpoint"},
+        {"--threads", "1|2", "Threads"},
+        {"--num-envs", "N", "Environments per rollout"},
+        {"--quiet", "", "No progress lines"},
+        {"--backend", "inprocess|dds", "Where the envs run (default inprocess)"},
+    };
 #ifdef NAVSAFE_AGENT_WITH_DDS
-  v.insert(v.end(), cli::TrainDdsFlags().begin(), cli::TrainDdsFlags().end());
+    f.insert(f.end(), acli::DdsFlagSpecs().begin(), acli::DdsFlagSpecs().end());
 #endif
+    return f;
+  }();
   return v;
 }
 
-int Train(int argc, char** argv) {
-  Args a;
+const std::vector<FlagSpec>& RunSpecs() {
+  static const std::vector<FlagSpec> v = {
+      {"--checkpoint", "CKPT", "The policy; required"},
+      {"--episodes", "N", "Episodes to play (default 500)"},
+      {"--deterministic", "", "The deterministic action (the default)"},
+      {"--stochastic", "", "Sample the actions"},
+      {"--action", "mean|expected", "Which deterministic action"},
+      {"--set", "paper|hard|crossing|random", "Episode set (default paper)"},
+      {"--humans", "N", "People per episode (--set random only)"},
+      {"--env", "PROFILE", "Env profile instead of the checkpoint's"},
+      {"--seed", "S", "Base seed of the evaluation stream"},
+      {"--threads", "1|2", "Threads (default 2)"},
+      {"--num-envs", "N", "Environments played at once"},
+      {"--backend", "inprocess|dds", "Where the envs run (default inprocess)"},
+  };
+  return v;
+}
+
+int Train(FlagValues& a) {
   std::string err;
-  if (!ParseArgs(argc, argv, TrainFlags(), {"--quiet"}, &a, &err)) return Usage(err);
   if (!a.Has("--env")) return Usage("train needs --env");
-  if (!a.Has("--out")) return Usage("train needs --out");
+  if (!a.Has("--out-dir")) return Usage("train needs --out-dir");
 
   pb::AgentConfig agent = DefaultAgentConfig();
   if (a.Has("--agent")) {
@@ -183,7 +164,7 @@ int Train(int argc, char** argv) {
   if (backend_name == "dds") {
 #ifdef NAVSAFE_AGENT_WITH_DDS
     DdsBackendOptions dopt;
-    st = cli::DdsBackendOptionsFromFlags(a.kv, &dopt);
+    st = acli::DdsBackendOptionsFromFlags(a.kv, &dopt);
     if (!st.ok()) return Usage(st.message());
     dopt.num_envs = a.Has("--num-envs") ? agent.ppo().num_envs() : 0;  // 0: all the servers'
     dopt.base_seed = vo.base_seed;
@@ -204,8 +185,8 @@ int Train(int argc, char** argv) {
   TrainerOptions to;
   to.agent = agent;
   to.env = model->cfg;
-  to.out_dir = a.kv["--out"];
-  to.progress = !a.Flag("--quiet");
+  to.out_dir = a.kv["--out-dir"];
+  to.progress = !a.On("--quiet");
   to.stop = &g_stop;
   Trainer trainer(to, backend.get(), &par);
   st = trainer.Init();
@@ -228,19 +209,13 @@ int Train(int argc, char** argv) {
   return 0;
 }
 
-int Run(int argc, char** argv) {
-  Args a;
+int Run(FlagValues& a) {
   std::string err;
-  if (!ParseArgs(argc, argv,
-                 {"--checkpoint", "--episodes", "--set", "--humans", "--env", "--seed", "--threads",
-                  "--num-envs", "--action"},
-                 {"--deterministic", "--stochastic"}, &a, &err))
-    return Usage(err);
   if (!a.Has("--checkpoint")) return Usage("run needs --checkpoint");
-  if (a.Flag("--deterministic") && a.Flag("--stochastic"))
+  if (a.On("--deterministic") && a.On("--stochastic"))
     return Usage("--deterministic and --stochastic exclude each other");
   EvalOptions eo;
-  eo.deterministic = !a.Flag("--stochastic");
+  eo.deterministic = !a.On("--stochastic");
   long long v = 0;
   if (a.Has("--episodes")) {
     if (!ParseIntArg("--episodes", a.kv["--episodes"], 1, 100000000, &v, &err)) return Usage(err);
@@ -321,26 +296,65 @@ int Run(int argc, char** argv) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  if (argc < 2) return Usage("missing command");
-  const std::string cmd = argv[1];
-  if (cmd == "help" || WantsHelp(argc, argv)) {
-    std::printf("%s", kUsage);
+  CLI::App app("Train a PPO policy in process, or run (evaluate) one.", "navsafe-agent");
+  navsafe::cli::Configure(&app);
+  app.require_subcommand(1);
+  app.footer("Exit status: 0 ok, 1 error, 2 bad command line.");
+  FlagValues train_v, run_v;
+  CLI::App* train = app.add_subcommand("train", "Train a policy (PPO)");
+  acli::AddFlags(train, TrainSpecs(), &train_v);
+  CLI::App* run = app.add_subcommand("run", "Evaluate a policy");
+  acli::AddFlags(run, RunSpecs(), &run_v);
 #ifdef NAVSAFE_AGENT_WITH_DDS
-    std::printf("%s", cli::kDdsUsage);
+  // run --backend dds takes these too; without it they are refused.
+  std::vector<FlagSpec> run_dds_only;
+  for (const FlagSpec& f : acli::RunDdsSpecs()) {
+    bool known = false;
+    for (const FlagSpec& g : RunSpecs()) known = known || g.name == f.name;
+    if (!known) run_dds_only.push_back(f);
+  }
+  acli::AddFlags(run, run_dds_only, &run_v);
+  acli::DdsCommands dds(&app);
 #endif
+  if (argc == 2 && std::string(argv[1]) == "help") {
+    std::printf("%s", app.help().c_str());
     return 0;
   }
+  if (const int rc = navsafe::cli::Parse(&app, argc, argv); rc >= 0) return rc;
+  if (train->parsed()) {
+    g_cmd = train;
+    return Train(train_v);
+  }
+  g_cmd = run;
 #ifdef NAVSAFE_AGENT_WITH_DDS
-  if (cmd == "learn" || cmd == "act" || (cmd == "run" && cli::WantsDdsBackend(argc, argv))) {
+  const std::string backend = run_v.Get("--backend", "inprocess");
+  if (run->parsed() && backend != "inprocess" && backend != "dds") {
+    return Usage("--backend must be inprocess or dds, not '" + backend + "'");
+  }
+  if (run->parsed() && backend == "dds") {
+    // The in-process evaluation's own flags do not apply over DDS.
+    for (const char* f : {"--set", "--humans", "--env", "--num-envs"}) {
+      if (run_v.Has(f)) return Usage(std::string(f) + " applies to run without --backend dds");
+    }
     std::signal(SIGINT, OnSignal);
     std::signal(SIGTERM, OnSignal);
-    if (cmd == "learn") return cli::LearnMain(argc, argv, &g_stop);
-    if (cmd == "act") return cli::ActMain(argc, argv, &g_stop);
-    return cli::RunDdsMain(argc, argv, &g_stop);
+    return acli::RunDdsMain(run, run_v, &g_stop);
   }
-  if (cmd == "env-config") return cli::EnvConfigMain(argc, argv);
+  if (run->parsed()) {
+    const std::vector<std::string> given = acli::GivenAmong(run_v, run_dds_only);
+    if (!given.empty()) return Usage(given.front() + " applies to run --backend dds only");
+    return Run(run_v);
+  }
+  std::signal(SIGINT, OnSignal);
+  std::signal(SIGTERM, OnSignal);
+  return dds.Run(&g_stop);
+#else
+  if (run->parsed()) {
+    if (run_v.Has("--backend") && run_v.Get("--backend") != "inprocess") {
+      return Usage("--backend dds: this navsafe-agent was built without the DDS service");
+    }
+    return Run(run_v);
+  }
+  return 2;
 #endif
-  if (cmd == "train") return Train(argc, argv);
-  if (cmd == "run") return Run(argc, argv);
-  return Usage("unknown command '" + cmd + "'");
 }

@@ -14,7 +14,7 @@
 #include <string>
 #include <vector>
 
-#include "navsafe/common/cli.h"
+#include "navsafe/common/cli_app.h"
 #include "navsafe/common/env.h"
 #include "navsafe/common/record.h"
 #include "navsafe/common/scenario.h"
@@ -32,64 +32,28 @@ struct Options {
   std::string record;
 };
 
-void Usage(FILE* out = stderr) {
-  std::fprintf(out,
-               "usage: navsafe-sim [--config FILE] [--episodes N] [--seed S] [--humans N]\n"
-               "                   [--benchmark] [--eval] [--scenario FILE]... [--record FILE]\n");
-}
-
-bool Parse(int argc, char** argv, Options* o) {
-  std::string err;
-  auto Bad = [](const std::string& e) {
-    std::fprintf(stderr, "navsafe-sim: %s\n", e.c_str());
-    return false;
-  };
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    auto next = [&](const char* name) -> const char* {
-      if (i + 1 >= argc) {
-        std::fprintf(stderr, "navsafe-sim: %s needs a value\n", name);
-        return nullptr;
-      }
-      return argv[++i];
-    };
-    const char* v = nullptr;
-    if (a == "--config") {
-      if (!(v = next("--config"))) return false;
-      o->config = v;
-    } else if (a == "--episodes") {
-      if (!(v = next("--episodes"))) return false;
-      long long n = 0;
-      if (!navsafe::ParseIntArg("--episodes", v, 0, 100000000, &n, &err)) return Bad(err);
-      o->episodes = static_cast<int>(n);
-    } else if (a == "--seed") {
-      if (!(v = next("--seed"))) return false;
-      if (!navsafe::ParseU64Arg("--seed", v, &o->seed, &err)) return Bad(err);
-    } else if (a == "--humans") {
-      if (!(v = next("--humans"))) return false;
-      long long n = 0;
-      if (!navsafe::ParseIntArg("--humans", v, 0, 200, &n, &err)) return Bad(err);
-      o->humans = static_cast<int>(n);
-    } else if (a == "--scenario") {
-      if (!(v = next("--scenario"))) return false;
-      o->scenarios.push_back(v);
-    } else if (a == "--record") {
-      if (!(v = next("--record"))) return false;
-      o->record = v;
-    } else if (a == "--benchmark") {
-      o->benchmark = true;
-    } else if (a == "--eval") {
-      o->eval = true;
-    } else {
-      std::fprintf(stderr, "navsafe-sim: unknown argument '%s'\n", a.c_str());
-      return false;
-    }
-  }
-  if (o->episodes < 0) {
-    std::fprintf(stderr, "navsafe-sim: --episodes must be >= 0\n");
-    return false;
-  }
-  return true;
+// The command line into `o`; -1 to go on, else the exit code.
+int Parse(int argc, char** argv, Options* o) {
+  namespace cli = navsafe::cli;
+  CLI::App app(
+      "Runs scenario files, or N random episodes, headless with the built-in "
+      "straight-to-goal planner; prints the outcome counts.",
+      "navsafe-sim");
+  cli::Configure(&app);
+  cli::AddString(&app, {"--env", {"--config"}}, &o->config, "Env profile (EnvConfig .pbtxt)",
+                 "PROFILE");
+  cli::AddInt(&app, "--episodes", &o->episodes, 0, 100000000,
+              "Random episodes to play (without --scenario)");
+  cli::AddU64(&app, "--seed", &o->seed, "Base seed of the episode stream");
+  cli::AddInt(&app, "--humans", &o->humans, 0, 200,
+              "People per random episode (default: the profile's num_humans)")
+      ->default_str("");
+  cli::AddFlag(&app, "--benchmark", &o->benchmark, "Play the paper's benchmark set (SPEC §8)");
+  cli::AddFlag(&app, "--eval", &o->eval, "Evaluation mode and seed stream");
+  cli::AddRepeated(&app, "--scenario", &o->scenarios,
+                   "A scenario file to play once (repeatable); replaces --episodes", "FILE");
+  cli::AddString(&app, "--record", &o->record, "Write the episodes to this record file", "FILE");
+  return cli::Parse(&app, argc, argv);
 }
 
 // Straight to the goal: turn toward it, slow down while misaligned.
@@ -108,14 +72,7 @@ navsafe::Action StraightToGoal(const navsafe::Env& env) {
 
 int main(int argc, char** argv) {
   Options opt;
-  if (navsafe::WantsHelp(argc, argv)) {
-    Usage(stdout);
-    return 0;
-  }
-  if (!Parse(argc, argv, &opt)) {
-    Usage();
-    return 2;
-  }
+  if (const int rc = Parse(argc, argv, &opt); rc >= 0) return rc;
   auto model = std::make_shared<navsafe::Model>();
   navsafe::Status st = navsafe::LoadModel(opt.config, model.get());
   if (!st.ok()) {

@@ -42,6 +42,8 @@
 #include <google/protobuf/descriptor.h>
 #include <google/protobuf/descriptor.pb.h>
 
+#include "navsafe/common/cli_app.h"
+
 namespace {
 
 namespace pb = google::protobuf;
@@ -53,36 +55,37 @@ struct Options {
   std::vector<std::pair<std::string, std::string>> files;  // virtual, label
 };
 
-void Usage() {
-  std::cerr << "usage: navsafe-config-doc --descriptor-set SET (--out FILE | --check FILE) "
-               "VIRTUAL=LABEL...\n";
-}
-
-bool ParseArgs(int argc, char** argv, Options* o) {
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    auto value = [&](std::string* dst) {
-      if (i + 1 >= argc) return false;
-      *dst = argv[++i];
-      return true;
-    };
-    if (a == "--descriptor-set") {
-      if (!value(&o->descriptor_set)) return false;
-    } else if (a == "--out") {
-      if (!value(&o->out_path)) return false;
-    } else if (a == "--check") {
-      if (!value(&o->check_path)) return false;
-    } else if (!a.empty() && a[0] != '-' && a.find('=') != std::string::npos) {
-      const size_t eq = a.find('=');
-      o->files.emplace_back(a.substr(0, eq), a.substr(eq + 1));
-    } else {
-      std::cerr << "navsafe-config-doc: unknown argument '" << a << "'\n";
-      return false;
-    }
+// The command line into `o`; -1 to go on, else the exit code (2: a bad
+// command line).
+int ParseArgs(int argc, char** argv, Options* o) {
+  namespace cli = navsafe::cli;
+  CLI::App app("Writes (or checks) docs/configuration.md from the config .proto files.",
+               "navsafe-config-doc");
+  cli::Configure(&app);
+  cli::AddString(&app, "--descriptor-set", &o->descriptor_set,
+                 "protoc --descriptor_set_out with --include_imports --include_source_info", "SET")
+      ->required();
+  CLI::Option* out = cli::AddString(&app, "--out", &o->out_path, "Write the page here", "FILE");
+  CLI::Option* check = cli::AddString(&app, "--check", &o->check_path,
+                                      "Fail when this file differs from the page", "FILE");
+  out->excludes(check);
+  std::vector<std::string> files;
+  app.add_option("files", files, "The .proto files to document, as VIRTUAL=LABEL")
+      ->type_name("VIRTUAL=LABEL")
+      ->required();
+  const int rc = cli::Parse(&app, argc, argv);
+  if (rc >= 0) return rc;
+  if (o->out_path.empty() && o->check_path.empty()) {
+    return cli::UsageError(&app, "give --out FILE or --check FILE");
   }
-  if (o->descriptor_set.empty() || o->files.empty()) return false;
-  if (o->out_path.empty() == o->check_path.empty()) return false;  // exactly one
-  return true;
+  for (const std::string& a : files) {
+    const size_t eq = a.find('=');
+    if (eq == std::string::npos || eq == 0) {
+      return cli::UsageError(&app, "'" + a + "' is not VIRTUAL=LABEL");
+    }
+    o->files.emplace_back(a.substr(0, eq), a.substr(eq + 1));
+  }
+  return -1;
 }
 
 // ------------------------------------------------------------- comments --
@@ -461,10 +464,7 @@ bool ReadFile(const std::string& path, std::string* out) {
 
 int main(int argc, char** argv) {
   Options o;
-  if (!ParseArgs(argc, argv, &o)) {
-    Usage();
-    return 2;
-  }
+  if (const int rc = ParseArgs(argc, argv, &o); rc >= 0) return rc;
   std::string raw;
   if (!ReadFile(o.descriptor_set, &raw)) {
     std::cerr << "navsafe-config-doc: cannot read descriptor set '" << o.descriptor_set << "'\n";

@@ -23,7 +23,7 @@
 #include <vector>
 
 #include "navsafe/client/client.h"
-#include "navsafe/common/cli.h"
+#include "navsafe/common/cli_app.h"
 #include "navsafe/common/file_io.h"
 #include "navsafe/common/model.h"
 #include "navsafe/common/progress.h"
@@ -75,102 +75,65 @@ std::vector<std::string> Words(const std::string& s) {
   return v;
 }
 
-// Parses one shared option at argv[*i]; returns 1 if consumed, 0 if not
-// ours, -1 on a bad value (message in *err).
-int ParseCommon(int argc, char** argv, int* i, Common* c, std::string* err) {
-  const std::string a = argv[*i];
-  auto val = [&](std::string* v) {
-    if (*i + 1 >= argc) {
-      *err = a + " needs a value";
-      return false;
-    }
-    *v = argv[++*i];
-    return true;
-  };
-  std::string v;
-  if (a == "--servers") {
-    if (!val(&v)) return -1;
-    c->src.servers = SplitList(v, ',');
-  } else if (a == "--domain") {
-    if (!val(&v)) return -1;
-    long long n = 0;
-    if (!ParseIntArg("--domain", v, 0, 232, &n, err)) return -1;
-    c->src.dds.domain_id = static_cast<int>(n);
-  } else if (a == "--partition") {
-    if (!val(&v)) return -1;
-    c->src.dds.partition = v;
-  } else if (a == "--transport") {
-    if (!val(&v)) return -1;
-    if (!dds::ParseTransport(v, &c->src.dds.transport).ok()) {
-      *err = "--transport: unknown transport '" + v + "'";
-      return -1;
-    }
-  } else if (a == "--world-topic") {
-    if (!val(&v)) return -1;
-    if (v == "batch") {
-      c->src.world_topic = DdsSourceOptions::WorldTopic::kBatch;
-    } else if (v == "per-env") {
-      c->src.world_topic = DdsSourceOptions::WorldTopic::kPerEnv;
-    } else {
-      *err = "--world-topic must be batch or per-env, got '" + v + "'";
-      return -1;
-    }
-  } else if (a == "--reliable") {
-    c->src.world_reliable = true;
-  } else if (a == "--history") {
-    if (!val(&v)) return -1;
-    long long n = 0;
-    if (!ParseIntArg("--history", v, 1, 100000, &n, err)) return -1;
-    c->src.world_history_depth = static_cast<int>(n);
-  } else if (a == "--priority") {
-    if (!val(&v)) return -1;
-    if (v != "idle" && v != "low" && v != "normal") {
-      *err = "--priority must be idle, low or normal, got '" + v + "'";
-      return -1;
-    }
-    c->priority = v;
-  } else if (a == "--no-scans") {
-    c->src.scans = false;
-  } else if (a == "--label") {
-    if (!val(&v)) return -1;
-    c->agg.label = v;
-  } else if (a == "--variant") {
-    if (!val(&v)) return -1;
-    if (v != "raw" && v != "sz" && v != "dz") {
-      *err = "--variant must be raw, sz or dz";
-      return -1;
-    }
-    c->agg.variant = v;
-  } else if (a == "--config") {
-    if (!val(&v)) return -1;
-    c->config = v;
-  } else if (a == "--out-dir") {
-    if (!val(&v)) return -1;
-    c->out_dir = v;
-  } else if (a == "--persist") {
-    if (!val(&v)) return -1;
-    c->persist = v;
-  } else if (a == "--port") {
-    if (!val(&v)) return -1;
-    long long n = 0;
-    if (!ParseIntArg("--port", v, 0, 65535, &n, err)) return -1;
-    c->mon.port = static_cast<int>(n);
-  } else if (a == "--bind") {
-    if (!val(&v)) return -1;
-    c->mon.bind_address = v;
-  } else if (a == "--no-monitor") {
-    c->monitor = false;
-  } else if (a == "--heartbeat-timeout") {
-    if (!val(&v)) return -1;
-    if (!ParseDoubleArg("--heartbeat-timeout", v, 0.01, 86400, &c->src.heartbeat_timeout_s, err))
-      return -1;
-  } else if (a == "--duration") {
-    if (!val(&v)) return -1;
-    if (!ParseDoubleArg("--duration", v, 0, 1e9, &c->duration_s, err)) return -1;
-  } else {
-    return 0;
-  }
-  return 1;
+// The options shared by live and benchmark.
+void AddCommon(CLI::App* app, Common* c) {
+  namespace cli = navsafe::cli;
+  cli::AddParsed(
+      app, {"--server-ids", {"--servers"}},
+      [c](const std::string& v) {
+        c->src.servers = SplitList(v, ',');
+        return std::string();
+      },
+      "Only these servers (default: every server of the partition)", "ID,...");
+  cli::AddInt(app, "--domain", &c->src.dds.domain_id, 0, 232, "DDS domain id")->default_str("");
+  cli::AddString(app, "--partition", &c->src.dds.partition, "DDS partition", "P");
+  cli::AddParsed(
+      app, "--transport",
+      [c](const std::string& v) {
+        return dds::ParseTransport(v, &c->src.dds.transport).ok()
+                   ? std::string()
+                   : "--transport must be shm_udp, udp, loopback or discovery, not '" + v + "'";
+      },
+      "DDS transports", "shm_udp|udp|loopback|discovery");
+  cli::AddParsed(
+      app, "--world-topic",
+      [c](const std::string& v) {
+        if (v == "batch") {
+          c->src.world_topic = DdsSourceOptions::WorldTopic::kBatch;
+        } else if (v == "per-env") {
+          c->src.world_topic = DdsSourceOptions::WorldTopic::kPerEnv;
+        } else {
+          return "--world-topic must be batch or per-env, not '" + v + "'";
+        }
+        return std::string();
+      },
+      "World states from navsafe/world_state_batch (default: one sample per server round) or "
+      "navsafe/world_state",
+      "batch|per-env");
+  cli::AddFlag(app, "--reliable", &c->src.world_reliable,
+               "Per-env topic: RELIABLE reader (needs RELIABLE writers)");
+  cli::AddInt(app, "--history", &c->src.world_history_depth, 1, 100000,
+              "Per-env topic: samples kept per env");
+  app->add_flag_callback(
+      "--no-scans", [c] { c->src.scans = false; },
+      "Do not subscribe to observations (the live page's scan)");
+  cli::AddChoice(app, "--priority", &c->priority, {"idle", "low", "normal"},
+                 "CPU priority: idle = SCHED_IDLE, low = nice 10");
+  cli::AddString(app, "--label", &c->agg.label, "Row label", "L");
+  cli::AddChoice(app, "--variant", &c->agg.variant, {"raw", "sz", "dz"}, "The policy's variant");
+  cli::AddString(app, {"--env", {"--config"}}, &c->config,
+                 "Env profile (EnvConfig .pbtxt): own zones, walls", "PROFILE");
+  cli::AddString(app, "--out-dir", &c->out_dir, "episodes.csv, result.json, table.md", "DIR");
+  cli::AddString(app, "--persist", &c->persist,
+                 "JSON lines of finished episodes; reloaded on restart", "FILE");
+  cli::AddInt(app, "--port", &c->mon.port, 0, 65535,
+              "Live page and /metrics port (0: any free port)");
+  cli::AddString(app, "--bind", &c->mon.bind_address, "Live page address", "ADDR");
+  app->add_flag_callback(
+      "--no-monitor", [c] { c->monitor = false; }, "No live page");
+  cli::AddDouble(app, "--heartbeat-timeout", &c->src.heartbeat_timeout_s, 0.01, 86400,
+                 "A server silent this long is lost (seconds)");
+  cli::AddDouble(app, "--duration", &c->duration_s, 0, 1e9, "Seconds to run (0: until stopped)");
 }
 
 Status ApplyProfile(Common* c) {
@@ -201,23 +164,6 @@ int Fail(const Status& st) {
   std::fprintf(stderr, "navsafe-eval: %s\n", st.ToString().c_str());
   return 1;
 }
-
-const char* kCommonHelp =
-    "  --servers ID,...     only these servers (default: every server of the partition)\n"
-    "  --domain D --partition P --transport shm_udp|udp|loopback|discovery\n"
-    "  --world-topic batch|per-env  world states from navsafe/world_state_batch (default:\n"
-    "                       one sample per server round) or navsafe/world_state\n"
-    "  --reliable           per-env topic: RELIABLE reader (needs RELIABLE writers)\n"
-    "  --history N          per-env topic: samples kept per env (default 512)\n"
-    "  --no-scans           do not subscribe to observations (the live page's scan)\n"
-    "  --priority idle|low|normal  CPU priority: idle = SCHED_IDLE, low = nice 10\n"
-    "                       (default: live idle, benchmark normal)\n"
-    "  --label L --variant raw|sz|dz --config PROFILE.pbtxt\n"
-    "  --out-dir DIR        episodes.csv, result.json, table.md (default .)\n"
-    "  --persist FILE       JSON lines of finished episodes; reloaded on restart\n"
-    "  --port P --bind ADDR live page and /metrics (default 127.0.0.1, ephemeral port)\n"
-    "  --heartbeat-timeout S  a server silent this long is lost (default 5)\n"
-    "  --no-monitor --duration S\n";
 
 }  // namespace
 
@@ -256,39 +202,26 @@ Status OpenSession(const Common& c, Session* s) {
   return DdsSource::Create(c.src, s->ev.get(), s->mon ? &s->mon->state() : nullptr, &s->src);
 }
 
-int CmdLive(int argc, char** argv, std::atomic<bool>* stop) {
-  Common c;
-  c.src.scans = true;
-  c.priority = "idle";  // beside training: take CPU only when training leaves some
-  c.agg.label = "";
+struct DdsCommands::Args {
+  // live
+  Common live;
   int64_t max_episodes = 0;
   bool until_servers_gone = false;
-  for (int i = 0; i < argc; ++i) {
-    std::string err;
-    const int r = ParseCommon(argc, argv, &i, &c, &err);
-    if (r < 0) {
-      std::fprintf(stderr, "navsafe-eval live: %s\n", err.c_str());
-      return 2;
-    }
-    if (r == 1) continue;
-    const std::string a = argv[i];
-    if (a == "--episodes" && i + 1 < argc) {
-      max_episodes = std::atoll(argv[++i]);
-    } else if (a == "--until-servers-gone") {
-      until_servers_gone = true;
-    } else {
-      const bool help = a == "--help" || a == "-h";
-      if (!help)
-        std::fprintf(stderr, "navsafe-eval live: unknown or incomplete argument '%s'\n", a.c_str());
-      std::fprintf(help ? stdout : stderr,
-                   "usage: navsafe-eval live [options]\n%s"
-                   "  --episodes N         stop after N finished episodes\n"
-                   "  --until-servers-gone stop once every server seen is gone (stopped or\n"
-                   "                       lost) and no episode is open\n",
-                   kCommonHelp);
-      return help ? 0 : 2;
-    }
-  }
+  // benchmark
+  Common bench;
+  std::string set = "paper", server_cmd, planner_cmd;
+  int64_t episodes = 500;
+  uint64_t base_seed = 1;
+  double timeout_s = 0.0;
+  bool schedule = false;
+};
+
+namespace {
+
+int CmdLive(DdsCommands::Args* args, std::atomic<bool>* stop) {
+  Common& c = args->live;
+  const int64_t max_episodes = args->max_episodes;
+  const bool until_servers_gone = args->until_servers_gone;
   if (c.agg.label.empty()) c.agg.label = "live-" + c.agg.variant;
   Status st = ApplyProfile(&c);
   if (!st.ok()) return Fail(st);
@@ -327,75 +260,17 @@ int CmdLive(int argc, char** argv, std::atomic<bool>* stop) {
   return 0;
 }
 
-int CmdBenchmark(int argc, char** argv, std::atomic<bool>* stop) {
-  Common c;
-  c.agg.label = "";
-  std::string set = "paper", server_cmd, planner_cmd;
+int CmdBenchmark(DdsCommands::Args* args, std::atomic<bool>* stop) {
+  Common& c = args->bench;
+  const std::string& set = args->set;
+  const std::string& server_cmd = args->server_cmd;
+  const std::string& planner_cmd = args->planner_cmd;
   BenchmarkSet bset = PaperBenchmarkSet();
-  int64_t episodes = 500;
-  uint64_t base_seed = 1;
-  double timeout_s = 0.0;
-  bool schedule = false;
-  for (int i = 0; i < argc; ++i) {
-    std::string err;
-    auto bad_arg = [&err] {
-      std::fprintf(stderr, "navsafe-eval benchmark: %s\n", err.c_str());
-      return 2;
-    };
-    const int r = ParseCommon(argc, argv, &i, &c, &err);
-    if (r < 0) return bad_arg();
-    if (r == 1) continue;
-    const std::string a = argv[i];
-    const bool has = i + 1 < argc;
-    if (a == "--set" && has) {
-      set = argv[++i];
-      if (!BenchmarkSetByName(set, &bset)) {
-        std::fprintf(stderr, "navsafe-eval benchmark: --set must be paper, hard or crossing\n");
-        return 2;
-      }
-    } else if (a == "--episodes" && has) {
-      long long n = 0;
-      if (!ParseIntArg("--episodes", argv[++i], 1, 100000000, &n, &err)) return bad_arg();
-      episodes = n;
-    } else if (a == "--base-seed" && has) {
-      if (!ParseU64Arg("--base-seed", argv[++i], &base_seed, &err)) return bad_arg();
-    } else if (a == "--server-cmd" && has) {
-      server_cmd = argv[++i];
-    } else if (a == "--planner-cmd" && has) {
-      planner_cmd = argv[++i];
-    } else if (a == "--timeout" && has) {
-      if (!ParseDoubleArg("--timeout", argv[++i], 1, 1e6, &timeout_s, &err)) return bad_arg();
-    } else if (a == "--schedule") {
-      schedule = true;
-    } else {
-      const bool help = a == "--help" || a == "-h";
-      if (!help)
-        std::fprintf(stderr, "navsafe-eval benchmark: unknown or incomplete argument '%s'\n",
-                     a.c_str());
-      std::fprintf(
-          help ? stdout : stderr,
-          "usage: navsafe-eval benchmark [--set paper|hard|crossing] [--episodes 500]\n"
-          "                              [--base-seed S]\n"
-          "                              [--server-cmd CMD] [--planner-cmd CMD] [--timeout S]\n"
-          "                              [--schedule] [options]\n%s"
-          "The set: EpisodeSeed(evaluation, base_seed, 0..episodes-1).\n"
-          "--schedule: the evaluator starts every episode itself (a keep_owner RESET_BENCHMARK\n"
-          "through the control topic, to each env as soon as it is free), so the planner only\n"
-          "drives; the servers run lockstep without auto_reset (configs/server/benchmark.pbtxt;\n"
-          "benchmark_hard for --set hard, benchmark_crossing for --set crossing).\n"
-          "Without it the servers play the benchmark stream (server config: evaluation_stream,\n"
-          "stream_benchmark [, benchmark_hard | benchmark_crossing], base_seed = --base-seed;\n"
-          "the planner resets with the stream): the set as above when every env plays (or one\n"
-          "env); else the first episodes of the envs that play, in VecEnv's order. CMDs are\n"
-          "split on spaces (no shell).\n",
-          kCommonHelp);
-      return help ? 0 : 2;
-    }
-  }
-  if (episodes < 1) {
-    std::fprintf(stderr, "navsafe-eval benchmark: --episodes must be >= 1\n");
-    return 2;
-  }
+  BenchmarkSetByName(set, &bset);  // one of the choices
+  const int64_t episodes = args->episodes;
+  const uint64_t base_seed = args->base_seed;
+  const double timeout_s = args->timeout_s;
+  const bool schedule = args->schedule;
   const size_t set_humans = size_t(bset.num_humans);
   if (c.agg.label.empty()) c.agg.label = "ours-" + c.agg.variant;
   c.agg.set_name = BenchmarkSetLabel(bset) + " x" + std::to_string(episodes);
@@ -672,6 +547,58 @@ int CmdBenchmark(int argc, char** argv, std::atomic<bool>* stop) {
   }
   if (!st.ok()) return Fail(st);
   return done ? 0 : 1;
+}
+
+}  // namespace
+
+DdsCommands::DdsCommands(CLI::App* app) : a_(std::make_unique<Args>()) {
+  namespace cli = navsafe::cli;
+  Args* a = a_.get();
+  live_ = app->add_subcommand(
+      "live", "Evaluate whatever runs on the servers, with the live page (docs/evaluation.md)");
+  a->live.src.scans = true;
+  a->live.priority = "idle";  // beside training: take CPU only when training leaves some
+  a->live.agg.label = "";
+  AddCommon(live_, &a->live);
+  cli::AddInt64(live_, "--episodes", &a->max_episodes, 0, 1000000000,
+                "Stop after N finished episodes (0: no limit)");
+  cli::AddFlag(live_, "--until-servers-gone", &a->until_servers_gone,
+               "Stop once every server seen is gone (stopped or lost) and no episode is open");
+
+  bench_ = app->add_subcommand(
+      "benchmark", "Evaluate one planner over a fixed seeded episode set (docs/evaluation.md)");
+  a->bench.agg.label = "";
+  AddCommon(bench_, &a->bench);
+  cli::AddChoice(bench_, "--set", &a->set, {"paper", "hard", "crossing"}, "The episode set");
+  cli::AddInt64(bench_, "--episodes", &a->episodes, 1, 100000000, "Episodes of the set");
+  cli::AddU64(bench_, {"--seed", {"--base-seed"}}, &a->base_seed,
+              "Base seed: the set is EpisodeSeed(evaluation, seed, 0..episodes-1)");
+  cli::AddString(bench_, "--server-cmd", &a->server_cmd,
+                 "Start the server as a child process (split on spaces, no shell)", "CMD");
+  cli::AddString(bench_, "--planner-cmd", &a->planner_cmd,
+                 "Start the planner as a child process (split on spaces, no shell)", "CMD");
+  cli::AddDouble(bench_, "--timeout", &a->timeout_s, 1, 1e6, "Give up after this many seconds")
+      ->default_str("none");
+  cli::AddFlag(bench_, "--schedule", &a->schedule,
+               "The evaluator starts every episode itself (a keep_owner RESET_BENCHMARK "
+               "through the control topic, to each env as soon as it is free), so the planner "
+               "only drives");
+  bench_->footer(
+      "--schedule: the servers run lockstep without auto_reset (configs/server/"
+      "benchmark.pbtxt; benchmark_hard for --set hard, benchmark_crossing for --set crossing). "
+      "Without it the servers play the benchmark stream (server config: evaluation_stream, "
+      "stream_benchmark [, benchmark_hard | benchmark_crossing], base_seed = --seed; the planner "
+      "resets with the stream): the set as above when every env plays (or one env); else the "
+      "first episodes of the envs that play, in VecEnv's order. Progress (rate, ETA) goes to "
+      "stdout: one rewritten line on a terminal, a line every 10 % or 5 s otherwise.");
+}
+
+DdsCommands::~DdsCommands() = default;
+
+int DdsCommands::Run(std::atomic<bool>* stop) {
+  if (live_->parsed()) return CmdLive(a_.get(), stop);
+  if (bench_->parsed()) return CmdBenchmark(a_.get(), stop);
+  return 2;
 }
 
 }  // namespace eval

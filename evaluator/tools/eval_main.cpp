@@ -27,7 +27,7 @@
 #include <thread>
 #include <vector>
 
-#include "navsafe/common/cli.h"
+#include "navsafe/common/cli_app.h"
 #include "navsafe/common/file_io.h"
 #include "navsafe/common/model.h"
 #include "navsafe/common/scenario.h"
@@ -47,28 +47,10 @@ namespace {
 
 using namespace navsafe;
 using namespace navsafe::eval;
+namespace cli = navsafe::cli;
 
 std::atomic<bool> g_stop{false};
 void OnSignal(int) { g_stop = true; }
-
-int Usage(const char* why = nullptr, FILE* out = stderr) {
-  if (why) std::fprintf(stderr, "navsafe-eval: %s\n\n", why);
-  std::fprintf(out,
-               "usage: navsafe-eval replay --records FILE[,FILE] [--config P] [--label L]\n"
-               "                           [--variant raw|sz|dz] [--set NAME] [--out-dir DIR]\n"
-               "                           [--bootstrap-means]\n"
-               "       navsafe-eval compare A.json B.json ... [--no-paper] [--out FILE.md]\n"
-               "       navsafe-eval report --result A.json ... [--tracks LABEL=FILE ...]\n"
-               "                           [--training-log LABEL=FILE ...] [--config P]\n"
-               "                           [--title T] --out FILE.html\n"
-               "       navsafe-eval serve-replay --records FILE [--port P] [--bind ADDR]\n"
-               "                           [--rate HZ] [--loop] [--duration S] [--config P]\n"
-#ifdef NAVSAFE_EVAL_WITH_DDS
-               "       navsafe-eval live --help | navsafe-eval benchmark --help\n"
-#endif
-  );
-  return out == stderr ? 2 : 0;
-}
 
 std::vector<std::string> Split(const std::string& s, char sep) {
   std::vector<std::string> out;
@@ -112,39 +94,47 @@ int Fail(const Status& st) {
   return 1;
 }
 
-int CmdReplay(int argc, char** argv) {
+struct ReplayArgs {
   std::vector<std::string> records;
   std::string config, out_dir = ".";
   AggregateConfig ac;
-  ac.label = "";
-  for (int i = 0; i < argc; ++i) {
-    const std::string a = argv[i];
-    auto next = [&](std::string* v) {
-      if (i + 1 >= argc) return false;
-      *v = argv[++i];
-      return true;
-    };
-    std::string v;
-    if (a == "--records" && next(&v)) {
-      for (const auto& r : Split(v, ',')) records.push_back(r);
-    } else if (a == "--config" && next(&v)) {
-      config = v;
-    } else if (a == "--label" && next(&v)) {
-      ac.label = v;
-    } else if (a == "--variant" && next(&v)) {
-      if (v != "raw" && v != "sz" && v != "dz") return Usage("--variant must be raw, sz or dz");
-      ac.variant = v;
-    } else if (a == "--set" && next(&v)) {
-      ac.set_name = v;
-    } else if (a == "--out-dir" && next(&v)) {
-      out_dir = v;
-    } else if (a == "--bootstrap-means") {
-      ac.mean_interval = MeanInterval::kBootstrap;
-    } else {
-      return Usage(("replay: unknown or incomplete argument '" + a + "'").c_str());
-    }
+  bool bootstrap = false;
+};
+
+void AddReplay(CLI::App* app, ReplayArgs* a) {
+  CLI::App* c = app->add_subcommand(
+      "replay", "Metrics of recorded episodes -> DIR/episodes.csv, result.json, table.md");
+  a->ac.label = "";
+  cli::AddParsed(
+      c, "--records",
+      [a](const std::string& v) {
+        for (const auto& r : Split(v, ',')) a->records.push_back(r);
+        return std::string();
+      },
+      "Record files (comma-separated; repeatable)", "FILE[,FILE]")
+      ->required()
+      ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll)
+      ->trigger_on_parse();
+  cli::AddString(c, {"--env", {"--config"}}, &a->config,
+                 "Env profile: own zones, zone model, walls", "PROFILE");
+  cli::AddString(c, "--label", &a->ac.label, "Row label (default ours-VARIANT)", "L");
+  cli::AddChoice(c, "--variant", &a->ac.variant, {"raw", "sz", "dz"}, "The policy's variant");
+  cli::AddString(c, "--set", &a->ac.set_name, "Name of the episode set", "NAME");
+  cli::AddString(c, "--out-dir", &a->out_dir, "Output directory", "DIR");
+  cli::AddFlag(c, "--bootstrap-means", &a->bootstrap, "Bootstrap intervals for the means");
+}
+
+int CmdReplay(ReplayArgs& args) {
+  std::vector<std::string>& records = args.records;
+  const std::string& config = args.config;
+  const std::string& out_dir = args.out_dir;
+  AggregateConfig& ac = args.ac;
+  if (args.bootstrap) ac.mean_interval = MeanInterval::kBootstrap;
+  if (records.empty()) {
+    std::fprintf(
+        stderr, "navsafe-eval replay: --records names no file\nsee 'navsafe-eval replay --help'\n");
+    return 2;
   }
-  if (records.empty()) return Usage("replay: --records is required");
   if (ac.label.empty()) ac.label = "ours-" + ac.variant;
   ReplayOptions opt;
   Status st = ProfileOptions(config, &opt, nullptr);
@@ -189,26 +179,32 @@ int CmdReplay(int argc, char** argv) {
   return 0;
 }
 
-int CmdCompare(int argc, char** argv) {
-  std::vector<AggregateResult> rs;
-  bool paper = true;
+struct CompareArgs {
+  std::vector<std::string> files;
+  bool no_paper = false;
   std::string out;
-  for (int i = 0; i < argc; ++i) {
-    const std::string a = argv[i];
-    if (a == "--no-paper") {
-      paper = false;
-    } else if (a == "--out" && i + 1 < argc) {
-      out = argv[++i];
-    } else if (a.rfind("--", 0) == 0) {
-      return Usage(("compare: unknown argument '" + a + "'").c_str());
-    } else {
-      AggregateResult r;
-      const Status st = LoadAggregateJson(a, &r);
-      if (!st.ok()) return Fail(st);
-      rs.push_back(std::move(r));
-    }
+};
+
+void AddCompare(CLI::App* app, CompareArgs* a) {
+  CLI::App* c =
+      app->add_subcommand("compare", "Several result files side by side, with the paper's Table I");
+  c->add_option("results", a->files, "Result JSON files (result.json)")
+      ->type_name("A.json")
+      ->required();
+  cli::AddFlag(c, "--no-paper", &a->no_paper, "Leave the paper's rows out");
+  cli::AddString(c, "--out", &a->out, "Also write the table to this file", "FILE.md");
+}
+
+int CmdCompare(const CompareArgs& args) {
+  std::vector<AggregateResult> rs;
+  const bool paper = !args.no_paper;
+  const std::string& out = args.out;
+  for (const std::string& a : args.files) {
+    AggregateResult r;
+    const Status st = LoadAggregateJson(a, &r);
+    if (!st.ok()) return Fail(st);
+    rs.push_back(std::move(r));
   }
-  if (rs.empty()) return Usage("compare: give at least one result JSON");
   const std::string md = TableOneMarkdown(rs, paper);
   std::printf("%s", md.c_str());
   if (!out.empty()) {
@@ -218,45 +214,57 @@ int CmdCompare(int argc, char** argv) {
   return 0;
 }
 
-int CmdReport(int argc, char** argv) {
+struct ReportArgs {
+  std::vector<std::string> results, tracks, logs;
+  std::string out, config, title, subtitle;
+};
+
+void AddReport(CLI::App* app, ReportArgs* a) {
+  CLI::App* c = app->add_subcommand(
+      "report",
+      "One self-contained HTML page; render it with headless chromium: chromium --headless "
+      "--no-sandbox --disable-gpu --screenshot=out.png --window-size=1200,1600 "
+      "file://$PWD/report.html");
+  cli::AddRepeated(c, "--result", &a->results, "A result JSON (repeatable)", "A.json");
+  cli::AddRepeated(c, "--tracks", &a->tracks, "Episode tracks of a record (repeatable)",
+                   "LABEL=FILE.navrec");
+  cli::AddRepeated(c, "--training-log", &a->logs, "A training curve (repeatable)",
+                   "LABEL=FILE.jsonl");
+  cli::AddString(c, {"--env", {"--config"}}, &a->config, "Env profile: the classes' zones",
+                 "PROFILE");
+  cli::AddString(c, "--title", &a->title, "Page title", "T");
+  cli::AddString(c, "--subtitle", &a->subtitle, "Line under the title", "T");
+  cli::AddString(c, "--out", &a->out, "The HTML file to write", "FILE.html")->required();
+}
+
+int CmdReport(const ReportArgs& args) {
   ReportInput in;
-  std::string out, config;
-  for (int i = 0; i < argc; ++i) {
-    const std::string a = argv[i];
-    if (i + 1 >= argc) return Usage(("report: '" + a + "' needs a value").c_str());
-    const std::string v = argv[++i];
-    if (a == "--result") {
-      AggregateResult r;
-      const Status st = LoadAggregateJson(v, &r);
-      if (!st.ok()) return Fail(st);
-      in.results.push_back(std::move(r));
-    } else if (a == "--tracks") {
-      const auto lp = LabelPath(v);
-      const Status st = LoadTracks(lp.second, lp.first, &in.tracks);
-      if (!st.ok()) return Fail(st);
-    } else if (a == "--training-log") {
-      const auto lp = LabelPath(v);
-      TrainingCurve c;
-      int64_t bad = 0;
-      const Status st = LoadTrainingLog(lp.second, lp.first, &c, &bad);
-      if (!st.ok()) return Fail(st);
-      if (bad > 0)
-        std::fprintf(stderr, "navsafe-eval: %s: %lld unparsable line(s) skipped\n",
-                     lp.second.c_str(), (long long)bad);
-      in.curves.push_back(std::move(c));
-    } else if (a == "--config") {
-      config = v;
-    } else if (a == "--title") {
-      in.title = v;
-    } else if (a == "--subtitle") {
-      in.subtitle = v;
-    } else if (a == "--out") {
-      out = v;
-    } else {
-      return Usage(("report: unknown argument '" + a + "'").c_str());
-    }
+  const std::string& out = args.out;
+  const std::string& config = args.config;
+  if (!args.title.empty()) in.title = args.title;
+  if (!args.subtitle.empty()) in.subtitle = args.subtitle;
+  for (const std::string& v : args.results) {
+    AggregateResult r;
+    const Status st = LoadAggregateJson(v, &r);
+    if (!st.ok()) return Fail(st);
+    in.results.push_back(std::move(r));
   }
-  if (out.empty()) return Usage("report: --out is required");
+  for (const std::string& v : args.tracks) {
+    const auto lp = LabelPath(v);
+    const Status st = LoadTracks(lp.second, lp.first, &in.tracks);
+    if (!st.ok()) return Fail(st);
+  }
+  for (const std::string& v : args.logs) {
+    const auto lp = LabelPath(v);
+    TrainingCurve c;
+    int64_t bad = 0;
+    const Status st = LoadTrainingLog(lp.second, lp.first, &c, &bad);
+    if (!st.ok()) return Fail(st);
+    if (bad > 0)
+      std::fprintf(stderr, "navsafe-eval: %s: %lld unparsable line(s) skipped\n", lp.second.c_str(),
+                   (long long)bad);
+    in.curves.push_back(std::move(c));
+  }
   if (!config.empty()) {
     ReplayOptions unused;
     const Status st = ProfileOptions(config, &unused, &in.class_zone_m);
@@ -272,40 +280,34 @@ int CmdReport(int argc, char** argv) {
   return 0;
 }
 
-int CmdServeReplay(int argc, char** argv) {
+struct ServeReplayArgs {
   std::string records, bind = "127.0.0.1", config;
   int port = 0;
   double rate = 100.0, duration = 0.0;
   bool loop = false;
-  std::string err;
-  for (int i = 0; i < argc; ++i) {
-    const std::string a = argv[i];
-    auto val = [&]() -> const char* { return i + 1 < argc ? argv[++i] : nullptr; };
-    const char* v = nullptr;
-    if (a == "--records" && (v = val()))
-      records = v;
-    else if (a == "--port" && (v = val())) {
-      long long n = 0;
-      if (!ParseIntArg("--port", v, 0, 65535, &n, &err))
-        return Usage(("serve-replay: " + err).c_str());
-      port = static_cast<int>(n);
-    } else if (a == "--bind" && (v = val()))
-      bind = v;
-    else if (a == "--rate" && (v = val())) {
-      if (!ParseDoubleArg("--rate", v, 0.001, 1e6, &rate, &err))
-        return Usage(("serve-replay: " + err).c_str());
-    } else if (a == "--duration" && (v = val())) {
-      if (!ParseDoubleArg("--duration", v, 0, 1e9, &duration, &err))
-        return Usage(("serve-replay: " + err).c_str());
-    } else if (a == "--config" && (v = val()))
-      config = v;
-    else if (a == "--loop")
-      loop = true;
-    else
-      return Usage(("serve-replay: unknown or incomplete argument '" + a + "'").c_str());
-  }
-  if (records.empty()) return Usage("serve-replay: --records is required");
-  if (!(rate > 0)) return Usage("serve-replay: --rate must be > 0");
+};
+
+void AddServeReplay(CLI::App* app, ServeReplayArgs* a) {
+  CLI::App* c = app->add_subcommand(
+      "serve-replay",
+      "The live monitor (/ , /metrics, /events) fed from a record at --rate samples per second "
+      "(demos and checks without DDS)");
+  cli::AddString(c, "--records", &a->records, "The record file", "FILE")->required();
+  cli::AddInt(c, "--port", &a->port, 0, 65535, "HTTP port (0: any free port)");
+  cli::AddString(c, "--bind", &a->bind, "HTTP address", "ADDR");
+  cli::AddDouble(c, "--rate", &a->rate, 0.001, 1e6, "Samples per second");
+  cli::AddFlag(c, "--loop", &a->loop, "Replay the record again and again");
+  cli::AddDouble(c, "--duration", &a->duration, 0, 1e9, "Seconds to serve (0: until stopped)");
+  cli::AddString(c, {"--env", {"--config"}}, &a->config, "Env profile: zones and walls", "PROFILE");
+}
+
+int CmdServeReplay(const ServeReplayArgs& args) {
+  const std::string& records = args.records;
+  const std::string& bind = args.bind;
+  const std::string& config = args.config;
+  const int port = args.port;
+  const double rate = args.rate, duration = args.duration;
+  const bool loop = args.loop;
   ReplayOptions prof;  // zones and walls for the scene
   {
     const Status pst = ProfileOptions(config, &prof, nullptr);
@@ -372,20 +374,36 @@ int CmdServeReplay(int argc, char** argv) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  if (argc < 2) return Usage();
   std::signal(SIGINT, OnSignal);
   std::signal(SIGTERM, OnSignal);
-  const std::string cmd = argv[1];
-  const bool own_help = cmd == "live" || cmd == "benchmark";  // they list their options
-  if (!own_help && navsafe::WantsHelp(argc, argv)) return Usage(nullptr, stdout);
-  if (cmd == "replay") return CmdReplay(argc - 2, argv + 2);
-  if (cmd == "compare") return CmdCompare(argc - 2, argv + 2);
-  if (cmd == "report") return CmdReport(argc - 2, argv + 2);
-  if (cmd == "serve-replay") return CmdServeReplay(argc - 2, argv + 2);
+  CLI::App app("The evaluator: metrics of recorded or live episodes, tables and reports.",
+               "navsafe-eval");
+  cli::Configure(&app);
+  app.require_subcommand(1);
+  app.footer("Exit status: 0 ok, 1 runtime error, 2 usage error. See docs/evaluation.md.");
+  ReplayArgs replay;
+  CompareArgs compare;
+  ReportArgs report;
+  ServeReplayArgs serve;
+  AddReplay(&app, &replay);
+  AddCompare(&app, &compare);
+  AddReport(&app, &report);
+  AddServeReplay(&app, &serve);
 #ifdef NAVSAFE_EVAL_WITH_DDS
-  if (cmd == "live") return navsafe::eval::CmdLive(argc - 2, argv + 2, &g_stop);
-  if (cmd == "benchmark") return navsafe::eval::CmdBenchmark(argc - 2, argv + 2, &g_stop);
+  navsafe::eval::DdsCommands dds(&app);
 #endif
-  if (cmd == "help") return Usage(nullptr, stdout);
-  return Usage(("unknown command '" + cmd + "'").c_str());
+  if (argc == 2 && std::string(argv[1]) == "help") {
+    std::printf("%s", app.help().c_str());
+    return 0;
+  }
+  if (const int rc = cli::Parse(&app, argc, argv); rc >= 0) return rc;
+  if (app.got_subcommand("replay")) return CmdReplay(replay);
+  if (app.got_subcommand("compare")) return CmdCompare(compare);
+  if (app.got_subcommand("report")) return CmdReport(report);
+  if (app.got_subcommand("serve-replay")) return CmdServeReplay(serve);
+#ifdef NAVSAFE_EVAL_WITH_DDS
+  return dds.Run(&g_stop);
+#else
+  return 2;
+#endif
 }

@@ -10,8 +10,8 @@
 // With --no-reset it joins the running episode and never resets (someone
 // else owns the episodes). Prints one line per episode and a summary:
 //   summary: episodes=E success=S collision=C timeout=T aborted=A steps=N
-// Exit codes: 0 done, 1 bad arguments, 2 no server / handshake failed,
-// 3 the server went away.
+// Exit codes: 0 done, 1 env id out of range, 2 bad arguments or no server /
+// handshake failed, 3 the server went away.
 #include <signal.h>
 
 #include <algorithm>
@@ -30,7 +30,7 @@
 #include <fastdds/dds/subscriber/DataReaderListener.hpp>
 #include <fastdds/dds/subscriber/SampleInfo.hpp>
 
-#include "navsafe/common/cli.h"
+#include "navsafe/common/cli_app.h"
 #include "navsafe/idl/dds_setup.h"
 #include "navsafe/msg/protocolPubSubTypes.h"
 
@@ -57,64 +57,49 @@ struct Args {
   std::string client_id;
 };
 
-void Usage(FILE* out) {
-  std::fprintf(out,
-               "usage: navsafe-example-planner [--server ID] [--env N] [--episodes E] "
-               "[--steps N] [--no-reset] [--seed S] [--timeout s] [--domain D] "
-               "[--partition P] [--transport shm_udp|udp|loopback|discovery] "
-               "[--client-id ID]\n");
-}
-
-bool ParseArgs(int argc, char** argv, Args* a) {
-  if (!nd::ApplyEnvironment(&a->dds).ok()) return false;
-  std::string err;
-  auto Bad = [&err]() {
-    std::fprintf(stderr, "navsafe-example-planner: %s\n", err.c_str());
-    return false;
-  };
-  for (int i = 1; i < argc; ++i) {
-    const std::string k = argv[i];
-    auto next = [&]() -> std::string { return i + 1 < argc ? argv[++i] : ""; };
-    auto int_arg = [&](long long hi, int* out) {
-      long long n = 0;
-      if (!navsafe::ParseIntArg(k, next(), 0, hi, &n, &err)) return false;
-      *out = static_cast<int>(n);
-      return true;
-    };
-    if (k == "--server")
-      a->server_id = next();
-    else if (k == "--env") {
-      if (!int_arg(65535, &a->env_id)) return Bad();
-    } else if (k == "--episodes") {
-      if (!int_arg(100000000, &a->episodes)) return Bad();
-    } else if (k == "--steps") {
-      if (!int_arg(100000000, &a->max_steps)) return Bad();
-    } else if (k == "--domain") {
-      if (!int_arg(232, &a->dds.domain_id)) return Bad();
-    } else if (k == "--no-reset")
-      a->reset = false;
-    else if (k == "--seed") {
-      if (!navsafe::ParseU64Arg("--seed", next(), &a->seed, &err)) return Bad();
-    } else if (k == "--timeout") {
-      if (!navsafe::ParseDoubleArg("--timeout", next(), 0.001, 1e6, &a->timeout_s, &err))
-        return Bad();
-    } else if (k == "--partition")
-      a->dds.partition = next();
-    else if (k == "--client-id")
-      a->client_id = next();
-    else if (k == "--transport") {
-      const navsafe::Status st = nd::ParseTransport(next(), &a->dds.transport);
-      if (!st.ok()) {
-        std::fprintf(stderr, "navsafe-example-planner: %s\n", st.ToString().c_str());
-        return false;
-      }
-    } else {
-      std::fprintf(stderr, "navsafe-example-planner: unknown argument '%s'\n", k.c_str());
-      Usage(stderr);
-      return false;
-    }
+// The command line into `a` (over the NAVSAFE_* environment); -1 to go on,
+// else the exit code (2: a bad command line).
+int ParseArgs(int argc, char** argv, Args* a) {
+  namespace cli = navsafe::cli;
+  const navsafe::Status env = nd::ApplyEnvironment(&a->dds);
+  if (!env.ok()) {
+    std::fprintf(stderr, "navsafe-example-planner: %s\n", env.ToString().c_str());
+    return 2;
   }
-  return true;
+  CLI::App app(
+      "An external planner that drives one robot of a navsafe-server through the DDS topics "
+      "alone (docs/protocol.md): goal seeking with reactive avoidance from the LiDAR scan.",
+      "navsafe-example-planner");
+  cli::Configure(&app);
+  cli::AddString(&app, {"--server-id", {"--server"}}, &a->server_id,
+                 "The server to drive (default: the first one found)", "ID");
+  cli::AddInt(&app, {"--env-id", {"--env"}}, &a->env_id, 0, 65535, "Env id on the server");
+  cli::AddInt(&app, "--episodes", &a->episodes, 0, 100000000,
+              "Stop after this many finished episodes (0: until stopped)");
+  cli::AddInt(&app, "--steps", &a->max_steps, 0, 100000000,
+              "Stop after this many steps (0: no limit)");
+  bool no_reset = false;
+  cli::AddFlag(&app, "--no-reset", &no_reset,
+               "Join the running episode and never reset (someone else owns the episodes)");
+  cli::AddU64(&app, "--seed", &a->seed, "0: the server's seed stream, else RESET_SEED with it");
+  cli::AddDouble(&app, "--timeout", &a->timeout_s, 0.001, 1e6,
+                 "Seconds to wait for the server and for each observation");
+  cli::AddInt(&app, "--domain", &a->dds.domain_id, 0, 232, "DDS domain id");
+  cli::AddString(&app, "--partition", &a->dds.partition, "DDS partition", "P");
+  cli::AddParsed(
+      &app, "--transport",
+      [a](const std::string& v) {
+        const navsafe::Status st = nd::ParseTransport(v, &a->dds.transport);
+        return st.ok() ? std::string() : st.message();
+      },
+      "DDS transports", "shm_udp|udp|loopback|discovery");
+  cli::AddString(&app, "--client-id", &a->client_id, "This client's id", "ID");
+  app.footer(
+      "Prints one line per episode and a summary. Exit codes: 0 done, 1 env id out of range, 2 "
+      "bad arguments or no server / handshake failed, 3 the server went away.");
+  const int rc = cli::Parse(&app, argc, argv);
+  a->reset = !no_reset;
+  return rc;
 }
 
 // Counts matched remote endpoints per participant.
@@ -421,11 +406,7 @@ int Run(const Args& a) {
 
 int main(int argc, char** argv) {
   Args a;
-  if (navsafe::WantsHelp(argc, argv)) {
-    Usage(stdout);
-    return 0;
-  }
-  if (!ParseArgs(argc, argv, &a)) return 2;
+  if (const int rc = ParseArgs(argc, argv, &a); rc >= 0) return rc;
   signal(SIGINT, OnSignal);
   signal(SIGTERM, OnSignal);
   return Run(a);

@@ -15,6 +15,7 @@
 
 #include <spdlog/spdlog.h>
 
+#include "navsafe/common/cli_app.h"
 #include "navsafe/server/server_config.h"
 #include "navsafe/server/sim_server.h"
 
@@ -32,73 +33,34 @@ struct Args {
   std::string log_level = "info";
 };
 
-void Usage(FILE* out = stdout) {
-  std::fprintf(out,
-               "usage: navsafe-server --config FILE [--server-id ID] [--domain N] [--partition P]\n"
-               "                      [--transport shm_udp|udp|loopback|discovery] [--num-envs K]\n"
-               "                      [--mode lockstep|realtime] [--env-config ENV.pbtxt]\n"
-               "                      [--log-level debug|info|warn]\n"
-               "Command-line values override NAVSAFE_* environment variables, which override\n"
-               "the config file. --env-config replaces the file's env_config (e.g. a policy's\n"
-               "<policy>.env_config.pbtxt, so the server observes as the policy was trained).\n");
-}
-
-bool ParseArgs(int argc, char** argv, Args* a, std::string* err) {
-  for (int i = 1; i < argc; ++i) {
-    const std::string k = argv[i];
-    auto value = [&](std::string* out) {
-      if (i + 1 >= argc) {
-        *err = k + " needs a value";
-        return false;
-      }
-      *out = argv[++i];
-      return true;
-    };
-    auto int_value = [&](int* out) {
-      std::string v;
-      if (!value(&v)) return false;
-      char* end = nullptr;
-      const long n = std::strtol(v.c_str(), &end, 10);
-      if (v.empty() || *end != '\0' || n < 0 || n > 100000) {
-        *err = k + " " + v + " is not a non-negative integer";
-        return false;
-      }
-      *out = int(n);
-      return true;
-    };
-    bool ok = true;
-    if (k == "--config")
-      ok = value(&a->config);
-    else if (k == "--server-id")
-      ok = value(&a->server_id);
-    else if (k == "--domain")
-      ok = int_value(&a->domain_id);
-    else if (k == "--partition")
-      ok = value(&a->partition);
-    else if (k == "--transport")
-      ok = value(&a->transport);
-    else if (k == "--num-envs")
-      ok = int_value(&a->num_envs);
-    else if (k == "--mode")
-      ok = value(&a->mode);
-    else if (k == "--env-config")
-      ok = value(&a->env_config);
-    else if (k == "--log-level")
-      ok = value(&a->log_level);
-    else if (k == "--help" || k == "-h") {
-      Usage();
-      std::exit(0);
-    } else {
-      *err = "unknown argument '" + k + "'";
-      return false;
-    }
-    if (!ok) return false;
-  }
-  if (a->config.empty()) {
-    *err = "--config is required";
-    return false;
-  }
-  return true;
+// The command line into `a`; -1 to go on, else the exit code (1 for a bad
+// command line, as documented above).
+int ParseArgs(int argc, char** argv, Args* a) {
+  namespace cli = navsafe::cli;
+  CLI::App app("Hosts K environments behind navsafe's DDS topics (docs/protocol.md).",
+               "navsafe-server");
+  cli::Configure(&app);
+  cli::AddString(&app, "--config", &a->config, "Server config (ServerConfig .pbtxt)", "FILE")
+      ->required();
+  cli::AddString(&app, "--server-id", &a->server_id, "This server's id (default: the config's)",
+                 "ID");
+  cli::AddInt(&app, "--domain", &a->domain_id, 0, 232, "DDS domain id")->default_str("");
+  cli::AddString(&app, "--partition", &a->partition, "DDS partition", "P");
+  cli::AddChoice(&app, "--transport", &a->transport, {"shm_udp", "udp", "loopback", "discovery"},
+                 "DDS transports");
+  cli::AddInt(&app, "--num-envs", &a->num_envs, 0, 100000, "Environments hosted (K)")
+      ->default_str("");
+  cli::AddChoice(&app, "--mode", &a->mode, {"lockstep", "realtime"}, "Stepping mode");
+  cli::AddString(&app, "--env-config", &a->env_config,
+                 "Replaces the file's env_config (e.g. a policy's <policy>.env_config.pbtxt, so "
+                 "the server observes as the policy was trained)",
+                 "ENV.pbtxt");
+  cli::AddChoice(&app, "--log-level", &a->log_level, {"debug", "info", "warn"}, "Log level");
+  app.footer(
+      "Command-line values override NAVSAFE_* environment variables, which override the config "
+      "file. Exit codes: 0 after SIGINT/SIGTERM, 1 bad config or command line, 2 server id "
+      "already in use, 3 other start-up failure.");
+  return cli::Parse(&app, argc, argv, 1);
 }
 
 std::mutex g_mu;
@@ -128,12 +90,7 @@ void SignalThread() {
 int main(int argc, char** argv) {
   using namespace navsafe;
   Args args;
-  std::string err;
-  if (!ParseArgs(argc, argv, &args, &err)) {
-    std::fprintf(stderr, "navsafe-server: %s\n", err.c_str());
-    Usage(stderr);
-    return 1;
-  }
+  if (const int rc = ParseArgs(argc, argv, &args); rc >= 0) return rc;
   spdlog::set_level(spdlog::level::from_str(args.log_level));
   spdlog::set_pattern("[%H:%M:%S.%e] [navsafe-server] [%l] %v");
 

@@ -1,13 +1,13 @@
 // The navsafe-agent commands that need the DDS service or the learn/act
 // split; linked into navsafe-agent when it is built with navsafe::agent_dds
-// (NAVSAFE_AGENT_WITH_DDS). Each *Main takes the whole argv (argv[1] is the
-// command) and returns the exit status: 0 ok, 1 error, 2 bad command line.
+// (NAVSAFE_AGENT_WITH_DDS). Each command returns the exit status: 0 ok,
+// 1 error, 2 bad command line.
 //
 //   navsafe-agent train --backend dds ...   (agent_main's train + the flags below)
 //   navsafe-agent run --backend dds --checkpoint CKPT [--deterministic|--stochastic]
 //                     [--episodes N] [--reset] [--takeover] [--seed S] [--threads 1|2]
 //                     [--idle-timeout S] [--quiet] [DDS flags]
-//   navsafe-agent learn --env PROFILE --variant V [--agent CFG] --out DIR [--total-steps N]
+//   navsafe-agent learn --env PROFILE --variant V [--agent CFG] --out-dir DIR [--total-steps N]
 //                       [--seed S] [--resume CKPT] [--threads 1|2] [--num-envs N]
 //                       [--port P] [--port-file F] [--workers W] [--fragments-per-update K]
 //                       [--worker-timeout S] [--quiet]
@@ -31,6 +31,7 @@
 #include <string>
 #include <vector>
 
+#include "navsafe/agent/cli_flags.h"
 #include "navsafe/agent/dds_backend.h"
 #include "navsafe/common/status.h"
 
@@ -38,21 +39,31 @@ namespace navsafe {
 namespace agent {
 namespace cli {
 
-// Usage lines of the commands above (appended to navsafe-agent's usage).
-extern const char* const kDdsUsage;
-
-// Valued flags `train` accepts for --backend dds (and --backend itself).
-const std::vector<std::string>& TrainDdsFlags();
+// The DDS flags of train --backend dds, run --backend dds and act.
+const std::vector<FlagSpec>& DdsFlagSpecs();
+// The flags of run --backend dds (DDS flags included).
+const std::vector<FlagSpec>& RunDdsSpecs();
 // DdsBackendOptions from parsed flags (flag → value); errors name the flag.
 Status DdsBackendOptionsFromFlags(const std::map<std::string, std::string>& kv,
                                   DdsBackendOptions* out);
-// True when argv holds "--backend dds".
-bool WantsDdsBackend(int argc, char** argv);
 
-int RunDdsMain(int argc, char** argv, const std::atomic<bool>* stop);
-int LearnMain(int argc, char** argv, const std::atomic<bool>* stop);
-int ActMain(int argc, char** argv, const std::atomic<bool>* stop);
-int EnvConfigMain(int argc, char** argv);
+// run --backend dds, once parsed (`cmd` is the run subcommand).
+int RunDdsMain(const CLI::App* cmd, const FlagValues& flags, const std::atomic<bool>* stop);
+
+// learn, act and env-config on navsafe-agent's command line: construct
+// before parsing, Run after.
+class DdsCommands {
+ public:
+  explicit DdsCommands(CLI::App* app);
+  // Runs the one given; 2 when none of them was.
+  int Run(const std::atomic<bool>* stop);
+
+ private:
+  CLI::App* learn_ = nullptr;
+  CLI::App* act_ = nullptr;
+  CLI::App* env_config_ = nullptr;
+  FlagValues learn_v_, act_v_, env_config_v_;
+};
 
 }  // namespace cli
 }  // namespace agent
