@@ -37,7 +37,7 @@ add_library(navsafe_agent STATIC
 add_library(navsafe::agent ALIAS navsafe_agent)
 target_include_directories(navsafe_agent PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(navsafe_agent PUBLIC navsafe::common navsafe_agent_proto Eigen3::Eigen
-                      Threads::Threads)
+                      Threads::Threads PRIVATE nlohmann_json::nlohmann_json)
 # -funroll-loops helps the small element-wise gate loops; no -ffast-math (the
 # gradient checks and NaN detection need IEEE semantics).
 target_compile_options(navsafe_agent PRIVATE ${NAVSAFE_WARNINGS} -O3 -funroll-loops)

@@ -23,7 +23,7 @@ add_library(navsafe_evaluator STATIC
 add_library(navsafe::evaluator ALIAS navsafe_evaluator)
 target_include_directories(navsafe_evaluator PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(navsafe_evaluator PUBLIC navsafe::common navsafe::proto Threads::Threads
-                      PRIVATE PkgConfig::NAVSAFE_HTTPLIB)
+                      PRIVATE PkgConfig::NAVSAFE_HTTPLIB nlohmann_json::nlohmann_json)
 target_compile_options(navsafe_evaluator PRIVATE ${NAVSAFE_WARNINGS})
 
 add_executable(navsafe-eval tools/eval_main.cpp)

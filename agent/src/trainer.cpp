@@ -6,6 +6,9 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
+#include <limits>
+#include <nlohmann/json.hpp>
 #include <sstream>
 
 #include "navsafe/agent/agent_config.h"
@@ -19,14 +22,6 @@ namespace {
 
 double NowS() {
   return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
-}
-
-// JSON number; NaN/inf → null.
-std::string J(double v) {
-  if (!std::isfinite(v)) return "null";
-  char b[32];
-  std::snprintf(b, sizeof(b), "%.6g", v);
-  return b;
 }
 
 std::string Hms(double s) {
@@ -54,30 +49,52 @@ std::string Si(double v) {
 std::string UpdateLog::ToJson() const {
   const bool any = episodes > 0;
   const double nan = std::nan("");
-  std::ostringstream o;
-  o << "{\"update\":" << update << ",\"env_steps\":" << env_steps
-    << ",\"elapsed_s\":" << J(elapsed_s) << ",\"steps_per_s\":" << J(steps_per_s)
-    << ",\"rollout_s\":" << J(rollout_s) << ",\"learn_s\":" << J(learn_s)
-    << ",\"eta_s\":" << J(eta_s) << ",\"stage\":" << stage << ",\"num_humans\":" << num_humans
-    << ",\"episodes\":" << episodes << ",\"success_rate\":" << J(any ? success_rate : nan)
-    << ",\"collision_rate\":" << J(any ? collision_rate : nan)
-    << ",\"timeout_rate\":" << J(any ? timeout_rate : nan)
-    << ",\"mean_return\":" << J(any ? mean_return : nan)
-    << ",\"mean_episode_steps\":" << J(any ? mean_episode_steps : nan)
-    << ",\"mean_speed_mps\":" << J(mean_speed_mps)
-    << ",\"reward\":{\"arrival\":" << J(reward.arrival) << ",\"collision\":" << J(reward.collision)
-    << ",\"progress\":" << J(reward.progress) << ",\"static_zone\":" << J(reward.static_zone)
-    << ",\"dynamic_zone\":" << J(reward.dynamic_zone)
-    << ",\"near_obstacle\":" << J(reward.near_obstacle) << ",\"total\":" << J(reward.total)
-    << "},\"invalid_transitions\":" << invalid_transitions << ",\"rejected_obs\":" << rejected_obs
-    << ",\"policy_loss\":" << J(ppo.policy_loss) << ",\"value_loss\":" << J(ppo.value_loss)
-    << ",\"entropy\":" << J(ppo.entropy) << ",\"approx_kl\":" << J(ppo.approx_kl)
-    << ",\"clip_fraction\":" << J(ppo.clip_fraction)
-    << ",\"explained_variance\":" << J(ppo.explained_variance)
-    << ",\"grad_norm\":" << J(ppo.grad_norm) << ",\"learning_rate\":" << J(ppo.learning_rate)
-    << ",\"epochs\":" << ppo.epochs << ",\"minibatches\":" << ppo.minibatches << ",\"log_std\":["
-    << J(log_std[0]) << "," << J(log_std[1]) << "]}";
-  return o.str();
+  // Six significant digits are plenty for a log and keep the lines short;
+  // NaN/inf are written as null.
+  auto J = [](double v) {
+    if (!std::isfinite(v)) return std::numeric_limits<double>::quiet_NaN();
+    char b[32];
+    std::snprintf(b, sizeof(b), "%.6g", v);
+    return std::strtod(b, nullptr);
+  };
+  nlohmann::ordered_json o;
+  o["update"] = update;
+  o["env_steps"] = env_steps;
+  o["elapsed_s"] = J(elapsed_s);
+  o["steps_per_s"] = J(steps_per_s);
+  o["rollout_s"] = J(rollout_s);
+  o["learn_s"] = J(learn_s);
+  o["eta_s"] = J(eta_s);
+  o["stage"] = stage;
+  o["num_humans"] = num_humans;
+  o["episodes"] = episodes;
+  o["success_rate"] = J(any ? success_rate : nan);
+  o["collision_rate"] = J(any ? collision_rate : nan);
+  o["timeout_rate"] = J(any ? timeout_rate : nan);
+  o["mean_return"] = J(any ? mean_return : nan);
+  o["mean_episode_steps"] = J(any ? mean_episode_steps : nan);
+  o["mean_speed_mps"] = J(mean_speed_mps);
+  o["reward"] = {{"arrival", J(reward.arrival)},
+                 {"collision", J(reward.collision)},
+                 {"progress", J(reward.progress)},
+                 {"static_zone", J(reward.static_zone)},
+                 {"dynamic_zone", J(reward.dynamic_zone)},
+                 {"near_obstacle", J(reward.near_obstacle)},
+                 {"total", J(reward.total)}};
+  o["invalid_transitions"] = invalid_transitions;
+  o["rejected_obs"] = rejected_obs;
+  o["policy_loss"] = J(ppo.policy_loss);
+  o["value_loss"] = J(ppo.value_loss);
+  o["entropy"] = J(ppo.entropy);
+  o["approx_kl"] = J(ppo.approx_kl);
+  o["clip_fraction"] = J(ppo.clip_fraction);
+  o["explained_variance"] = J(ppo.explained_variance);
+  o["grad_norm"] = J(ppo.grad_norm);
+  o["learning_rate"] = J(ppo.learning_rate);
+  o["epochs"] = ppo.epochs;
+  o["minibatches"] = ppo.minibatches;
+  o["log_std"] = {J(log_std[0]), J(log_std[1])};
+  return o.dump();
 }
 
 uint64_t ResumeEnvSeed(uint64_t seed, int64_t updates) {

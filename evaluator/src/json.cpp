@@ -4,6 +4,9 @@
 #include <cstdio>
 #include <cstdlib>
 #include <limits>
+#include <nlohmann/json.hpp>
+#include <utility>
+#include <vector>
 
 namespace navsafe {
 namespace eval {
@@ -49,256 +52,156 @@ bool JsonValue::BoolOr(const std::string& key, bool def) const {
 
 namespace {
 
-// Recursive-descent parser over a string; depth-limited so hostile input
-// cannot overflow the stack.
-class Parser {
- public:
-  explicit Parser(const std::string& t) : t_(t) {}
+// NaN, Infinity and -Infinity (Python's json module writes them) are not
+// JSON; nlohmann-json refuses them. Outside strings they are swapped for
+// strings that no file of ours holds (a private-use code point first), which
+// FromNlohmann turns back into numbers. `shifts` maps offsets in the
+// rewritten text back to the original: (rewritten offset, bytes added so far).
+constexpr const char* kNanMark = "\xee\x80\x80NaN";         // U+E000 "NaN"
+constexpr const char* kInfMark = "\xee\x80\x80Infinity";    // U+E000 "Infinity"
+constexpr const char* kNinfMark = "\xee\x80\x80-Infinity";  // U+E000 "-Infinity"
 
-  Status Parse(JsonValue* out) {
-    NAVSAFE_RETURN_IF_ERROR(Value(out, 0));
-    Ws();
-    if (i_ != t_.size()) return Err("trailing characters");
-    return Status::Ok();
-  }
-
- private:
-  Status Err(const std::string& what) const {
-    return Status::Corrupt("json: " + what + " at offset " + std::to_string(i_));
-  }
-  void Ws() {
-    while (i_ < t_.size() && (t_[i_] == ' ' || t_[i_] == '\t' || t_[i_] == '\n' || t_[i_] == '\r'))
-      ++i_;
-  }
-  bool Lit(const char* s) {
-    size_t n = 0;
-    while (s[n]) ++n;
-    if (t_.compare(i_, n, s) == 0) {
-      i_ += n;
-      return true;
+bool Rewrite(const std::string& t, std::string* out,
+             std::vector<std::pair<size_t, size_t>>* shifts) {
+  bool changed = false;
+  bool in_string = false;
+  size_t added = 0;
+  out->clear();
+  out->reserve(t.size() + 16);
+  for (size_t i = 0; i < t.size(); ++i) {
+    const char c = t[i];
+    if (in_string) {
+      out->push_back(c);
+      if (c == '\\' && i + 1 < t.size()) {
+        out->push_back(t[++i]);
+      } else if (c == '"') {
+        in_string = false;
+      }
+      continue;
     }
-    return false;
-  }
-
-  Status Value(JsonValue* out, int depth) {
-    if (depth > 64) return Err("nesting too deep");
-    Ws();
-    if (i_ >= t_.size()) return Err("unexpected end");
-    const char c = t_[i_];
-    if (c == '{') return Object(out, depth);
-    if (c == '[') return Array(out, depth);
     if (c == '"') {
-      std::string s;
-      NAVSAFE_RETURN_IF_ERROR(Str(&s));
-      *out = JsonValue::String(std::move(s));
-      return Status::Ok();
+      in_string = true;
+      out->push_back(c);
+      continue;
     }
-    if (Lit("true")) {
-      *out = JsonValue::Bool(true);
-      return Status::Ok();
+    const char* mark = nullptr;
+    size_t len = 0;
+    if (t.compare(i, 3, "NaN") == 0) {
+      mark = kNanMark;
+      len = 3;
+    } else if (t.compare(i, 8, "Infinity") == 0) {
+      mark = kInfMark;
+      len = 8;
+    } else if (t.compare(i, 9, "-Infinity") == 0) {
+      mark = kNinfMark;
+      len = 9;
     }
-    if (Lit("false")) {
-      *out = JsonValue::Bool(false);
-      return Status::Ok();
+    if (mark == nullptr) {
+      out->push_back(c);
+      continue;
     }
-    if (Lit("null")) {
+    const std::string quoted = std::string("\"") + mark + "\"";
+    out->append(quoted);
+    added += quoted.size() - len;
+    shifts->emplace_back(out->size(), added);
+    i += len - 1;
+    changed = true;
+  }
+  return changed;
+}
+
+// The offset in the original text of offset `pos` in the rewritten one.
+size_t OriginalOffset(size_t pos, const std::vector<std::pair<size_t, size_t>>& shifts) {
+  size_t added = 0;
+  for (const auto& s : shifts) {
+    if (s.first > pos) break;
+    added = s.second;
+  }
+  return pos >= added ? pos - added : 0;
+}
+
+Status FromNlohmann(const nlohmann::ordered_json& j, int depth, JsonValue* out) {
+  // The same bound as before the library: hostile nesting is refused.
+  if (depth > 64) return Status::Corrupt("json: nesting too deep");
+  switch (j.type()) {
+    case nlohmann::ordered_json::value_t::null:
+    case nlohmann::ordered_json::value_t::discarded:
       *out = JsonValue();
       return Status::Ok();
-    }
-    if (Lit("NaN")) {
-      *out = JsonValue::Number(std::numeric_limits<double>::quiet_NaN());
+    case nlohmann::ordered_json::value_t::boolean:
+      *out = JsonValue::Bool(j.get<bool>());
+      return Status::Ok();
+    case nlohmann::ordered_json::value_t::number_integer:
+    case nlohmann::ordered_json::value_t::number_unsigned:
+    case nlohmann::ordered_json::value_t::number_float:
+      *out = JsonValue::Number(j.get<double>());
+      return Status::Ok();
+    case nlohmann::ordered_json::value_t::string: {
+      const std::string& s = j.get_ref<const std::string&>();
+      if (s == kNanMark) {
+        *out = JsonValue::Number(std::numeric_limits<double>::quiet_NaN());
+      } else if (s == kInfMark) {
+        *out = JsonValue::Number(std::numeric_limits<double>::infinity());
+      } else if (s == kNinfMark) {
+        *out = JsonValue::Number(-std::numeric_limits<double>::infinity());
+      } else {
+        *out = JsonValue::String(s);
+      }
       return Status::Ok();
     }
-    if (Lit("Infinity")) {
-      *out = JsonValue::Number(std::numeric_limits<double>::infinity());
+    case nlohmann::ordered_json::value_t::array: {
+      JsonValue a;
+      a.SetType(JsonValue::kArray);
+      a.mutable_array().resize(j.size());
+      size_t k = 0;
+      for (const auto& e : j)
+        NAVSAFE_RETURN_IF_ERROR(FromNlohmann(e, depth + 1, &a.mutable_array()[k++]));
+      *out = std::move(a);
       return Status::Ok();
     }
-    if (Lit("-Infinity")) {
-      *out = JsonValue::Number(-std::numeric_limits<double>::infinity());
+    case nlohmann::ordered_json::value_t::object: {
+      JsonValue o;
+      o.SetType(JsonValue::kObject);
+      o.mutable_object().reserve(j.size());
+      for (auto it = j.begin(); it != j.end(); ++it) {
+        o.mutable_object().emplace_back(it.key(), JsonValue());
+        NAVSAFE_RETURN_IF_ERROR(
+            FromNlohmann(it.value(), depth + 1, &o.mutable_object().back().second));
+      }
+      *out = std::move(o);
       return Status::Ok();
     }
-    if (c == '-' || (c >= '0' && c <= '9')) return Num(out);
-    return Err(std::string("unexpected character '") + c + "'");
+    case nlohmann::ordered_json::value_t::binary:
+      break;
   }
-
-  Status Num(JsonValue* out) {
-    const size_t start = i_;
-    if (t_[i_] == '-') ++i_;
-    while (i_ < t_.size() && ((t_[i_] >= '0' && t_[i_] <= '9') || t_[i_] == '.' || t_[i_] == 'e' ||
-                              t_[i_] == 'E' || t_[i_] == '+' || t_[i_] == '-'))
-      ++i_;
-    const std::string s = t_.substr(start, i_ - start);
-    char* end = nullptr;
-    const double v = std::strtod(s.c_str(), &end);
-    if (end != s.c_str() + s.size() || s == "-") {
-      i_ = start;
-      return Err("bad number '" + s + "'");
-    }
-    *out = JsonValue::Number(v);
-    return Status::Ok();
-  }
-
-  static void Utf8(uint32_t cp, std::string* s) {
-    if (cp < 0x80) {
-      s->push_back(char(cp));
-    } else if (cp < 0x800) {
-      s->push_back(char(0xC0 | (cp >> 6)));
-      s->push_back(char(0x80 | (cp & 0x3F)));
-    } else if (cp < 0x10000) {
-      s->push_back(char(0xE0 | (cp >> 12)));
-      s->push_back(char(0x80 | ((cp >> 6) & 0x3F)));
-      s->push_back(char(0x80 | (cp & 0x3F)));
-    } else {
-      s->push_back(char(0xF0 | (cp >> 18)));
-      s->push_back(char(0x80 | ((cp >> 12) & 0x3F)));
-      s->push_back(char(0x80 | ((cp >> 6) & 0x3F)));
-      s->push_back(char(0x80 | (cp & 0x3F)));
-    }
-  }
-
-  Status Hex4(uint32_t* cp) {
-    if (i_ + 4 > t_.size()) return Err("truncated \\u escape");
-    uint32_t v = 0;
-    for (int k = 0; k < 4; ++k) {
-      const char h = t_[i_++];
-      v <<= 4;
-      if (h >= '0' && h <= '9')
-        v |= uint32_t(h - '0');
-      else if (h >= 'a' && h <= 'f')
-        v |= uint32_t(h - 'a' + 10);
-      else if (h >= 'A' && h <= 'F')
-        v |= uint32_t(h - 'A' + 10);
-      else
-        return Err("bad \\u escape");
-    }
-    *cp = v;
-    return Status::Ok();
-  }
-
-  Status Str(std::string* s) {
-    ++i_;  // opening quote
-    while (i_ < t_.size()) {
-      const char c = t_[i_++];
-      if (c == '"') return Status::Ok();
-      if (c != '\\') {
-        s->push_back(c);
-        continue;
-      }
-      if (i_ >= t_.size()) break;
-      const char e = t_[i_++];
-      switch (e) {
-        case '"':
-          s->push_back('"');
-          break;
-        case '\\':
-          s->push_back('\\');
-          break;
-        case '/':
-          s->push_back('/');
-          break;
-        case 'b':
-          s->push_back('\b');
-          break;
-        case 'f':
-          s->push_back('\f');
-          break;
-        case 'n':
-          s->push_back('\n');
-          break;
-        case 'r':
-          s->push_back('\r');
-          break;
-        case 't':
-          s->push_back('\t');
-          break;
-        case 'u': {
-          uint32_t cp = 0;
-          NAVSAFE_RETURN_IF_ERROR(Hex4(&cp));
-          if (cp >= 0xD800 && cp < 0xDC00 && i_ + 6 <= t_.size() && t_[i_] == '\\' &&
-              t_[i_ + 1] == 'u') {
-            i_ += 2;
-            uint32_t lo = 0;
-            NAVSAFE_RETURN_IF_ERROR(Hex4(&lo));
-            cp = 0x10000 + ((cp - 0xD800) << 10) + (lo - 0xDC00);
-          }
-          Utf8(cp, s);
-          break;
-        }
-        default:
-          return Err("bad escape");
-      }
-    }
-    return Err("unterminated string");
-  }
-
-  Status Array(JsonValue* out, int depth) {
-    ++i_;
-    out->SetType(JsonValue::kArray);
-    Ws();
-    if (i_ < t_.size() && t_[i_] == ']') {
-      ++i_;
-      return Status::Ok();
-    }
-    while (true) {
-      JsonValue v;
-      NAVSAFE_RETURN_IF_ERROR(Value(&v, depth + 1));
-      out->mutable_array().push_back(std::move(v));
-      Ws();
-      if (i_ >= t_.size()) return Err("unterminated array");
-      if (t_[i_] == ',') {
-        ++i_;
-        continue;
-      }
-      if (t_[i_] == ']') {
-        ++i_;
-        return Status::Ok();
-      }
-      return Err("expected ',' or ']'");
-    }
-  }
-
-  Status Object(JsonValue* out, int depth) {
-    ++i_;
-    out->SetType(JsonValue::kObject);
-    Ws();
-    if (i_ < t_.size() && t_[i_] == '}') {
-      ++i_;
-      return Status::Ok();
-    }
-    while (true) {
-      Ws();
-      if (i_ >= t_.size() || t_[i_] != '"') return Err("expected a member name");
-      std::string key;
-      NAVSAFE_RETURN_IF_ERROR(Str(&key));
-      Ws();
-      if (i_ >= t_.size() || t_[i_] != ':') return Err("expected ':'");
-      ++i_;
-      JsonValue v;
-      NAVSAFE_RETURN_IF_ERROR(Value(&v, depth + 1));
-      out->mutable_object().emplace_back(std::move(key), std::move(v));
-      Ws();
-      if (i_ >= t_.size()) return Err("unterminated object");
-      if (t_[i_] == ',') {
-        ++i_;
-        continue;
-      }
-      if (t_[i_] == '}') {
-        ++i_;
-        return Status::Ok();
-      }
-      return Err("expected ',' or '}'");
-    }
-  }
-
-  const std::string& t_;
-  size_t i_ = 0;
-};
+  return Status::Corrupt("json: unsupported value");
+}
 
 }  // namespace
 
 Status ParseJson(const std::string& text, JsonValue* out) {
   *out = JsonValue();
-  return Parser(text).Parse(out);
+  std::string rewritten;
+  std::vector<std::pair<size_t, size_t>> shifts;
+  const bool changed =
+      text.find_first_of("NI") != std::string::npos && Rewrite(text, &rewritten, &shifts);
+  const std::string& t = changed ? rewritten : text;
+  nlohmann::ordered_json j;
+  try {
+    j = nlohmann::ordered_json::parse(t);
+  } catch (const nlohmann::ordered_json::parse_error& e) {
+    // "[json.exception.parse_error.101] parse error at line 1, column 12:
+    // syntax error while parsing ..." -> the description and the offset in
+    // the caller's text.
+    std::string what = e.what();
+    const size_t col = what.find("column ");
+    const size_t colon = col == std::string::npos ? std::string::npos : what.find(": ", col);
+    if (colon != std::string::npos) what = what.substr(colon + 2);
+    const size_t at = e.byte > 0 ? size_t(e.byte - 1) : 0;
+    return Status::Corrupt("json: " + what + " at offset " +
+                           std::to_string(changed ? OriginalOffset(at, shifts) : at));
+  }
+  return FromNlohmann(j, 0, out);
 }
 
 std::string JsonString(const std::string& s) {

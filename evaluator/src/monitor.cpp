@@ -4,6 +4,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <nlohmann/json.hpp>
 #include <sstream>
 
 #include "navsafe/evaluator/json.h"
@@ -14,6 +15,13 @@ namespace eval {
 namespace {
 
 constexpr double kPi = 3.14159265358979323846;
+
+// The page's JSON (nlohmann-json, members in the order written). Non-finite
+// numbers are written as null; bytes of a name that are not UTF-8 (a foreign
+// server id) become U+FFFD instead of an exception.
+using Json = nlohmann::ordered_json;
+
+std::string Dump(const Json& j) { return j.dump(-1, ' ', false, Json::error_handler_t::replace); }
 
 double SteadyNow() {
   using namespace std::chrono;
@@ -253,10 +261,13 @@ std::string MonitorState::MetricsJson() const {
     auto it = outcomes_.find(oc);
     return it == outcomes_.end() ? int64_t(0) : it->second;
   };
-  std::ostringstream o;
-  o << "{\"complete\": " << complete << ", \"incomplete\": " << incomplete_
-    << ", \"success\": " << count("success") << ", \"collision\": " << count("collision")
-    << ", \"timeout\": " << count("timeout") << ", \"open\": " << open_;
+  Json o = Json::object();
+  o["complete"] = complete;
+  o["incomplete"] = incomplete_;
+  o["success"] = count("success");
+  o["collision"] = count("collision");
+  o["timeout"] = count("timeout");
+  o["open"] = open_;
   int64_t rs = 0, rc = 0, rt = 0;
   for (Outcome x : rolling_) {
     rs += x == Outcome::kSuccess;
@@ -264,34 +275,42 @@ std::string MonitorState::MetricsJson() const {
     rt += x == Outcome::kTimeout;
   }
   const double rn = double(rolling_.size());
-  o << ", \"rolling\": {\"n\": " << rolling_.size()
-    << ", \"success\": " << JsonNumber(rn > 0 ? rs / rn : std::nan(""))
-    << ", \"collision\": " << JsonNumber(rn > 0 ? rc / rn : std::nan(""))
-    << ", \"timeout\": " << JsonNumber(rn > 0 ? rt / rn : std::nan("")) << "}";
-  o << ", \"servers\": [";
-  bool first = true;
+  Json rolling = Json::object();
+  rolling["n"] = rolling_.size();
+  rolling["success"] = rn > 0 ? rs / rn : std::nan("");
+  rolling["collision"] = rn > 0 ? rc / rn : std::nan("");
+  rolling["timeout"] = rn > 0 ? rt / rn : std::nan("");
+  o["rolling"] = std::move(rolling);
+  Json servers = Json::array();
   for (const auto& kv : servers_) {
-    o << (first ? "" : ", ") << "{\"name\": " << JsonString(kv.first)
-      << ", \"samples\": " << kv.second.samples
-      << ", \"steps_per_s\": " << JsonNumber(StepsPerSecond(kv.second, now)) << "}";
-    first = false;
+    Json s = Json::object();
+    s["name"] = kv.first;
+    s["samples"] = kv.second.samples;
+    s["steps_per_s"] = StepsPerSecond(kv.second, now);
+    servers.push_back(std::move(s));
   }
+  o["servers"] = std::move(servers);
   int64_t rej = 0;
   for (const auto& kv : rejected_) rej += kv.second;
-  o << "], \"rejected\": " << rej << ", \"laser_only\": " << laser_only_
-    << ", \"geometry_only\": " << geometry_only_ << ", \"classes\": [";
-  first = true;
+  o["rejected"] = rej;
+  o["laser_only"] = laser_only_;
+  o["geometry_only"] = geometry_only_;
+  Json classes = Json::array();
   for (const std::string& n : class_order_) {
     const ClassSums& s = classes_.at(n);
     const double e = double(std::max<int64_t>(1, s.episodes));
-    o << (first ? "" : ", ") << "{\"name\": " << JsonString(n) << ", \"episodes\": " << s.episodes
-      << ", \"min_dist\": " << JsonNumber(s.min_dist_sum / e)
-      << ", \"t_hs\": " << JsonNumber(s.hs / e) << ", \"t_hd\": " << JsonNumber(s.hd / e)
-      << ", \"t_as\": " << JsonNumber(s.as / e) << ", \"t_ad\": " << JsonNumber(s.ad / e) << "}";
-    first = false;
+    Json c = Json::object();
+    c["name"] = n;
+    c["episodes"] = s.episodes;
+    c["min_dist"] = s.min_dist_sum / e;
+    c["t_hs"] = s.hs / e;
+    c["t_hd"] = s.hd / e;
+    c["t_as"] = s.as / e;
+    c["t_ad"] = s.ad / e;
+    classes.push_back(std::move(c));
   }
-  o << "]}";
-  return o.str();
+  o["classes"] = std::move(classes);
+  return Dump(o);
 }
 
 uint64_t MonitorState::scene_version() const {
@@ -305,25 +324,25 @@ std::string MonitorState::SceneJson(uint64_t* version) const {
   if (scene_version_ == 0) return "";
   const WorldSample& s = scene_;
   const EpisodeInfo& info = scene_info_;
-  std::ostringstream o;
-  o << "{\"server\": " << JsonString(scene_key_.server) << ", \"env\": " << scene_key_.env
-    << ", \"episode\": " << scene_key_.episode << ", \"step\": " << s.step
-    << ", \"t\": " << JsonNumber(s.step * info.dt_s)
-    << ", \"robot\": {\"x\": " << JsonNumber(s.robot_pos.x)
-    << ", \"y\": " << JsonNumber(s.robot_pos.y) << ", \"theta\": " << JsonNumber(s.robot_theta_rad)
-    << ", \"r\": " << JsonNumber(info.robot_radius_m) << ", \"v\": " << JsonNumber(s.robot_v_mps)
-    << ", \"w\": " << JsonNumber(s.robot_w_radps)
-    << "}, \"goal\": {\"x\": " << JsonNumber(info.goal.x) << ", \"y\": " << JsonNumber(info.goal.y)
-    << "}, \"classes\": [";
-  for (size_t c = 0; c < info.class_names.size(); ++c)
-    o << (c ? ", " : "") << JsonString(info.class_names[c]);
-  o << "], \"humans\": [";
-  for (size_t i = 0; i < s.humans.size(); ++i) {
-    const HumanSample& h = s.humans[i];
-    o << (i ? ", " : "") << "{\"c\": " << h.class_index << ", \"x\": " << JsonNumber(h.pos.x)
-      << ", \"y\": " << JsonNumber(h.pos.y) << ", \"r\": " << JsonNumber(h.radius_m)
-      << ", \"s\": " << (h.in_static ? "true" : "false")
-      << ", \"d\": " << (h.in_dynamic ? "true" : "false");
+  Json o = Json::object();
+  o["server"] = scene_key_.server;
+  o["env"] = scene_key_.env;
+  o["episode"] = scene_key_.episode;
+  o["step"] = s.step;
+  o["t"] = s.step * info.dt_s;
+  o["robot"] = {{"x", s.robot_pos.x},       {"y", s.robot_pos.y}, {"theta", s.robot_theta_rad},
+                {"r", info.robot_radius_m}, {"v", s.robot_v_mps}, {"w", s.robot_w_radps}};
+  o["goal"] = {{"x", info.goal.x}, {"y", info.goal.y}};
+  o["classes"] = info.class_names;
+  Json humans = Json::array();
+  for (const HumanSample& h : s.humans) {
+    Json j = Json::object();
+    j["c"] = h.class_index;
+    j["x"] = h.pos.x;
+    j["y"] = h.pos.y;
+    j["r"] = h.radius_m;
+    j["s"] = h.in_static;
+    j["d"] = h.in_dynamic;
     const size_t c = size_t(h.class_index);
     if (c < info.class_static_zone_m.size()) {
       // Zone geometry for drawing (SPEC §4).
@@ -333,27 +352,32 @@ std::string MonitorState::SceneJson(uint64_t* version) const {
       double open =
           v < 1e-9 ? 2 * kPi : (11.0 * kPi / 6.0) * std::exp(-1.4 * info.zones.a_v * v) + kPi / 6.0;
       if (!info.zones.sector) open = 2 * kPi;
-      o << ", \"zs\": " << JsonNumber(dsz) << ", \"zd\": " << JsonNumber(rad)
-        << ", \"zo\": " << JsonNumber(std::min(open, 2 * kPi))
-        << ", \"zh\": " << JsonNumber(std::atan2(h.vel.y, h.vel.x));
+      j["zs"] = dsz;
+      j["zd"] = rad;
+      j["zo"] = std::min(open, 2 * kPi);
+      j["zh"] = std::atan2(h.vel.y, h.vel.x);
     }
-    o << "}";
+    humans.push_back(std::move(j));
   }
-  o << "], \"scan\": {\"first\": " << JsonNumber(s.scan_first_beam_rad) << ", \"ranges\": [";
-  for (size_t i = 0; i < s.scan.size(); ++i) {
-    char buf[16];
-    std::snprintf(buf, sizeof(buf), "%.3f", double(s.scan[i]));
-    o << (i ? "," : "") << (std::isfinite(s.scan[i]) ? buf : "null");
+  o["humans"] = std::move(humans);
+  // Millimetres are enough for drawing and keep the 360 beams short.
+  Json ranges = Json::array();
+  for (float r : s.scan) {
+    if (std::isfinite(r)) {
+      ranges.push_back(std::round(double(r) * 1000.0) / 1000.0);
+    } else {
+      ranges.push_back(nullptr);
+    }
   }
-  o << "]}, \"walls\": [";
+  o["scan"] = {{"first", s.scan_first_beam_rad}, {"ranges", std::move(ranges)}};
+  Json walls = Json::array();
   const size_t nw = std::min<size_t>(info.walls.size(), 4000);
   for (size_t i = 0; i < nw; ++i) {
     const Segment& w = info.walls[i];
-    o << (i ? ", " : "") << "[" << JsonNumber(w.a.x) << ", " << JsonNumber(w.a.y) << ", "
-      << JsonNumber(w.b.x) << ", " << JsonNumber(w.b.y) << "]";
+    walls.push_back({w.a.x, w.a.y, w.b.x, w.b.y});
   }
-  o << "]}";
-  return o.str();
+  o["walls"] = std::move(walls);
+  return Dump(o);
 }
 
 // ---------------------------------------------------------------- Monitor

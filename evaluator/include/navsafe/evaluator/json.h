@@ -1,7 +1,9 @@
-// A small JSON reader and writer helpers for the evaluator's files (result
-// JSON, persisted episode lines, the agent's JSON-lines training log).
-// The reader is tolerant where Python's json module is: it accepts NaN,
-// Infinity and -Infinity as numbers. Value types; thread-safe as values.
+// JSON for the evaluator's files (result JSON, persisted episode lines, the
+// agent's JSON-lines training log): a value type read by nlohmann-json, and
+// writer helpers for the files whose exact bytes are pinned (result.json,
+// episode lines). The reader is tolerant where Python's json module is: it
+// accepts NaN, Infinity and -Infinity as numbers. Value types; thread-safe as
+// values.
 #pragma once
 
 #include <cstdint>
@@ -57,7 +59,8 @@ class JsonValue {
   std::vector<std::pair<std::string, JsonValue>> object_;
 };
 
-// Parses one JSON document. Errors name the byte offset and what was expected.
+// Parses one JSON document (nlohmann-json). Errors name the byte offset and
+// what was expected; nesting deeper than 64 is refused.
 Status ParseJson(const std::string& text, JsonValue* out);
 
 // Writer helpers. JsonString quotes and escapes; JsonNumber writes a finite
