@@ -46,7 +46,8 @@ add_library(navsafe_common STATIC
   src/progress.cpp)
 add_library(navsafe::common ALIAS navsafe_common)
 target_include_directories(navsafe_common PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(navsafe_common PUBLIC navsafe::proto box2d::box2d spdlog::spdlog)
+target_link_libraries(navsafe_common PUBLIC navsafe::proto box2d::box2d spdlog::spdlog
+                      PRIVATE yaml-cpp)
 # The simulation core's own flags (also printed by --version).
 set(NAVSAFE_SIM_CORE_FLAGS -ffp-contract=off -O3)
 target_compile_options(navsafe_common PRIVATE ${NAVSAFE_WARNINGS} ${NAVSAFE_SIM_CORE_FLAGS})

@@ -1,11 +1,10 @@
 // LoadRosMap: ROS map_server maps (YAML + PGM occupancy grid) as boxes.
 //
-// YAML: a small hand parser for the flat files map_server writes: one
-// `key: value` per line, `#` comments, optional quotes around strings, lists
-// in flow style `[a, b, c]` (or one `- item` per indented line). Required keys
-// (as in ROS map_server): image, resolution, origin, negate, occupied_thresh,
-// free_thresh; optional: mode (trinary | scale | raw, default trinary).
-// Unknown keys are ignored.
+// YAML: read by yaml-cpp; the top level is a map of `key: value` pairs (a
+// duplicate key is an error naming its line). Required keys (as in ROS
+// map_server): image, resolution, origin (a list [x, y, yaw]), negate,
+// occupied_thresh, free_thresh; optional: mode (trinary | scale | raw,
+// default trinary). Unknown keys are ignored, whatever their value.
 //
 // Occupancy (ROS convention), pixel value v of maxval M:
 //   trinary/scale: p = (M − v)/M, or v/M with negate; occupied when
@@ -31,6 +30,8 @@
 #include <string>
 #include <vector>
 
+#include <yaml-cpp/yaml.h>
+
 #include "navsafe/common/file_io.h"
 #include "navsafe/common/static_world.h"
 
@@ -47,76 +48,81 @@ std::string Trim(const std::string& s) {
   return s.substr(b, e - b + 1);
 }
 
-std::string Unquote(const std::string& s) {
-  if (s.size() >= 2 && (s.front() == '"' || s.front() == '\'') && s.back() == s.front())
-    return s.substr(1, s.size() - 2);
-  return s;
-}
-
-// Cuts a `#` comment that is not inside quotes.
-std::string StripComment(const std::string& line) {
-  char quote = 0;
-  for (size_t i = 0; i < line.size(); ++i) {
-    const char c = line[i];
-    if (quote) {
-      if (c == quote) quote = 0;
-    } else if (c == '"' || c == '\'') {
-      quote = c;
-    } else if (c == '#') {
-      return line.substr(0, i);
-    }
-  }
-  return line;
-}
-
+// The top-level `key: value` pairs of the map YAML (yaml-cpp), each with its
+// 1-based line. Duplicate keys are refused (yaml-cpp would keep the first).
 struct YamlValue {
-  std::string text;
+  YAML::Node node;
   int line = 0;
 };
 
 Status ParseYaml(const std::string& path, std::map<std::string, YamlValue>* out) {
   std::string text;
   NAVSAFE_RETURN_IF_ERROR(ReadWholeFile(path, "map YAML", kMaxTextFileBytes, &text));
-  std::istringstream in(text);
-  std::string raw;
-  int line_no = 0;
-  std::string list_key;  // key whose value is a block list being collected
-  std::vector<std::string> list_items;
-  auto flush_list = [&]() {
-    if (list_key.empty()) return;
-    std::string v = "[";
-    for (size_t i = 0; i < list_items.size(); ++i) v += (i ? ", " : "") + list_items[i];
-    (*out)[list_key].text = v + "]";
-    list_key.clear();
-    list_items.clear();
-  };
-  while (std::getline(in, raw)) {
-    ++line_no;
-    const std::string no_comment = StripComment(raw);
-    const std::string line = Trim(no_comment);
-    if (line.empty() || line == "---" || line == "...") continue;
-    const bool indented = no_comment[0] == ' ' || no_comment[0] == '\t';
-    if (indented) {
-      // Block-list item of the previous key, or nested content of a key we
-      // do not use.
-      if (!list_key.empty() && line[0] == '-') list_items.push_back(Trim(line.substr(1)));
-      continue;
+  // yaml-cpp folds a top-level line without a colon into the value above
+  // it (the plain scalar goes on); in a map file that is a typo: refuse it
+  // by line, as map_server's users expect.
+  {
+    std::istringstream in(text);
+    std::string raw;
+    for (int line_no = 1; std::getline(in, raw); ++line_no) {
+      const std::string line = Trim(raw);
+      if (line.empty() || raw[0] == ' ' || raw[0] == '\t' || line[0] == '#' || line[0] == '-' ||
+          line == "..." || line[0] == '}' || line[0] == ']') {
+        continue;
+      }
+      if (line.find(':') == std::string::npos) {
+        return Status::InvalidArgument(path + ":" + std::to_string(line_no) +
+                                       ": expected 'key: value', got '" + line + "'");
+      }
     }
-    flush_list();
-    const size_t colon = line.find(':');
-    if (colon == std::string::npos || colon == 0)
-      return Status::InvalidArgument(path + ":" + std::to_string(line_no) +
-                                     ": expected 'key: value', got '" + line + "'");
-    const std::string key = Trim(line.substr(0, colon));
-    const std::string value = Trim(line.substr(colon + 1));
-    if (out->count(key))
-      return Status::InvalidArgument(path + ":" + std::to_string(line_no) + ": duplicate key '" +
-                                     key + "'");
-    (*out)[key] = {value, line_no};
-    if (value.empty()) list_key = key;
   }
-  flush_list();
+  YAML::Node root;
+  try {
+    root = YAML::Load(text);
+  } catch (const YAML::Exception& e) {
+    return Status::InvalidArgument(path + ":" + std::to_string(e.mark.line + 1) +
+                                   ": expected 'key: value' lines (" + e.msg + ")");
+  }
+  if (root.IsNull()) return Status::Ok();  // empty: every key is missing
+  if (!root.IsMap()) {
+    return Status::InvalidArgument(path + ":" + std::to_string(root.Mark().line + 1) +
+                                   ": expected 'key: value' lines, got a " +
+                                   (root.IsSequence() ? "list" : "single value"));
+  }
+  for (auto it = root.begin(); it != root.end(); ++it) {
+    const int line = it->first.Mark().line + 1;
+    if (!it->first.IsScalar()) {
+      return Status::InvalidArgument(path + ":" + std::to_string(line) +
+                                     ": expected 'key: value', got a non-scalar key");
+    }
+    const std::string key = it->first.Scalar();
+    if (out->count(key)) {
+      return Status::InvalidArgument(path + ":" + std::to_string(line) + ": duplicate key '" + key +
+                                     "'");
+    }
+    (*out)[key] = {it->second, line};
+  }
   return Status::Ok();
+}
+
+// The text of a scalar value ("" for null); false for a list or a map.
+bool ScalarText(const YAML::Node& n, std::string* text) {
+  if (n.IsNull()) {
+    text->clear();
+    return true;
+  }
+  if (!n.IsScalar()) return false;
+  *text = n.Scalar();
+  return true;
+}
+
+// How a value reads back in a message: the scalar, or a flow-style list.
+std::string Show(const YAML::Node& n) {
+  if (n.IsScalar()) return n.Scalar();
+  if (n.IsNull()) return "";
+  YAML::Emitter e;
+  e << YAML::Flow << n;
+  return e.c_str();
 }
 
 Status ParseDouble(const std::string& path, const std::string& key, const std::string& text,
@@ -132,6 +138,15 @@ Status ParseDouble(const std::string& path, const std::string& key, const std::s
     return Status::InvalidArgument(path + ": key '" + key + "': value '" + t + "' is not finite");
   *v = x;
   return Status::Ok();
+}
+
+// A scalar key read as a number (the same messages as ParseDouble).
+Status NumberOf(const std::string& path, const std::string& key, const YAML::Node& n, double* v) {
+  std::string text;
+  if (!ScalarText(n, &text)) {
+    return Status::InvalidArgument(path + ": key '" + key + "': bad number '" + Show(n) + "'");
+  }
+  return ParseDouble(path, key, text, v);
 }
 
 struct MapMeta {
@@ -151,51 +166,52 @@ Status ParseMeta(const std::string& path, MapMeta* m) {
        {"image", "resolution", "origin", "negate", "occupied_thresh", "free_thresh"}) {
     if (!kv.count(key)) return Status::InvalidArgument(path + ": missing key '" + key + "'");
   }
-  m->image = Unquote(kv["image"].text);
+  if (!ScalarText(kv["image"].node, &m->image)) {
+    return Status::InvalidArgument(path + ": key 'image' must be a file name, got '" +
+                                   Show(kv["image"].node) + "'");
+  }
   if (m->image.empty()) return Status::InvalidArgument(path + ": key 'image' is empty");
 
-  NAVSAFE_RETURN_IF_ERROR(ParseDouble(path, "resolution", kv["resolution"].text, &m->resolution));
+  NAVSAFE_RETURN_IF_ERROR(NumberOf(path, "resolution", kv["resolution"].node, &m->resolution));
   if (!(m->resolution > 0.0))
     return Status::InvalidArgument(path + ": key 'resolution' must be > 0, got " +
-                                   kv["resolution"].text);
+                                   Show(kv["resolution"].node));
 
   // origin: [x, y, yaw]
-  std::string o = kv["origin"].text;
-  if (o.size() < 2 || o.front() != '[' || o.back() != ']')
-    return Status::InvalidArgument(path + ": key 'origin' must be a list [x, y, yaw], got '" + o +
-                                   "'");
-  std::vector<std::string> parts;
-  std::stringstream ss(o.substr(1, o.size() - 2));
-  std::string item;
-  while (std::getline(ss, item, ',')) parts.push_back(item);
-  if (parts.size() != 3)
-    return Status::InvalidArgument(path + ": key 'origin' needs 3 numbers [x, y, yaw], got '" + o +
-                                   "'");
-  for (int i = 0; i < 3; ++i)
-    NAVSAFE_RETURN_IF_ERROR(ParseDouble(path, "origin", parts[i], &m->origin[i]));
+  const YAML::Node& o = kv["origin"].node;
+  if (!o.IsSequence())
+    return Status::InvalidArgument(path + ": key 'origin' must be a list [x, y, yaw], got '" +
+                                   Show(o) + "'");
+  if (o.size() != 3)
+    return Status::InvalidArgument(path + ": key 'origin' needs 3 numbers [x, y, yaw], got '" +
+                                   Show(o) + "'");
+  for (size_t i = 0; i < 3; ++i)
+    NAVSAFE_RETURN_IF_ERROR(NumberOf(path, "origin", o[i], &m->origin[i]));
 
-  const std::string neg = Unquote(kv["negate"].text);
+  std::string neg;
+  ScalarText(kv["negate"].node, &neg);
   if (neg == "0" || neg == "false" || neg == "False") {
     m->negate = false;
   } else if (neg == "1" || neg == "true" || neg == "True") {
     m->negate = true;
   } else {
-    return Status::InvalidArgument(path + ": key 'negate' must be 0 or 1, got '" + neg + "'");
+    return Status::InvalidArgument(path + ": key 'negate' must be 0 or 1, got '" +
+                                   Show(kv["negate"].node) + "'");
   }
 
   NAVSAFE_RETURN_IF_ERROR(
-      ParseDouble(path, "occupied_thresh", kv["occupied_thresh"].text, &m->occupied_thresh));
-  NAVSAFE_RETURN_IF_ERROR(
-      ParseDouble(path, "free_thresh", kv["free_thresh"].text, &m->free_thresh));
+      NumberOf(path, "occupied_thresh", kv["occupied_thresh"].node, &m->occupied_thresh));
+  NAVSAFE_RETURN_IF_ERROR(NumberOf(path, "free_thresh", kv["free_thresh"].node, &m->free_thresh));
   if (m->occupied_thresh < 0.0 || m->occupied_thresh > 1.0)
     return Status::InvalidArgument(path + ": key 'occupied_thresh' must be in [0, 1], got " +
-                                   kv["occupied_thresh"].text);
+                                   Show(kv["occupied_thresh"].node));
   if (m->free_thresh < 0.0 || m->free_thresh > 1.0)
     return Status::InvalidArgument(path + ": key 'free_thresh' must be in [0, 1], got " +
-                                   kv["free_thresh"].text);
+                                   Show(kv["free_thresh"].node));
 
   if (kv.count("mode")) {
-    const std::string mode = Unquote(kv["mode"].text);
+    std::string mode;
+    ScalarText(kv["mode"].node, &mode);
     if (mode == "trinary") {
       m->mode = MapMeta::kTrinary;
     } else if (mode == "scale") {

@@ -277,6 +277,48 @@ TEST_F(MapLoaderTest, ErrorsNameTheProblem) {
   ExpectError(dir_, {"is a directory", "map YAML"});
 }
 
+// The YAML forms map_server's files take (yaml-cpp): a block list, quoted
+// values, trailing comments, a document marker, nested content under a key
+// that is not used. All give the same map.
+TEST_F(MapLoaderTest, YamlFormsGiveTheSameMap) {
+  Write("ok.pgm", PgmP5(kRows));
+  const std::vector<std::string> forms = {
+      "---\nimage: \"ok.pgm\"  # the grid\nresolution: 0.5\norigin:\n  - -1.0\n  - -2.0\n"
+      "  - 0.0\nnegate: 'false'\noccupied_thresh: 0.65\nfree_thresh: 0.196\nmode: trinary\n",
+      "{image: ok.pgm, resolution: 0.5, origin: [-1, -2, 0], negate: 0,\n"
+      " occupied_thresh: 0.65, free_thresh: 0.196}\n",
+      Yaml("ok.pgm", "extra:\n  nested: {a: 1}\n  list: [1, 2]\n"),
+  };
+  for (size_t i = 0; i < forms.size(); ++i) {
+    SCOPED_TRACE(forms[i]);
+    StaticWorld w;
+    const Status st = LoadRosMap(Write("form" + std::to_string(i) + ".yaml", forms[i]), &w);
+    ASSERT_TRUE(st.ok()) << st.ToString();
+    w.Build();
+    CheckTestMap(w);
+  }
+}
+
+// What the YAML library finds wrong is reported by file and line; a value of
+// the wrong kind names the key and shows the value.
+TEST_F(MapLoaderTest, YamlErrorsNameTheLine) {
+  Write("ok.pgm", PgmP5(kRows));
+  ExpectError(Write("flow.yaml", "image: ok.pgm\nresolution: 0.5\norigin: [0, 0, 0\n"),
+              {"flow.yaml:", "expected 'key: value'"});
+  ExpectError(Write("list.yaml", "- image: ok.pgm\n- resolution: 0.5\n"),
+              {"list.yaml:1", "got a list"});
+  ExpectError(Write("scalar_origin.yaml",
+                    Yaml("ok.pgm").replace(Yaml("ok.pgm").find("[-1.0, -2.0, 0.0]"), 17, "5")),
+              {"origin", "must be a list", "'5'"});
+  ExpectError(Write("list_image.yaml", Yaml("[a.pgm, b.pgm]")),
+              {"image", "must be a file name", "[a.pgm, b.pgm]"});
+  ExpectError(Write("map_res.yaml", Yaml("ok.pgm").replace(Yaml("ok.pgm").find("resolution: 0.5"),
+                                                           15, "resolution: {x: 1}")),
+              {"resolution", "bad number"});
+  ExpectError(Write("empty.yaml", ""), {"empty.yaml", "missing key 'image'"});
+  ExpectError(Write("comment_only.yaml", "# nothing here\n"), {"missing key 'image'"});
+}
+
 TEST_F(MapLoaderTest, ShippedExampleMapLoads) {
   StaticWorld w;
   const std::string y = std::string(NAVSAFE_SOURCE_DIR) + "/configs/maps/room_blocks.yaml";
