@@ -10,6 +10,7 @@
 #include "navsafe/agent/agent_config.h"
 #include "navsafe/agent/policy.h"
 #include "navsafe/agent/ppo.h"
+#include "navsafe/agent/trainer.h"
 
 namespace navsafe {
 namespace agent {
@@ -134,4 +135,20 @@ BENCHMARK(BM_PpoUpdate)
 
 }  // namespace
 }  // namespace agent
+// One train_log.jsonl line (once per PPO update: a cold path).
+void BM_TrainLogLine(benchmark::State& state) {
+  agent::UpdateLog log;
+  log.update = 1234;
+  log.env_steps = 10112000;
+  log.elapsed_s = 3601.25;
+  log.steps_per_s = 7012.5;
+  log.episodes = 96;
+  log.success_rate = 0.9375;
+  log.mean_return = 12.3456789;
+  log.log_std[0] = -0.51234;
+  log.log_std[1] = -0.7;
+  for (auto _ : state) benchmark::DoNotOptimize(log.ToJson());
+}
+BENCHMARK(BM_TrainLogLine)->Unit(benchmark::kMicrosecond);
+
 }  // namespace navsafe

@@ -18,7 +18,10 @@
 #include "navsafe/common/scenario.h"
 #include "navsafe/evaluator/aggregate.h"
 #include "navsafe/evaluator/env_adapter.h"
+#include "navsafe/evaluator/json.h"
+#include "navsafe/evaluator/monitor.h"
 #include "navsafe/evaluator/record_replay.h"
+#include "navsafe/evaluator/results_io.h"
 
 namespace {
 
@@ -150,5 +153,101 @@ void BM_Aggregate500(benchmark::State& state) {
   for (auto _ : state) benchmark::DoNotOptimize(agg.Compute());
 }
 BENCHMARK(BM_Aggregate500)->Unit(benchmark::kMillisecond);
+
+// The live page's JSON (cold paths: a scene at most ~10 times a second, the
+// metrics once a second): a 7-person scene with a 360-beam scan and the
+// arena's walls, and the rolling metrics after 100 episodes.
+void BM_MonitorSceneJson(benchmark::State& state) {
+  const Stream& s = MakeStream(7);
+  eval::MonitorState m;
+  std::vector<eval::EpisodeResult> eps;
+  eval::ReplayOptions opt;
+  opt.class_static_zone_m = eval::ClassStaticZones(*s.model);
+  opt.zones = eval::ZoneParamsFromModel(*s.model);
+  std::shared_ptr<const StaticWorld> world;
+  if (!BuildConfigWorld(*s.model, &world).ok()) std::abort();
+  eval::EpisodeInfo info;
+  eval::WorldSample sample;
+  bool have = false;
+  eval::RecordCallbacks cb;
+  cb.on_header = [&](const record::EpisodeHeader& h) {
+    if (have) return;
+    info = eval::InfoFromHeader(h);
+    info.class_static_zone_m = opt.class_static_zone_m;
+    info.zones = opt.zones;
+    info.walls = world->segments();
+  };
+  cb.on_step = [&](const record::StepRecord& r) {
+    if (have) return;
+    eval::SampleFromStepRecord(r, &sample);
+    have = sample.humans.size() == 7;
+  };
+  if (!eval::ReadRecordBuffer(s.bytes, cb, nullptr).ok()) std::abort();
+  sample.scan.assign(360, 3.25f);
+  const eval::EpisodeKey key{"bench", 0, 1};
+  m.OnEpisodeStart(key, info);
+  m.OnSample(key, sample);
+  size_t bytes = 0;
+  for (auto _ : state) {
+    const std::string j = m.SceneJson(nullptr);
+    bytes = j.size();
+    benchmark::DoNotOptimize(j.data());
+  }
+  state.counters["bytes"] = double(bytes);
+}
+BENCHMARK(BM_MonitorSceneJson)->Unit(benchmark::kMicrosecond);
+
+void BM_MonitorMetricsJson(benchmark::State& state) {
+  const Stream& s = MakeStream(7);
+  std::vector<eval::EpisodeResult> out;
+  if (!eval::ReplayRecordBuffer(s.bytes, eval::ReplayOptions(), &out, nullptr).ok()) std::abort();
+  eval::MonitorState m;
+  for (const auto& r : out) m.OnEpisodeEnd(r);
+  for (auto _ : state) benchmark::DoNotOptimize(m.MetricsJson());
+}
+BENCHMARK(BM_MonitorMetricsJson)->Unit(benchmark::kMicrosecond);
+
+// Reading a result.json back (navsafe-eval compare / report), and the
+// persisted episode lines (a restarted evaluator reloads them): 100 episodes.
+void BM_ResultJsonRead(benchmark::State& state) {
+  const Stream& s = MakeStream(7);
+  std::vector<eval::EpisodeResult> out;
+  if (!eval::ReplayRecordBuffer(s.bytes, eval::ReplayOptions(), &out, nullptr).ok()) std::abort();
+  eval::Aggregator agg;
+  for (const auto& r : out) agg.Add(r);
+  const std::string text = eval::AggregateJson(agg.Compute());
+  for (auto _ : state) {
+    eval::JsonValue j;
+    eval::AggregateResult back;
+    if (!eval::ParseJson(text, &j).ok() || !eval::AggregateFromJson(j, "bench", &back).ok())
+      std::abort();
+    benchmark::DoNotOptimize(back.episodes);
+  }
+  state.SetBytesProcessed(state.iterations() * int64_t(text.size()));
+}
+BENCHMARK(BM_ResultJsonRead)->Unit(benchmark::kMicrosecond);
+
+void BM_EpisodeLinesRead(benchmark::State& state) {
+  const Stream& s = MakeStream(7);
+  std::vector<eval::EpisodeResult> out;
+  if (!eval::ReplayRecordBuffer(s.bytes, eval::ReplayOptions(), &out, nullptr).ok()) std::abort();
+  std::vector<std::string> lines;
+  int64_t bytes = 0;
+  for (const auto& r : out) {
+    lines.push_back(eval::EpisodeJsonLine(r));
+    bytes += int64_t(lines.back().size());
+  }
+  for (auto _ : state) {
+    for (const std::string& l : lines) {
+      eval::JsonValue j;
+      eval::EpisodeResult r;
+      if (!eval::ParseJson(l, &j).ok() || !eval::EpisodeFromJson(j, &r).ok()) std::abort();
+      benchmark::DoNotOptimize(r.seed);
+    }
+  }
+  state.SetItemsProcessed(state.iterations() * int64_t(lines.size()));
+  state.SetBytesProcessed(state.iterations() * bytes);
+}
+BENCHMARK(BM_EpisodeLinesRead)->Unit(benchmark::kMicrosecond);
 
 }  // namespace
