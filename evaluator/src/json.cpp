@@ -120,62 +120,98 @@ size_t OriginalOffset(size_t pos, const std::vector<std::pair<size_t, size_t>>& 
   return pos >= added ? pos - added : 0;
 }
 
-Status FromNlohmann(const nlohmann::ordered_json& j, int depth, JsonValue* out) {
-  // The same bound as before the library: hostile nesting is refused.
-  if (depth > 64) return Status::Corrupt("json: nesting too deep");
-  switch (j.type()) {
-    case nlohmann::ordered_json::value_t::null:
-    case nlohmann::ordered_json::value_t::discarded:
-      *out = JsonValue();
-      return Status::Ok();
-    case nlohmann::ordered_json::value_t::boolean:
-      *out = JsonValue::Bool(j.get<bool>());
-      return Status::Ok();
-    case nlohmann::ordered_json::value_t::number_integer:
-    case nlohmann::ordered_json::value_t::number_unsigned:
-    case nlohmann::ordered_json::value_t::number_float:
-      *out = JsonValue::Number(j.get<double>());
-      return Status::Ok();
-    case nlohmann::ordered_json::value_t::string: {
-      const std::string& s = j.get_ref<const std::string&>();
-      if (s == kNanMark) {
-        *out = JsonValue::Number(std::numeric_limits<double>::quiet_NaN());
-      } else if (s == kInfMark) {
-        *out = JsonValue::Number(std::numeric_limits<double>::infinity());
-      } else if (s == kNinfMark) {
-        *out = JsonValue::Number(-std::numeric_limits<double>::infinity());
-      } else {
-        *out = JsonValue::String(s);
-      }
-      return Status::Ok();
-    }
-    case nlohmann::ordered_json::value_t::array: {
-      JsonValue a;
-      a.SetType(JsonValue::kArray);
-      a.mutable_array().resize(j.size());
-      size_t k = 0;
-      for (const auto& e : j)
-        NAVSAFE_RETURN_IF_ERROR(FromNlohmann(e, depth + 1, &a.mutable_array()[k++]));
-      *out = std::move(a);
-      return Status::Ok();
-    }
-    case nlohmann::ordered_json::value_t::object: {
-      JsonValue o;
-      o.SetType(JsonValue::kObject);
-      o.mutable_object().reserve(j.size());
-      for (auto it = j.begin(); it != j.end(); ++it) {
-        o.mutable_object().emplace_back(it.key(), JsonValue());
-        NAVSAFE_RETURN_IF_ERROR(
-            FromNlohmann(it.value(), depth + 1, &o.mutable_object().back().second));
-      }
-      *out = std::move(o);
-      return Status::Ok();
-    }
-    case nlohmann::ordered_json::value_t::binary:
-      break;
+// Builds the JsonValue straight from nlohmann-json's SAX events (no tree of
+// the library's own in between).
+class Builder : public nlohmann::json_sax<nlohmann::json> {
+ public:
+  explicit Builder(JsonValue* root) : root_(root) {}
+
+  bool null() override { return Add(JsonValue()); }
+  bool boolean(bool v) override { return Add(JsonValue::Bool(v)); }
+  bool number_integer(number_integer_t v) override { return Add(JsonValue::Number(double(v))); }
+  bool number_unsigned(number_unsigned_t v) override { return Add(JsonValue::Number(double(v))); }
+  bool number_float(number_float_t v, const string_t&) override {
+    return Add(JsonValue::Number(v));
   }
-  return Status::Corrupt("json: unsupported value");
-}
+  bool string(string_t& s) override {
+    if (s == kNanMark) return Add(JsonValue::Number(std::numeric_limits<double>::quiet_NaN()));
+    if (s == kInfMark) return Add(JsonValue::Number(std::numeric_limits<double>::infinity()));
+    if (s == kNinfMark) return Add(JsonValue::Number(-std::numeric_limits<double>::infinity()));
+    return Add(JsonValue::String(std::move(s)));
+  }
+  bool binary(binary_t&) override { return Add(JsonValue()); }
+  bool start_object(std::size_t) override { return Open(JsonValue::kObject); }
+  bool key(string_t& k) override {
+    key_ = std::move(k);
+    return true;
+  }
+  bool end_object() override { return Close(); }
+  bool start_array(std::size_t) override { return Open(JsonValue::kArray); }
+  bool end_array() override { return Close(); }
+  bool parse_error(std::size_t, const std::string&,
+                   const nlohmann::detail::exception& ex) override {
+    // "[json.exception.parse_error.101] parse error at line 1, column 12:
+    // syntax error while parsing ..." -> the description.
+    error_ = ex.what();
+    const size_t col = error_.find("column ");
+    const size_t colon = col == std::string::npos ? std::string::npos : error_.find(": ", col);
+    if (colon != std::string::npos) error_ = error_.substr(colon + 2);
+    if (const auto* pe = dynamic_cast<const nlohmann::detail::parse_error*>(&ex)) {
+      error_byte_ = pe->byte > 0 ? size_t(pe->byte - 1) : 0;
+    }
+    return false;
+  }
+
+  bool too_deep() const { return too_deep_; }
+  const std::string& error() const { return error_; }
+  size_t error_byte() const { return error_byte_; }
+
+ private:
+  // Adds `v` where the parser is (the root, an array, a member) and returns
+  // where it went.
+  JsonValue* Place(JsonValue v) {
+    if (stack_.empty()) {
+      *root_ = std::move(v);
+      return root_;
+    }
+    JsonValue* top = stack_.back();
+    if (top->is_array()) {
+      top->mutable_array().push_back(std::move(v));
+      return &top->mutable_array().back();
+    }
+    top->mutable_object().emplace_back(std::move(key_), std::move(v));
+    key_.clear();
+    return &top->mutable_object().back().second;
+  }
+  bool Add(JsonValue v) {
+    Place(std::move(v));
+    return true;
+  }
+  // The container stays where it is while open: only the innermost open one
+  // grows, so the pointers on the stack stay valid.
+  bool Open(JsonValue::Type t) {
+    // The same bound as before the library: hostile nesting is refused.
+    if (stack_.size() >= 64) {
+      too_deep_ = true;
+      return false;
+    }
+    JsonValue c;
+    c.SetType(t);
+    stack_.push_back(Place(std::move(c)));
+    return true;
+  }
+  bool Close() {
+    stack_.pop_back();
+    return true;
+  }
+
+  JsonValue* root_;
+  std::vector<JsonValue*> stack_;
+  std::string key_;
+  bool too_deep_ = false;
+  std::string error_;
+  size_t error_byte_ = 0;
+};
 
 }  // namespace
 
@@ -186,22 +222,13 @@ Status ParseJson(const std::string& text, JsonValue* out) {
   const bool changed =
       text.find_first_of("NI") != std::string::npos && Rewrite(text, &rewritten, &shifts);
   const std::string& t = changed ? rewritten : text;
-  nlohmann::ordered_json j;
-  try {
-    j = nlohmann::ordered_json::parse(t);
-  } catch (const nlohmann::ordered_json::parse_error& e) {
-    // "[json.exception.parse_error.101] parse error at line 1, column 12:
-    // syntax error while parsing ..." -> the description and the offset in
-    // the caller's text.
-    std::string what = e.what();
-    const size_t col = what.find("column ");
-    const size_t colon = col == std::string::npos ? std::string::npos : what.find(": ", col);
-    if (colon != std::string::npos) what = what.substr(colon + 2);
-    const size_t at = e.byte > 0 ? size_t(e.byte - 1) : 0;
-    return Status::Corrupt("json: " + what + " at offset " +
-                           std::to_string(changed ? OriginalOffset(at, shifts) : at));
-  }
-  return FromNlohmann(j, 0, out);
+  Builder b(out);
+  if (nlohmann::json::sax_parse(t, &b)) return Status::Ok();
+  *out = JsonValue();
+  if (b.too_deep()) return Status::Corrupt("json: nesting too deep (more than 64 levels)");
+  return Status::Corrupt(
+      "json: " + b.error() + " at offset " +
+      std::to_string(changed ? OriginalOffset(b.error_byte(), shifts) : b.error_byte()));
 }
 
 std::string JsonString(const std::string& s) {
