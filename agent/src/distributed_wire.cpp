@@ -114,7 +114,8 @@ Status Listen(const std::string& bind_addr, int port, int* fd_out, int* bound_po
   sockaddr_in a = Address(ip, port);
   if (::bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof(a)) != 0) {
     const Status st =
-        Status::Unavailable(Errno(("bind " + bind_addr + ":" + std::to_string(port)).c_str()));
+        Status::Unavailable(Errno(("bind " + bind_addr + ":" + std::to_string(port)).c_str()) +
+                            (port != 0 ? " (in use? --port 0 takes any free port)" : ""));
     ::close(fd);
     return st;
   }

@@ -474,7 +474,9 @@ Status Monitor::Start() {
                        : (impl->server.bind_to_port(cfg_.bind_address, cfg_.port) ? cfg_.port : -1);
   if (port <= 0)
     return Status::Unavailable("monitor: cannot bind " + cfg_.bind_address + ":" +
-                               std::to_string(cfg_.port));
+                               std::to_string(cfg_.port) +
+                               (cfg_.port != 0 ? " (in use? --port 0 takes any free port)"
+                                               : " (is --bind an address of this machine?)"));
   port_ = port;
   impl->thread = std::thread([impl] { impl->server.listen_after_bind(); });
   // Wait until the accept loop runs: httplib's stop() before that point is

@@ -165,6 +165,8 @@ TEST(MonitorHttp, RejectsOutOfRangePortAndBusyPort) {
   const Status st = b.Start();
   EXPECT_FALSE(st.ok());
   EXPECT_NE(st.message().find(std::to_string(a.port())), std::string::npos);
+  // The message names the way out.
+  EXPECT_NE(st.message().find("--port 0"), std::string::npos) << st.message();
 }
 
 TEST(MonitorHttp, ScrapedByRealPrometheus) {

@@ -926,7 +926,8 @@ Status Client::WaitForServers(int n, double timeout_s) {
     return Status::Unavailable("fewer than " + std::to_string(n) + " server(s) found in domain " +
                                std::to_string(impl_->opt_.dds.domain_id) + ", partition '" +
                                impl_->opt_.dds.partition + "' within " + std::to_string(timeout_s) +
-                               " s");
+                               " s: start navsafe-server with the same --domain and --partition "
+                               "(NAVSAFE_DOMAIN_ID / NAVSAFE_PARTITION), or allow it more time");
   }
   return Status::Ok();
 }
