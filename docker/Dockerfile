@@ -35,11 +35,12 @@ RUN NAVSAFE_BUILD_DIR=build bash scripts/build.sh \
 FROM debian:12-slim AS runtime
 # Runtime libraries only (their own dependencies come along: tinyxml2,
 # foonathan-memory, OpenSSL for Fast DDS; zlib, brotli for cpp-httplib, which
-# Debian ships compiled); fastdds-tools brings fast-discovery-server.
+# Debian ships compiled); yaml-cpp reads map files (CLI11 and nlohmann-json
+# are header-only); fastdds-tools brings fast-discovery-server.
 RUN apt-get update \
  && DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends \
       libfastrtps2.9 libfastcdr1 libbox2d2 libprotobuf32 libspdlog1.10 libfmt9 \
-      libcpp-httplib0.11 fastdds-tools \
+      libcpp-httplib0.11 libyaml-cpp0.7 fastdds-tools \
  && rm -rf /var/lib/apt/lists/*
 COPY --from=build /opt/navsafe /opt/navsafe
 # Every binary's shared libraries resolve in this stage (a missing runtime
