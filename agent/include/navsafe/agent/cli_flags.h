@@ -10,6 +10,7 @@
 #include <map>
 #include <set>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "navsafe/common/cli_app.h"
@@ -31,6 +32,8 @@ struct FlagValues {
 };
 
 struct FlagSpec {
+  FlagSpec(std::string n, std::string t, std::string h, std::vector<std::string> a = {})
+      : name(std::move(n)), type(std::move(t)), help(std::move(h)), aliases(std::move(a)) {}
   std::string name;  // canonical, e.g. "--out-dir"
   std::string type;  // the value's placeholder; empty: a flag without value
   std::string help;
