@@ -12,6 +12,7 @@ PKGS=(
   libspdlog-dev libfmt-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   libcpp-httplib-dev
+  libcli11-dev nlohmann-json3-dev libyaml-cpp-dev
   clang-format
   libcli11-dev
   zlib1g-dev

@@ -27,7 +27,9 @@
 #include "navsafe/agent/checkpoint.h"
 #include "navsafe/agent/policy.h"
 #include "navsafe/common/cli.h"
+#include "navsafe/common/cli_app.h"
 #include "navsafe/common/env.h"
+#include "navsafe/common/progress.h"
 #include "navsafe/common/record.h"
 #include "navsafe/common/scenario.h"
 #include "navsafe/evaluator/aggregate.h"
@@ -62,199 +64,127 @@ struct Options {
   bool shuffle_ablation = false;  // --shuffle-ablation: true and shuffled views, paired
   bool shuffle_ceiling = false;   // --shuffle-ceiling: what a berth per class could make
   int humans = -1;                // --humans: the benchmark set with this many people
-  bool straight = false;          // --planner straight: the straight-to-goal planner
-  std::string env_profile;        // --env: its env config (profile and overlays)
-  std::string floor = "auto";     // --floor: the straight-to-goal floor beside the result
 };
 
-int Usage(const std::string& err, FILE* out = stderr) {
-  if (!err.empty()) std::fprintf(stderr, "navsafe-bench-policy: %s\n", err.c_str());
-  std::fprintf(out,
-               "usage: navsafe-bench-policy --checkpoint CKPT [--episodes N]\n"
-               "         [--set paper|hard|crossing|dense|circle|flows|standing|corridor|\n"
-               "                clutter|fast|crowd|encounter|gap|trio] [--seed S]\n"
-               "         [--planner policy|straight --env PROFILE[,OVERLAY...]]\n"
-               "         [--floor auto|on|off]\n"
-               "         [--scenario FILE]... [--class-shuffle 2,1,0|random|derange]\n"
-               "         [--label L] [--out-dir DIR]\n"
-               "         [--records FILE] [--stochastic | --action mean|expected]\n"
-               "         [--human-range M] [--shuffle-keeps-radius]\n"
-               "         [--env-overlay FILE[,FILE...]] [--shuffle-ablation] [--humans N]\n"
-               "         [--shuffle-ceiling]\n"
-               "  crossing: the paper set with half of the walkers crossing the robot's\n"
-               "  way first, timed to meet it (the same seeds, robots and people);\n"
-               "  encounter: one standing human per episode on the robot's path, each\n"
-               "  seed's geometry once per class (paired); gap: two people side by side\n"
-               "  across the path, each ordered pair of classes per seed; random: a fresh class\n"
-               "  permutation per episode (the class-shuffle ablation); it relabels the\n"
-               "  one-hot id, r_z and the body radius r_h, --shuffle-keeps-radius all but r_h;\n"
-               "  derange: a fresh one in which no class keeps its own id\n"
-               "  --action expected: the deterministic action is E[clip(u)] under the\n"
-               "  policy's Gaussian instead of its clipped mean (docs/evaluation.md)\n"
-               "  --human-range M: the semantic stream sees only the people within M m\n"
-               "  (observation.human_range_m; a tiny M hides them all: the scan still\n"
-               "  shows them; the rewards and the statistics are unchanged)\n"
-               "  --env-overlay: env config files laid over the checkpoint's (random\n"
-               "  obstacles, sensor noise, a map: world, lidar, pedestrians...); a change\n"
-               "  to the observation's layout is refused by the policy\n"
-               "  --shuffle-ablation: the same seeds with the true classes and with\n"
-               "  the classes shuffled (--class-shuffle: random unless derange or a\n"
-               "  fixed permutation is given), and per class pair the true gap minus the\n"
-               "  shuffled one, paired by seed (OUT/true, OUT/shuffled, OUT/table1.md)\n"
-               "  --shuffle-ceiling: after the run, what the class-shuffle ablation could\n"
-               "  remove of the elder-adult gap at best on this set: a robot keeping a\n"
-               "  berth per label as far as its start and goal allow, from this run's\n"
-               "  successful episodes (OUT/shuffle_ceiling.md; docs/evaluation.md)\n"
-               "  --humans N: the paper, hard, crossing or dense set with N people instead\n"
-               "  of 7 or 15 (0: an empty arena; the robot's start, heading and goal stay\n"
-               "  each seed's), or the circle with N (5, 10, 20; the radius follows)\n"
-               "  dense, circle ... crowd: the paper's density and the crowd suite\n"
-               "  (docs/scenarios.md); trio: an adult, a child and an elder standing\n"
-               "  around the path, the labels rotated over their spots (paired)\n"
-               "  --planner straight: the straight-to-goal planner on the env of --env\n"
-               "  --floor: beside a crowd set's result (auto), or always (on), the\n"
-               "  straight-to-goal planner's result on the same seeds (OUT/floor)\n");
-  return out == stderr ? 2 : 0;
-}
-
-bool Parse(int argc, char** argv, Options* o, std::string* err) {
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    if (a == "--stochastic") {
-      o->deterministic = false;
-      continue;
-    }
-    if (a == "--shuffle-keeps-radius") {
-      o->shuffle_keeps_radius = true;
-      continue;
-    }
-    if (a == "--shuffle-ablation") {
-      o->shuffle_ablation = true;
-      continue;
-    }
-    if (a == "--shuffle-ceiling") {
-      o->shuffle_ceiling = true;
-      continue;
-    }
-    if (i + 1 >= argc) {
-      *err = a + " needs a value";
-      return false;
-    }
-    const std::string v = argv[++i];
-    if (a == "--checkpoint") {
-      o->checkpoint = v;
-    } else if (a == "--episodes") {
-      long long n = 0;
-      if (!navsafe::ParseIntArg("--episodes", v, 1, 100000000, &n, err)) return false;
-      o->episodes = static_cast<int>(n);
-    } else if (a == "--set") {
-      navsafe::BenchmarkSet named;
-      if (!navsafe::BenchmarkSetByName(v, &named) && v != "encounter" && v != "gap" &&
-          v != "trio") {
-        *err = "--set must be one of " + navsafe::BenchmarkSetNames() + "|encounter|gap|trio";
-        return false;
-      }
-      o->set = v;
-    } else if (a == "--seed") {
-      if (!navsafe::ParseU64Arg("--seed", v, &o->seed, err)) return false;
-    } else if (a == "--scenario") {
-      o->scenarios.push_back(v);
-    } else if (a == "--class-shuffle") {
-      if (v == "random" || v == "derange") {
-        o->shuffle_random = true;
-        o->shuffle_derange = v == "derange";
-        continue;
-      }
-      std::stringstream ss(v);
-      std::string tok;
-      while (std::getline(ss, tok, ',')) {
-        long long k = 0;
-        if (!navsafe::ParseIntArg("--class-shuffle", tok, 0, 4095, &k, err)) return false;
-        o->shuffle.push_back(static_cast<int>(k));
-      }
-    } else if (a == "--label") {
-      o->label = v;
-    } else if (a == "--out-dir") {
-      o->out_dir = v;
-    } else if (a == "--records") {
-      o->records = v;
-    } else if (a == "--env-overlay") {
-      o->env_overlay = v;
-    } else if (a == "--humans") {
-      long long n = 0;
-      if (!navsafe::ParseIntArg("--humans", v, 0, 200, &n, err)) return false;
-      o->humans = static_cast<int>(n);
-    } else if (a == "--planner") {
-      if (v != "straight" && v != "policy") {
-        *err = "--planner must be policy (the checkpoint's) or straight";
-        return false;
-      }
-      o->straight = v == "straight";
-    } else if (a == "--env") {
-      o->env_profile = v;
-    } else if (a == "--floor") {
-      if (v != "on" && v != "off" && v != "auto") {
-        *err = "--floor must be on, off or auto";
-        return false;
-      }
-      o->floor = v;
-    } else if (a == "--human-range") {
-      if (!navsafe::ParseDoubleArg("--human-range", v, 0, 1e9, &o->human_range_m, err))
-        return false;
-      if (!(o->human_range_m > 0)) {
-        *err = "--human-range must be a finite distance > 0";
-        return false;
-      }
-    } else if (a == "--action") {
-      const navsafe::Status st = navsafe::agent::ParseDeterministicAction(v, &o->action);
-      if (!st.ok()) {
-        *err = st.message();
-        return false;
-      }
-    } else {
-      *err = "unknown flag " + a;
-      return false;
-    }
-  }
-  if (o->checkpoint.empty() != o->straight) {
-    *err = o->straight ? "--planner straight runs without --checkpoint"
-                       : "--checkpoint is required (or --planner straight with --env PROFILE)";
-    return false;
-  }
-  if (o->straight && o->env_profile.empty()) {
-    *err =
-        "--planner straight needs --env PROFILE[,OVERLAY...] (e.g. configs/profiles/table1.pbtxt)";
-    return false;
-  }
-  if (!o->env_profile.empty() && !o->straight) {
-    *err = "--env goes with --planner straight (a checkpoint carries its own env)";
-    return false;
-  }
-  if (o->straight &&
-      (o->shuffle_ablation || o->shuffle_ceiling || !o->shuffle.empty() || o->shuffle_random)) {
-    *err = "--planner straight is blind to classes: no class-shuffle options";
-    return false;
-  }
+// The command line into `o`; -1 to go on, else the exit code (2: a bad
+// command line).
+int Parse(int argc, char** argv, Options* o) {
+  namespace cli = navsafe::cli;
+  CLI::App app(
+      "The results benchmark of a trained policy, in process: the benchmark set (or scenario "
+      "files) from the evaluation seed stream, judged with the evaluator's metrics (Table I); "
+      "writes result.json, episodes.csv and table1.md. Progress (rate, ETA) goes to stderr.",
+      "navsafe-bench-policy");
+  cli::Configure(&app);
+  cli::AddString(&app, "--checkpoint", &o->checkpoint, "The policy", "CKPT")->required();
+  cli::AddInt(&app, "--episodes", &o->episodes, 1, 100000000, "Episodes of the set");
+  cli::AddParsedAs(
+      &app, "--set",
+      [o](const std::string& flag, const std::string& v) {
+        if (v != "paper" && v != "hard" && v != "crossing" && v != "encounter" && v != "gap") {
+          return flag + " must be paper, hard, crossing, encounter or gap, not '" + v + "'";
+        }
+        o->set = v;
+        return std::string();
+      },
+      "crossing: the paper set with half of the walkers crossing the robot's way first, timed "
+      "to meet it (the same seeds, robots and people); encounter: one standing human per "
+      "episode on the robot's path, each seed's geometry once per class (paired); gap: two "
+      "people side by side across the path, each ordered pair of classes per seed",
+      "paper|hard|crossing|encounter|gap")
+      ->default_str("paper");
+  cli::AddU64(&app, "--seed", &o->seed, "Base seed of the evaluation stream");
+  cli::AddRepeated(&app, "--scenario", &o->scenarios,
+                   "A scenario file played once (repeatable); replaces the set", "FILE");
+  cli::AddParsed(
+      &app, "--class-shuffle",
+      [o](const std::string& v) {
+        if (v == "random" || v == "derange") {
+          o->shuffle_random = true;
+          o->shuffle_derange = v == "derange";
+          return std::string();
+        }
+        std::stringstream ss(v);
+        std::string tok, err;
+        o->shuffle.clear();
+        while (std::getline(ss, tok, ',')) {
+          long long k = 0;
+          if (!navsafe::ParseIntArg("--class-shuffle", tok, 0, 4095, &k, &err)) return err;
+          o->shuffle.push_back(static_cast<int>(k));
+        }
+        return std::string();
+      },
+      "A fixed class permutation; random: a fresh one per episode (the class-shuffle "
+      "ablation: it relabels the one-hot id, r_z and the body radius r_h); derange: a fresh "
+      "one in which no class keeps its own id",
+      "2,1,0|random|derange");
+  cli::AddFlag(&app, "--shuffle-keeps-radius", &o->shuffle_keeps_radius,
+               "The shuffle relabels all but the body radius r_h");
+  cli::AddString(&app, "--label", &o->label, "Row label (default: the variant)", "L");
+  cli::AddString(&app, "--out-dir", &o->out_dir, "Write result.json, episodes.csv, table1.md here",
+                 "DIR");
+  cli::AddString(&app, "--records", &o->records, "Record the episodes to this file", "FILE");
+  bool stochastic = false;
+  cli::AddFlag(&app, "--stochastic", &stochastic, "Sample the actions");
+  cli::AddParsed(
+      &app, "--action",
+      [o](const std::string& v) {
+        const navsafe::Status st = navsafe::agent::ParseDeterministicAction(v, &o->action);
+        return st.ok() ? std::string() : st.message();
+      },
+      "expected: the deterministic action is E[clip(u)] under the policy's Gaussian instead of "
+      "its clipped mean (docs/evaluation.md)",
+      "mean|expected");
+  cli::AddParsed(
+      &app, "--human-range",
+      [o](const std::string& v) {
+        std::string err;
+        if (!navsafe::ParseDoubleArg("--human-range", v, 0, 1e9, &o->human_range_m, &err))
+          return err;
+        if (!(o->human_range_m > 0))
+          return std::string("--human-range must be a finite distance > 0");
+        return std::string();
+      },
+      "The semantic stream sees only the people within M m (observation.human_range_m; the scan "
+      "still shows them; the rewards and the statistics are unchanged)",
+      "M");
+  cli::AddString(&app, "--env-overlay", &o->env_overlay,
+                 "Env config files laid over the checkpoint's (random obstacles, sensor noise, a "
+                 "map...); a change to the observation's layout is refused by the policy",
+                 "FILE[,FILE...]");
+  cli::AddFlag(&app, "--shuffle-ablation", &o->shuffle_ablation,
+               "The same seeds with the true classes and with the classes shuffled, and per "
+               "class pair the true gap minus the shuffled one, paired by seed (OUT/true, "
+               "OUT/shuffled, OUT/table1.md)");
+  cli::AddFlag(&app, "--shuffle-ceiling", &o->shuffle_ceiling,
+               "After the run, what the class-shuffle ablation could remove of the elder-adult "
+               "gap at best on this set (OUT/shuffle_ceiling.md; docs/evaluation.md)");
+  cli::AddInt(&app, "--humans", &o->humans, 0, 200,
+              "The paper, hard or crossing set with N people instead of 7 or 15 (0: an empty "
+              "arena); the robot's start, heading and goal stay each seed's")
+      ->default_str("");
+  if (const int rc = cli::Parse(&app, argc, argv); rc >= 0) return rc;
+  o->deterministic = !stochastic;
+  std::string err;
   if (o->shuffle_ceiling && (o->shuffle_ablation || o->shuffle_random || !o->shuffle.empty())) {
-    *err =
+    err =
         "--shuffle-ceiling reads a run with the true classes: not with --shuffle-ablation or "
         "--class-shuffle";
-    return false;
+  } else if (o->shuffle_ablation && !o->records.empty()) {
+    err = "--records holds one view: run it without --shuffle-ablation";
+  } else if (o->humans >= 0 && ((o->set != "paper" && o->set != "hard" && o->set != "crossing") ||
+                                !o->scenarios.empty())) {
+    err = "--humans changes the people of the paper, hard or crossing set: not with --set " +
+          o->set + " or --scenario";
   }
-  if (o->shuffle_ablation && !o->records.empty()) {
-    *err = "--records holds one view: run it without --shuffle-ablation";
-    return false;
-  }
-  if (o->humans >= 0 && ((o->set != "paper" && o->set != "hard" && o->set != "crossing" &&
-                          o->set != "dense" && o->set != "circle") ||
-                         !o->scenarios.empty())) {
-    *err =
-        "--humans changes the people of the paper, hard, crossing, dense or circle set: not "
-        "with --set " +
-        o->set + " or --scenario";
-    return false;
-  }
-  return true;
+  return err.empty() ? -1 : cli::UsageError(&app, err);
+}
+
+// A run that cannot go on: the error (no usage: the command line was
+// fine), exit code 2 as before.
+int Fail(const Status& st) {
+  std::fprintf(stderr, "navsafe-bench-policy: %s\n", st.ToString().c_str());
+  return 2;
 }
 
 // The judged episodes of one view, and whether its set is paired.
@@ -289,14 +219,11 @@ Status PlayView(const Options& opt, const navsafe::agent::pb::Checkpoint& ckpt,
   st = navsafe::BuildModel(env_cfg, opt.checkpoint + " (env)", model.get());
   if (!st.ok()) return st;
   std::unique_ptr<navsafe::agent::Policy> policy;
-  if (!opt.straight) {
-    st = navsafe::agent::MakePolicyFromCheckpoint(ckpt, navsafe::MakeObsLayout(*model), &policy);
-    if (!st.ok()) return st;
-    policy->set_deterministic_action(opt.action);
-  }
+  st = navsafe::agent::MakePolicyFromCheckpoint(ckpt, navsafe::MakeObsLayout(*model), &policy);
+  if (!st.ok()) return st;
+  policy->set_deterministic_action(opt.action);
   const navsafe::agent::ActionBox box = navsafe::agent::ActionBoxFrom(model->cfg.robot());
-  const std::string variant =
-      opt.straight ? "straight" : navsafe::agent::VariantName(ckpt.agent().variant());
+  const std::string variant = navsafe::agent::VariantName(ckpt.agent().variant());
 
   // The episodes: scenario files once each, else the benchmark set.
   std::shared_ptr<const navsafe::StaticWorld> world;
@@ -322,7 +249,6 @@ Status PlayView(const Options& opt, const navsafe::agent::pb::Checkpoint& ckpt,
   acfg.set_name = !files.empty()           ? "scenarios"
                   : opt.set == "encounter" ? "encounter"
                   : opt.set == "gap"       ? "encounter-gap"
-                  : opt.set == "trio"      ? "trio"
                                            : navsafe::BenchmarkSetLabel(set);
   const int num_classes = static_cast<int>(model->classes.size());
   // The gap set's groups: every ordered pair of distinct classes.
@@ -333,15 +259,10 @@ Status PlayView(const Options& opt, const navsafe::agent::pb::Checkpoint& ckpt,
         if (a != b) groups.push_back({a, b});
       }
     }
-  } else if (opt.set == "trio") {
-    // The three rotations of the labels over the trio's spots.
-    if (num_classes < 3) return Status::InvalidArgument("--set trio needs three classes");
-    groups = {{0, 1, 2}, {1, 2, 0}, {2, 0, 1}};
   } else {
     for (int a = 0; a < num_classes; ++a) groups.push_back({a});
   }
-  const bool encounter =
-      files.empty() && (opt.set == "encounter" || opt.set == "gap" || opt.set == "trio");
+  const bool encounter = files.empty() && (opt.set == "encounter" || opt.set == "gap");
   out->agg = navsafe::eval::Aggregator(acfg);
   navsafe::eval::Aggregator& agg = out->agg;
   navsafe::RecordWriter rec;
@@ -396,6 +317,13 @@ Status PlayView(const Options& opt, const navsafe::agent::pb::Checkpoint& ckpt,
     st = start_next(i);
     if (!st.ok()) return st;
   }
+  // Rate and ETA on stderr (stdout holds the tables): one rewritten line on
+  // a terminal, a line every 10 % or 10 s otherwise.
+  navsafe::ProgressOptions po;
+  po.prefix = "navsafe-bench-policy: " + acfg.label + ": ";
+  po.total = total;
+  po.tty = navsafe::ProgressReporter::IsTerminal(stderr);
+  navsafe::ProgressReporter progress(po, stderr, navsafe::ProgressReporter::MonotonicSeconds);
   const int dim = envs[0]->layout().size;
   std::vector<float> obs(size_t(n) * dim);
   std::vector<navsafe::Action> actions(n);
@@ -409,14 +337,8 @@ Status PlayView(const Options& opt, const navsafe::agent::pb::Checkpoint& ckpt,
                 obs.data() + size_t(active.size()) * dim);
       active.push_back(i);
     }
-    if (opt.straight) {
-      for (size_t j = 0; j < active.size(); ++j) {
-        actions[j] = navsafe::StraightToGoalAction(*envs[active[j]]);
-      }
-    } else {
-      policy->Act(obs.data(), static_cast<int>(active.size()), opt.deterministic, &rng, box,
-                  actions.data(), nullptr);
-    }
+    policy->Act(obs.data(), static_cast<int>(active.size()), opt.deterministic, &rng, box,
+                actions.data(), nullptr);
     for (size_t j = 0; j < active.size(); ++j) {
       const int i = active[j];
       const navsafe::StepInfo info = envs[i]->Step(actions[j]);
@@ -432,11 +354,13 @@ Status PlayView(const Options& opt, const navsafe::agent::pb::Checkpoint& ckpt,
         rec.EndEpisode(info.outcome, envs[i]->state().step, envs[i]->state().path_length_m);
       }
       ++done;
+      progress.Update(done);
       st = start_next(i);
       if (!st.ok()) return st;
     }
   }
   if (!opt.records.empty()) rec.Close();
+  progress.Finish(done);
 
   out->encounter = encounter;
   return Status::Ok();
@@ -494,80 +418,46 @@ Status CeilingSection(const navsafe::eval::Aggregator& agg, std::string* out) {
 
 int main(int argc, char** argv) {
   Options opt;
-  std::string err;
-  if (navsafe::WantsHelp(argc, argv)) return Usage("", stdout);
-  if (!Parse(argc, argv, &opt, &err)) return Usage(err);
+  if (const int rc = Parse(argc, argv, &opt); rc >= 0) return rc;
 
   navsafe::agent::pb::Checkpoint ckpt;
-  Status st;
-  if (opt.straight) {
-    st = navsafe::LoadEnvConfig(opt.env_profile, ckpt.mutable_env());
-  } else {
-    st = navsafe::agent::ReadCheckpointFile(opt.checkpoint, &ckpt);
-  }
-  if (!st.ok()) return Usage(st.ToString());
+  Status st = navsafe::agent::ReadCheckpointFile(opt.checkpoint, &ckpt);
+  if (!st.ok()) return Fail(st);
   // The empty arena of SPEC §8, whatever obstacles training had, unless
   // --env-overlay asks for some.
   navsafe::config::EnvConfig env_cfg = navsafe::BenchmarkEnvOf(ckpt.env());
   if (!opt.env_overlay.empty()) {
     navsafe::config::EnvConfig overlay;
     st = navsafe::LoadEnvConfig(opt.env_overlay, &overlay);
-    if (!st.ok()) return Usage(st.ToString());
+    if (!st.ok()) return Fail(st);
     navsafe::OverlayEnvConfig(overlay, &env_cfg);
     // The policy's variant decides its reward and the zone model it
     // observes, whatever an overlay says (another policy's env config laid
     // on it would switch them silently); as navsafe-agent run does.
-    if (!opt.straight) {
-      navsafe::agent::pb::AgentConfig agent = ckpt.agent();
-      navsafe::agent::ApplyVariant(agent.variant(), &agent, &env_cfg);
-    }
-  }
-  // The straight-to-goal floor of a crowd set (the set's difficulty,
-  // pinned without a learned policy), on the same seeds.
-  std::string floor_line;
-  navsafe::BenchmarkSet named;
-  const bool crowd_set = opt.scenarios.empty() && navsafe::BenchmarkSetByName(opt.set, &named) &&
-                         named.family != navsafe::SetFamily::kRandom;
-  if (!opt.straight && (opt.floor == "on" || (opt.floor == "auto" && crowd_set))) {
-    Options fo = opt;
-    fo.straight = true;
-    fo.records.clear();
-    fo.shuffle.clear();
-    fo.shuffle_random = false;
-    View fv;
-    st = PlayView(fo, ckpt, env_cfg, false, "", &fv);
-    if (!st.ok()) return Usage(st.ToString());
-    const navsafe::eval::AggregateResult fr = fv.agg.Compute();
-    floor_line = navsafe::eval::FloorLine(fr);
-    std::printf("%s\n", floor_line.c_str());
-    if (!opt.out_dir.empty()) {
-      st = WriteView(opt.out_dir + "/floor", fv.agg, fr,
-                     navsafe::eval::TableOneMarkdown({fr}, true));
-      if (!st.ok()) return Usage(st.ToString());
-    }
+    navsafe::agent::pb::AgentConfig agent = ckpt.agent();
+    navsafe::agent::ApplyVariant(agent.variant(), &agent, &env_cfg);
   }
   if (!opt.shuffle_ablation) {
     View v;
     st = PlayView(opt, ckpt, env_cfg, false, "", &v);
-    if (!st.ok()) return Usage(st.ToString());
+    if (!st.ok()) return Fail(st);
     const navsafe::eval::AggregateResult res = v.agg.Compute();
     std::string table = navsafe::eval::TableOneMarkdown({res}, true);
-    if (!floor_line.empty()) table += "\n" + floor_line + "\n";
     // The semantic-margin statistic: class gaps paired by geometry.
     if (v.encounter) table += PairedGapsSection(v.agg);
     std::printf("%s\n", table.c_str());
     if (!opt.out_dir.empty()) {
       st = WriteView(opt.out_dir, v.agg, res, table);
-      if (!st.ok()) return Usage(st.ToString());
+      if (!st.ok()) return Fail(st);
     }
     if (opt.shuffle_ceiling) {
       std::string ceiling;
       st = CeilingSection(v.agg, &ceiling);
-      if (!st.ok()) return Usage(st.ToString());
+      if (!st.ok()) return Fail(st);
       std::printf("%s\n", ceiling.c_str());
       if (!opt.out_dir.empty()) {
         st = navsafe::eval::WriteTextFile(opt.out_dir + "/shuffle_ceiling.md", ceiling);
-        if (!st.ok()) return Usage(st.ToString());
+        if (!st.ok()) return Fail(st);
       }
     }
     return 0;
@@ -578,7 +468,7 @@ int main(int argc, char** argv) {
   View truth, shuffled;
   st = PlayView(opt, ckpt, env_cfg, false, " (true)", &truth);
   if (st.ok()) st = PlayView(opt, ckpt, env_cfg, true, " (shuffled)", &shuffled);
-  if (!st.ok()) return Usage(st.ToString());
+  if (!st.ok()) return Fail(st);
   const navsafe::eval::AggregateResult rt = truth.agg.Compute(), rs = shuffled.agg.Compute();
   const std::string tt = navsafe::eval::TableOneMarkdown({rt}, true) + PairedGapsSection(truth.agg);
   const std::string ts =
@@ -598,14 +488,13 @@ int main(int argc, char** argv) {
       "share removed = (true − shuffled) ÷ true.\n\n" +
       navsafe::eval::ShuffleEffectsMarkdown(
           {{label,
-            navsafe::eval::PairedShuffleEffects(truth.agg.episodes(), shuffled.agg.episodes())}}) +
-      (floor_line.empty() ? "" : "\n" + floor_line + "\n");
+            navsafe::eval::PairedShuffleEffects(truth.agg.episodes(), shuffled.agg.episodes())}});
   std::printf("%s\n", table.c_str());
   if (!opt.out_dir.empty()) {
     st = WriteView(opt.out_dir + "/true", truth.agg, rt, tt);
     if (st.ok()) st = WriteView(opt.out_dir + "/shuffled", shuffled.agg, rs, ts);
     if (st.ok()) st = navsafe::eval::WriteTextFile(opt.out_dir + "/table1.md", table);
-    if (!st.ok()) return Usage(st.ToString());
+    if (!st.ok()) return Fail(st);
   }
   return 0;
 }

@@ -4,6 +4,9 @@
 #include <cstdio>
 #include <cstdlib>
 #include <limits>
+#include <nlohmann/json.hpp>
+#include <utility>
+#include <vector>
 
 namespace navsafe {
 namespace eval {
@@ -49,256 +52,183 @@ bool JsonValue::BoolOr(const std::string& key, bool def) const {
 
 namespace {
 
-// Recursive-descent parser over a string; depth-limited so hostile input
-// cannot overflow the stack.
-class Parser {
+// NaN, Infinity and -Infinity (Python's json module writes them) are not
+// JSON; nlohmann-json refuses them. Outside strings they are swapped for
+// strings that no file of ours holds (a private-use code point first), which
+// FromNlohmann turns back into numbers. `shifts` maps offsets in the
+// rewritten text back to the original: (rewritten offset, bytes added so far).
+constexpr const char* kNanMark = "\xee\x80\x80NaN";         // U+E000 "NaN"
+constexpr const char* kInfMark = "\xee\x80\x80Infinity";    // U+E000 "Infinity"
+constexpr const char* kNinfMark = "\xee\x80\x80-Infinity";  // U+E000 "-Infinity"
+
+bool Rewrite(const std::string& t, std::string* out,
+             std::vector<std::pair<size_t, size_t>>* shifts) {
+  bool changed = false;
+  bool in_string = false;
+  size_t added = 0;
+  out->clear();
+  out->reserve(t.size() + 16);
+  for (size_t i = 0; i < t.size(); ++i) {
+    const char c = t[i];
+    if (in_string) {
+      out->push_back(c);
+      if (c == '\\' && i + 1 < t.size()) {
+        out->push_back(t[++i]);
+      } else if (c == '"') {
+        in_string = false;
+      }
+      continue;
+    }
+    if (c == '"') {
+      in_string = true;
+      out->push_back(c);
+      continue;
+    }
+    const char* mark = nullptr;
+    size_t len = 0;
+    if (t.compare(i, 3, "NaN") == 0) {
+      mark = kNanMark;
+      len = 3;
+    } else if (t.compare(i, 8, "Infinity") == 0) {
+      mark = kInfMark;
+      len = 8;
+    } else if (t.compare(i, 9, "-Infinity") == 0) {
+      mark = kNinfMark;
+      len = 9;
+    }
+    if (mark == nullptr) {
+      out->push_back(c);
+      continue;
+    }
+    const std::string quoted = std::string("\"") + mark + "\"";
+    out->append(quoted);
+    added += quoted.size() - len;
+    shifts->emplace_back(out->size(), added);
+    i += len - 1;
+    changed = true;
+  }
+  return changed;
+}
+
+// The offset in the original text of offset `pos` in the rewritten one.
+size_t OriginalOffset(size_t pos, const std::vector<std::pair<size_t, size_t>>& shifts) {
+  size_t added = 0;
+  for (const auto& s : shifts) {
+    if (s.first > pos) break;
+    added = s.second;
+  }
+  return pos >= added ? pos - added : 0;
+}
+
+// Builds the JsonValue straight from nlohmann-json's SAX events (no tree of
+// the library's own in between).
+class Builder : public nlohmann::json_sax<nlohmann::json> {
  public:
-  explicit Parser(const std::string& t) : t_(t) {}
+  explicit Builder(JsonValue* root) : root_(root) {}
 
-  Status Parse(JsonValue* out) {
-    NAVSAFE_RETURN_IF_ERROR(Value(out, 0));
-    Ws();
-    if (i_ != t_.size()) return Err("trailing characters");
-    return Status::Ok();
+  bool null() override { return Add(JsonValue()); }
+  bool boolean(bool v) override { return Add(JsonValue::Bool(v)); }
+  bool number_integer(number_integer_t v) override { return Add(JsonValue::Number(double(v))); }
+  bool number_unsigned(number_unsigned_t v) override { return Add(JsonValue::Number(double(v))); }
+  bool number_float(number_float_t v, const string_t&) override {
+    return Add(JsonValue::Number(v));
   }
-
- private:
-  Status Err(const std::string& what) const {
-    return Status::Corrupt("json: " + what + " at offset " + std::to_string(i_));
+  bool string(string_t& s) override {
+    if (s == kNanMark) return Add(JsonValue::Number(std::numeric_limits<double>::quiet_NaN()));
+    if (s == kInfMark) return Add(JsonValue::Number(std::numeric_limits<double>::infinity()));
+    if (s == kNinfMark) return Add(JsonValue::Number(-std::numeric_limits<double>::infinity()));
+    return Add(JsonValue::String(std::move(s)));
   }
-  void Ws() {
-    while (i_ < t_.size() && (t_[i_] == ' ' || t_[i_] == '\t' || t_[i_] == '\n' || t_[i_] == '\r'))
-      ++i_;
+  bool binary(binary_t&) override { return Add(JsonValue()); }
+  bool start_object(std::size_t) override { return Open(JsonValue::kObject); }
+  bool key(string_t& k) override {
+    key_ = std::move(k);
+    return true;
   }
-  bool Lit(const char* s) {
-    size_t n = 0;
-    while (s[n]) ++n;
-    if (t_.compare(i_, n, s) == 0) {
-      i_ += n;
-      return true;
+  bool end_object() override { return Close(); }
+  bool start_array(std::size_t) override { return Open(JsonValue::kArray); }
+  bool end_array() override { return Close(); }
+  bool parse_error(std::size_t, const std::string&,
+                   const nlohmann::detail::exception& ex) override {
+    // "[json.exception.parse_error.101] parse error at line 1, column 12:
+    // syntax error while parsing ..." -> the description.
+    error_ = ex.what();
+    const size_t col = error_.find("column ");
+    const size_t colon = col == std::string::npos ? std::string::npos : error_.find(": ", col);
+    if (colon != std::string::npos) error_ = error_.substr(colon + 2);
+    if (const auto* pe = dynamic_cast<const nlohmann::detail::parse_error*>(&ex)) {
+      error_byte_ = pe->byte > 0 ? size_t(pe->byte - 1) : 0;
     }
     return false;
   }
 
-  Status Value(JsonValue* out, int depth) {
-    if (depth > 64) return Err("nesting too deep");
-    Ws();
-    if (i_ >= t_.size()) return Err("unexpected end");
-    const char c = t_[i_];
-    if (c == '{') return Object(out, depth);
-    if (c == '[') return Array(out, depth);
-    if (c == '"') {
-      std::string s;
-      NAVSAFE_RETURN_IF_ERROR(Str(&s));
-      *out = JsonValue::String(std::move(s));
-      return Status::Ok();
+  bool too_deep() const { return too_deep_; }
+  const std::string& error() const { return error_; }
+  size_t error_byte() const { return error_byte_; }
+
+ private:
+  // Adds `v` where the parser is (the root, an array, a member) and returns
+  // where it went.
+  JsonValue* Place(JsonValue v) {
+    if (stack_.empty()) {
+      *root_ = std::move(v);
+      return root_;
     }
-    if (Lit("true")) {
-      *out = JsonValue::Bool(true);
-      return Status::Ok();
+    JsonValue* top = stack_.back();
+    if (top->is_array()) {
+      top->mutable_array().push_back(std::move(v));
+      return &top->mutable_array().back();
     }
-    if (Lit("false")) {
-      *out = JsonValue::Bool(false);
-      return Status::Ok();
+    top->mutable_object().emplace_back(std::move(key_), std::move(v));
+    key_.clear();
+    return &top->mutable_object().back().second;
+  }
+  bool Add(JsonValue v) {
+    Place(std::move(v));
+    return true;
+  }
+  // The container stays where it is while open: only the innermost open one
+  // grows, so the pointers on the stack stay valid.
+  bool Open(JsonValue::Type t) {
+    // The same bound as before the library: hostile nesting is refused.
+    if (stack_.size() >= 64) {
+      too_deep_ = true;
+      return false;
     }
-    if (Lit("null")) {
-      *out = JsonValue();
-      return Status::Ok();
-    }
-    if (Lit("NaN")) {
-      *out = JsonValue::Number(std::numeric_limits<double>::quiet_NaN());
-      return Status::Ok();
-    }
-    if (Lit("Infinity")) {
-      *out = JsonValue::Number(std::numeric_limits<double>::infinity());
-      return Status::Ok();
-    }
-    if (Lit("-Infinity")) {
-      *out = JsonValue::Number(-std::numeric_limits<double>::infinity());
-      return Status::Ok();
-    }
-    if (c == '-' || (c >= '0' && c <= '9')) return Num(out);
-    return Err(std::string("unexpected character '") + c + "'");
+    JsonValue c;
+    c.SetType(t);
+    stack_.push_back(Place(std::move(c)));
+    return true;
+  }
+  bool Close() {
+    stack_.pop_back();
+    return true;
   }
 
-  Status Num(JsonValue* out) {
-    const size_t start = i_;
-    if (t_[i_] == '-') ++i_;
-    while (i_ < t_.size() && ((t_[i_] >= '0' && t_[i_] <= '9') || t_[i_] == '.' || t_[i_] == 'e' ||
-                              t_[i_] == 'E' || t_[i_] == '+' || t_[i_] == '-'))
-      ++i_;
-    const std::string s = t_.substr(start, i_ - start);
-    char* end = nullptr;
-    const double v = std::strtod(s.c_str(), &end);
-    if (end != s.c_str() + s.size() || s == "-") {
-      i_ = start;
-      return Err("bad number '" + s + "'");
-    }
-    *out = JsonValue::Number(v);
-    return Status::Ok();
-  }
-
-  static void Utf8(uint32_t cp, std::string* s) {
-    if (cp < 0x80) {
-      s->push_back(char(cp));
-    } else if (cp < 0x800) {
-      s->push_back(char(0xC0 | (cp >> 6)));
-      s->push_back(char(0x80 | (cp & 0x3F)));
-    } else if (cp < 0x10000) {
-      s->push_back(char(0xE0 | (cp >> 12)));
-      s->push_back(char(0x80 | ((cp >> 6) & 0x3F)));
-      s->push_back(char(0x80 | (cp & 0x3F)));
-    } else {
-      s->push_back(char(0xF0 | (cp >> 18)));
-      s->push_back(char(0x80 | ((cp >> 12) & 0x3F)));
-      s->push_back(char(0x80 | ((cp >> 6) & 0x3F)));
-      s->push_back(char(0x80 | (cp & 0x3F)));
-    }
-  }
-
-  Status Hex4(uint32_t* cp) {
-    if (i_ + 4 > t_.size()) return Err("truncated \\u escape");
-    uint32_t v = 0;
-    for (int k = 0; k < 4; ++k) {
-      const char h = t_[i_++];
-      v <<= 4;
-      if (h >= '0' && h <= '9')
-        v |= uint32_t(h - '0');
-      else if (h >= 'a' && h <= 'f')
-        v |= uint32_t(h - 'a' + 10);
-      else if (h >= 'A' && h <= 'F')
-        v |= uint32_t(h - 'A' + 10);
-      else
-        return Err("bad \\u escape");
-    }
-    *cp = v;
-    return Status::Ok();
-  }
-
-  Status Str(std::string* s) {
-    ++i_;  // opening quote
-    while (i_ < t_.size()) {
-      const char c = t_[i_++];
-      if (c == '"') return Status::Ok();
-      if (c != '\\') {
-        s->push_back(c);
-        continue;
-      }
-      if (i_ >= t_.size()) break;
-      const char e = t_[i_++];
-      switch (e) {
-        case '"':
-          s->push_back('"');
-          break;
-        case '\\':
-          s->push_back('\\');
-          break;
-        case '/':
-          s->push_back('/');
-          break;
-        case 'b':
-          s->push_back('\b');
-          break;
-        case 'f':
-          s->push_back('\f');
-          break;
-        case 'n':
-          s->push_back('\n');
-          break;
-        case 'r':
-          s->push_back('\r');
-          break;
-        case 't':
-          s->push_back('\t');
-          break;
-        case 'u': {
-          uint32_t cp = 0;
-          NAVSAFE_RETURN_IF_ERROR(Hex4(&cp));
-          if (cp >= 0xD800 && cp < 0xDC00 && i_ + 6 <= t_.size() && t_[i_] == '\\' &&
-              t_[i_ + 1] == 'u') {
-            i_ += 2;
-            uint32_t lo = 0;
-            NAVSAFE_RETURN_IF_ERROR(Hex4(&lo));
-            cp = 0x10000 + ((cp - 0xD800) << 10) + (lo - 0xDC00);
-          }
-          Utf8(cp, s);
-          break;
-        }
-        default:
-          return Err("bad escape");
-      }
-    }
-    return Err("unterminated string");
-  }
-
-  Status Array(JsonValue* out, int depth) {
-    ++i_;
-    out->SetType(JsonValue::kArray);
-    Ws();
-    if (i_ < t_.size() && t_[i_] == ']') {
-      ++i_;
-      return Status::Ok();
-    }
-    while (true) {
-      JsonValue v;
-      NAVSAFE_RETURN_IF_ERROR(Value(&v, depth + 1));
-      out->mutable_array().push_back(std::move(v));
-      Ws();
-      if (i_ >= t_.size()) return Err("unterminated array");
-      if (t_[i_] == ',') {
-        ++i_;
-        continue;
-      }
-      if (t_[i_] == ']') {
-        ++i_;
-        return Status::Ok();
-      }
-      return Err("expected ',' or ']'");
-    }
-  }
-
-  Status Object(JsonValue* out, int depth) {
-    ++i_;
-    out->SetType(JsonValue::kObject);
-    Ws();
-    if (i_ < t_.size() && t_[i_] == '}') {
-      ++i_;
-      return Status::Ok();
-    }
-    while (true) {
-      Ws();
-      if (i_ >= t_.size() || t_[i_] != '"') return Err("expected a member name");
-      std::string key;
-      NAVSAFE_RETURN_IF_ERROR(Str(&key));
-      Ws();
-      if (i_ >= t_.size() || t_[i_] != ':') return Err("expected ':'");
-      ++i_;
-      JsonValue v;
-      NAVSAFE_RETURN_IF_ERROR(Value(&v, depth + 1));
-      out->mutable_object().emplace_back(std::move(key), std::move(v));
-      Ws();
-      if (i_ >= t_.size()) return Err("unterminated object");
-      if (t_[i_] == ',') {
-        ++i_;
-        continue;
-      }
-      if (t_[i_] == '}') {
-        ++i_;
-        return Status::Ok();
-      }
-      return Err("expected ',' or '}'");
-    }
-  }
-
-  const std::string& t_;
-  size_t i_ = 0;
+  JsonValue* root_;
+  std::vector<JsonValue*> stack_;
+  std::string key_;
+  bool too_deep_ = false;
+  std::string error_;
+  size_t error_byte_ = 0;
 };
 
 }  // namespace
 
 Status ParseJson(const std::string& text, JsonValue* out) {
   *out = JsonValue();
-  return Parser(text).Parse(out);
+  std::string rewritten;
+  std::vector<std::pair<size_t, size_t>> shifts;
+  const bool changed =
+      text.find_first_of("NI") != std::string::npos && Rewrite(text, &rewritten, &shifts);
+  const std::string& t = changed ? rewritten : text;
+  Builder b(out);
+  if (nlohmann::json::sax_parse(t, &b)) return Status::Ok();
+  *out = JsonValue();
+  if (b.too_deep()) return Status::Corrupt("json: nesting too deep (more than 64 levels)");
+  return Status::Corrupt(
+      "json: " + b.error() + " at offset " +
+      std::to_string(changed ? OriginalOffset(b.error_byte(), shifts) : b.error_byte()));
 }
 
 std::string JsonString(const std::string& s) {
