@@ -19,12 +19,15 @@ add_library(navsafe_evaluator STATIC
   src/report.cpp
   src/monitor.cpp
   src/live_page.cpp
-  src/evaluator.cpp)
+  src/evaluator.cpp
+  src/bench_run.cpp)
 add_library(navsafe::evaluator ALIAS navsafe_evaluator)
 target_include_directories(navsafe_evaluator PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(navsafe_evaluator PUBLIC navsafe::common navsafe::proto Threads::Threads
                       PRIVATE PkgConfig::NAVSAFE_HTTPLIB)
 target_compile_options(navsafe_evaluator PRIVATE ${NAVSAFE_WARNINGS})
+# Linked into the Python module (python/) too.
+set_target_properties(navsafe_evaluator PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
 add_executable(navsafe-eval tools/eval_main.cpp)
 target_link_libraries(navsafe-eval PRIVATE navsafe::evaluator)

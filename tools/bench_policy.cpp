@@ -28,11 +28,8 @@
 #include "navsafe/agent/policy.h"
 #include "navsafe/common/cli.h"
 #include "navsafe/common/env.h"
-#include "navsafe/common/record.h"
-#include "navsafe/common/scenario.h"
 #include "navsafe/evaluator/aggregate.h"
-#include "navsafe/evaluator/env_adapter.h"
-#include "navsafe/evaluator/episode.h"
+#include "navsafe/evaluator/bench_run.h"
 #include "navsafe/evaluator/results_io.h"
 #include "navsafe/evaluator/shuffle_ceiling.h"
 
@@ -212,10 +209,7 @@ bool Parse(int argc, char** argv, Options* o, std::string* err) {
 }
 
 // The judged episodes of one view, and whether its set is paired.
-struct View {
-  navsafe::eval::Aggregator agg;
-  bool encounter = false;  // a paired set (encounter or gap)
-};
+using View = navsafe::eval::BenchRun;
 
 // One view of the episodes (the true classes, or shuffled ones for the
 // ablation): builds the env and the policy, plays every episode of the set
@@ -249,159 +243,30 @@ Status PlayView(const Options& opt, const navsafe::agent::pb::Checkpoint& ckpt,
   const navsafe::agent::ActionBox box = navsafe::agent::ActionBoxFrom(model->cfg.robot());
   const std::string variant = navsafe::agent::VariantName(ckpt.agent().variant());
 
-  // The episodes: scenario files once each, else the benchmark set.
-  std::shared_ptr<const navsafe::StaticWorld> world;
-  st = navsafe::BuildConfigWorld(*model, &world);
-  if (!st.ok()) return st;
-  std::vector<std::shared_ptr<const navsafe::Scenario>> files;
-  for (const auto& f : opt.scenarios) {
-    auto sc = std::make_shared<navsafe::Scenario>();
-    st = navsafe::LoadScenarioFile(*model, f, sc.get());
-    if (!st.ok()) return st;
-    files.push_back(sc);
-  }
-  const int total = files.empty() ? opt.episodes : static_cast<int>(files.size());
-  // paper, hard or crossing (the encounter and gap sets do not use it).
-  navsafe::BenchmarkSet set = navsafe::PaperBenchmarkSet();
-  navsafe::BenchmarkSetByName(opt.set, &set);
-  if (opt.humans >= 0) set.num_humans = opt.humans;
-
-  navsafe::eval::AggregateConfig acfg;
-  acfg.label = (opt.label.empty() ? variant : opt.label) + label_suffix;
-  acfg.variant = variant;
-  acfg.profile = model->cfg.profile();
-  acfg.set_name = !files.empty()           ? "scenarios"
-                  : opt.set == "encounter" ? "encounter"
-                  : opt.set == "gap"       ? "encounter-gap"
-                                           : navsafe::BenchmarkSetLabel(set);
-  const int num_classes = static_cast<int>(model->classes.size());
-  // The gap set's groups: every ordered pair of distinct classes.
-  std::vector<std::vector<int>> groups;
-  if (opt.set == "gap") {
-    for (int a = 0; a < num_classes; ++a) {
-      for (int b = 0; b < num_classes; ++b) {
-        if (a != b) groups.push_back({a, b});
-      }
-    }
-  } else {
-    for (int a = 0; a < num_classes; ++a) groups.push_back({a});
-  }
-  const bool encounter = files.empty() && (opt.set == "encounter" || opt.set == "gap");
-  out->agg = navsafe::eval::Aggregator(acfg);
-  navsafe::eval::Aggregator& agg = out->agg;
-  navsafe::RecordWriter rec;
-  if (!opt.records.empty()) {
-    st = rec.Open(opt.records);
-    if (!st.ok()) return st;
-  }
-
-  // A record stream holds one episode after the other: record with one env.
-  const int n = opt.records.empty() ? std::min(opt.num_envs, total) : 1;
-  std::vector<std::unique_ptr<navsafe::Env>> envs;
-  std::vector<navsafe::eval::EpisodeAccumulator> accs(n);
-  std::vector<int> episode_of(n, -1);
-  int next = 0, done = 0;
-  navsafe::eval::WorldSample sample;
-  auto start_next = [&](int i) -> Status {
-    if (next >= total) {
-      episode_of[i] = -1;
-      return Status::Ok();
-    }
-    const int k = next++;
-    std::shared_ptr<const navsafe::Scenario> sc;
-    // Encounter episodes come in groups of one per class sharing a seed.
-    const uint64_t index = encounter ? uint64_t(k) / groups.size() : uint64_t(k);
-    const uint64_t seed = navsafe::EpisodeSeed(navsafe::SeedStream::kEvaluation, opt.seed, index);
-    if (!files.empty()) {
-      sc = files[k];
-    } else if (encounter) {
-      auto gen = std::make_shared<navsafe::Scenario>();
-      NAVSAFE_RETURN_IF_ERROR(navsafe::GenerateEncounterScenario(
-          *model, world, groups[size_t(k) % groups.size()], seed, gen.get()));
-      sc = gen;
-    } else {
-      auto gen = std::make_shared<navsafe::Scenario>();
-      NAVSAFE_RETURN_IF_ERROR(
-          navsafe::GenerateBenchmarkScenario(*model, world, set, seed, gen.get()));
-      sc = gen;
-    }
-    NAVSAFE_RETURN_IF_ERROR(envs[i]->Reset(sc, seed, k));
-    episode_of[i] = k;
-    NAVSAFE_RETURN_IF_ERROR(
-        accs[i].Start({"inprocess", static_cast<uint32_t>(i), static_cast<uint64_t>(k)},
-                      navsafe::eval::InfoFromEnv(*envs[i])));
-    navsafe::eval::SampleFromEnv(*envs[i], nullptr, false, &sample);
-    accs[i].Add(sample);
-    if (!opt.records.empty()) rec.BeginEpisode(*envs[i]);
+  navsafe::eval::BenchRunOptions run;
+  run.episodes = opt.episodes;
+  run.set = opt.set;
+  run.seed = opt.seed;
+  run.scenarios = opt.scenarios;
+  run.humans = opt.humans;
+  run.num_envs = opt.num_envs;
+  run.records = opt.records;
+  run.label = (opt.label.empty() ? variant : opt.label) + label_suffix;
+  run.variant = variant;
+  navsafe::Rng rng(opt.seed);
+  auto act = [&](const float* obs, int n, int, navsafe::Action* actions) {
+    policy->Act(obs, n, opt.deterministic, &rng, box, actions, nullptr);
     return Status::Ok();
   };
-  for (int i = 0; i < n; ++i) {
-    envs.push_back(std::make_unique<navsafe::Env>(model));
-    envs.back()->SetEvaluationMode(true);
-    st = start_next(i);
-    if (!st.ok()) return st;
-  }
-  const int dim = envs[0]->layout().size;
-  std::vector<float> obs(size_t(n) * dim);
-  std::vector<navsafe::Action> actions(n);
-  navsafe::Rng rng(opt.seed);
-  std::vector<int> active;
-  while (done < total) {
-    active.clear();
-    for (int i = 0; i < n; ++i) {
-      if (episode_of[i] < 0) continue;
-      std::copy(envs[i]->observation(), envs[i]->observation() + dim,
-                obs.data() + size_t(active.size()) * dim);
-      active.push_back(i);
-    }
-    policy->Act(obs.data(), static_cast<int>(active.size()), opt.deterministic, &rng, box,
-                actions.data(), nullptr);
-    for (size_t j = 0; j < active.size(); ++j) {
-      const int i = active[j];
-      const navsafe::StepInfo info = envs[i]->Step(actions[j]);
-      navsafe::eval::SampleFromEnv(*envs[i], &info, false, &sample);
-      accs[i].Add(sample);
-      if (!opt.records.empty()) rec.AddStep(*envs[i], info);
-      if (!info.done) continue;
-      navsafe::eval::EpisodeEnd end;
-      end.outcome = info.outcome;
-      end.steps = envs[i]->state().step;
-      agg.Add(accs[i].End(end));
-      if (!opt.records.empty()) {
-        rec.EndEpisode(info.outcome, envs[i]->state().step, envs[i]->state().path_length_m);
-      }
-      ++done;
-      st = start_next(i);
-      if (!st.ok()) return st;
-    }
-  }
-  if (!opt.records.empty()) rec.Close();
-
-  out->encounter = encounter;
-  return Status::Ok();
+  return navsafe::eval::PlayBenchmark(model, run, act, out);
 }
 
-// The paired-gap section of a table (encounter and gap sets).
-std::string PairedGapsSection(const navsafe::eval::Aggregator& agg) {
-  return "\n**Paired class gaps** (" + agg.config().set_name +
-         "): per seed, the difference of the classes' minimum distances over "
-         "the same geometry; mean over seeds with the t interval.\n\n" +
-         navsafe::eval::PairedGapsMarkdown(
-             {{agg.config().label, navsafe::eval::PairedClassGaps(agg.episodes())}});
-}
+using navsafe::eval::PairedGapsSection;
 
 // Writes a view's result.json, episodes.csv and (its) table1.md to `dir`.
 Status WriteView(const std::string& dir, const navsafe::eval::Aggregator& agg,
                  const navsafe::eval::AggregateResult& res, const std::string& table) {
-  if (std::system(("mkdir -p '" + dir + "'").c_str()) != 0) {
-    return Status::IoError("cannot create " + dir);
-  }
-  Status w = navsafe::eval::WriteTextFile(dir + "/result.json", navsafe::eval::AggregateJson(res));
-  if (w.ok()) {
-    w = navsafe::eval::WriteTextFile(dir + "/episodes.csv",
-                                     navsafe::eval::EpisodesCsv(agg.episodes()));
-  }
-  if (w.ok()) w = navsafe::eval::WriteTextFile(dir + "/table1.md", table);
+  const Status w = navsafe::eval::WriteBenchFiles(dir, agg, res, table);
   if (w.ok()) std::printf("wrote %s/{result.json,episodes.csv,table1.md}\n", dir.c_str());
   return w;
 }
@@ -459,9 +324,7 @@ int main(int argc, char** argv) {
     st = PlayView(opt, ckpt, env_cfg, false, "", &v);
     if (!st.ok()) return Usage(st.ToString());
     const navsafe::eval::AggregateResult res = v.agg.Compute();
-    std::string table = navsafe::eval::TableOneMarkdown({res}, true);
-    // The semantic-margin statistic: class gaps paired by geometry.
-    if (v.encounter) table += PairedGapsSection(v.agg);
+    const std::string table = navsafe::eval::BenchTableMarkdown(v, res);
     std::printf("%s\n", table.c_str());
     if (!opt.out_dir.empty()) {
       st = WriteView(opt.out_dir, v.agg, res, table);
