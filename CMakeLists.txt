@@ -43,6 +43,22 @@ if(NAVSAFE_BUILD_DDS)
   add_subdirectory(tools)
 endif()
 
+# The Python package (python/: pybind11 over the in-process env, the policy
+# and the evaluator), on where pybind11 and Python's headers are found.
+# Debian's /usr/bin/python3 (with its numpy) is the default interpreter, not
+# whatever python3 comes first in PATH.
+if(NOT DEFINED Python_EXECUTABLE AND EXISTS /usr/bin/python3)
+  set(Python_EXECUTABLE /usr/bin/python3)
+endif()
+find_package(Python 3.8 QUIET COMPONENTS Interpreter Development.Module)
+if(Python_FOUND)
+  find_package(pybind11 2.6 CONFIG QUIET)
+endif()
+option(NAVSAFE_BUILD_PYTHON "Build the Python package (python/; needs pybind11)" ${pybind11_FOUND})
+if(NAVSAFE_BUILD_PYTHON AND TARGET navsafe_agent AND TARGET navsafe_evaluator)
+  add_subdirectory(python)
+endif()
+
 if(NAVSAFE_BUILD_TESTS)
   enable_testing()
   find_package(GTest REQUIRED)

@@ -13,10 +13,12 @@ PKGS=(
   libgtest-dev libgmock-dev libbenchmark-dev
   libcpp-httplib-dev
   clang-format
+  pybind11-dev python3-dev python3-numpy python3-pytest
 )
 # Optional extras for the evaluator's tests (real Prometheus scrape, headless
-# report rendering, compose validation). Skipped with NAVSAFE_SETUP_MINIMAL=1.
-EXTRA_PKGS=(prometheus chromium docker-compose)
+# report rendering, compose validation) and the PyTorch PPO example
+# (examples/python/). Skipped with NAVSAFE_SETUP_MINIMAL=1.
+EXTRA_PKGS=(prometheus chromium docker-compose python3-torch)
 
 SUDO=""
 if [ "$(id -u)" -ne 0 ]; then SUDO="sudo"; fi

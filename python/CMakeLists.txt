@@ -1,0 +1,43 @@
+# navsafe's Python package: build/python/navsafe/ holds the extension
+# (_navsafe.cpython-*.so) and the package's Python files, so that
+#   PYTHONPATH=build/python /usr/bin/python3 -c "import navsafe"
+# works right after scripts/build.sh; `cmake --install` puts the same
+# package under NAVSAFE_PYTHON_INSTALL_DIR.
+if(NOT pybind11_FOUND)
+  message(FATAL_ERROR "NAVSAFE_BUILD_PYTHON=ON needs pybind11 (Debian: pybind11-dev python3-dev)")
+endif()
+
+set(NAVSAFE_PYTHON_PKG_DIR ${PROJECT_BINARY_DIR}/python/navsafe)
+set(NAVSAFE_PYTHON_INSTALL_DIR "lib/python3/dist-packages"
+    CACHE STRING "Where cmake --install puts the navsafe package (relative to the prefix)")
+
+pybind11_add_module(navsafe_python MODULE src/module.cpp)
+set_target_properties(navsafe_python PROPERTIES OUTPUT_NAME _navsafe
+                      LIBRARY_OUTPUT_DIRECTORY ${NAVSAFE_PYTHON_PKG_DIR})
+target_link_libraries(navsafe_python PRIVATE navsafe::agent navsafe::evaluator)
+target_compile_options(navsafe_python PRIVATE ${NAVSAFE_WARNINGS})
+
+# The package's Python files, copied next to the extension at build time.
+file(GLOB NAVSAFE_PY_SRCS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/navsafe/*.py)
+set(NAVSAFE_PY_OUTS "")
+foreach(f ${NAVSAFE_PY_SRCS})
+  get_filename_component(n ${f} NAME)
+  add_custom_command(OUTPUT ${NAVSAFE_PYTHON_PKG_DIR}/${n}
+                     COMMAND ${CMAKE_COMMAND} -E copy_if_different ${f} ${NAVSAFE_PYTHON_PKG_DIR}/${n}
+                     DEPENDS ${f})
+  list(APPEND NAVSAFE_PY_OUTS ${NAVSAFE_PYTHON_PKG_DIR}/${n})
+endforeach()
+# Where the package finds configs/ (profiles by name): the source tree here,
+# the installed copy after cmake --install.
+set(NAVSAFE_PY_CONFIG_DIR ${PROJECT_SOURCE_DIR}/configs)
+configure_file(paths.py.in ${NAVSAFE_PYTHON_PKG_DIR}/_paths.py @ONLY)
+add_custom_target(navsafe_python_files ALL DEPENDS ${NAVSAFE_PY_OUTS})
+add_dependencies(navsafe_python navsafe_python_files)
+
+install(TARGETS navsafe_python LIBRARY DESTINATION ${NAVSAFE_PYTHON_INSTALL_DIR}/navsafe)
+install(FILES ${NAVSAFE_PY_SRCS} DESTINATION ${NAVSAFE_PYTHON_INSTALL_DIR}/navsafe)
+install(DIRECTORY ${PROJECT_SOURCE_DIR}/configs/profiles DESTINATION share/navsafe/configs)
+set(NAVSAFE_PY_CONFIG_DIR ${CMAKE_INSTALL_PREFIX}/share/navsafe/configs)
+configure_file(paths.py.in ${CMAKE_CURRENT_BINARY_DIR}/install/_paths.py @ONLY)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/install/_paths.py
+        DESTINATION ${NAVSAFE_PYTHON_INSTALL_DIR}/navsafe)
