@@ -5,7 +5,9 @@
 
 #include <cmath>
 #include <memory>
+#include <vector>
 
+#include "navsafe/common/rng.h"
 #include "navsafe/common/vec_env.h"
 
 namespace {
@@ -40,5 +42,32 @@ void BM_EnvStep(benchmark::State& state) {
   state.SetItemsProcessed(state.iterations() * opt.num_envs);
 }
 BENCHMARK(BM_EnvStep)->Arg(0)->Arg(7)->Arg(15)->Arg(30)->Unit(benchmark::kMicrosecond);
+
+// BM_VecEnvRandom/<envs>: VecEnv::Step of the table1 dz env (the profile's 7
+// people, automatic resets) with uniform random actions drawn in the action
+// box, one thread; items_per_second = env steps/s. The C++ side of the
+// Python bench (bench/python_vec_env_bench.py steps the same env from
+// navsafe.make_vec).
+void BM_VecEnvRandom(benchmark::State& state) {
+  auto m = Table1();
+  navsafe::VecEnvOptions opt;
+  opt.num_envs = static_cast<int>(state.range(0));
+  opt.base_seed = 1;
+  navsafe::VecEnv venv(m, opt);
+  if (!venv.ResetAll().ok()) std::abort();
+  const auto& r = m->cfg.robot();
+  navsafe::Rng rng(7);
+  std::vector<navsafe::Action> acts(opt.num_envs);
+  for (auto _ : state) {
+    for (auto& a : acts) {
+      a = navsafe::Action{rng.Uniform(r.v_min_mps(), r.v_max_mps()),
+                          rng.Uniform(r.w_min_radps(), r.w_max_radps())};
+    }
+    venv.Step(acts.data());
+    benchmark::DoNotOptimize(venv.obs());
+  }
+  state.SetItemsProcessed(state.iterations() * opt.num_envs);
+}
+BENCHMARK(BM_VecEnvRandom)->Arg(64)->Unit(benchmark::kMillisecond);
 
 }  // namespace
