@@ -17,8 +17,9 @@ PKGS=(
 )
 # Optional extras for the evaluator's tests (real Prometheus scrape, headless
 # report rendering, compose validation) and the PyTorch PPO example
-# (examples/python/). Skipped with NAVSAFE_SETUP_MINIMAL=1.
-EXTRA_PKGS=(prometheus chromium docker-compose python3-torch)
+# (examples/python/; OpenBLAS, as torch is 10x slower on the reference BLAS).
+# Skipped with NAVSAFE_SETUP_MINIMAL=1.
+EXTRA_PKGS=(prometheus chromium docker-compose python3-torch libopenblas0-serial)
 
 SUDO=""
 if [ "$(id -u)" -ne 0 ]; then SUDO="sudo"; fi

@@ -25,7 +25,13 @@ foreach(t ${NAVSAFE_PYTESTS})
   add_test(NAME python_${name}
            COMMAND ${Python_EXECUTABLE} -m pytest -q -p no:cacheprovider ${t}
            WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  # The PPO test trains for ~15 s of CPU: room for a loaded machine.
+  if(name STREQUAL "test_ppo_torch")
+    set(timeout 900)
+  else()
+    set(timeout 300)
+  endif()
   set_tests_properties(python_${name} PROPERTIES
-    LABELS python TIMEOUT 300
+    LABELS python TIMEOUT ${timeout}
     ENVIRONMENT "PYTHONPATH=${PROJECT_BINARY_DIR}/python;NAVSAFE_BINARY_DIR=${PROJECT_BINARY_DIR};NAVSAFE_SOURCE_DIR=${PROJECT_SOURCE_DIR};PYTHONDONTWRITEBYTECODE=1;OMP_NUM_THREADS=1")
 endforeach()
