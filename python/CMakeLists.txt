@@ -29,7 +29,8 @@ foreach(f ${NAVSAFE_PY_SRCS})
 endforeach()
 # Where the package finds configs/ (profiles by name): the source tree here,
 # the installed copy after cmake --install.
-set(NAVSAFE_PY_CONFIG_DIR ${PROJECT_SOURCE_DIR}/configs)
+# (relative to the package, so that an installed tree can move).
+file(RELATIVE_PATH NAVSAFE_PY_CONFIG_DIR ${NAVSAFE_PYTHON_PKG_DIR} ${PROJECT_SOURCE_DIR}/configs)
 configure_file(paths.py.in ${NAVSAFE_PYTHON_PKG_DIR}/_paths.py @ONLY)
 add_custom_target(navsafe_python_files ALL DEPENDS ${NAVSAFE_PY_OUTS})
 add_dependencies(navsafe_python navsafe_python_files)
@@ -37,7 +38,8 @@ add_dependencies(navsafe_python navsafe_python_files)
 install(TARGETS navsafe_python LIBRARY DESTINATION ${NAVSAFE_PYTHON_INSTALL_DIR}/navsafe)
 install(FILES ${NAVSAFE_PY_SRCS} DESTINATION ${NAVSAFE_PYTHON_INSTALL_DIR}/navsafe)
 install(DIRECTORY ${PROJECT_SOURCE_DIR}/configs/profiles DESTINATION share/navsafe/configs)
-set(NAVSAFE_PY_CONFIG_DIR ${CMAKE_INSTALL_PREFIX}/share/navsafe/configs)
+file(RELATIVE_PATH NAVSAFE_PY_CONFIG_DIR /prefix/${NAVSAFE_PYTHON_INSTALL_DIR}/navsafe
+     /prefix/share/navsafe/configs)
 configure_file(paths.py.in ${CMAKE_CURRENT_BINARY_DIR}/install/_paths.py @ONLY)
 install(FILES ${CMAKE_CURRENT_BINARY_DIR}/install/_paths.py
         DESTINATION ${NAVSAFE_PYTHON_INSTALL_DIR}/navsafe)

@@ -83,7 +83,11 @@ def resolve_profile(profile):
         raise TypeError(f"profile must be a name or a path, got {type(profile).__name__}")
     profile = os.fspath(profile)
     if os.path.sep not in profile and not profile.endswith((".pbtxt", ".txt", ".json")):
-        path = os.path.join(config_dir(), "profiles", profile + ".pbtxt")
+        profiles = os.path.join(config_dir(), "profiles")
+        path = os.path.join(profiles, profile + ".pbtxt")
+        if not os.path.isdir(profiles):
+            raise ValueError(f"profile '{profile}': no profiles in {profiles} "
+                             "(set NAVSAFE_CONFIG_DIR to navsafe's configs/)")
         if not os.path.exists(path):
             names = sorted(
                 f[: -len(".pbtxt")]

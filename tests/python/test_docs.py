@@ -36,3 +36,22 @@ def test_readme_import_line_works(source_dir, binary_dir):
                        text=True, timeout=60)
     assert r.returncode == 0, r.stderr
     assert "navsafe.VecEnv" in r.stdout
+
+
+def test_cmake_install_gives_an_importable_package(binary_dir, tmp_path):
+    prefix = tmp_path / "prefix"
+    r = subprocess.run(["cmake", "--install", str(binary_dir), "--prefix", str(prefix)],
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    site = prefix / "lib" / "python3" / "dist-packages"
+    code = ("import navsafe; print(navsafe.__file__); print(navsafe.config_dir()); "
+            "print(navsafe.make_vec(profile='paper', num_envs=2))")
+    env = dict(os.environ, PYTHONPATH=str(site))
+    env.pop("NAVSAFE_CONFIG_DIR", None)
+    r = subprocess.run(["/usr/bin/python3", "-c", code], cwd=tmp_path, env=env,
+                       capture_output=True, text=True, timeout=60)
+    assert r.returncode == 0, r.stderr
+    where, configs, env_repr = r.stdout.splitlines()
+    assert where.startswith(str(site))
+    assert configs == str(prefix / "share" / "navsafe" / "configs")
+    assert "profile='paper'" in env_repr
