@@ -10,6 +10,8 @@ trained policies, and the evaluator's results benchmark for any policy.
     policy = navsafe.Policy.load("policies/table1/dz.ckpt")
     result = navsafe.evaluate(policy, set="paper", episodes=500, seed=1, out_dir="out")
 
+    remote = navsafe.connect(servers=2, domain=7)  # lockstep navsafe-server processes
+
 See docs/python.md.
 """
 
@@ -19,7 +21,16 @@ import os as _os
 from . import _navsafe
 from ._navsafe import OUTCOMES, Policy
 from .spaces import HAVE_GYMNASIUM, Box
-from .vector import AUTORESET_MODE, VecEnv, check_seed, config_dir, env_files, make_vec
+from .vector import (
+    AUTORESET_MODE,
+    RemoteVecEnv,
+    VecEnv,
+    check_seed,
+    config_dir,
+    connect,
+    env_files,
+    make_vec,
+)
 
 __all__ = [
     "AUTORESET_MODE",
@@ -27,8 +38,10 @@ __all__ = [
     "HAVE_GYMNASIUM",
     "OUTCOMES",
     "Policy",
+    "RemoteVecEnv",
     "VecEnv",
     "config_dir",
+    "connect",
     "evaluate",
     "make_vec",
 ]

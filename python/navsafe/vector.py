@@ -23,6 +23,8 @@ those of the step that ended the episode. There is no extra reset step.
 ``applied_action``  (num_envs, 2) the command applied after clamping
 ``action_clamped``  the action was outside the box and clamped
 ``action_rejected`` (never here: non-finite actions raise ValueError)
+``valid``           the given action was applied (False: a server's
+                    substitute, connect() only)
 ``final_obs``       (num_envs, obs_dim) the last observation of a finished
                     episode, with the mask ``_final_obs``
 ``episode``         ``{"r": return, "l": length}`` of finished episodes, with
@@ -153,7 +155,7 @@ class VecEnv(_Base):
         if not isinstance(variant, str):
             raise TypeError(f"variant must be 'raw', 'sz' or 'dz', got {type(variant).__name__}")
         self._seed = check_seed(seed)
-        self._core = _navsafe._VecEnv(
+        core = _navsafe._VecEnv(
             env_files(profile, overlays),
             variant,
             int(num_envs),
@@ -162,6 +164,10 @@ class VecEnv(_Base):
             benchmark or "",
             bool(copy),
         )
+        self._attach(core, variant)
+
+    def _attach(self, core, variant):
+        self._core = core
         self.num_envs = self._core.num_envs
         self.variant = variant
         self.layout = self._core.layout
@@ -250,6 +256,135 @@ class VecEnv(_Base):
             f"navsafe.VecEnv(profile='{self.profile}', variant='{self.variant}', "
             f"num_envs={self.num_envs}, obs_dim={self.obs_dim})"
         )
+
+
+class RemoteVecEnv(VecEnv):
+    """The same env over lockstep navsafe-server processes (see connect())."""
+
+    def __init__(
+        self,
+        servers=1,
+        domain=None,
+        partition=None,
+        transport=None,
+        profile="table1",
+        variant="dz",
+        num_envs=0,
+        seed=1,
+        overlays=(),
+        shm=True,
+        seeding="backend",
+        discovery_timeout_s=30.0,
+        step_timeout_s=5.0,
+    ):
+        if not _navsafe.HAVE_DDS:
+            raise RuntimeError("this navsafe was built without the DDS service (NAVSAFE_BUILD_DDS)")
+        if isinstance(servers, str):
+            ids, count = [servers], 1
+        elif isinstance(servers, (int, np.integer)) and not isinstance(servers, bool):
+            ids, count = [], int(servers)
+        elif isinstance(servers, (list, tuple)) and all(isinstance(x, str) for x in servers):
+            ids, count = list(servers), len(servers)
+        else:
+            raise TypeError("servers must be a count, a server id or a list of server ids")
+        if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)):
+            raise TypeError(f"num_envs must be an int, got {type(num_envs).__name__}")
+        if domain is not None and (isinstance(domain, bool) or not isinstance(domain, (int, np.integer))):
+            raise TypeError(f"domain must be an int, got {type(domain).__name__}")
+        self._seed = check_seed(seed)
+        core = _navsafe._RemoteEnv(
+            env_files(profile, overlays),
+            variant,
+            int(num_envs),
+            self._seed,
+            ids,
+            count,
+            "" if domain is None else str(int(domain)),
+            partition or "",
+            transport or "",
+            bool(shm),
+            seeding,
+            float(discovery_timeout_s),
+            float(step_timeout_s),
+        )
+        self._attach(core, variant)
+
+    @property
+    def servers(self):
+        """(server id, envs) of each server, in slot order."""
+        return self._core.servers
+
+    @property
+    def stats(self):
+        """The client's counters: steps, server losses, rejoins, invalid transitions..."""
+        return self._core.stats
+
+    def close(self, **kwargs):
+        if not self.closed:
+            self._core.close()
+        self.closed = True
+
+    def __repr__(self):
+        return (
+            f"navsafe.RemoteVecEnv(servers={[s for s, _ in self.servers]}, "
+            f"profile='{self.profile}', variant='{self.variant}', num_envs={self.num_envs})"
+        )
+
+
+def connect(
+    servers=1,
+    domain=None,
+    partition=None,
+    transport=None,
+    *,
+    profile="table1",
+    variant="dz",
+    num_envs=0,
+    seed=1,
+    overlays=(),
+    shm=True,
+    seeding="backend",
+    discovery_timeout_s=30.0,
+    step_timeout_s=5.0,
+):
+    """The vector env over lockstep navsafe-server processes, through the
+    client library (agent::DdsBackend): the same reset()/step() and infos as
+    make_vec().
+
+    servers: how many servers to find on the domain and partition, or their
+        ids (a str or a list). Each server's envs become consecutive slots.
+    domain, partition, transport ('shm_udp', 'udp', 'loopback',
+        'discovery'): None takes NAVSAFE_DOMAIN_ID / NAVSAFE_PARTITION /
+        NAVSAFE_TRANSPORT, else navsafe's defaults.
+    profile, variant, overlays: the env the servers must run (checked at
+        connect: profile, dt, episode limit, action box, observation
+        layout; start the servers with `navsafe-agent env-config`'s file).
+    num_envs: 0 = every env of the servers; else that many, spread evenly.
+    seed, seeding: 'backend' (default) seeds every episode from `seed` as
+        make_vec(seed=seed, num_envs=N) does, whatever the servers;
+        'server' keeps the servers' own streams. A connected env's seed is
+        fixed: reset(seed=...) accepts only that seed.
+    shm: use a server's shared-memory lockstep channel when it offers one on
+        this host.
+    Observations are fresh arrays (copies of what the DDS samples carried);
+    ``infos["valid"]`` is False where the server applied something other
+    than the given action (a late step). close() releases the servers' envs.
+    """
+    return RemoteVecEnv(
+        servers=servers,
+        domain=domain,
+        partition=partition,
+        transport=transport,
+        profile=profile,
+        variant=variant,
+        num_envs=num_envs,
+        seed=seed,
+        overlays=overlays,
+        shm=shm,
+        seeding=seeding,
+        discovery_timeout_s=discovery_timeout_s,
+        step_timeout_s=step_timeout_s,
+    )
 
 
 def make_vec(

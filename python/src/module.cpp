@@ -16,8 +16,10 @@
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
+#include <algorithm>
 #include <cmath>
 #include <exception>
+#include <limits>
 #include <memory>
 #include <mutex>
 #include <optional>
@@ -26,6 +28,9 @@
 
 #include "navsafe/agent/agent_config.h"
 #include "navsafe/agent/checkpoint.h"
+#ifdef NAVSAFE_PY_WITH_DDS
+#include "navsafe/agent/dds_backend.h"
+#endif
 #include "navsafe/agent/policy.h"
 #include "navsafe/common/model.h"
 #include "navsafe/common/vec_env.h"
@@ -51,6 +56,9 @@ namespace {
     case Status::kIoError:
     case Status::kCorrupt:
       type = PyExc_OSError;
+      break;
+    case Status::kUnavailable:
+      type = PyExc_ConnectionError;
       break;
     default:
       break;
@@ -157,6 +165,90 @@ py::array_t<float> View(const float* data, py::ssize_t rows, py::ssize_t cols,
   return a;
 }
 
+// What one env's step reports to Python (from a VecEnv or a remote backend).
+struct StepRow {
+  RewardTerms reward;
+  Outcome outcome = Outcome::kRunning;
+  bool done = false, truncated = false, clamped = false, rejected = false, valid = true;
+  double min_scan_m = 0.0;
+  Action applied;
+  double episode_return = 0.0;  // of the episode that ended (done)
+  int32_t episode_length = 0;
+};
+
+// `actions` (n, 2) float32/float64, finite, into *out.
+void ReadActions(const py::handle& actions, int n, std::vector<Action>* out) {
+  auto a = FloatRows<double>(actions, "actions", n, 2, n == 1, nullptr);
+  const double* p = a.data();
+  out->resize(size_t(n));
+  for (int i = 0; i < n; ++i) (*out)[size_t(i)] = Action{p[2 * i], p[2 * i + 1]};
+}
+
+// step()'s (obs, rewards, terminations, truncations, infos); each array but
+// obs and final_obs fresh.
+py::tuple StepTuple(py::object obs, py::object final_obs, const std::vector<StepRow>& rows) {
+  const py::ssize_t n = static_cast<py::ssize_t>(rows.size());
+  py::array_t<double> rewards(n), r_s(n), r_c(n), r_p(n), r_sz(n), r_dz(n), r_near(n), min_scan(n),
+      ep_r(n);
+  py::array_t<bool> term(n), trunc(n), done(n), clamped(n), rejected(n), valid(n);
+  py::array_t<int32_t> outcome(n), ep_l(n);
+  py::array_t<double> applied({n, py::ssize_t(2)});
+  auto R = rewards.mutable_unchecked<1>();
+  auto Rs = r_s.mutable_unchecked<1>(), Rc = r_c.mutable_unchecked<1>(),
+       Rp = r_p.mutable_unchecked<1>(), Rsz = r_sz.mutable_unchecked<1>(),
+       Rdz = r_dz.mutable_unchecked<1>(), Rn = r_near.mutable_unchecked<1>(),
+       Ms = min_scan.mutable_unchecked<1>(), Er = ep_r.mutable_unchecked<1>();
+  auto T = term.mutable_unchecked<1>(), U = trunc.mutable_unchecked<1>(),
+       D = done.mutable_unchecked<1>(), Cl = clamped.mutable_unchecked<1>(),
+       Rj = rejected.mutable_unchecked<1>(), V = valid.mutable_unchecked<1>();
+  auto O = outcome.mutable_unchecked<1>(), El = ep_l.mutable_unchecked<1>();
+  auto A = applied.mutable_unchecked<2>();
+  for (py::ssize_t i = 0; i < n; ++i) {
+    const StepRow& s = rows[size_t(i)];
+    R(i) = s.reward.total;
+    Rs(i) = s.reward.arrival;
+    Rc(i) = s.reward.collision;
+    Rp(i) = s.reward.progress;
+    Rsz(i) = s.reward.static_zone;
+    Rdz(i) = s.reward.dynamic_zone;
+    Rn(i) = s.reward.near_obstacle;
+    Ms(i) = s.min_scan_m;
+    D(i) = s.done;
+    T(i) = s.done && !s.truncated;
+    U(i) = s.done && s.truncated;
+    Cl(i) = s.clamped;
+    Rj(i) = s.rejected;
+    V(i) = s.valid;
+    O(i) = static_cast<int32_t>(s.outcome);
+    Er(i) = s.episode_return;
+    El(i) = s.episode_length;
+    A(i, 0) = s.applied.v_mps;
+    A(i, 1) = s.applied.w_radps;
+  }
+  py::dict info;
+  info["r_s"] = r_s;
+  info["r_c"] = r_c;
+  info["r_p"] = r_p;
+  info["r_sz"] = r_sz;
+  info["r_dz"] = r_dz;
+  info["r_near_obstacle"] = r_near;
+  info["outcome"] = outcome;
+  info["min_scan_m"] = min_scan;
+  info["applied_action"] = applied;
+  info["action_clamped"] = clamped;
+  info["action_rejected"] = rejected;
+  info["valid"] = valid;
+  // The finished envs' last observations (rows valid where _final_obs).
+  info["final_obs"] = final_obs;
+  info["_final_obs"] = done;
+  py::dict episode;
+  episode["r"] = ep_r;
+  episode["l"] = ep_l;
+  info["episode"] = episode;
+  info["_episode"] = done;
+  return py::make_tuple(obs, rewards, term, trunc, info);
+}
+
 // ---------------------------------------------------------------------------
 // _VecEnv
 class PyVecEnv {
@@ -247,71 +339,28 @@ class PyVecEnv {
   py::tuple Step(const py::handle& actions) {
     Busy busy(mu_, "this env");
     if (!venv_) RaiseType(PyExc_RuntimeError, "step() before reset(): call reset() first");
-    auto a = FloatRows<double>(actions, "actions", n_, 2, n_ == 1, nullptr);
-    const double* p = a.data();
-    for (int i = 0; i < n_; ++i) actions_[size_t(i)] = Action{p[2 * i], p[2 * i + 1]};
+    ReadActions(actions, n_, &actions_);
     {
       py::gil_scoped_release release;
       venv_->Step(actions_.data());
     }
-    const py::ssize_t n = n_;
-    py::array_t<double> rewards(n), r_s(n), r_c(n), r_p(n), r_sz(n), r_dz(n), r_near(n),
-        min_scan(n), ep_r(n);
-    py::array_t<bool> term(n), trunc(n), done(n), clamped(n), rejected(n);
-    py::array_t<int32_t> outcome(n), ep_l(n);
-    py::array_t<double> applied({n, py::ssize_t(2)});
-    auto R = rewards.mutable_unchecked<1>();
-    auto Rs = r_s.mutable_unchecked<1>(), Rc = r_c.mutable_unchecked<1>(),
-         Rp = r_p.mutable_unchecked<1>(), Rsz = r_sz.mutable_unchecked<1>(),
-         Rdz = r_dz.mutable_unchecked<1>(), Rn = r_near.mutable_unchecked<1>(),
-         Ms = min_scan.mutable_unchecked<1>(), Er = ep_r.mutable_unchecked<1>();
-    auto T = term.mutable_unchecked<1>(), U = trunc.mutable_unchecked<1>(),
-         D = done.mutable_unchecked<1>(), Cl = clamped.mutable_unchecked<1>(),
-         Rj = rejected.mutable_unchecked<1>();
-    auto O = outcome.mutable_unchecked<1>(), El = ep_l.mutable_unchecked<1>();
-    auto A = applied.mutable_unchecked<2>();
+    rows_.resize(size_t(n_));
     for (int i = 0; i < n_; ++i) {
       const StepInfo& s = venv_->info(i);
-      R(i) = s.reward.total;
-      Rs(i) = s.reward.arrival;
-      Rc(i) = s.reward.collision;
-      Rp(i) = s.reward.progress;
-      Rsz(i) = s.reward.static_zone;
-      Rdz(i) = s.reward.dynamic_zone;
-      Rn(i) = s.reward.near_obstacle;
-      Ms(i) = s.min_scan_m;
-      D(i) = s.done;
-      T(i) = s.done && !s.truncated;
-      U(i) = s.done && s.truncated;
-      Cl(i) = s.action_clamped;
-      Rj(i) = s.action_rejected;
-      O(i) = static_cast<int32_t>(s.outcome);
-      Er(i) = s.done ? ep_return_[size_t(i)] : 0.0;
-      El(i) = s.done ? ep_length_[size_t(i)] : 0;
-      A(i, 0) = s.applied.v_mps;
-      A(i, 1) = s.applied.w_radps;
+      StepRow& r = rows_[size_t(i)];
+      r.reward = s.reward;
+      r.outcome = s.outcome;
+      r.done = s.done;
+      r.truncated = s.truncated;
+      r.clamped = s.action_clamped;
+      r.rejected = s.action_rejected;
+      r.valid = true;
+      r.min_scan_m = s.min_scan_m;
+      r.applied = s.applied;
+      r.episode_return = s.done ? ep_return_[size_t(i)] : 0.0;
+      r.episode_length = s.done ? ep_length_[size_t(i)] : 0;
     }
-    py::dict info;
-    info["r_s"] = r_s;
-    info["r_c"] = r_c;
-    info["r_p"] = r_p;
-    info["r_sz"] = r_sz;
-    info["r_dz"] = r_dz;
-    info["r_near_obstacle"] = r_near;
-    info["outcome"] = outcome;
-    info["min_scan_m"] = min_scan;
-    info["applied_action"] = applied;
-    info["action_clamped"] = clamped;
-    info["action_rejected"] = rejected;
-    // The finished envs' last observations (rows valid where _final_obs).
-    info["final_obs"] = Obs(venv_->final_obs(0));
-    info["_final_obs"] = done;
-    py::dict episode;
-    episode["r"] = ep_r;
-    episode["l"] = ep_l;
-    info["episode"] = episode;
-    info["_episode"] = done;
-    return py::make_tuple(Obs(venv_->obs()), rewards, term, trunc, info);
+    return StepTuple(Obs(venv_->obs()), Obs(venv_->final_obs(0)), rows_);
   }
 
  private:
@@ -329,10 +378,191 @@ class PyVecEnv {
   bool copy_ = false;
   std::shared_ptr<VecEnv> venv_;
   std::vector<Action> actions_;
+  std::vector<StepRow> rows_;
   std::vector<double> ep_return_;
   std::vector<int32_t> ep_length_;
   std::mutex mu_;
 };
+
+#ifdef NAVSAFE_PY_WITH_DDS
+// ---------------------------------------------------------------------------
+// _RemoteEnv: the same step over lockstep navsafe-server processes through
+// agent::DdsBackend (the client library; a server's shared-memory channel on
+// one host). Observations are copies: the backend's buffers live with its
+// DDS participants, which close() releases.
+class PyRemoteEnv {
+ public:
+  PyRemoteEnv(const std::string& env_files, const std::string& variant, int num_envs, uint64_t seed,
+              const std::vector<std::string>& server_ids, int num_servers,
+              const std::string& domain, const std::string& partition, const std::string& transport,
+              bool shm, const std::string& seeding, double discovery_timeout_s,
+              double step_timeout_s)
+      : seed_(seed) {
+    if (num_envs < 0) RaiseType(PyExc_ValueError, "num_envs must be >= 0 (0: every env)");
+    if (num_servers < 1) RaiseType(PyExc_ValueError, "servers must be >= 1");
+    if (!(discovery_timeout_s > 0) || !(step_timeout_s > 0)) {
+      RaiseType(PyExc_ValueError, "timeouts must be > 0 seconds");
+    }
+    config::EnvConfig env = LoadEnv(env_files);
+    agent::pb::AgentConfig agent = agent::DefaultAgentConfig();
+    agent::ApplyVariant(VariantOf(variant), &agent, &env);
+    auto model = std::make_shared<Model>();
+    Check(BuildModel(env, env_files, model.get()));
+    model_ = model;
+    agent::DdsBackendOptions o;
+    Check(agent::ResolveDdsOptions(domain, partition, transport, &o.dds));
+    Check(agent::ParseDdsSeeding(seeding, &o.seeding));
+    o.shm = shm;
+    o.server_ids = server_ids;
+    o.num_servers = server_ids.empty() ? num_servers : static_cast<int>(server_ids.size());
+    o.num_envs = num_envs;
+    o.base_seed = seed;
+    o.discovery_timeout_s = discovery_timeout_s;
+    o.step_timeout_s = step_timeout_s;
+    Status st;
+    {
+      py::gil_scoped_release release;
+      st = agent::DdsBackend::Create(o, model_, &backend_);
+    }
+    Check(st);
+    layout_ = backend_->layout();
+    n_ = backend_->num_envs();
+  }
+
+  int num_envs() const { return n_; }
+  int obs_dim() const { return layout_.size; }
+  const ObsLayout& layout() const { return layout_; }
+  const Model& model() const { return *model_; }
+  uint64_t seed() const { return seed_; }
+
+  py::array_t<float> Reset(std::optional<uint64_t> seed, std::optional<int> num_humans) {
+    Busy busy(mu_, "this env");
+    Open();
+    if (seed && *seed != seed_) {
+      RaiseType(PyExc_ValueError,
+                "a connected env's seed is connect()'s (" + std::to_string(seed_) +
+                    "); reset(seed=" + std::to_string(*seed) + ") cannot change it");
+    }
+    if (num_humans) {
+      if (*num_humans < 0) RaiseType(PyExc_ValueError, "num_humans must be >= 0");
+      backend_->SetNumHumans(*num_humans);
+    }
+    Status st;
+    {
+      py::gil_scoped_release release;
+      st = backend_->Reset();
+    }
+    Check(st);
+    ep_return_.assign(size_t(n_), 0.0);
+    ep_length_.assign(size_t(n_), 0);
+    reset_ = true;
+    return Copy(backend_->obs(), n_);
+  }
+
+  void SetNumHumans(int n) {
+    Busy busy(mu_, "this env");
+    Open();
+    if (n < 0) RaiseType(PyExc_ValueError, "num_humans must be >= 0, got " + std::to_string(n));
+    backend_->SetNumHumans(n);
+  }
+
+  py::tuple Step(const py::handle& actions) {
+    Busy busy(mu_, "this env");
+    Open();
+    if (!reset_) RaiseType(PyExc_RuntimeError, "step() before reset(): call reset() first");
+    ReadActions(actions, n_, &actions_);
+    Status st;
+    {
+      py::gil_scoped_release release;
+      st = backend_->Step(actions_.data());
+    }
+    Check(st);
+    const int dim = layout_.size;
+    py::array_t<float> fin({py::ssize_t(n_), py::ssize_t(dim)});
+    float* f = fin.mutable_data();
+    std::fill(f, f + size_t(n_) * dim, 0.0f);
+    rows_.resize(size_t(n_));
+    for (int i = 0; i < n_; ++i) {
+      const agent::EnvStepResult& s = backend_->result(i);
+      StepRow& r = rows_[size_t(i)];
+      ep_return_[size_t(i)] += s.reward.total;
+      ++ep_length_[size_t(i)];
+      r.reward = s.reward;
+      r.outcome = s.outcome;
+      r.done = s.done;
+      r.truncated = s.truncated;
+      r.valid = s.valid;
+      r.applied = Action{s.applied_v_mps, s.applied_w_radps};
+      const Action& want = actions_[size_t(i)];
+      r.clamped = s.valid && (std::abs(want.v_mps - r.applied.v_mps) > 1e-9 ||
+                              std::abs(want.w_radps - r.applied.w_radps) > 1e-9);
+      r.rejected = false;
+      const float* seen = s.done ? backend_->final_obs(i) : backend_->obs() + size_t(i) * dim;
+      r.min_scan_m = *std::min_element(seen + layout_.scan_offset,
+                                       seen + layout_.scan_offset + layout_.num_beams);
+      r.episode_return = s.done ? ep_return_[size_t(i)] : 0.0;
+      r.episode_length = s.done ? ep_length_[size_t(i)] : 0;
+      if (s.done) {
+        std::copy(backend_->final_obs(i), backend_->final_obs(i) + dim, f + size_t(i) * dim);
+        ep_return_[size_t(i)] = 0.0;
+        ep_length_[size_t(i)] = 0;
+      }
+    }
+    return StepTuple(Copy(backend_->obs(), n_), fin, rows_);
+  }
+
+  // The servers (id, envs) in slot order, and the backend's counters.
+  py::list Servers() const {
+    py::list l;
+    if (backend_) {
+      for (const auto& s : backend_->servers()) l.append(py::make_tuple(s.first, s.second));
+    }
+    return l;
+  }
+  py::dict Stats() const {
+    py::dict d;
+    if (!backend_) return d;
+    const agent::DdsBackendStats& s = backend_->stats();
+    d["steps"] = s.steps;
+    d["server_losses"] = s.server_losses;
+    d["rejoins"] = s.rejoins;
+    d["rebinds"] = s.rebinds;
+    d["invalid_transitions"] = s.invalid_transitions;
+    d["substituted_actions"] = s.substituted_actions;
+    d["reseeds"] = s.reseeds;
+    d["active_envs"] = backend_->active_envs();
+    return d;
+  }
+
+  void Close() {
+    Busy busy(mu_, "this env");
+    py::gil_scoped_release release;
+    backend_.reset();
+  }
+
+ private:
+  void Open() const {
+    if (!backend_) RaiseType(PyExc_RuntimeError, "the env is closed");
+  }
+  py::array_t<float> Copy(const float* data, int rows) const {
+    py::array_t<float> a({py::ssize_t(rows), py::ssize_t(layout_.size)});
+    std::copy(data, data + size_t(rows) * layout_.size, a.mutable_data());
+    return a;
+  }
+
+  std::shared_ptr<const Model> model_;
+  std::unique_ptr<agent::DdsBackend> backend_;
+  ObsLayout layout_;
+  int n_ = 0;
+  uint64_t seed_ = 1;
+  bool reset_ = false;
+  std::vector<Action> actions_;
+  std::vector<StepRow> rows_;
+  std::vector<double> ep_return_;
+  std::vector<int32_t> ep_length_;
+  std::mutex mu_;
+};
+#endif  // NAVSAFE_PY_WITH_DDS
 
 // ---------------------------------------------------------------------------
 // Policy
@@ -584,6 +814,41 @@ PYBIND11_MODULE(_navsafe, m) {
           "action_bounds",
           [](const PyVecEnv& e) { return navsafe::python::ActionBounds(e.model().cfg.robot()); })
       .def_property_readonly("profile", [](const PyVecEnv& e) { return e.model().cfg.profile(); });
+
+#ifdef NAVSAFE_PY_WITH_DDS
+  using navsafe::python::PyRemoteEnv;
+  py::class_<PyRemoteEnv>(m, "_RemoteEnv")
+      .def(py::init<const std::string&, const std::string&, int, uint64_t,
+                    const std::vector<std::string>&, int, const std::string&, const std::string&,
+                    const std::string&, bool, const std::string&, double, double>(),
+           py::arg("env_files"), py::arg("variant"), py::arg("num_envs"), py::arg("seed"),
+           py::arg("server_ids"), py::arg("num_servers"), py::arg("domain"), py::arg("partition"),
+           py::arg("transport"), py::arg("shm"), py::arg("seeding"), py::arg("discovery_timeout_s"),
+           py::arg("step_timeout_s"))
+      .def("reset", &PyRemoteEnv::Reset, py::arg("seed") = py::none(),
+           py::arg("num_humans") = py::none())
+      .def("step", &PyRemoteEnv::Step, py::arg("actions"))
+      .def("set_num_humans", &PyRemoteEnv::SetNumHumans, py::arg("num_humans"))
+      .def("close", &PyRemoteEnv::Close)
+      .def_property_readonly("servers", &PyRemoteEnv::Servers)
+      .def_property_readonly("stats", &PyRemoteEnv::Stats)
+      .def_property_readonly("num_envs", &PyRemoteEnv::num_envs)
+      .def_property_readonly("obs_dim", &PyRemoteEnv::obs_dim)
+      .def_property_readonly("seed", &PyRemoteEnv::seed)
+      .def_property_readonly(
+          "layout", [](const PyRemoteEnv& e) { return navsafe::python::LayoutDict(e.layout()); })
+      .def_property_readonly(
+          "obs_bounds",
+          [](const PyRemoteEnv& e) { return navsafe::python::ObsBounds(e.model(), e.layout()); })
+      .def_property_readonly(
+          "action_bounds",
+          [](const PyRemoteEnv& e) { return navsafe::python::ActionBounds(e.model().cfg.robot()); })
+      .def_property_readonly("profile",
+                             [](const PyRemoteEnv& e) { return e.model().cfg.profile(); });
+  m.attr("HAVE_DDS") = true;
+#else
+  m.attr("HAVE_DDS") = false;
+#endif
 
   py::class_<PyPolicy>(m, "Policy",
                        "A checkpoint's deterministic policy: policy(obs[n, obs_dim] float32) -> "

@@ -63,6 +63,7 @@ def test_step_same_step_autoreset_and_reward_terms(env):
         assert rew.shape == (N,) and rew.dtype == np.float64
         assert term.dtype == np.bool_ and trunc.dtype == np.bool_
         assert not np.any(term & trunc)
+        assert info["valid"].all()
         terms = info["r_s"] + info["r_c"] + info["r_p"] + info["r_sz"] + info["r_dz"]
         np.testing.assert_allclose(rew, terms + info["r_near_obstacle"], atol=1e-12)
         assert np.all(info["r_sz"] == 0.0)  # the dz variant: no static-zone term
