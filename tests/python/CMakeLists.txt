@@ -31,7 +31,10 @@ foreach(t ${NAVSAFE_PYTESTS})
   else()
     set(timeout 300)
   endif()
+  # A file whose every test skipped (e.g. connect without the DDS service)
+  # shows as skipped in ctest, not as passed.
   set_tests_properties(python_${name} PROPERTIES
+    SKIP_REGULAR_EXPRESSION "\n[0-9]+ skipped in [0-9.]+s"
     LABELS python TIMEOUT ${timeout}
     ENVIRONMENT "PYTHONPATH=${PROJECT_BINARY_DIR}/python;NAVSAFE_BINARY_DIR=${PROJECT_BINARY_DIR};NAVSAFE_SOURCE_DIR=${PROJECT_SOURCE_DIR};PYTHONDONTWRITEBYTECODE=1;OMP_NUM_THREADS=1")
 endforeach()
