@@ -166,6 +166,24 @@ def test_float32_and_float64_and_lists_give_the_same_step():
     np.testing.assert_array_equal(ra[0], rc[0])
 
 
+def test_non_contiguous_actions_are_read_as_their_values():
+    a = navsafe.make_vec(num_envs=3, seed=8)
+    b = navsafe.make_vec(num_envs=3, seed=8)
+    a.reset()
+    b.reset()
+    act = np.array([[0.5, 0.25], [1.0, -0.5], [0.1, 0.0]])
+    ra = a.step(act)
+    fortran = np.asfortranarray(act)
+    assert not fortran.flags.c_contiguous
+    rb = b.step(fortran)
+    np.testing.assert_array_equal(ra[0], rb[0])
+    wide = np.zeros((3, 4))
+    wide[:, ::2] = act
+    rb = b.step(wide[:, ::2])  # strided view
+    ra = a.step(act)
+    np.testing.assert_array_equal(ra[0], rb[0])
+
+
 def test_out_of_box_actions_are_clamped_and_flagged(env):
     env.reset()
     act = np.tile([5.0, 0.0], (N, 1))
