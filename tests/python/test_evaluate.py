@@ -46,6 +46,23 @@ def test_policy_through_evaluate_is_byte_identical_to_bench_policy(
     assert on_disk["counts"] == res["counts"]
 
 
+def test_overlays_are_bench_policys_env_overlay(tmp_path, binary_dir):
+    clutter = tmp_path / "clutter.pbtxt"
+    clutter.write_text(
+        "world { num_static_obstacles: 12 obstacle_min_size_m: 1 obstacle_max_size_m: 4 }"
+    )
+    ckpt = CKPT.format("dz")
+    bench_policy(binary_dir, tmp_path / "cli", "--checkpoint", ckpt, "--episodes", "12",
+                 "--env-overlay", str(clutter))
+    policy = navsafe.Policy.load(ckpt)
+    navsafe.evaluate(policy, episodes=12, overlays=[clutter], out_dir=tmp_path / "py")
+    same_files(tmp_path / "cli", tmp_path / "py")
+    navsafe.evaluate(policy, episodes=12, out_dir=tmp_path / "plain")
+    assert (tmp_path / "plain" / "episodes.csv").read_bytes() != (
+        tmp_path / "py" / "episodes.csv"
+    ).read_bytes()
+
+
 def test_any_callable_gives_the_same_as_the_policy(tmp_path):
     policy = navsafe.Policy.load(CKPT.format("dz"))
     calls = []
