@@ -145,7 +145,10 @@ class VecEnv(_Base):
         num_humans=None,
         benchmark=None,
         copy=False,
+        threads=1,
     ):
+        if threads not in (1, 2) or isinstance(threads, bool):
+            raise ValueError(f"threads must be 1 or 2, got {threads!r}")
         if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)):
             raise TypeError(f"num_envs must be an int, got {type(num_envs).__name__}")
         if num_humans is not None and (
@@ -163,6 +166,7 @@ class VecEnv(_Base):
             -1 if num_humans is None else int(num_humans),
             benchmark or "",
             bool(copy),
+            int(threads),
         )
         self._attach(core, variant)
 
@@ -396,6 +400,7 @@ def make_vec(
     num_humans=None,
     benchmark=None,
     copy=False,
+    threads=1,
 ):
     """A :class:`VecEnv` of ``num_envs`` in-process navsafe envs.
 
@@ -410,6 +415,8 @@ def make_vec(
         'paper' / 'hard' / 'crossing': SPEC §8's benchmark episodes from the
         evaluation seed stream with the evaluation goal radius.
     copy: return fresh observation arrays instead of zero-copy views.
+    threads: 2 steps each batch in two halves on two threads (the GIL is
+        released meanwhile); the episodes are the same as with 1.
     """
     return VecEnv(
         profile=profile,
@@ -420,4 +427,5 @@ def make_vec(
         num_humans=num_humans,
         benchmark=benchmark,
         copy=copy,
+        threads=threads,
     )

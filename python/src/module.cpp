@@ -28,6 +28,7 @@
 
 #include "navsafe/agent/agent_config.h"
 #include "navsafe/agent/checkpoint.h"
+#include "navsafe/agent/parallel.h"
 #ifdef NAVSAFE_PY_WITH_DDS
 #include "navsafe/agent/dds_backend.h"
 #endif
@@ -254,8 +255,14 @@ py::tuple StepTuple(py::object obs, py::object final_obs, const std::vector<Step
 class PyVecEnv {
  public:
   PyVecEnv(const std::string& env_files, const std::string& variant, int num_envs, uint64_t seed,
-           int num_humans, const std::string& benchmark_set, bool copy)
+           int num_humans, const std::string& benchmark_set, bool copy, int threads)
       : seed_(seed), copy_(copy) {
+    if (threads != 1 && threads != 2) {
+      RaiseType(PyExc_ValueError, "threads must be 1 or 2, got " + std::to_string(threads));
+    }
+    // Two threads: each step's batch in two halves (VecEnv::StepRange), as
+    // the trainer does; the episodes are the same either way.
+    if (threads == 2) par_ = std::make_unique<agent::Parallel2>(true);
     if (num_envs < 1 || num_envs > 65536) {
       RaiseType(PyExc_ValueError,
                 "num_envs must be in [1, 65536], got " + std::to_string(num_envs));
@@ -342,7 +349,14 @@ class PyVecEnv {
     ReadActions(actions, n_, &actions_);
     {
       py::gil_scoped_release release;
-      venv_->Step(actions_.data());
+      VecEnv& v = *venv_;
+      const Action* a = actions_.data();
+      if (par_ && n_ >= 2) {
+        const int half = n_ / 2;
+        par_->Run([&] { v.StepRange(0, half, a); }, [&] { v.StepRange(half, n_, a); });
+      } else {
+        v.Step(a);
+      }
     }
     rows_.resize(size_t(n_));
     for (int i = 0; i < n_; ++i) {
@@ -377,6 +391,7 @@ class PyVecEnv {
   uint64_t seed_ = 1;
   bool copy_ = false;
   std::shared_ptr<VecEnv> venv_;
+  std::unique_ptr<agent::Parallel2> par_;  // threads=2
   std::vector<Action> actions_;
   std::vector<StepRow> rows_;
   std::vector<double> ep_return_;
@@ -795,9 +810,9 @@ PYBIND11_MODULE(_navsafe, m) {
 
   py::class_<PyVecEnv>(m, "_VecEnv")
       .def(py::init<const std::string&, const std::string&, int, uint64_t, int, const std::string&,
-                    bool>(),
+                    bool, int>(),
            py::arg("env_files"), py::arg("variant"), py::arg("num_envs"), py::arg("seed"),
-           py::arg("num_humans"), py::arg("benchmark"), py::arg("copy"))
+           py::arg("num_humans"), py::arg("benchmark"), py::arg("copy"), py::arg("threads") = 1)
       .def("reset", &PyVecEnv::Reset, py::arg("seed") = py::none(),
            py::arg("num_humans") = py::none())
       .def("step", &PyVecEnv::Step, py::arg("actions"))

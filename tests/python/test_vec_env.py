@@ -309,3 +309,23 @@ def test_step_releases_the_gil_and_guards_concurrent_use():
         stop.set()
         t.join()
     assert refused >= 3
+
+
+def test_two_threads_give_the_same_episodes():
+    one = navsafe.make_vec(num_envs=16, seed=6)
+    two = navsafe.make_vec(num_envs=16, seed=6, threads=2)
+    o1, _ = one.reset()
+    o2, _ = two.reset()
+    np.testing.assert_array_equal(o1, o2)
+    rng = np.random.default_rng(1)
+    ended = 0
+    for _ in range(300):
+        act = rng.uniform(one.single_action_space.low, one.single_action_space.high, (16, 2))
+        r1, r2 = one.step(act), two.step(act)
+        for k in range(4):
+            np.testing.assert_array_equal(r1[k], r2[k])
+        np.testing.assert_array_equal(r1[4]["episode"]["r"], r2[4]["episode"]["r"])
+        ended += int((r1[2] | r1[3]).sum())
+    assert ended > 0
+    with pytest.raises(ValueError, match="threads"):
+        navsafe.make_vec(threads=3)
