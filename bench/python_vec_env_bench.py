@@ -7,8 +7,8 @@ the two alternate for --rounds rounds so that both see the same machine.
         [--build build] [--num-envs 64] [--seconds 3] [--rounds 3]
 
 Both step the table1 profile with the dz variant (its 7 people, automatic
-resets) on one thread; Python draws its actions with numpy each step and
-receives everything make_vec returns (observation views, rewards, flags,
+resets) on one thread; Python draws its actions with numpy each step (into
+one reused array, as a tuned loop does) and receives everything make_vec returns (observation views, rewards, flags,
 the infos dict). Prints a Markdown table of env steps/s (median over the
 rounds) and Python's share of C++'s, per CPU second (Google Benchmark's
 items_per_second; time.process_time() in Python), which a shared machine
@@ -57,15 +57,23 @@ def python_steps_per_s(num_envs, seconds):
     env = navsafe.make_vec(profile="table1", variant="dz", num_envs=num_envs, seed=1)
     env.reset()
     rng = np.random.default_rng(7)
-    lo, hi = env.single_action_space.low, env.single_action_space.high
+    lo = env.single_action_space.low.astype(np.float64)
+    span = env.single_action_space.high.astype(np.float64) - lo
+    actions = np.empty((num_envs, 2))
+
+    def draw():  # uniform in the box, into one reused array
+        rng.random(out=actions)
+        np.multiply(actions, span, out=actions)
+        return np.add(actions, lo, out=actions)
+
     # Warm-up, then as many batch steps as fit in `seconds` of CPU time.
     for _ in range(20):
-        env.step(rng.uniform(lo, hi, size=(num_envs, 2)))
+        env.step(draw())
     steps = 0
     c0, t0 = time.process_time(), time.perf_counter()
     while True:
         for _ in range(50):
-            env.step(rng.uniform(lo, hi, size=(num_envs, 2)))
+            env.step(draw())
         steps += 50
         cpu = time.process_time() - c0
         if cpu >= seconds:
