@@ -260,9 +260,6 @@ class PyVecEnv {
     if (threads != 1 && threads != 2) {
       RaiseType(PyExc_ValueError, "threads must be 1 or 2, got " + std::to_string(threads));
     }
-    // Two threads: each step's batch in two halves (VecEnv::StepRange), as
-    // the trainer does; the episodes are the same either way.
-    if (threads == 2) par_ = std::make_unique<agent::Parallel2>(true);
     if (num_envs < 1 || num_envs > 65536) {
       RaiseType(PyExc_ValueError,
                 "num_envs must be in [1, 65536], got " + std::to_string(num_envs));
@@ -294,6 +291,9 @@ class PyVecEnv {
     actions_.resize(size_t(n_));
     ep_return_.assign(size_t(n_), 0.0);
     ep_length_.assign(size_t(n_), 0);
+    // Two threads: each step's batch in two halves (VecEnv::StepRange), as
+    // the trainer does; the episodes are the same either way.
+    if (threads == 2) par_ = std::make_unique<agent::Parallel2>(true);
   }
 
   int num_envs() const { return n_; }
