@@ -14,12 +14,14 @@ PKGS=(
   libcpp-httplib-dev
   libcli11-dev nlohmann-json3-dev libyaml-cpp-dev
   clang-format
-  libcli11-dev
   zlib1g-dev
+  pybind11-dev python3-dev python3-numpy python3-pytest
 )
 # Optional extras for the evaluator's tests (real Prometheus scrape, headless
-# report rendering, compose validation). Skipped with NAVSAFE_SETUP_MINIMAL=1.
-EXTRA_PKGS=(prometheus chromium docker-compose)
+# report rendering, compose validation) and the PyTorch PPO example
+# (examples/python/; OpenBLAS, as torch is 10x slower on the reference BLAS).
+# Skipped with NAVSAFE_SETUP_MINIMAL=1.
+EXTRA_PKGS=(prometheus chromium docker-compose python3-torch libopenblas0-serial)
 
 SUDO=""
 if [ "$(id -u)" -ne 0 ]; then SUDO="sudo"; fi

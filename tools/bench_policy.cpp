@@ -9,7 +9,9 @@
 // scenario files.
 //
 //   navsafe-bench-policy --checkpoint policies/table1/dz.ckpt [--episodes 500]
-//       [--set paper|hard|crossing|encounter|gap] [--seed 1] [--scenario FILE]...
+//       [--set paper|hard|crossing|dense|circle|flows|standing|corridor|clutter|fast|crowd|
+//              encounter|gap|trio] [--seed 1] [--scenario FILE]...
+//       [--planner policy|straight --env PROFILE] [--floor auto|on|off]
 //       [--class-shuffle 2,1,0|random|derange] [--shuffle-keeps-radius] [--human-range M]
 //       [--env-overlay FILE[,FILE...]]
 //       [--label NAME] [--out-dir DIR] [--records FILE]
@@ -33,6 +35,7 @@
 #include "navsafe/common/record.h"
 #include "navsafe/common/scenario.h"
 #include "navsafe/evaluator/aggregate.h"
+#include "navsafe/evaluator/bench_run.h"
 #include "navsafe/evaluator/env_adapter.h"
 #include "navsafe/evaluator/episode.h"
 #include "navsafe/evaluator/results_io.h"
@@ -64,6 +67,9 @@ struct Options {
   bool shuffle_ablation = false;  // --shuffle-ablation: true and shuffled views, paired
   bool shuffle_ceiling = false;   // --shuffle-ceiling: what a berth per class could make
   int humans = -1;                // --humans: the benchmark set with this many people
+  bool straight = false;          // --planner straight: the straight-to-goal planner
+  std::string env_profile;        // --env: its env config (profile and overlays)
+  std::string floor = "auto";     // --floor: the straight-to-goal floor beside the result
 };
 
 // The command line into `o`; -1 to go on, else the exit code (2: a bad
@@ -76,13 +82,17 @@ int Parse(int argc, char** argv, Options* o) {
       "writes result.json, episodes.csv and table1.md. Progress (rate, ETA) goes to stderr.",
       "navsafe-bench-policy");
   cli::Configure(&app);
-  cli::AddString(&app, "--checkpoint", &o->checkpoint, "The policy", "CKPT")->required();
+  cli::AddString(&app, "--checkpoint", &o->checkpoint,
+                 "The policy (required unless --planner straight)", "CKPT");
   cli::AddInt(&app, "--episodes", &o->episodes, 1, 100000000, "Episodes of the set");
   cli::AddParsedAs(
       &app, "--set",
       [o](const std::string& flag, const std::string& v) {
-        if (v != "paper" && v != "hard" && v != "crossing" && v != "encounter" && v != "gap") {
-          return flag + " must be paper, hard, crossing, encounter or gap, not '" + v + "'";
+        navsafe::BenchmarkSet named;
+        if (!navsafe::BenchmarkSetByName(v, &named) && v != "encounter" && v != "gap" &&
+            v != "trio") {
+          return flag + " must be one of " + navsafe::BenchmarkSetNames() +
+                 "|encounter|gap|trio, not '" + v + "'";
         }
         o->set = v;
         return std::string();
@@ -90,8 +100,11 @@ int Parse(int argc, char** argv, Options* o) {
       "crossing: the paper set with half of the walkers crossing the robot's way first, timed "
       "to meet it (the same seeds, robots and people); encounter: one standing human per "
       "episode on the robot's path, each seed's geometry once per class (paired); gap: two "
-      "people side by side across the path, each ordered pair of classes per seed",
-      "paper|hard|crossing|encounter|gap")
+      "people side by side across the path, each ordered pair of classes per seed; dense, "
+      "circle ... crowd: the paper's density and the crowd suite (docs/scenarios.md); trio: an "
+      "adult, a child and an elder standing around the path, the labels rotated over their "
+      "spots (paired)",
+      "SET")
       ->default_str("paper");
   cli::AddU64(&app, "--seed", &o->seed, "Base seed of the evaluation stream");
   cli::AddRepeated(&app, "--scenario", &o->scenarios,
@@ -163,6 +176,33 @@ int Parse(int argc, char** argv, Options* o) {
               "The paper, hard or crossing set with N people instead of 7 or 15 (0: an empty "
               "arena); the robot's start, heading and goal stay each seed's")
       ->default_str("");
+  cli::AddParsed(
+      &app, "--planner",
+      [o](const std::string& v) {
+        if (v != "straight" && v != "policy") {
+          return std::string("--planner must be policy (the checkpoint's) or straight, not '") + v +
+                 "'";
+        }
+        o->straight = v == "straight";
+        return std::string();
+      },
+      "straight: the straight-to-goal planner (no checkpoint) on the env of --env",
+      "policy|straight");
+  cli::AddString(&app, "--env", &o->env_profile,
+                 "The env config of --planner straight (a profile and overlays)",
+                 "PROFILE[,OVERLAY...]");
+  cli::AddParsed(
+      &app, "--floor",
+      [o](const std::string& v) {
+        if (v != "on" && v != "off" && v != "auto") {
+          return std::string("--floor must be auto, on or off, not '") + v + "'";
+        }
+        o->floor = v;
+        return std::string();
+      },
+      "The straight-to-goal planner's result on the same seeds beside the policy's (OUT/floor): "
+      "auto = on the dense set and the crowd suite",
+      "auto|on|off");
   if (const int rc = cli::Parse(&app, argc, argv); rc >= 0) return rc;
   o->deterministic = !stochastic;
   std::string err;
@@ -172,10 +212,24 @@ int Parse(int argc, char** argv, Options* o) {
         "--class-shuffle";
   } else if (o->shuffle_ablation && !o->records.empty()) {
     err = "--records holds one view: run it without --shuffle-ablation";
-  } else if (o->humans >= 0 && ((o->set != "paper" && o->set != "hard" && o->set != "crossing") ||
+  } else if (o->humans >= 0 && ((o->set != "paper" && o->set != "hard" && o->set != "crossing" &&
+                                 o->set != "dense" && o->set != "circle") ||
                                 !o->scenarios.empty())) {
-    err = "--humans changes the people of the paper, hard or crossing set: not with --set " +
-          o->set + " or --scenario";
+    err =
+        "--humans changes the people of the paper, hard, crossing, dense or circle set: not "
+        "with --set " +
+        o->set + " or --scenario";
+  } else if (o->checkpoint.empty() != o->straight) {
+    err = o->straight ? "--planner straight runs without --checkpoint"
+                      : "--checkpoint is required (or --planner straight with --env PROFILE)";
+  } else if (o->straight && o->env_profile.empty()) {
+    err =
+        "--planner straight needs --env PROFILE[,OVERLAY...] (e.g. configs/profiles/table1.pbtxt)";
+  } else if (!o->env_profile.empty() && !o->straight) {
+    err = "--env goes with --planner straight (a checkpoint carries its own env)";
+  } else if (o->straight && (o->shuffle_ablation || o->shuffle_ceiling || !o->shuffle.empty() ||
+                             o->shuffle_random)) {
+    err = "--planner straight is blind to classes: no class-shuffle options";
   }
   return err.empty() ? -1 : cli::UsageError(&app, err);
 }
@@ -188,10 +242,7 @@ int Fail(const Status& st) {
 }
 
 // The judged episodes of one view, and whether its set is paired.
-struct View {
-  navsafe::eval::Aggregator agg;
-  bool encounter = false;  // a paired set (encounter or gap)
-};
+using View = navsafe::eval::BenchRun;
 
 // One view of the episodes (the true classes, or shuffled ones for the
 // ablation): builds the env and the policy, plays every episode of the set
@@ -216,177 +267,45 @@ Status PlayView(const Options& opt, const navsafe::agent::pb::Checkpoint& ckpt,
   }
   if (opt.human_range_m > 0) env_cfg.mutable_observation()->set_human_range_m(opt.human_range_m);
   auto model = std::make_shared<navsafe::Model>();
-  st = navsafe::BuildModel(env_cfg, opt.checkpoint + " (env)", model.get());
+  st = navsafe::BuildModel(env_cfg, (opt.straight ? opt.env_profile : opt.checkpoint) + " (env)",
+                           model.get());
   if (!st.ok()) return st;
   std::unique_ptr<navsafe::agent::Policy> policy;
-  st = navsafe::agent::MakePolicyFromCheckpoint(ckpt, navsafe::MakeObsLayout(*model), &policy);
-  if (!st.ok()) return st;
-  policy->set_deterministic_action(opt.action);
+  if (!opt.straight) {
+    st = navsafe::agent::MakePolicyFromCheckpoint(ckpt, navsafe::MakeObsLayout(*model), &policy);
+    if (!st.ok()) return st;
+    policy->set_deterministic_action(opt.action);
+  }
   const navsafe::agent::ActionBox box = navsafe::agent::ActionBoxFrom(model->cfg.robot());
-  const std::string variant = navsafe::agent::VariantName(ckpt.agent().variant());
+  const std::string variant =
+      opt.straight ? "straight" : navsafe::agent::VariantName(ckpt.agent().variant());
 
-  // The episodes: scenario files once each, else the benchmark set.
-  std::shared_ptr<const navsafe::StaticWorld> world;
-  st = navsafe::BuildConfigWorld(*model, &world);
-  if (!st.ok()) return st;
-  std::vector<std::shared_ptr<const navsafe::Scenario>> files;
-  for (const auto& f : opt.scenarios) {
-    auto sc = std::make_shared<navsafe::Scenario>();
-    st = navsafe::LoadScenarioFile(*model, f, sc.get());
-    if (!st.ok()) return st;
-    files.push_back(sc);
-  }
-  const int total = files.empty() ? opt.episodes : static_cast<int>(files.size());
-  // paper, hard or crossing (the encounter and gap sets do not use it).
-  navsafe::BenchmarkSet set = navsafe::PaperBenchmarkSet();
-  navsafe::BenchmarkSetByName(opt.set, &set);
-  if (opt.humans >= 0) set.num_humans = opt.humans;
-
-  navsafe::eval::AggregateConfig acfg;
-  acfg.label = (opt.label.empty() ? variant : opt.label) + label_suffix;
-  acfg.variant = variant;
-  acfg.profile = model->cfg.profile();
-  acfg.set_name = !files.empty()           ? "scenarios"
-                  : opt.set == "encounter" ? "encounter"
-                  : opt.set == "gap"       ? "encounter-gap"
-                                           : navsafe::BenchmarkSetLabel(set);
-  const int num_classes = static_cast<int>(model->classes.size());
-  // The gap set's groups: every ordered pair of distinct classes.
-  std::vector<std::vector<int>> groups;
-  if (opt.set == "gap") {
-    for (int a = 0; a < num_classes; ++a) {
-      for (int b = 0; b < num_classes; ++b) {
-        if (a != b) groups.push_back({a, b});
-      }
-    }
-  } else {
-    for (int a = 0; a < num_classes; ++a) groups.push_back({a});
-  }
-  const bool encounter = files.empty() && (opt.set == "encounter" || opt.set == "gap");
-  out->agg = navsafe::eval::Aggregator(acfg);
-  navsafe::eval::Aggregator& agg = out->agg;
-  navsafe::RecordWriter rec;
-  if (!opt.records.empty()) {
-    st = rec.Open(opt.records);
-    if (!st.ok()) return st;
-  }
-
-  // A record stream holds one episode after the other: record with one env.
-  const int n = opt.records.empty() ? std::min(opt.num_envs, total) : 1;
-  std::vector<std::unique_ptr<navsafe::Env>> envs;
-  std::vector<navsafe::eval::EpisodeAccumulator> accs(n);
-  std::vector<int> episode_of(n, -1);
-  int next = 0, done = 0;
-  navsafe::eval::WorldSample sample;
-  auto start_next = [&](int i) -> Status {
-    if (next >= total) {
-      episode_of[i] = -1;
-      return Status::Ok();
-    }
-    const int k = next++;
-    std::shared_ptr<const navsafe::Scenario> sc;
-    // Encounter episodes come in groups of one per class sharing a seed.
-    const uint64_t index = encounter ? uint64_t(k) / groups.size() : uint64_t(k);
-    const uint64_t seed = navsafe::EpisodeSeed(navsafe::SeedStream::kEvaluation, opt.seed, index);
-    if (!files.empty()) {
-      sc = files[k];
-    } else if (encounter) {
-      auto gen = std::make_shared<navsafe::Scenario>();
-      NAVSAFE_RETURN_IF_ERROR(navsafe::GenerateEncounterScenario(
-          *model, world, groups[size_t(k) % groups.size()], seed, gen.get()));
-      sc = gen;
-    } else {
-      auto gen = std::make_shared<navsafe::Scenario>();
-      NAVSAFE_RETURN_IF_ERROR(
-          navsafe::GenerateBenchmarkScenario(*model, world, set, seed, gen.get()));
-      sc = gen;
-    }
-    NAVSAFE_RETURN_IF_ERROR(envs[i]->Reset(sc, seed, k));
-    episode_of[i] = k;
-    NAVSAFE_RETURN_IF_ERROR(
-        accs[i].Start({"inprocess", static_cast<uint32_t>(i), static_cast<uint64_t>(k)},
-                      navsafe::eval::InfoFromEnv(*envs[i])));
-    navsafe::eval::SampleFromEnv(*envs[i], nullptr, false, &sample);
-    accs[i].Add(sample);
-    if (!opt.records.empty()) rec.BeginEpisode(*envs[i]);
+  navsafe::eval::BenchRunOptions run;
+  run.episodes = opt.episodes;
+  run.set = opt.set;
+  run.seed = opt.seed;
+  run.scenarios = opt.scenarios;
+  run.humans = opt.humans;
+  run.num_envs = opt.num_envs;
+  run.records = opt.records;
+  run.label = (opt.label.empty() ? variant : opt.label) + label_suffix;
+  run.variant = opt.straight ? "raw" : variant;
+  run.straight_to_goal = opt.straight;
+  run.progress_prefix = "navsafe-bench-policy: " + run.label + ": ";
+  navsafe::Rng rng(opt.seed);
+  auto act = [&](const float* obs, int n, int, navsafe::Action* actions) {
+    policy->Act(obs, n, opt.deterministic, &rng, box, actions, nullptr);
     return Status::Ok();
   };
-  for (int i = 0; i < n; ++i) {
-    envs.push_back(std::make_unique<navsafe::Env>(model));
-    envs.back()->SetEvaluationMode(true);
-    st = start_next(i);
-    if (!st.ok()) return st;
-  }
-  // Rate and ETA on stderr (stdout holds the tables): one rewritten line on
-  // a terminal, a line every 10 % or 10 s otherwise.
-  navsafe::ProgressOptions po;
-  po.prefix = "navsafe-bench-policy: " + acfg.label + ": ";
-  po.total = total;
-  po.tty = navsafe::ProgressReporter::IsTerminal(stderr);
-  navsafe::ProgressReporter progress(po, stderr, navsafe::ProgressReporter::MonotonicSeconds);
-  const int dim = envs[0]->layout().size;
-  std::vector<float> obs(size_t(n) * dim);
-  std::vector<navsafe::Action> actions(n);
-  navsafe::Rng rng(opt.seed);
-  std::vector<int> active;
-  while (done < total) {
-    active.clear();
-    for (int i = 0; i < n; ++i) {
-      if (episode_of[i] < 0) continue;
-      std::copy(envs[i]->observation(), envs[i]->observation() + dim,
-                obs.data() + size_t(active.size()) * dim);
-      active.push_back(i);
-    }
-    policy->Act(obs.data(), static_cast<int>(active.size()), opt.deterministic, &rng, box,
-                actions.data(), nullptr);
-    for (size_t j = 0; j < active.size(); ++j) {
-      const int i = active[j];
-      const navsafe::StepInfo info = envs[i]->Step(actions[j]);
-      navsafe::eval::SampleFromEnv(*envs[i], &info, false, &sample);
-      accs[i].Add(sample);
-      if (!opt.records.empty()) rec.AddStep(*envs[i], info);
-      if (!info.done) continue;
-      navsafe::eval::EpisodeEnd end;
-      end.outcome = info.outcome;
-      end.steps = envs[i]->state().step;
-      agg.Add(accs[i].End(end));
-      if (!opt.records.empty()) {
-        rec.EndEpisode(info.outcome, envs[i]->state().step, envs[i]->state().path_length_m);
-      }
-      ++done;
-      progress.Update(done);
-      st = start_next(i);
-      if (!st.ok()) return st;
-    }
-  }
-  if (!opt.records.empty()) rec.Close();
-  progress.Finish(done);
-
-  out->encounter = encounter;
-  return Status::Ok();
+  return navsafe::eval::PlayBenchmark(model, run, act, out);
 }
 
-// The paired-gap section of a table (encounter and gap sets).
-std::string PairedGapsSection(const navsafe::eval::Aggregator& agg) {
-  return "\n**Paired class gaps** (" + agg.config().set_name +
-         "): per seed, the difference of the classes' minimum distances over "
-         "the same geometry; mean over seeds with the t interval.\n\n" +
-         navsafe::eval::PairedGapsMarkdown(
-             {{agg.config().label, navsafe::eval::PairedClassGaps(agg.episodes())}});
-}
+using navsafe::eval::PairedGapsSection;
 
 // Writes a view's result.json, episodes.csv and (its) table1.md to `dir`.
 Status WriteView(const std::string& dir, const navsafe::eval::Aggregator& agg,
                  const navsafe::eval::AggregateResult& res, const std::string& table) {
-  if (std::system(("mkdir -p '" + dir + "'").c_str()) != 0) {
-    return Status::IoError("cannot create " + dir);
-  }
-  Status w = navsafe::eval::WriteTextFile(dir + "/result.json", navsafe::eval::AggregateJson(res));
-  if (w.ok()) {
-    w = navsafe::eval::WriteTextFile(dir + "/episodes.csv",
-                                     navsafe::eval::EpisodesCsv(agg.episodes()));
-  }
-  if (w.ok()) w = navsafe::eval::WriteTextFile(dir + "/table1.md", table);
+  const Status w = navsafe::eval::WriteBenchFiles(dir, agg, res, table);
   if (w.ok()) std::printf("wrote %s/{result.json,episodes.csv,table1.md}\n", dir.c_str());
   return w;
 }
@@ -421,7 +340,8 @@ int main(int argc, char** argv) {
   if (const int rc = Parse(argc, argv, &opt); rc >= 0) return rc;
 
   navsafe::agent::pb::Checkpoint ckpt;
-  Status st = navsafe::agent::ReadCheckpointFile(opt.checkpoint, &ckpt);
+  Status st = opt.straight ? navsafe::LoadEnvConfig(opt.env_profile, ckpt.mutable_env())
+                           : navsafe::agent::ReadCheckpointFile(opt.checkpoint, &ckpt);
   if (!st.ok()) return Fail(st);
   // The empty arena of SPEC §8, whatever obstacles training had, unless
   // --env-overlay asks for some.
@@ -434,17 +354,42 @@ int main(int argc, char** argv) {
     // The policy's variant decides its reward and the zone model it
     // observes, whatever an overlay says (another policy's env config laid
     // on it would switch them silently); as navsafe-agent run does.
-    navsafe::agent::pb::AgentConfig agent = ckpt.agent();
-    navsafe::agent::ApplyVariant(agent.variant(), &agent, &env_cfg);
+    if (!opt.straight) {
+      navsafe::agent::pb::AgentConfig agent = ckpt.agent();
+      navsafe::agent::ApplyVariant(agent.variant(), &agent, &env_cfg);
+    }
+  }
+  // The straight-to-goal floor of a crowd set (its difficulty, pinned
+  // without a learned policy), on the same seeds.
+  std::string floor_line;
+  navsafe::BenchmarkSet named;
+  const bool crowd_set = opt.scenarios.empty() && navsafe::BenchmarkSetByName(opt.set, &named) &&
+                         named.family != navsafe::SetFamily::kRandom;
+  if (!opt.straight && (opt.floor == "on" || (opt.floor == "auto" && crowd_set))) {
+    Options fo = opt;
+    fo.straight = true;
+    fo.records.clear();
+    fo.shuffle.clear();
+    fo.shuffle_random = false;
+    fo.shuffle_ablation = false;
+    View fv;
+    st = PlayView(fo, ckpt, env_cfg, false, "", &fv);
+    if (!st.ok()) return Fail(st);
+    const navsafe::eval::AggregateResult fr = fv.agg.Compute();
+    floor_line = navsafe::eval::FloorLine(fr);
+    std::printf("%s\n", floor_line.c_str());
+    if (!opt.out_dir.empty()) {
+      st = WriteView(opt.out_dir + "/floor", fv.agg, fr, navsafe::eval::BenchTableMarkdown(fv, fr));
+      if (!st.ok()) return Fail(st);
+    }
   }
   if (!opt.shuffle_ablation) {
     View v;
     st = PlayView(opt, ckpt, env_cfg, false, "", &v);
     if (!st.ok()) return Fail(st);
     const navsafe::eval::AggregateResult res = v.agg.Compute();
-    std::string table = navsafe::eval::TableOneMarkdown({res}, true);
-    // The semantic-margin statistic: class gaps paired by geometry.
-    if (v.encounter) table += PairedGapsSection(v.agg);
+    std::string table = navsafe::eval::BenchTableMarkdown(v, res);
+    if (!floor_line.empty()) table += "\n" + floor_line + "\n";
     std::printf("%s\n", table.c_str());
     if (!opt.out_dir.empty()) {
       st = WriteView(opt.out_dir, v.agg, res, table);
@@ -488,7 +433,8 @@ int main(int argc, char** argv) {
       "share removed = (true − shuffled) ÷ true.\n\n" +
       navsafe::eval::ShuffleEffectsMarkdown(
           {{label,
-            navsafe::eval::PairedShuffleEffects(truth.agg.episodes(), shuffled.agg.episodes())}});
+            navsafe::eval::PairedShuffleEffects(truth.agg.episodes(), shuffled.agg.episodes())}}) +
+      (floor_line.empty() ? "" : "\n" + floor_line + "\n");
   std::printf("%s\n", table.c_str());
   if (!opt.out_dir.empty()) {
     st = WriteView(opt.out_dir + "/true", truth.agg, rt, tt);
