@@ -272,6 +272,10 @@ int CmdBenchmark(DdsCommands::Args* args, std::atomic<bool>* stop) {
   const double timeout_s = args->timeout_s;
   const bool schedule = args->schedule;
   const size_t set_humans = size_t(bset.num_humans);
+  // The random sets have their count in every episode; a crowd-suite
+  // family's count is its generator's (groups, units, who fits), so only the
+  // set id tells its episodes.
+  const bool counts_humans = bset.family == SetFamily::kRandom || bset.family == SetFamily::kDense;
   if (c.agg.label.empty()) c.agg.label = "ours-" + c.agg.variant;
   c.agg.set_name = BenchmarkSetLabel(bset) + " x" + std::to_string(episodes);
   Status st = ApplyProfile(&c);
@@ -387,7 +391,7 @@ int CmdBenchmark(DdsCommands::Args* args, std::atomic<bool>* stop) {
       }
       size_t humans = 0;
       for (const ClassEpisodeStats& cs : r.classes) humans += size_t(cs.count);
-      if (humans != set_humans) {
+      if (counts_humans && humans != set_humans) {
         ++*wrong;
         continue;
       }
@@ -569,7 +573,11 @@ DdsCommands::DdsCommands(CLI::App* app) : a_(std::make_unique<Args>()) {
       "benchmark", "Evaluate one planner over a fixed seeded episode set (docs/evaluation.md)");
   a->bench.agg.label = "";
   AddCommon(bench_, &a->bench);
-  cli::AddChoice(bench_, "--set", &a->set, {"paper", "hard", "crossing"}, "The episode set");
+  cli::AddChoice(bench_, "--set", &a->set,
+                 {"paper", "hard", "crossing", "dense", "circle", "flows", "standing", "corridor",
+                  "clutter", "fast", "crowd"},
+                 "The episode set (docs/scenarios.md); the servers must play it "
+                 "(configs/server/evaluation_SET.pbtxt)");
   cli::AddInt64(bench_, "--episodes", &a->episodes, 1, 100000000, "Episodes of the set");
   cli::AddU64(bench_, {"--seed", {"--base-seed"}}, &a->base_seed,
               "Base seed: the set is EpisodeSeed(evaluation, seed, 0..episodes-1)");

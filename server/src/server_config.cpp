@@ -9,6 +9,7 @@
 #include <google/protobuf/util/json_util.h>
 
 #include "navsafe/common/file_io.h"
+#include "navsafe/common/scenario.h"
 
 namespace navsafe {
 namespace server {
@@ -123,6 +124,17 @@ Status ResolveServerConfig(const server_config::ServerConfig& cfg_in, const std:
   }
   if (c.benchmark_hard() && c.benchmark_crossing()) {
     return Field("benchmark_crossing", "true", "does not go with benchmark_hard (one set)");
+  }
+  if (!c.benchmark_set().empty()) {
+    BenchmarkSet named;
+    if (!BenchmarkSetByName(c.benchmark_set(), &named)) {
+      return Field("benchmark_set", "\"" + c.benchmark_set() + "\"",
+                   "must be one of " + BenchmarkSetNames());
+    }
+    if (c.benchmark_hard() || c.benchmark_crossing()) {
+      return Field("benchmark_set", "\"" + c.benchmark_set() + "\"",
+                   "does not go with benchmark_hard or benchmark_crossing (one set)");
+    }
   }
   if (c.env_config().empty()) return Field("env_config", "\"\"", "must name an EnvConfig file");
   r.env_config_path = Join(config_dir, c.env_config());

@@ -445,6 +445,8 @@ Status SimServer::Impl::Init() {
   ho.benchmark_set = c.benchmark_hard()       ? HardBenchmarkSet()
                      : c.benchmark_crossing() ? CrossingBenchmarkSet()
                                               : PaperBenchmarkSet();
+  // Validated at load (server_config.cpp): a known name.
+  if (!c.benchmark_set().empty()) BenchmarkSetByName(c.benchmark_set(), &ho.benchmark_set);
   ho.auto_reset = c.auto_reset();
   ho.realtime = realtime_;
   ho.scenario_dir = cfg_.scenario_dir;

@@ -103,7 +103,7 @@ TEST(CliVersion, ErrorsSayWhereHelpIs) {
   EXPECT_NE(r.err.find("see 'navsafe-agent train --help'"), std::string::npos) << r.err;
   r = Exec(dir, "evaluator/navsafe-eval", "benchmark --set crossed");
   EXPECT_EQ(r.rc, 2);
-  EXPECT_NE(r.err.find("--set must be paper, hard or crossing, not 'crossed'"), std::string::npos)
+  EXPECT_NE(r.err.find("--set must be paper, hard, crossing, dense, circle"), std::string::npos)
       << r.err;
   EXPECT_NE(r.err.find("see 'navsafe-eval benchmark --help'"), std::string::npos) << r.err;
   r = Exec(dir, "server/navsafe-server", "");

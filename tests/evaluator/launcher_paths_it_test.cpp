@@ -109,6 +109,23 @@ TEST(LauncherPaths, EvalOfTheCrossingSetFinishes) {
   Shell("rm -rf " + dir);
 }
 
+// The crowd sets over DDS: the launcher gives the server the set's config
+// (benchmark_set), and the evaluator counts that set's episodes.
+void ExpectSetFinishes(const std::string& set, int salt) {
+  const std::string dir = testutil::MakeTempDir("navsafe_launcher_" + set);
+  const LaunchRun r =
+      Launch(dir, salt, "eval --planner example --set " + set + " --episodes 3", 100);
+  ASSERT_EQ(r.rc, 0) << r.log;
+  ASSERT_TRUE(r.has_result) << r.log;
+  EXPECT_EQ(r.result.complete, 3) << r.log;
+  EXPECT_EQ(r.result.config.set_name.rfind(set, 0), 0u) << r.result.config.set_name;
+  Shell("rm -rf " + dir);
+}
+
+TEST(LauncherPaths, EvalOfACrowdSuiteFamilyFinishes) { ExpectSetFinishes("corridor", 7); }
+
+TEST(LauncherPaths, EvalOfTheDenseSetFinishes) { ExpectSetFinishes("dense", 8); }
+
 TEST(LauncherPaths, AnUnknownSetIsRefusedBeforeAnythingStarts) {
   const std::string dir = testutil::MakeTempDir("navsafe_launcher_badset");
   const LaunchRun r = Launch(dir, 6, "eval --planner example --set nope --episodes 3", 30);

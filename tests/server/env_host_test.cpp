@@ -122,15 +122,18 @@ TEST_F(EnvHostTest, EvaluationStreamUsesTheEvaluationGoalRadius) {
 }
 
 // A RESET_BENCHMARK plays the host's set: with the crossing set
-// (server config benchmark_crossing) the people stand where
-// GenerateBenchmarkScenario puts them for that set, not the paper set's.
+// (server config benchmark_crossing), the dense set or a crowd-suite family
+// (benchmark_set) the people stand where GenerateBenchmarkScenario puts
+// them for that set, not the paper set's.
 TEST_F(EnvHostTest, BenchmarkResetPlaysTheHostsSet) {
   std::shared_ptr<const StaticWorld> world;
   const auto m = MakeModel();
   ASSERT_TRUE(BuildConfigWorld(*m, &world).ok());
   const uint64_t seed = EpisodeSeed(SeedStream::kEvaluation, 1, 3);
   int moved = 0;
-  for (const BenchmarkSet& set : {PaperBenchmarkSet(), CrossingBenchmarkSet()}) {
+  for (const BenchmarkSet& set : {PaperBenchmarkSet(), CrossingBenchmarkSet(), DenseBenchmarkSet(),
+                                  SuiteBenchmarkSet(SetFamily::kCircle),
+                                  SuiteBenchmarkSet(SetFamily::kCorridor)}) {
     HostOptions o = Options(1);
     o.benchmark_set = set;
     MakeOwnedWithWorld(m, o);
@@ -147,7 +150,10 @@ TEST_F(EnvHostTest, BenchmarkResetPlaysTheHostsSet) {
     for (size_t k = 0; k < humans.size(); ++k) {
       EXPECT_NEAR(humans[k].x_m(), want.humans[k].start.x, 1e-9);
       EXPECT_NEAR(humans[k].y_m(), want.humans[k].start.y, 1e-9);
-      if (std::abs(want.humans[k].start.x - paper.humans[k].start.x) > 1e-9) ++moved;
+      if (k >= paper.humans.size() ||
+          std::abs(want.humans[k].start.x - paper.humans[k].start.x) > 1e-9) {
+        ++moved;
+      }
     }
   }
   EXPECT_GT(moved, 0);  // the crossing set moved somebody

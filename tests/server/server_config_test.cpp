@@ -84,6 +84,8 @@ TEST_F(ServerConfigTest, RejectsOutOfRangeFieldsByName) {
       {"dds { partition: \"has space\" }", "partition"},
       {"dds { transport: TRANSPORT_DISCOVERY discovery_server: \"nohost\" }", "discovery_server"},
       {"benchmark_hard: true benchmark_crossing: true", "benchmark_crossing"},
+      {"benchmark_set: \"circles\"", "benchmark_set"},
+      {"benchmark_set: \"circle\" benchmark_hard: true", "benchmark_set"},
   };
   for (const Case& k : cases) {
     server_config::ServerConfig c;
@@ -160,7 +162,11 @@ TEST_F(ServerConfigTest, TransportsAndDiscoveryServerSyntax) {
 TEST_F(ServerConfigTest, ShippedConfigsLoadAndValidate) {
   const std::string dir = std::string(NAVSAFE_SOURCE_DIR) + "/configs/server";
   for (const char* f :
-       {"lockstep.pbtxt", "evaluation.pbtxt", "realtime.pbtxt", "multihost.pbtxt"}) {
+       {"lockstep.pbtxt", "evaluation.pbtxt", "realtime.pbtxt", "multihost.pbtxt",
+        "watch.pbtxt", "evaluation_hard.pbtxt", "evaluation_crossing.pbtxt",
+        "evaluation_dense.pbtxt", "evaluation_circle.pbtxt", "evaluation_flows.pbtxt",
+        "evaluation_standing.pbtxt", "evaluation_corridor.pbtxt", "evaluation_clutter.pbtxt",
+        "evaluation_fast.pbtxt", "evaluation_crowd.pbtxt"}) {
     server_config::ServerConfig c;
     Status st = LoadServerConfig(dir + "/" + f, &c);
     ASSERT_TRUE(st.ok()) << st.ToString();

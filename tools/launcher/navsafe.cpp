@@ -2,9 +2,11 @@
 // machine, forwards SIGINT/SIGTERM, and leaves nothing running.
 //
 //   navsafe demo    [--episodes 50] [--policy policies/table1/dz.ckpt] [--port 8080]
-//                   [--out out/demo] [--planner agent|example] [--set paper|hard|crossing]
+//                   [--out out/demo] [--planner agent|example] [--set
+//                   paper|hard|crossing|dense|circle|...]
 //                   [--watch | --wait | --no-wait]
-//   navsafe eval    [--policy CKPT] [--episodes 500] [--set paper|hard|crossing] [--out DIR]
+//   navsafe eval    [--policy CKPT] [--episodes 500] [--set paper|hard|crossing|dense|circle|...]
+//   [--out DIR]
 //                   [--port 0] [--planner agent|example] [--label NAME] [--variant raw|sz|dz]
 //   navsafe train   [--variant raw|sz|dz] [--profile table1|paper] [--servers N]
 //                   [--steps N] [--out DIR]
@@ -257,10 +259,16 @@ std::string PolicyEnvConfig(const std::string& ckpt) {
 // the benchmark set `set` ("" for an unknown set).
 std::string EvaluationServerConfig(const std::string& set) {
   if (set == "paper") return "evaluation.pbtxt";
-  if (set == "hard") return "evaluation_hard.pbtxt";
-  if (set == "crossing") return "evaluation_crossing.pbtxt";
+  for (const char* s : {"hard", "crossing", "dense", "circle", "flows", "standing", "corridor",
+                        "clutter", "fast", "crowd"}) {
+    if (set == s) return "evaluation_" + set + ".pbtxt";
+  }
   return "";
 }
+
+// The sets EvaluationServerConfig knows, for messages and help.
+constexpr const char* kEvalSets =
+    "paper, hard, crossing, dense, circle, flows, standing, corridor, clutter, fast or crowd";
 
 // Someone is there to watch and to press Ctrl-C: stdin and stdout are
 // terminals, and no CI system says otherwise (CI=...).
@@ -367,7 +375,7 @@ int RunEvaluation(const CLI::App& cmd, const EvalArgs& a, bool demo) {
   // benchmark_crossing), else the evaluator waits for episodes that never come.
   const std::string server_config = EvaluationServerConfig(a.set);
   if (server_config.empty()) {
-    return BadArgs(cmd, "--set must be paper, hard or crossing, got '" + a.set + "'");
+    return BadArgs(cmd, std::string("--set must be ") + kEvalSets + ", got '" + a.set + "'");
   }
   // The live page's port, before anything starts.
   if (n > 0 && !PortFree(int(n))) {
@@ -592,7 +600,8 @@ void AddEvalFlags(CLI::App* c, EvalArgs* a, bool demo) {
   c->add_option("--planner", a->planner, "who drives: agent (the policy) or example")
       ->type_name("agent|example")
       ->check(CLI::IsMember({"agent", "example"}).description(""));
-  c->add_option("--set", a->set, "benchmark set: paper, hard or crossing (default paper)")
+  c->add_option("--set", a->set,
+                std::string("benchmark set: ") + kEvalSets + " (default paper; docs/scenarios.md)")
       ->type_name("SET");
   c->add_option("--label", a->label, "planner name in tables (default: dz (shipped))")
       ->type_name("NAME");
