@@ -2,7 +2,8 @@
 // navsafe-server in real time, the example planner and a real `navsafe-eval
 // live`, all started by the launcher on loopback, in a DDS domain and
 // partition of this test) serves its page on 127.0.0.1; headless Chromium
-// (Debian's `chromium`) takes a screenshot, and the PNG's pixels must show
+// (Debian's `chromium`, driven over the DevTools protocol) takes a screenshot
+// once the page has drawn a scene, and the PNG's pixels must show
 // the walls (the wall colour along the arena's sides), the people (the class
 // colours) and the scan. A second evaluator on the same partition without
 // --config is the control: its page has the people but no walls, which is
@@ -13,6 +14,7 @@
 #include <gtest/gtest.h>
 #include <httplib.h>
 #include <netinet/in.h>
+#include <poll.h>
 #include <signal.h>
 #include <sys/socket.h>
 #include <sys/wait.h>
@@ -22,6 +24,7 @@
 #include <chrono>
 #include <cstdint>
 #include <cstdlib>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <thread>
 #include <vector>
@@ -233,6 +236,15 @@ int FreePort() {
   return ntohs(a.sin_port);
 }
 
+// Whether the scene JSON has a non-empty `what`: "humans", "walls", or
+// "scan" (its ranges).
+bool SceneHas(const std::string& body, const std::string& what) {
+  const nlohmann::json j = nlohmann::json::parse(body, nullptr, false);
+  if (!j.is_object() || !j.contains(what)) return false;
+  const nlohmann::json& v = what == "scan" ? j[what].value("ranges", nlohmann::json()) : j[what];
+  return v.is_array() && !v.empty();
+}
+
 // Waits until the page at `port` has a scene with people (true), up to 90 s.
 bool WaitForScene(int port, std::string* last) {
   httplib::Client cli("127.0.0.1", port);
@@ -243,29 +255,197 @@ bool WaitForScene(int port, std::string* last) {
     auto r = cli.Get("/scene.json");
     if (r && r->status == 200) {
       *last = r->body;
-      const size_t ranges = r->body.find("\"ranges\": [");
-      if (r->body.find("\"humans\": [{") != std::string::npos && ranges != std::string::npos &&
-          r->body.compare(ranges + 11, 1, "]") != 0)
-        return true;
+      if (SceneHas(r->body, "humans") && SceneHas(r->body, "scan")) return true;
     }
     std::this_thread::sleep_for(std::chrono::milliseconds(300));
   }
   return false;
 }
 
-Image Screenshot(const std::string& dir, const std::string& name, int port, int timeout_ms) {
+// ------------------------------------------------------ headless Chromium
+//
+// Headless Chromium driven over the DevTools protocol on a pipe
+// (--remote-debugging-pipe: commands on fd 3, replies on fd 4, each message
+// ends with '\0'). --dump-dom and --screenshot capture at the page's load
+// event, which a page fed by a stream after load reaches before its data:
+// this waits, bounded, until the page itself shows what is checked.
+class Chromium {
+ public:
+  // Starts `chromium` on `url`; its output goes to `log`.
+  bool Start(const std::string& url, const std::string& profile, const std::string& log,
+             const std::string& flags = "") {
+    int to_chrome[2], from_chrome[2];
+    if (::pipe(to_chrome) != 0 || ::pipe(from_chrome) != 0) return false;
+    const std::string cmd =
+        "exec chromium --headless --no-sandbox --disable-gpu --disable-quic --no-first-run "
+        "--disable-background-networking --disable-component-update --disable-sync "
+        "--remote-debugging-pipe --user-data-dir=" +
+        profile + " " + flags + " " + url + " > " + log + " 2>&1";
+    pid_ = ::fork();
+    if (pid_ == 0) {
+      ::setpgid(0, 0);
+      ::dup2(to_chrome[0], 3);
+      ::dup2(from_chrome[1], 4);
+      for (int fd : {to_chrome[0], to_chrome[1], from_chrome[0], from_chrome[1]})
+        if (fd > 4) ::close(fd);
+      ::execl("/bin/sh", "sh", "-c", cmd.c_str(), static_cast<char*>(nullptr));
+      ::_exit(127);
+    }
+    ::close(to_chrome[0]);
+    ::close(from_chrome[1]);
+    out_ = to_chrome[1];
+    in_ = from_chrome[0];
+    if (pid_ < 0) return false;
+    // The page's target, then a session on it.
+    const auto until = Clock::now() + std::chrono::seconds(30);
+    while (Clock::now() < until && session_.empty()) {
+      nlohmann::json r;
+      if (!Call("Target.getTargets", nlohmann::json::object(), &r, 10.0)) return false;
+      for (const auto& t : r.value("targetInfos", nlohmann::json::array())) {
+        if (t.value("type", "") != "page") continue;
+        nlohmann::json a;
+        if (!Call("Target.attachToTarget",
+                  {{"targetId", t.value("targetId", "")}, {"flatten", true}}, &a, 10.0))
+          return false;
+        session_ = a.value("sessionId", "");
+        break;
+      }
+      if (session_.empty()) std::this_thread::sleep_for(std::chrono::milliseconds(200));
+    }
+    return !session_.empty();
+  }
+
+  ~Chromium() {
+    if (out_ >= 0) {
+      nlohmann::json r;
+      Call("Browser.close", nlohmann::json::object(), &r, 5.0, /*browser=*/true);
+      ::close(out_);
+    }
+    if (in_ >= 0) ::close(in_);
+    if (pid_ > 0) {
+      const auto until = Clock::now() + std::chrono::seconds(10);
+      int st = 0;
+      while (Clock::now() < until && ::waitpid(pid_, &st, WNOHANG) != pid_)
+        std::this_thread::sleep_for(std::chrono::milliseconds(100));
+      ::kill(-pid_, SIGKILL);
+      ::waitpid(pid_, &st, WNOHANG);
+    }
+  }
+
+  // The value of a JavaScript expression in the page (a string, a number,
+  // a boolean), or null when it could not be evaluated.
+  nlohmann::json Eval(const std::string& expr) {
+    nlohmann::json r;
+    if (!Call("Runtime.evaluate", {{"expression", expr}, {"returnByValue", true}}, &r, 20.0))
+      return nullptr;
+    if (r.contains("exceptionDetails")) return nullptr;
+    return r["result"].value("value", nlohmann::json());
+  }
+
+  // Waits up to `timeout_s` until `expr` is true in the page.
+  bool WaitFor(const std::string& expr, double timeout_s) {
+    const auto until = Clock::now() + std::chrono::duration<double>(timeout_s);
+    while (Clock::now() < until) {
+      if (Eval("Boolean(" + expr + ")") == true) return true;
+      std::this_thread::sleep_for(std::chrono::milliseconds(250));
+    }
+    return false;
+  }
+
+  // A PNG of the page's viewport ("" on failure).
+  std::string ScreenshotPng() {
+    nlohmann::json r;
+    if (!Call("Page.captureScreenshot", {{"format", "png"}}, &r, 30.0)) return "";
+    return Base64Decode(r.value("data", ""));
+  }
+
+ private:
+  // Sends a command and waits (bounded) for its reply; events are skipped.
+  bool Call(const std::string& method, const nlohmann::json& params, nlohmann::json* result,
+            double timeout_s, bool browser = false) {
+    nlohmann::json msg = {{"id", ++id_}, {"method", method}, {"params", params}};
+    if (!browser && !session_.empty()) msg["sessionId"] = session_;
+    std::string text = msg.dump();
+    text.push_back('\0');
+    for (size_t at = 0; at < text.size();) {
+      const ssize_t n = ::write(out_, text.data() + at, text.size() - at);
+      if (n <= 0) return false;
+      at += size_t(n);
+    }
+    const auto until = Clock::now() + std::chrono::duration<double>(timeout_s);
+    while (true) {
+      const size_t end = buf_.find('\0');
+      if (end != std::string::npos) {
+        const nlohmann::json reply = nlohmann::json::parse(buf_.substr(0, end), nullptr, false);
+        buf_.erase(0, end + 1);
+        if (reply.is_object() && reply.value("id", -1) == id_) {
+          if (reply.contains("error")) return false;
+          *result = reply.value("result", nlohmann::json::object());
+          return true;
+        }
+        continue;
+      }
+      const int left_ms =
+          int(std::chrono::duration_cast<std::chrono::milliseconds>(until - Clock::now()).count());
+      if (left_ms <= 0) return false;
+      pollfd p{in_, POLLIN, 0};
+      if (::poll(&p, 1, left_ms) <= 0) return false;
+      char chunk[65536];
+      const ssize_t n = ::read(in_, chunk, sizeof(chunk));
+      if (n <= 0) return false;
+      buf_.append(chunk, size_t(n));
+    }
+  }
+
+  static std::string Base64Decode(const std::string& in) {
+    std::string out;
+    int val = 0, bits = -8;
+    for (unsigned char c : in) {
+      int d;
+      if (c >= 'A' && c <= 'Z')
+        d = c - 'A';
+      else if (c >= 'a' && c <= 'z')
+        d = c - 'a' + 26;
+      else if (c >= '0' && c <= '9')
+        d = c - '0' + 52;
+      else if (c == '+')
+        d = 62;
+      else if (c == '/')
+        d = 63;
+      else
+        continue;
+      val = ((val << 6) | d) & 0xffffff;
+      bits += 6;
+      if (bits >= 0) {
+        out.push_back(char((val >> bits) & 0xff));
+        bits -= 8;
+      }
+    }
+    return out;
+  }
+
+  pid_t pid_ = -1;
+  int out_ = -1, in_ = -1, id_ = 0;
+  std::string session_, buf_;
+};
+
+// The page at `port` once it has drawn a scene (up to 60 s, then 1.5 s more
+// of live updates), as a 1200x900 screenshot kept in dir/name.png.
+Image Screenshot(const std::string& dir, const std::string& name, int port) {
   const std::string png = dir + "/" + name + ".png";
-  const std::string cmd =
-      "timeout 90 chromium --headless --no-sandbox --disable-gpu --disable-quic --no-first-run "
-      "--disable-background-networking --disable-component-update --disable-sync "
-      "--user-data-dir=" +
-      dir + "/profile_" + name + " --window-size=1200,900 --timeout=" + std::to_string(timeout_ms) +
-      " --screenshot=" + png + " http://127.0.0.1:" + std::to_string(port) + "/ > " + dir +
-      "/chromium_" + name + ".log 2>&1";
-  EXPECT_EQ(std::system(cmd.c_str()), 0) << cmd;
-  std::string bytes;
-  EXPECT_TRUE(ReadTextFile(png, &bytes).ok()) << png;
   Image img;
+  Chromium chromium;
+  const bool started =
+      chromium.Start("http://127.0.0.1:" + std::to_string(port) + "/", dir + "/profile_" + name,
+                     dir + "/chromium_" + name + ".log", "--window-size=1200,900");
+  EXPECT_TRUE(started) << "cannot drive chromium; see " << dir << "/chromium_" << name << ".log";
+  if (!started) return img;
+  EXPECT_TRUE(chromium.WaitFor("document.getElementById('scenetext').textContent !== ''", 60.0))
+      << "the page drew no scene: "
+      << chromium.Eval("document.getElementById('status').textContent");
+  std::this_thread::sleep_for(std::chrono::milliseconds(1500));
+  const std::string bytes = chromium.ScreenshotPng();
+  EXPECT_TRUE(WriteTextFile(png, bytes).ok()) << png;
   const std::string err = DecodePng(bytes, &img);
   EXPECT_EQ(err, "") << png;
   return img;
@@ -300,17 +480,8 @@ TEST(LauncherLivePage, TheDemosPageDrawsWallsPeopleAndScan) {
   std::string control_scene;
   ASSERT_TRUE(WaitForScene(control_port, &control_scene)) << control_scene.substr(0, 400);
 
-  // A busy machine may start Chromium slowly: take a screenshot again, later,
-  // while the page has drawn no scene yet (no people at all).
-  Drawn d, c;
-  for (int timeout_ms : {8000, 20000}) {
-    d = Inspect(Screenshot(dir, "demo", port, timeout_ms));
-    if (d.people > 0) break;
-  }
-  for (int timeout_ms : {8000, 20000}) {
-    c = Inspect(Screenshot(dir, "control", control_port, timeout_ms));
-    if (c.people > 0) break;
-  }
+  const Drawn d = Inspect(Screenshot(dir, "demo", port));
+  const Drawn c = Inspect(Screenshot(dir, "control", control_port));
   std::printf("demo page: walls %d px, people %d px (%d classes), scan %d px\n", d.wall, d.people,
               d.classes, d.scan);
   std::printf("control (no --config): walls %d px, people %d px, scan %d px\n", c.wall, c.people,
@@ -370,8 +541,7 @@ TEST(LauncherLivePage, TheDemoKeepsItsPageUpAfterTheBenchmarkUntilStopped) {
   const auto scene_until = Clock::now() + std::chrono::seconds(20);
   while (Clock::now() < scene_until) {
     auto res = cli.Get("/scene.json");
-    if (res && res->body.find("\"humans\": [{") != std::string::npos &&
-        res->body.find("\"walls\": [[") != std::string::npos) {
+    if (res && SceneHas(res->body, "humans") && SceneHas(res->body, "walls")) {
       scene = res->body;
       break;
     }
