@@ -227,13 +227,22 @@
       </times>
       <historyMemoryPolicy>PREALLOCATED_WITH_REALLOC</historyMemoryPolicy>
     </data_writer>
+    <!-- The server's action reader: KEEP_ALL, not KEEP_LAST. Every writer of
+         the domain shares the instance (server id, env id), so with KEEP_LAST
+         a flood of foreign samples pushed the owner's action out of the
+         history before the listener took it, and a lockstep client waited
+         for good. With KEEP_ALL a full instance refuses a new sample
+         instead, and RELIABLE delivery repeats it once the listener has
+         drained the instance (it takes every sample at once and drops the
+         foreign ones by their sender): a flood slows the owner down, it
+         cannot make it lose an action. -->
     <data_reader profile_name="navsafe.action.reader">
       <topic>
-        <historyQos><kind>KEEP_LAST</kind><depth>8</depth></historyQos>
+        <historyQos><kind>KEEP_ALL</kind></historyQos>
         <resourceLimitsQos>
-          <max_samples>8192</max_samples>
+          <max_samples>65536</max_samples>
           <max_instances>1024</max_instances>
-          <max_samples_per_instance>8</max_samples_per_instance>
+          <max_samples_per_instance>64</max_samples_per_instance>
           <allocated_samples>32</allocated_samples>
         </resourceLimitsQos>
       </topic>
@@ -279,6 +288,27 @@
           <max_samples>256</max_samples>
           <max_instances>64</max_instances>
           <max_samples_per_instance>4</max_samples_per_instance>
+          <allocated_samples>4</allocated_samples>
+        </resourceLimitsQos>
+      </topic>
+      <qos>
+        <reliability><kind>RELIABLE</kind></reliability>
+        <durability><kind>VOLATILE</kind></durability>
+        <data_sharing><kind>OFF</kind></data_sharing>
+      </qos>
+      <historyMemoryPolicy>DYNAMIC_REUSABLE</historyMemoryPolicy>
+    </data_reader>
+
+    <!-- The server's action-batch reader: KEEP_ALL for the reason given at
+         navsafe.action.reader (one instance per server, shared by every
+         writer). -->
+    <data_reader profile_name="navsafe.action_batch.reader">
+      <topic>
+        <historyQos><kind>KEEP_ALL</kind></historyQos>
+        <resourceLimitsQos>
+          <max_samples>2048</max_samples>
+          <max_instances>64</max_instances>
+          <max_samples_per_instance>32</max_samples_per_instance>
           <allocated_samples>4</allocated_samples>
         </resourceLimitsQos>
       </topic>
@@ -417,8 +447,8 @@
       <historyMemoryPolicy>PREALLOCATED_WITH_REALLOC</historyMemoryPolicy>
     </data_reader>
 
-    <!-- Control and control replies: RELIABLE, KEEP_LAST 64, VOLATILE (a
-         command is meant for the server that is there now). -->
+    <!-- Control: RELIABLE, KEEP_LAST 64, VOLATILE (a command is meant for
+         the server that is there now); one instance per server. -->
     <data_writer profile_name="navsafe.control.writer">
       <topic>
         <historyQos><kind>KEEP_LAST</kind><depth>64</depth></historyQos>
@@ -449,6 +479,54 @@
           <max_samples>16384</max_samples>
           <max_instances>256</max_instances>
           <max_samples_per_instance>64</max_samples_per_instance>
+          <allocated_samples>16</allocated_samples>
+        </resourceLimitsQos>
+      </topic>
+      <qos>
+        <reliability><kind>RELIABLE</kind></reliability>
+        <durability><kind>VOLATILE</kind></durability>
+        <data_sharing><kind>OFF</kind></data_sharing>
+      </qos>
+      <historyMemoryPolicy>PREALLOCATED_WITH_REALLOC</historyMemoryPolicy>
+    </data_reader>
+
+    <!-- Control replies: as control, but keyed by (server id, client id):
+         up to 4096 instances, twice the largest reply_table_size, so that
+         instances the server has unregistered but a reader has not
+         acknowledged yet never make a new client's reply fail (the server
+         unregisters the instance of a client that left, went quiet or fell
+         out of its table). A client waits for one reply at a time: KEEP_LAST
+         8 per instance. -->
+    <data_writer profile_name="navsafe.control_reply.writer">
+      <topic>
+        <historyQos><kind>KEEP_LAST</kind><depth>8</depth></historyQos>
+        <resourceLimitsQos>
+          <max_samples>32768</max_samples>
+          <max_instances>4096</max_instances>
+          <max_samples_per_instance>8</max_samples_per_instance>
+          <allocated_samples>16</allocated_samples>
+        </resourceLimitsQos>
+      </topic>
+      <qos>
+        <reliability>
+          <kind>RELIABLE</kind>
+          <max_blocking_time><sec>1</sec><nanosec>0</nanosec></max_blocking_time>
+        </reliability>
+        <durability><kind>VOLATILE</kind></durability>
+        <data_sharing><kind>OFF</kind></data_sharing>
+      </qos>
+      <times>
+        <heartbeatPeriod><sec>0</sec><nanosec>50000000</nanosec></heartbeatPeriod>
+      </times>
+      <historyMemoryPolicy>PREALLOCATED_WITH_REALLOC</historyMemoryPolicy>
+    </data_writer>
+    <data_reader profile_name="navsafe.control_reply.reader">
+      <topic>
+        <historyQos><kind>KEEP_LAST</kind><depth>8</depth></historyQos>
+        <resourceLimitsQos>
+          <max_samples>32768</max_samples>
+          <max_instances>4096</max_instances>
+          <max_samples_per_instance>8</max_samples_per_instance>
           <allocated_samples>16</allocated_samples>
         </resourceLimitsQos>
       </topic>

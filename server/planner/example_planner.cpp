@@ -49,10 +49,11 @@ struct Args {
   nd::DdsOptions dds;
   std::string server_id;  // empty: the first server found
   int env_id = 0;
-  int episodes = 1;   // stop after this many finished episodes (0 = forever)
-  int max_steps = 0;  // stop after this many steps (0 = no limit)
-  bool reset = true;  // RESET the env first (take ownership)
-  uint64_t seed = 0;  // 0: the server's seed stream, else RESET_SEED
+  int episodes = 1;       // stop after this many finished episodes (0 = forever)
+  int max_steps = 0;      // stop after this many steps (0 = no limit)
+  bool reset = true;      // RESET the env first (take ownership)
+  bool takeover = false;  // the RESET may take the env from another live client
+  uint64_t seed = 0;      // 0: the server's seed stream, else RESET_SEED
   double timeout_s = 20.0;
   std::string client_id;
 };
@@ -60,7 +61,7 @@ struct Args {
 void Usage(FILE* out) {
   std::fprintf(out,
                "usage: navsafe-example-planner [--server ID] [--env N] [--episodes E] "
-               "[--steps N] [--no-reset] [--seed S] [--timeout s] [--domain D] "
+               "[--steps N] [--no-reset] [--takeover] [--seed S] [--timeout s] [--domain D] "
                "[--partition P] [--transport shm_udp|udp|loopback|discovery] "
                "[--client-id ID]\n");
 }
@@ -93,6 +94,8 @@ bool ParseArgs(int argc, char** argv, Args* a) {
       if (!int_arg(232, &a->dds.domain_id)) return Bad();
     } else if (k == "--no-reset")
       a->reset = false;
+    else if (k == "--takeover")
+      a->takeover = true;
     else if (k == "--seed") {
       if (!navsafe::ParseU64Arg("--seed", next(), &a->seed, &err)) return Bad();
     } else if (k == "--timeout") {
@@ -273,7 +276,7 @@ int Run(const Args& a) {
       !nd::CreateReader(sub, t_obs, nd::kQosObservationReader, &obs_m,
                         fdds::StatusMask::subscription_matched(), &obs_r)
            .ok() ||
-      !nd::CreateReader(sub, t_reply, nd::kQosControlReader, nullptr, fdds::StatusMask::none(),
+      !nd::CreateReader(sub, t_reply, nd::kQosControlReplyReader, nullptr, fdds::StatusMask::none(),
                         &reply_r)
            .ok() ||
       !nd::CreateWriter(pub, t_act, nd::kQosActionWriter, &act_m,
@@ -306,7 +309,7 @@ int Run(const Args& a) {
     c.reset_source(a.seed != 0 ? msg::RESET_SEED : msg::RESET_STREAM);
     c.seed(a.seed + request - 1);
     c.num_humans(-1);
-    c.takeover(true);
+    c.takeover(a.takeover);
     ctrl_w->write(&c);
     const auto until = Clock::now() + std::chrono::seconds(5);
     while (Clock::now() < until && !g_stop) {
@@ -336,12 +339,22 @@ int Run(const Args& a) {
   msg::Action act;
   act.server_id(sid);
   act.env_id(uint32_t(a.env_id));
+  // Lockstep: the action sent last is sent again every second while no
+  // newer observation comes (a lost sample must not stall the env; the
+  // server counts the extra copies as duplicates).
+  bool sent = false;
+  auto sent_at = Clock::now();
+  const auto resend_every = std::chrono::seconds(1);
   int rc = 0;
   while (!g_stop) {
     if (a.episodes > 0 && episodes >= a.episodes) break;
     if (a.max_steps > 0 && steps >= a.max_steps) break;
     const eprosima::fastrtps::Duration_t wait(0, 200000000);
     if (!obs_r->wait_for_unread_message(wait)) {
+      if (sent && !last_done && Clock::now() - sent_at >= resend_every) {
+        act_w->write(&act);
+        sent_at = Clock::now();
+      }
       if (Clock::now() - last_seen > std::chrono::milliseconds(int64_t(a.timeout_s * 1000))) {
         std::fprintf(stderr, "planner: no observation for %.1f s: server gone?\n", a.timeout_s);
         rc = 3;
@@ -409,6 +422,8 @@ int Run(const Args& a) {
     act.v_mps(v);
     act.w_radps(w);
     act_w->write(&act);
+    sent = true;
+    sent_at = Clock::now();
     ++steps;
   }
   std::printf("summary: episodes=%d success=%d collision=%d timeout=%d aborted=%d steps=%ld\n",

@@ -44,6 +44,20 @@ Status EnvHost::SetStage(int stage) {
   }
   stage_ = stage;
   num_humans_ = c.stage_humans(stage);
+  for (Slot& s : slots_) s.num_humans = -1;
+  return Status::Ok();
+}
+
+Status EnvHost::SetStage(int stage, const std::vector<uint32_t>& envs) {
+  const auto& c = model_->cfg.curriculum();
+  if (stage < 0 || stage >= c.stage_humans_size()) {
+    return Status::InvalidArgument("curriculum stage " + std::to_string(stage) + " is out of [0, " +
+                                   std::to_string(c.stage_humans_size()) + ")");
+  }
+  if (envs.size() == slots_.size()) return SetStage(stage);
+  for (uint32_t e : envs) {
+    if (e < slots_.size()) slots_[e].num_humans = c.stage_humans(stage);
+  }
   return Status::Ok();
 }
 
@@ -252,7 +266,7 @@ Status EnvHost::StartEpisode(int i, const ResetRequest& r, EnvOutput* out) {
         st = opt_.stream_benchmark
                  ? GenerateBenchmarkScenario(*model_, base_world_, opt_.benchmark_set, seed,
                                              sc.get())
-                 : GenerateRandomScenario(*model_, base_world_, num_humans_, seed, sc.get());
+                 : GenerateRandomScenario(*model_, base_world_, num_humans(i), seed, sc.get());
         if (st.ok()) break;
         spdlog::error("env {}: scenario generation failed for seed {}: {}", i, seed, st.ToString());
         ++s.episode_count;
@@ -261,7 +275,7 @@ Status EnvHost::StartEpisode(int i, const ResetRequest& r, EnvOutput* out) {
     case msg::RESET_SEED:
       seed = r.seed;
       st = GenerateRandomScenario(*model_, base_world_,
-                                  r.num_humans >= 0 ? r.num_humans : num_humans_, seed, sc.get());
+                                  r.num_humans >= 0 ? r.num_humans : num_humans(i), seed, sc.get());
       break;
     case msg::RESET_BENCHMARK: {
       seed = r.seed;

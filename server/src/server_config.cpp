@@ -101,6 +101,31 @@ Status ResolveServerConfig(const server_config::ServerConfig& cfg_in, const std:
   if (!std::isfinite(c.status_period_s()) || c.status_period_s() < 0.05) {
     return Field("status_period_s", Num(c.status_period_s()), "must be >= 0.05");
   }
+  // Upper bounds: seconds become int64 nanoseconds (a timeout of 1e12 s
+  // overflowed and aborted every episode at step 0).
+  auto at_most = [](const char* name, double v, double max) -> Status {
+    if (v > max) return Field(name, Num(v), "is above " + Num(max));
+    return Status::Ok();
+  };
+  NAVSAFE_RETURN_IF_ERROR(at_most("action_timeout_s", c.action_timeout_s(), 86400.0));
+  NAVSAFE_RETURN_IF_ERROR(at_most("command_timeout_s", c.command_timeout_s(), 3600.0));
+  NAVSAFE_RETURN_IF_ERROR(at_most("id_check_s", c.id_check_s(), 600.0));
+  NAVSAFE_RETURN_IF_ERROR(at_most("match_wait_s", c.match_wait_s(), 3600.0));
+  NAVSAFE_RETURN_IF_ERROR(at_most("status_period_s", c.status_period_s(), 3600.0));
+  if (c.realtime_rate_hz() > 0.0 && c.realtime_rate_hz() < 0.01) {
+    return Field("realtime_rate_hz", Num(c.realtime_rate_hz()), "is below 0.01 (0 = 1/dt)");
+  }
+  if (c.reply_table_size() < 1 || c.reply_table_size() > 2048) {
+    return Field("reply_table_size", std::to_string(c.reply_table_size()), "is out of [1, 2048]");
+  }
+  if (!std::isfinite(c.client_quiet_s()) || c.client_quiet_s() < 1.0 ||
+      c.client_quiet_s() > 86400.0) {
+    return Field("client_quiet_s", Num(c.client_quiet_s()), "is out of [1, 86400]");
+  }
+  if (!std::isfinite(c.client_lost_grace_s()) || c.client_lost_grace_s() < 0.0 ||
+      c.client_lost_grace_s() > 60.0) {
+    return Field("client_lost_grace_s", Num(c.client_lost_grace_s()), "is out of [0, 60]");
+  }
   if (c.realtime_rate_hz() > 10000.0) {
     return Field("realtime_rate_hz", Num(c.realtime_rate_hz()), "is above 10000");
   }

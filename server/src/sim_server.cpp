@@ -45,6 +45,13 @@ GuidPrefix SenderOf(const fdds::SampleInfo& info) {
   return dds::PrefixOf(info.sample_identity.writer_guid());
 }
 
+// Log budget of one kind of repeated warning: the first 20, then one in
+// 1000 (a control flood wrote 38 MB of log in 20 s).
+bool LogBudget(uint64_t* n) {
+  const uint64_t k = (*n)++;
+  return k < 20 || k % 1000 == 0;
+}
+
 }  // namespace
 
 // ---------------------------------------------------------------- Impl ----
@@ -79,16 +86,40 @@ class SimServer::Impl {
     std::vector<ActionIn> actions;
     std::vector<ControlIn> controls;
     std::vector<GuidPrefix> lost;
+    std::vector<GuidPrefix> found;  // participants discovered (again)
     bool match_changed = false;
     bool Empty() const {
-      return actions.empty() && controls.empty() && lost.empty() && !match_changed;
+      return actions.empty() && controls.empty() && lost.empty() && found.empty() && !match_changed;
     }
     void Clear() {
       actions.clear();
       controls.clear();
       lost.clear();
+      found.clear();
       match_changed = false;
     }
+  };
+  // The last request of one (participant, client id) and its reply: a retry
+  // (same request id) is answered again, an older one dropped. Keyed by the
+  // participant as well, so that a restarted client (a new participant) is
+  // served from request 1 and another peer's request ids mute nobody.
+  struct ReplyKey {
+    GuidPrefix prefix{};
+    std::string client;
+    bool operator<(const ReplyKey& o) const {
+      return prefix != o.prefix ? prefix < o.prefix : client < o.client;
+    }
+  };
+  struct ReplyEntry {
+    uint64_t request_id = 0;
+    msg::ControlReply reply;
+    int64_t last_ns = 0;  // last control from this key
+  };
+  // A registered reply instance (key: server id, client id) and how many
+  // ReplyEntry of that client id use it.
+  struct ReplyInstance {
+    eprosima::fastrtps::rtps::InstanceHandle_t handle;
+    int refs = 0;
   };
 
   // Listeners: hand data over, never run the simulation.
@@ -125,9 +156,25 @@ class SimServer::Impl {
   // Tracks which participants' readers a writer is matched with (Fast DDS
   // 2.9 does not implement get_matched_subscriptions()).
   using MatchListener = dds::PublicationMatchForwarder<Impl>;
-  using ParticipantWatcher = dds::ParticipantLossForwarder<Impl>;
+  // Forwards remote participants found (discovered again) and lost.
+  class ParticipantWatcher : public fdds::DomainParticipantListener {
+   public:
+    explicit ParticipantWatcher(Impl* s) : s_(s) {}
+    void on_participant_discovery(
+        fdds::DomainParticipant*,
+        eprosima::fastrtps::rtps::ParticipantDiscoveryInfo&& info) override {
+      using I = eprosima::fastrtps::rtps::ParticipantDiscoveryInfo;
+      if (info.status == I::REMOVED_PARTICIPANT || info.status == I::DROPPED_PARTICIPANT) {
+        s_->OnParticipantLost(dds::PrefixOf(info.info.m_guid));
+      } else if (info.status == I::DISCOVERED_PARTICIPANT) {
+        s_->OnParticipantFound(dds::PrefixOf(info.info.m_guid));
+      }
+    }
+
+   private:
+    Impl* s_;
+  };
   friend MatchListener;
-  friend ParticipantWatcher;
 
   // Listener side (DDS threads).
   void OnActions(fdds::DataReader* r);
@@ -135,6 +182,7 @@ class SimServer::Impl {
   void OnControls(fdds::DataReader* r);
   void OnMatched(std::map<GuidPrefix, int>* m, const GuidPrefix& p, int change);
   void OnParticipantLost(const GuidPrefix& p);
+  void OnParticipantFound(const GuidPrefix& p);
 
   // Control logic: one round over an inbox (controls, actions, timeouts,
   // ticks, stepping, publishing). Runs under round_mu_, on the control
@@ -145,11 +193,27 @@ class SimServer::Impl {
   void Deliver();
   Status CheckIdFree();
   void HandleLost(const GuidPrefix& p);
+  // A participant reported gone: an owner's loss waits client_lost_grace_s
+  // for a sign of life from its prefix (Alive) before HandleLost.
+  void Lost(const GuidPrefix& p, int64_t now);
+  void Alive(const GuidPrefix& p);
+  void ApplyDueLosses(int64_t now);
+  bool Owns(const GuidPrefix& p) const;
   void HandleControl(const ControlIn& in);
   // shm_epoch: the channel grant made for this control (0: none), reported
   // even when part of a RESET failed (the envs that did reset use it).
-  void Reply(const msg::Control& c, bool ok, const std::string& error,
+  void Reply(const ControlIn& in, bool ok, const std::string& error,
              const std::vector<uint32_t>& envs, uint64_t shm_epoch = 0);
+  // Reply table: the entry of `key` (made, evicting the least recently used
+  // one when the table is full), its instance, aging, a participant's
+  // entries, and the one place replies are written.
+  ReplyEntry* ReplyEntryOf(const ReplyKey& key, int64_t now);
+  void DropReplyEntry(std::map<ReplyKey, ReplyEntry>::iterator it);
+  void AgeReplies(int64_t now);
+  void ForgetParticipant(const GuidPrefix& p);
+  void WriteReply(const msg::ControlReply& r);
+  // Counts (and logs, within a budget) a DDS write that failed.
+  void WriteFailed(const char* what);
   void HandleAction(const ActionIn& in, int64_t now);
   void CheckTimeouts(int64_t now);
   void Tick(int64_t now);
@@ -264,12 +328,20 @@ class SimServer::Impl {
   std::vector<uint8_t> world_to_env_, world_to_batch_;
   msg::ControlReply reply_sample_;
   msg::ServerStatus status_sample_;
-  std::map<std::string, std::pair<uint64_t, msg::ControlReply>> last_reply_;  // per client id
+  std::map<ReplyKey, ReplyEntry> replies_;
+  std::map<std::string, ReplyInstance> reply_instances_;  // per client id
+  // Owners reported gone: when their loss applies (client_lost_grace_s).
+  std::map<GuidPrefix, int64_t> pending_lost_;
+  int64_t next_age_ns_ = 0;
   // Server-level counters (control thread, except samples_lost_).
   uint64_t controls_received_ = 0;
   uint64_t controls_rejected_ = 0;
   uint64_t clients_lost_ = 0;
   uint64_t other_server_actions_ = 0;
+  uint64_t writes_failed_ = 0;
+  uint64_t takeovers_ = 0;
+  uint64_t lost_deferred_ = 0;
+  uint64_t log_rejected_ = 0, log_write_ = 0, log_timeout_ = 0;
   std::atomic<uint64_t> samples_lost_{0};
 
   // Shared-memory lockstep channel (docs/protocol.md): the offer segment
@@ -407,6 +479,14 @@ void SimServer::Impl::OnParticipantLost(const GuidPrefix& p) {
   cv_.notify_one();
 }
 
+void SimServer::Impl::OnParticipantFound(const GuidPrefix& p) {
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    inbox_.found.push_back(p);
+  }
+  cv_.notify_one();
+}
+
 void SimServer::Impl::Stop() {
   {
     std::lock_guard<std::mutex> lock(mu_);
@@ -507,13 +587,15 @@ Status SimServer::Impl::Init() {
   NAVSAFE_RETURN_IF_ERROR(dds::CreateWriter(data_pub_, topics.episode_event,
                                             dds::kQosEpisodeEventWriter, nullptr,
                                             fdds::StatusMask::none(), &event_w_));
-  NAVSAFE_RETURN_IF_ERROR(dds::CreateWriter(data_pub_, topics.control_reply, dds::kQosControlWriter,
-                                            nullptr, fdds::StatusMask::none(), &reply_w_));
+  NAVSAFE_RETURN_IF_ERROR(dds::CreateWriter(data_pub_, topics.control_reply,
+                                            dds::kQosControlReplyWriter, nullptr,
+                                            fdds::StatusMask::none(), &reply_w_));
   const auto data = fdds::StatusMask::data_available() << fdds::StatusMask::sample_lost();
   NAVSAFE_RETURN_IF_ERROR(dds::CreateReader(data_sub_, topics.action, dds::kQosActionReader,
                                             &action_listener_, data, &action_r_));
-  NAVSAFE_RETURN_IF_ERROR(dds::CreateReader(data_sub_, topics.action_batch, dds::kQosBatchReader,
-                                            &batch_listener_, data, &action_batch_r_));
+  NAVSAFE_RETURN_IF_ERROR(dds::CreateReader(data_sub_, topics.action_batch,
+                                            dds::kQosActionBatchReader, &batch_listener_, data,
+                                            &action_batch_r_));
   NAVSAFE_RETURN_IF_ERROR(dds::CreateReader(data_sub_, topics.control, dds::kQosControlReader,
                                             &control_listener_, fdds::StatusMask::data_available(),
                                             &control_r_));
@@ -663,7 +745,8 @@ void SimServer::Impl::PublishRow(int i, EnvOutput& o, int r) {
     msg::WorldState& w = o.world[r];
     w.server_id(cfg_.server_id);
     w.server_instance(instance_);
-    if (world_to_env_[i]) world_w_->write(&w, world_handles_[i]);
+    if (world_to_env_[i] && world_w_->write(&w, world_handles_[i]) != ReturnCode_t::RETCODE_OK)
+      WriteFailed("world state");
     if (world_to_batch_[i]) {
       if (world_rows_ == size_t(msg::BOUND_WORLD_BATCH_ROWS)) FlushWorldBatch(true);
       if (world_rows_ == 0) world_first_ns_ = dds::MonotonicNs();
@@ -699,7 +782,7 @@ void SimServer::Impl::PublishRow(int i, EnvOutput& o, int r) {
   obs_sample_.header(o.header[r]);
   obs_sample_.obs().assign(o.row(r), o.row(r) + o.dim);
   if (obs_w_->write(&obs_sample_, obs_handles_[i]) != ReturnCode_t::RETCODE_OK) {
-    spdlog::warn("env {}: observation write failed", i);
+    WriteFailed("observation");
   }
 }
 
@@ -709,12 +792,14 @@ void SimServer::Impl::Publish(int i, EnvOutput& o, int64_t now) {
     if (o.rows > 0) PublishRow(i, o, r++);
     o.end.server_id(cfg_.server_id);
     o.end.server_instance(instance_);
-    event_w_->write(&o.end, event_handles_[i]);
+    if (event_w_->write(&o.end, event_handles_[i]) != ReturnCode_t::RETCODE_OK)
+      WriteFailed("episode end event");
   }
   if (o.has_start) {
     o.start.server_id(cfg_.server_id);
     o.start.server_instance(instance_);
-    event_w_->write(&o.start, event_handles_[i]);
+    if (event_w_->write(&o.start, event_handles_[i]) != ReturnCode_t::RETCODE_OK)
+      WriteFailed("episode start event");
   }
   for (; r < o.rows; ++r) PublishRow(i, o, r);
   // The observation to answer is out: the lockstep timeout clock starts.
@@ -730,7 +815,7 @@ void SimServer::Impl::FlushWorldBatch(bool force) {
   world_batch_.states().resize(world_rows_);
   world_batch_.batch_seq(++world_batch_seq_);
   if (world_batch_w_->write(&world_batch_, world_batch_handle_) != ReturnCode_t::RETCODE_OK) {
-    spdlog::warn("world-state batch write failed");
+    WriteFailed("world-state batch");
   }
   world_rows_ = 0;
 }
@@ -743,7 +828,7 @@ void SimServer::Impl::FlushBatch() {
   if (!batch_sample_.headers().empty()) {
     batch_sample_.batch_seq(++batch_seq_);
     if (batch_w_->write(&batch_sample_, batch_handle_) != ReturnCode_t::RETCODE_OK) {
-      spdlog::warn("observation batch write failed");
+      WriteFailed("observation batch");
     }
     batch_sample_.headers().clear();
     batch_sample_.obs().clear();
@@ -781,12 +866,142 @@ void SimServer::Impl::HandleLost(const GuidPrefix& p) {
   if (ShmEpoch() != 0 && shm_owner_ == p) RevokeShm("its client was lost");
 }
 
-void SimServer::Impl::Reply(const msg::Control& c, bool ok, const std::string& error,
+bool SimServer::Impl::Owns(const GuidPrefix& p) const {
+  for (int i = 0; i < host_->num_envs(); ++i) {
+    if (host_->owner(i).set && host_->owner(i).prefix == p) return true;
+  }
+  return ShmEpoch() != 0 && shm_owner_ == p;
+}
+
+void SimServer::Impl::Lost(const GuidPrefix& p, int64_t now) {
+  const bool owner = Owns(p);
+  if (!owner && replies_.lower_bound(ReplyKey{p, ""}) == replies_.end()) return;
+  if (!owner && (replies_.lower_bound(ReplyKey{p, ""})->first.prefix != p)) return;
+  // Without DDS Security any process may take a live client's GUID prefix;
+  // when such a participant leaves, Fast DDS reports the prefix gone. The
+  // real owner announces itself every second (and sends samples): wait for
+  // that before dropping it.
+  const double grace = cfg_.cfg.client_lost_grace_s();
+  if (grace <= 0.0) {
+    HandleLost(p);
+    ForgetParticipant(p);
+    return;
+  }
+  if (pending_lost_.emplace(p, now + SecondsToNs(grace)).second) {
+    spdlog::info("participant {} reported gone; {} in {} s unless it shows life",
+                 dds::PrefixToString(p), owner ? "its envs go" : "its replies are forgotten",
+                 grace);
+  }
+}
+
+void SimServer::Impl::Alive(const GuidPrefix& p) {
+  if (pending_lost_.erase(p) == 0) return;
+  ++lost_deferred_;
+  spdlog::warn(
+      "participant {} was reported gone but is alive (another participant with its GUID "
+      "prefix left?): it keeps its envs",
+      dds::PrefixToString(p));
+}
+
+void SimServer::Impl::ApplyDueLosses(int64_t now) {
+  for (auto it = pending_lost_.begin(); it != pending_lost_.end();) {
+    if (it->second > now) {
+      ++it;
+      continue;
+    }
+    const GuidPrefix p = it->first;
+    it = pending_lost_.erase(it);
+    HandleLost(p);
+    ForgetParticipant(p);
+  }
+}
+
+void SimServer::Impl::WriteFailed(const char* what) {
+  ++writes_failed_;
+  if (LogBudget(&log_write_)) {
+    spdlog::warn("{} write failed ({} DDS write(s) failed so far)", what, writes_failed_);
+  }
+}
+
+SimServer::Impl::ReplyEntry* SimServer::Impl::ReplyEntryOf(const ReplyKey& key, int64_t now) {
+  auto it = replies_.find(key);
+  if (it == replies_.end()) {
+    if (replies_.size() >= size_t(cfg_.cfg.reply_table_size())) {
+      auto lru = replies_.begin();
+      for (auto j = replies_.begin(); j != replies_.end(); ++j) {
+        if (j->second.last_ns < lru->second.last_ns) lru = j;
+      }
+      DropReplyEntry(lru);
+    }
+    it = replies_.emplace(key, ReplyEntry()).first;
+    ReplyInstance& inst = reply_instances_[key.client];
+    if (inst.refs++ == 0) {
+      msg::ControlReply k;
+      k.server_id(cfg_.server_id);
+      k.client_id(key.client);
+      inst.handle = reply_w_->register_instance(&k);
+    }
+  }
+  it->second.last_ns = now;
+  return &it->second;
+}
+
+void SimServer::Impl::DropReplyEntry(std::map<ReplyKey, ReplyEntry>::iterator it) {
+  auto inst = reply_instances_.find(it->first.client);
+  if (inst != reply_instances_.end() && --inst->second.refs <= 0) {
+    // Frees the writer's instance (once acknowledged) and tells readers
+    // the instance has no writer.
+    msg::ControlReply k;
+    k.server_id(cfg_.server_id);
+    k.client_id(it->first.client);
+    if (inst->second.handle != eprosima::fastrtps::rtps::c_InstanceHandle_Unknown &&
+        reply_w_->unregister_instance(&k, inst->second.handle) != ReturnCode_t::RETCODE_OK) {
+      WriteFailed("control reply unregister");
+    }
+    reply_instances_.erase(inst);
+  }
+  replies_.erase(it);
+}
+
+void SimServer::Impl::AgeReplies(int64_t now) {
+  const int64_t quiet = SecondsToNs(cfg_.cfg.client_quiet_s());
+  for (auto it = replies_.begin(); it != replies_.end();) {
+    auto next = std::next(it);
+    if (now - it->second.last_ns >= quiet) DropReplyEntry(it);
+    it = next;
+  }
+}
+
+void SimServer::Impl::ForgetParticipant(const GuidPrefix& p) {
+  for (auto it = replies_.lower_bound(ReplyKey{p, ""});
+       it != replies_.end() && it->first.prefix == p;) {
+    auto next = std::next(it);
+    DropReplyEntry(it);
+    it = next;
+  }
+}
+
+void SimServer::Impl::WriteReply(const msg::ControlReply& r) {
+  auto inst = reply_instances_.find(r.client_id().c_str());
+  const bool ok =
+      inst != reply_instances_.end() &&
+              inst->second.handle != eprosima::fastrtps::rtps::c_InstanceHandle_Unknown
+          ? reply_w_->write(const_cast<msg::ControlReply*>(&r), inst->second.handle) ==
+                ReturnCode_t::RETCODE_OK
+          : reply_w_->write(const_cast<msg::ControlReply*>(&r));  // bool in Fast DDS 2.9
+  if (!ok) WriteFailed("control reply");
+}
+
+void SimServer::Impl::Reply(const ControlIn& in, bool ok, const std::string& error,
                             const std::vector<uint32_t>& envs, uint64_t shm_epoch) {
+  const msg::Control& c = in.c;
   if (!ok) {
     ++controls_rejected_;
-    spdlog::warn("control {} from '{}' rejected: {}", int(c.command()), c.client_id().c_str(),
-                 error);
+    if (LogBudget(&log_rejected_)) {
+      spdlog::warn("control {} from '{}' ({}) rejected: {} ({} rejected so far)", int(c.command()),
+                   c.client_id().c_str(), dds::PrefixToString(in.sender), error,
+                   controls_rejected_);
+    }
   }
   reply_sample_.server_id(cfg_.server_id);
   reply_sample_.client_id(c.client_id());
@@ -796,10 +1011,12 @@ void SimServer::Impl::Reply(const msg::Control& c, bool ok, const std::string& e
   reply_sample_.error(error.substr(0, 255));
   reply_sample_.env_ids(envs);
   reply_sample_.shm_epoch(shm_epoch);
-  reply_w_->write(&reply_sample_);
+  ReplyEntry* e = ReplyEntryOf(ReplyKey{in.sender, c.client_id().c_str()}, dds::MonotonicNs());
+  WriteReply(reply_sample_);
   spdlog::debug("reply to '{}' request {}: {}", c.client_id().c_str(), c.request_id(),
                 ok ? "ok" : error);
-  last_reply_[c.client_id().c_str()] = {c.request_id(), reply_sample_};
+  e->request_id = c.request_id();
+  e->reply = reply_sample_;
 }
 
 void SimServer::Impl::HandleControl(const ControlIn& in) {
@@ -811,11 +1028,13 @@ void SimServer::Impl::HandleControl(const ControlIn& in) {
     ++controls_rejected_;  // not for us (a client publishing in our partition by mistake)
     return;
   }
+  Alive(in.sender);
   // Retries carry the same request id: answer again, do not redo.
   const std::string client = c.client_id().c_str();
-  if (auto it = last_reply_.find(client);
-      it != last_reply_.end() && c.request_id() != 0 && c.request_id() <= it->second.first) {
-    if (c.request_id() == it->second.first) reply_w_->write(&it->second.second);
+  if (auto it = replies_.find(ReplyKey{in.sender, client});
+      it != replies_.end() && c.request_id() != 0 && c.request_id() <= it->second.request_id) {
+    it->second.last_ns = dds::MonotonicNs();
+    if (c.request_id() == it->second.request_id) WriteReply(it->second.reply);
     return;
   }
   const int k = host_->num_envs();
@@ -826,11 +1045,11 @@ void SimServer::Impl::HandleControl(const ControlIn& in) {
     std::vector<bool> seen(k, false);
     for (uint32_t e : c.env_ids()) {
       if (e >= uint32_t(k)) {
-        return Reply(c, false,
+        return Reply(in, false,
                      "env id " + std::to_string(e) + " is out of [0, " + std::to_string(k) + ")",
                      {});
       }
-      if (seen[e]) return Reply(c, false, "env id " + std::to_string(e) + " is listed twice", {});
+      if (seen[e]) return Reply(in, false, "env id " + std::to_string(e) + " is listed twice", {});
       seen[e] = true;
       envs.push_back(e);
     }
@@ -844,7 +1063,7 @@ void SimServer::Impl::HandleControl(const ControlIn& in) {
     for (uint32_t e : envs) {
       const Owner& o = host_->owner(int(e));
       if (o.set && o.prefix != in.sender && host_->phase(int(e)) == msg::PHASE_RUNNING) {
-        return Reply(c, false,
+        return Reply(in, false,
                      "env " + std::to_string(e) + " is running an episode of client '" +
                          o.client_id + "' (a keep_owner reset waits for its end, or set takeover)",
                      {});
@@ -854,11 +1073,36 @@ void SimServer::Impl::HandleControl(const ControlIn& in) {
     for (uint32_t e : envs) {
       const Owner& o = host_->owner(int(e));
       if (o.set && o.prefix != in.sender) {
-        return Reply(c, false,
+        return Reply(in, false,
                      "env " + std::to_string(e) + " is owned by client '" + o.client_id +
                          "' (set takeover to take it)",
                      {});
       }
+    }
+  }
+  // Takeover is never silent: refused where the config forbids it, else
+  // logged and counted per env taken from another live owner. Without DDS
+  // Security any participant may set the flag (docs/security.md).
+  if (c.takeover() && (owned_cmd || keep_owner)) {
+    std::vector<uint32_t> taken;
+    for (uint32_t e : envs) {
+      const Owner& o = host_->owner(int(e));
+      if (o.set && o.prefix != in.sender &&
+          (!keep_owner || host_->phase(int(e)) == msg::PHASE_RUNNING))
+        taken.push_back(e);
+    }
+    if (!taken.empty() && !cfg_.cfg.allow_takeover()) {
+      return Reply(in, false,
+                   "env " + std::to_string(taken[0]) + " is owned by client '" +
+                       host_->owner(int(taken[0])).client_id +
+                       "' and this server refuses takeover (allow_takeover: false)",
+                   {});
+    }
+    for (uint32_t e : taken) {
+      ++takeovers_;
+      spdlog::warn("env {}: takeover by client '{}' ({}) from client '{}' ({}), command {}", e,
+                   client, dds::PrefixToString(in.sender), host_->owner(int(e)).client_id,
+                   dds::PrefixToString(host_->owner(int(e)).prefix), int(c.command()));
     }
   }
   const int64_t now = dds::MonotonicNs();
@@ -876,7 +1120,7 @@ void SimServer::Impl::HandleControl(const ControlIn& in) {
       r.evaluation = c.evaluation();
       r.request_id = c.request_id();
       Status st = host_->PrepareReset(&r);
-      if (!st.ok()) return Reply(c, false, st.message(), {});
+      if (!st.ok()) return Reply(in, false, st.message(), {});
       const bool shm = !keep_owner && c.batched() && c.shm() && GrantShm(in.sender);
       std::string errors;
       for (uint32_t e : envs) {
@@ -899,14 +1143,14 @@ void SimServer::Impl::HandleControl(const ControlIn& in) {
         const Owner& drv = host_->owner(i);
         Emit(i, !keep_owner ? &in.sender : (drv.set ? &drv.prefix : nullptr), now);
       }
-      return Reply(c, errors.empty(), errors, envs, shm ? ShmEpoch() : 0);
+      return Reply(in, errors.empty(), errors, envs, shm ? ShmEpoch() : 0);
     }
     case msg::CONTROL_PAUSE:
       for (uint32_t e : envs) {
         host_->Pause(int(e));
         published_ns_[e] = 0;
       }
-      return Reply(c, true, "", envs);
+      return Reply(in, true, "", envs);
     case msg::CONTROL_RESUME: {
       const bool shm = c.batched() && c.shm() && GrantShm(in.sender);
       for (uint32_t e : envs) {
@@ -917,11 +1161,22 @@ void SimServer::Impl::HandleControl(const ControlIn& in) {
         PrepareOutput(i);
         if (host_->Resume(i, &out_[i])) Emit(i, &in.sender, now);
       }
-      return Reply(c, true, "", envs, shm ? ShmEpoch() : 0);
+      return Reply(in, true, "", envs, shm ? ShmEpoch() : 0);
     }
     case msg::CONTROL_SET_STAGE: {
-      Status st = host_->SetStage(c.stage());
-      return Reply(c, st.ok(), st.ok() ? "" : st.message(), envs);
+      // The stage of the envs listed (empty: all): each must be the
+      // sender's or nobody's; another client's curriculum is its own.
+      for (uint32_t e : envs) {
+        const Owner& o = host_->owner(int(e));
+        if (o.set && o.prefix != in.sender) {
+          return Reply(in, false,
+                       "env " + std::to_string(e) + " is owned by client '" + o.client_id +
+                           "': only its owner sets its curriculum stage",
+                       {});
+        }
+      }
+      Status st = host_->SetStage(c.stage(), envs);
+      return Reply(in, st.ok(), st.ok() ? "" : st.message(), envs);
     }
     case msg::CONTROL_RELEASE:
       for (uint32_t e : envs) {
@@ -930,11 +1185,11 @@ void SimServer::Impl::HandleControl(const ControlIn& in) {
         published_ns_[e] = 0;
         shm_env_[e] = 0;
       }
-      return Reply(c, true, "", envs);
+      return Reply(in, true, "", envs);
     default:
       break;
   }
-  Reply(c, false, "unknown command " + std::to_string(int(c.command())), {});
+  Reply(in, false, "unknown command " + std::to_string(int(c.command())), {});
 }
 
 void SimServer::Impl::HandleAction(const ActionIn& in, int64_t now) {
@@ -942,6 +1197,7 @@ void SimServer::Impl::HandleAction(const ActionIn& in, int64_t now) {
     ++other_server_actions_;
     return;
   }
+  if (!pending_lost_.empty()) Alive(in.sender);
   const ActionVerdict v = host_->Offer(int(in.env), in.episode, in.step, in.a, in.sender);
   if (v != ActionVerdict::kAccepted) {
     spdlog::debug("action for env {} (episode {}, step {}) dropped: {}", in.env, in.episode,
@@ -969,6 +1225,14 @@ void SimServer::Impl::CheckTimeouts(int64_t now) {
     if (host_->phase(i) != msg::PHASE_RUNNING || host_->has_pending(i)) continue;
     if (now - published_ns_[i] < tn) continue;
     host_->CountTimeout(i);
+    if (LogBudget(&log_timeout_)) {
+      spdlog::warn(
+          "env {}: no action for step {} of episode {} within {} s; policy {} ({} "
+          "timeout(s) so far)",
+          i, host_->step(i), host_->episode_id(i), t,
+          server_config::TimeoutPolicy_Name(cfg_.cfg.timeout_policy()),
+          host_->counters().action_timeouts);
+    }
     published_ns_[i] = 0;
     switch (cfg_.cfg.timeout_policy()) {
       case server_config::TIMEOUT_HOLD:
@@ -1125,6 +1389,10 @@ void SimServer::Impl::PublishStatus(msg::ServerState state) {
   sc.shm_grants(shm_grants_);
   sc.shm_rejected(shm_rejected_.load());
   sc.shm_fallbacks(shm_fallbacks_);
+  sc.writes_failed(writes_failed_);
+  sc.reply_instances(reply_instances_.size());
+  sc.takeovers(takeovers_);
+  sc.lost_deferred(lost_deferred_);
   s.envs().resize(size_t(host_->num_envs()));
   for (int i = 0; i < host_->num_envs(); ++i) {
     msg::EnvStatus& e = s.envs()[size_t(i)];
@@ -1138,7 +1406,8 @@ void SimServer::Impl::PublishStatus(msg::ServerState state) {
   }
   s.shm_segment(shm_offer_ ? shm_offer_->name() : std::string());
   s.boot_id(boot_id_);
-  status_w_->write(&status_sample_, status_handle_);
+  if (status_w_->write(&status_sample_, status_handle_) != ReturnCode_t::RETCODE_OK)
+    WriteFailed("server status");
 }
 
 int64_t SimServer::Impl::NextDeadline(int64_t now) const {
@@ -1171,12 +1440,15 @@ int64_t SimServer::Impl::NextDeadline(int64_t now) const {
   for (int i = 0; i < host_->num_envs(); ++i) {
     if (gated_[i]) d = std::min(d, gate_deadline_[i]);
   }
+  for (const auto& [p, when] : pending_lost_) d = std::min(d, when);
+  if (!replies_.empty()) d = std::min(d, next_age_ns_);
   return std::max(d, now);
 }
 
 void SimServer::Impl::RunRound(Inbox& in) {
   int64_t now = dds::MonotonicNs();
-  for (const GuidPrefix& p : in.lost) HandleLost(p);
+  for (const GuidPrefix& p : in.lost) Lost(p, now);
+  for (const GuidPrefix& p : in.found) Alive(p);
   for (const ControlIn& ci : in.controls) HandleControl(ci);
   for (const ActionIn& a : in.actions) HandleAction(a, now);
   if (in.match_changed || !in.controls.empty()) CheckGates(now, false);
@@ -1194,6 +1466,11 @@ void SimServer::Impl::RunRound(Inbox& in) {
   now = dds::MonotonicNs();
   CheckGates(now, false);
   FlushBatch();
+  ApplyDueLosses(now);
+  if (now >= next_age_ns_) {
+    AgeReplies(now);
+    next_age_ns_ = now + kNsPerS / 2;
+  }
   if (now >= next_status_ns_) {
     PublishStatus(msg::SERVER_RUNNING);
     next_status_ns_ = now + SecondsToNs(cfg_.cfg.status_period_s());

@@ -37,3 +37,13 @@ if(NAVSAFE_BUILD_BENCH)  # the target is defined in bench/, after tests/
                              NAVSAFE_BENCH_DDS_EXE="$<TARGET_FILE:navsafe-bench-dds>")
   add_dependencies(bench_dds_test navsafe-bench-dds)
 endif()
+
+# Issue 28's hostile-domain tests: a helper that joins with another
+# participant's GUID prefix, and the tests that use it.
+add_executable(navsafe_test_spoof_peer ${CMAKE_CURRENT_SOURCE_DIR}/spoof_peer_main.cpp)
+target_link_libraries(navsafe_test_spoof_peer PRIVATE navsafe::idl)
+target_compile_options(navsafe_test_spoof_peer PRIVATE ${NAVSAFE_WARNINGS})
+navsafe_server_test(hardening_test integration 120)
+target_compile_definitions(hardening_test PRIVATE
+                           NAVSAFE_SPOOF_PEER_EXE="$<TARGET_FILE:navsafe_test_spoof_peer>")
+add_dependencies(hardening_test navsafe_test_spoof_peer)

@@ -188,6 +188,12 @@ class Client::Impl {
     bool st_ended = false;
     msg::StepHeader st_final_header;
     std::vector<float> st_final;
+    // The last action sent and the observation it answers (mu_): re-sent
+    // while the slot's newest row is still that observation.
+    bool sent = false;
+    uint64_t sent_ep = 0;
+    uint32_t sent_step = 0;
+    Action sent_act;
   };
 
   explicit Impl(const ClientOptions& o) : opt_(o) {}
@@ -238,6 +244,9 @@ class Client::Impl {
     return Status::Ok();
   }
   Status Control(Link* l, msg::Control c, Clock::time_point deadline, msg::ControlReply* reply);
+  // Sends again, over DDS, the last action of each of `slots` whose newest
+  // row is still the observation that action answered.
+  void ResendActions(const std::vector<int>& slots);
   Status WaitReady(const std::vector<int>& slots, Clock::time_point deadline, const char* what);
   void CopyOut(const std::vector<int>& slots);
   Status ResetSlots(const std::vector<int>& slots, const ResetSpec& spec, bool takeover,
@@ -616,9 +625,9 @@ Status Client::Impl::GetLink(const std::string& id, Link** out) {
                                             &l->obs_cb, rm, &l->obs_r));
   NAVSAFE_RETURN_IF_ERROR(dds::CreateReader(l->sub, topics.observation_batch, dds::kQosBatchReader,
                                             &l->batch_cb, rm, &l->batch_r));
-  NAVSAFE_RETURN_IF_ERROR(dds::CreateReader(l->sub, topics.control_reply, dds::kQosControlReader,
-                                            &l->reply_cb, fdds::StatusMask::data_available(),
-                                            &l->reply_r));
+  NAVSAFE_RETURN_IF_ERROR(dds::CreateReader(l->sub, topics.control_reply,
+                                            dds::kQosControlReplyReader, &l->reply_cb,
+                                            fdds::StatusMask::data_available(), &l->reply_r));
   if (opt_.subscribe_events) {
     NAVSAFE_RETURN_IF_ERROR(dds::CreateReader(l->sub, topics.episode_event,
                                               dds::kQosEpisodeEventReader, &l->event_cb,
@@ -761,6 +770,25 @@ Status Client::Impl::WaitReady(const std::vector<int>& slots, Clock::time_point 
     for (Link* l : polled) l->shm->SetPolling(shm::Dir::kDown, false);
   }
   lock.lock();
+  // Lockstep re-send: wake every action_resend_s and send again what is
+  // still unanswered.
+  const auto resend = std::chrono::microseconds(int64_t(opt_.action_resend_s * 1e6));
+  while (!finished && opt_.action_resend_s > 0.0) {
+    const auto wake = std::min(deadline, Clock::now() + resend);
+    if (cv_.wait_until(lock, wake, done)) {
+      finished = true;
+      break;
+    }
+    if (Clock::now() >= deadline) break;
+    std::vector<int> waiting;
+    for (int i : slots) {
+      const Slot& s = slots_[size_t(i)];
+      if (s.await == Await::kStep && !s.st_ready) waiting.push_back(i);
+    }
+    lock.unlock();
+    ResendActions(waiting);
+    lock.lock();
+  }
   if (!finished && !cv_.wait_until(lock, deadline, done)) {
     std::string missing;
     int n = 0;
@@ -775,6 +803,66 @@ Status Client::Impl::WaitReady(const std::vector<int>& slots, Clock::time_point 
   }
   if (!problem.empty()) return Status::Unavailable(std::string(what) + ": " + problem);
   return Status::Ok();
+}
+
+void Client::Impl::ResendActions(const std::vector<int>& slots) {
+  struct Out {
+    Link* link;
+    bool batched;
+    uint32_t env;
+    uint64_t ep;
+    uint32_t step;
+    Action a;
+  };
+  std::vector<Out> out;
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    for (int i : slots) {
+      const Slot& s = slots_[size_t(i)];
+      if (!s.sent || s.link == nullptr || s.ep != s.sent_ep || s.step != s.sent_step) continue;
+      out.push_back(Out{s.link, s.batched || s.shm, uint32_t(s.ref.env_id), s.sent_ep, s.sent_step,
+                        s.sent_act});
+    }
+    stats_.actions_resent += out.size();
+  }
+  if (!out.empty()) spdlog::debug("client: re-sending {} unanswered action(s)", out.size());
+  // One batch per server for batched slots (the channel's included: the
+  // server takes them from either), one sample per env otherwise.
+  std::map<Link*, msg::ActionBatch> batches;
+  for (const Out& o : out) {
+    if (o.batched) {
+      msg::ActionEntry e;
+      e.env_id(o.env);
+      e.episode_id(o.ep);
+      e.step(o.step);
+      e.v_mps(o.a.v_mps);
+      e.w_radps(o.a.w_radps);
+      batches[o.link].actions().push_back(e);
+      continue;
+    }
+    msg::Action a;
+    a.server_id(o.link->id);
+    a.env_id(o.env);
+    a.episode_id(o.ep);
+    a.step(o.step);
+    a.v_mps(o.a.v_mps);
+    a.w_radps(o.a.w_radps);
+    InstanceHandle_t hd;
+    {
+      std::lock_guard<std::mutex> lock(mu_);
+      hd = o.link->action_handles[size_t(o.env)];
+    }
+    const bool ok = hd == eprosima::fastrtps::rtps::c_InstanceHandle_Unknown
+                        ? o.link->action_w->write(&a)
+                        : o.link->action_w->write(&a, hd) == ReturnCode_t::RETCODE_OK;
+    if (!ok) spdlog::warn("client: re-sent action to '{}' failed", o.link->id);
+  }
+  for (auto& [l, b] : batches) {
+    b.server_id(l->id);
+    b.batch_seq(++l->batch_seq);
+    if (l->batch_w->write(&b, l->batch_handle) != ReturnCode_t::RETCODE_OK)
+      spdlog::warn("client: re-sent action batch to '{}' failed", l->id);
+  }
 }
 
 void Client::Impl::CopyOut(const std::vector<int>& slots) {
@@ -1037,6 +1125,10 @@ Status Client::SendActions(const std::vector<int>& slots, const Action* actions)
       if (h.done()) continue;  // finished without auto-reset: Reset it
       s.await = Impl::Await::kStep;
       s.st_ready = false;
+      s.sent = true;
+      s.sent_ep = h.episode_id();
+      s.sent_step = h.step();
+      s.sent_act = actions[i];
       if (s.shm && s.link->shm != nullptr) {
         shm::ActEntry e{};
         e.env_id = uint32_t(s.ref.env_id);
@@ -1131,7 +1223,17 @@ Status Client::WaitObservation(int slot, double timeout_s, uint64_t* seq, msg::S
   std::unique_lock<std::mutex> lock(m.mu_);
   Impl::Slot& s = m.slots_[size_t(slot)];
   const uint64_t after = *seq;
-  if (!m.cv_.wait_until(lock, Deadline(timeout_s), [&] { return s.seq > after && s.have; })) {
+  const auto deadline = Deadline(timeout_s);
+  auto fresh = [&] { return s.seq > after && s.have; };
+  // Re-send the action that answered the newest row while none comes.
+  while (m.opt_.action_resend_s > 0.0 && !fresh()) {
+    const auto wake = std::min(deadline, Deadline(m.opt_.action_resend_s));
+    if (m.cv_.wait_until(lock, wake, fresh) || Clock::now() >= deadline) break;
+    lock.unlock();
+    m.ResendActions({slot});
+    lock.lock();
+  }
+  if (!m.cv_.wait_until(lock, deadline, fresh)) {
     const std::string p = m.ServerProblem(s);
     return Status::Unavailable("no observation for slot " + std::to_string(slot) +
                                (p.empty() ? std::string() : ": " + p));
@@ -1155,6 +1257,10 @@ Status Client::SendAction(int slot, const Action& act) {
       return Status::InvalidArgument("slot " + std::to_string(slot) + " has no observation");
     ep = s.ep;
     step = s.step;
+    s.sent = true;
+    s.sent_ep = ep;
+    s.sent_step = step;
+    s.sent_act = act;
   }
   if (s.batched) {
     msg::ActionEntry e;
@@ -1208,6 +1314,15 @@ Status Client::SetStage(const std::string& server_id, int stage, double timeout_
   msg::Control c;
   c.command(msg::CONTROL_SET_STAGE);
   c.stage(stage);
+  // The envs this client drives there (a server refuses to change envs
+  // another client owns; clients sharing a server set their own); none
+  // attached: every env.
+  {
+    std::lock_guard<std::mutex> lock(impl_->mu_);
+    for (const Impl::Slot& s : impl_->slots_) {
+      if (s.ref.server_id == server_id) c.env_ids().push_back(uint32_t(s.ref.env_id));
+    }
+  }
   return SendControl(server_id, c, timeout_s);
 }
 

@@ -48,6 +48,8 @@ inline constexpr const char* kQosActionWriter = "navsafe.action.writer";
 inline constexpr const char* kQosActionReader = "navsafe.action.reader";
 inline constexpr const char* kQosBatchWriter = "navsafe.batch.writer";
 inline constexpr const char* kQosBatchReader = "navsafe.batch.reader";
+// The server's action-batch reader (KEEP_ALL: see the QoS file).
+inline constexpr const char* kQosActionBatchReader = "navsafe.action_batch.reader";
 inline constexpr const char* kQosWorldStateWriter = "navsafe.world_state.writer";
 inline constexpr const char* kQosWorldStateReader = "navsafe.world_state.reader";
 inline constexpr const char* kQosWorldBatchWriter = "navsafe.world_state_batch.writer";
@@ -56,6 +58,9 @@ inline constexpr const char* kQosEpisodeEventWriter = "navsafe.episode_event.wri
 inline constexpr const char* kQosEpisodeEventReader = "navsafe.episode_event.reader";
 inline constexpr const char* kQosControlWriter = "navsafe.control.writer";
 inline constexpr const char* kQosControlReader = "navsafe.control.reader";
+// Control replies (instances: server id x client id).
+inline constexpr const char* kQosControlReplyWriter = "navsafe.control_reply.writer";
+inline constexpr const char* kQosControlReplyReader = "navsafe.control_reply.reader";
 inline constexpr const char* kQosStatusWriter = "navsafe.status.writer";
 inline constexpr const char* kQosStatusReader = "navsafe.status.reader";
 

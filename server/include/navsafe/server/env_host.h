@@ -143,9 +143,16 @@ class EnvHost {
   const Env& env(int i) const { return *slots_[i].env; }
 
   // Curriculum stage: humans per episode for RESET_STREAM/RESET_SEED from
-  // the next reset on. Errors name the bad stage.
+  // the next reset on, for every env, or for `envs` only (each env keeps its
+  // own stage from then on: clients that share a server set their own).
+  // Errors name the bad stage.
   Status SetStage(int stage);
+  Status SetStage(int stage, const std::vector<uint32_t>& envs);
   int num_humans() const { return num_humans_; }
+  // Humans of env i's next random episode (its own stage, else the host's).
+  int num_humans(int i) const {
+    return slots_[i].num_humans >= 0 ? slots_[i].num_humans : num_humans_;
+  }
   int stage() const { return stage_; }
 
   // Checks `r` (loads a scenario file once) so that Reset() cannot fail for
@@ -197,6 +204,7 @@ class EnvHost {
     uint64_t seed = 0;
     Owner owner;
     bool batched = false;
+    int num_humans = -1;  // its curriculum stage's humans (-1: the host's)
     // Lockstep: the action waiting to be applied, and the last accepted
     // (episode, step) to tell duplicates from late actions.
     bool has_pending = false;

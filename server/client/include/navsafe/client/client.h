@@ -37,6 +37,14 @@ struct ClientOptions {
   bool shm = true;
   // How long AwaitStep polls a channel before it sleeps [us, 0..100000].
   int shm_poll_us = 500;
+  // Lockstep: an action whose step has not advanced after this long is sent
+  // again over DDS, and again after each further interval, until the step
+  // advances or the wait times out (AwaitStep / Step / WaitObservation).
+  // The server takes one action per step and counts the rest as
+  // duplicates, so a lost action (a dropped sample, a writer re-matched
+  // after a discovery hiccup) costs this delay instead of a deadlock. 0:
+  // never re-send [s].
+  double action_resend_s = 1.0;
 };
 
 // NAVSAFE_SHM=0|1, when set, into *shm (unset: *shm unchanged; another
@@ -93,6 +101,7 @@ struct ClientStats {
   uint64_t rows_unattached = 0;  // for envs this client did not attach
   uint64_t rows_malformed = 0;   // wrong size
   uint64_t control_retries = 0;
+  uint64_t actions_resent = 0;  // actions sent again (ClientOptions.action_resend_s)
 };
 
 class Client {
@@ -156,6 +165,8 @@ class Client {
   Status Pause(const std::vector<int>& slots, double timeout_s);
   Status Resume(const std::vector<int>& slots, double timeout_s);
   Status Release(const std::vector<int>& slots, double timeout_s);
+  // Curriculum stage of the envs this client has attached on `server_id`
+  // (none attached: every env); refused for envs another client owns.
   Status SetStage(const std::string& server_id, int stage, double timeout_s);
   // Any command to one server; fills server_id, client_id and request_id.
   Status SendControl(const std::string& server_id, msg::Control c, double timeout_s,
