@@ -45,7 +45,9 @@ add_library(navsafe_common STATIC
   src/record.cpp)
 add_library(navsafe::common ALIAS navsafe_common)
 target_include_directories(navsafe_common PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+find_package(ZLIB REQUIRED)  # CRC-32 of record entries
 target_link_libraries(navsafe_common PUBLIC navsafe::proto box2d::box2d spdlog::spdlog)
+target_link_libraries(navsafe_common PRIVATE ZLIB::ZLIB)
 target_compile_options(navsafe_common PRIVATE ${NAVSAFE_WARNINGS} -ffp-contract=off -O3)
 set_target_properties(navsafe_common PROPERTIES POSITION_INDEPENDENT_CODE ON)
 

@@ -332,7 +332,7 @@ Status PlayView(const Options& opt, const navsafe::agent::pb::Checkpoint& ckpt,
                       navsafe::eval::InfoFromEnv(*envs[i])));
     navsafe::eval::SampleFromEnv(*envs[i], nullptr, false, &sample);
     accs[i].Add(sample);
-    if (!opt.records.empty()) rec.BeginEpisode(*envs[i]);
+    if (!opt.records.empty()) return rec.BeginEpisode(*envs[i]);
     return Status::Ok();
   };
   for (int i = 0; i < n; ++i) {
@@ -361,21 +361,22 @@ Status PlayView(const Options& opt, const navsafe::agent::pb::Checkpoint& ckpt,
       const navsafe::StepInfo info = envs[i]->Step(actions[j]);
       navsafe::eval::SampleFromEnv(*envs[i], &info, false, &sample);
       accs[i].Add(sample);
-      if (!opt.records.empty()) rec.AddStep(*envs[i], info);
+      if (!opt.records.empty()) NAVSAFE_RETURN_IF_ERROR(rec.AddStep(*envs[i], info));
       if (!info.done) continue;
       navsafe::eval::EpisodeEnd end;
       end.outcome = info.outcome;
       end.steps = envs[i]->state().step;
       agg.Add(accs[i].End(end));
       if (!opt.records.empty()) {
-        rec.EndEpisode(info.outcome, envs[i]->state().step, envs[i]->state().path_length_m);
+        NAVSAFE_RETURN_IF_ERROR(
+            rec.EndEpisode(info.outcome, envs[i]->state().step, envs[i]->state().path_length_m));
       }
       ++done;
       st = start_next(i);
       if (!st.ok()) return st;
     }
   }
-  if (!opt.records.empty()) rec.Close();
+  if (!opt.records.empty()) NAVSAFE_RETURN_IF_ERROR(rec.Close());
 
   out->encounter = encounter;
   return Status::Ok();

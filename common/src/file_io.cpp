@@ -1,6 +1,8 @@
 #include "navsafe/common/file_io.h"
 
+#include <fcntl.h>
 #include <sys/stat.h>
+#include <unistd.h>
 
 #include <cerrno>
 #include <cstdio>
@@ -9,6 +11,39 @@
 #include <memory>
 
 namespace navsafe {
+
+Status WriteFileAtomic(const std::string& path, const std::string& bytes) {
+  const std::string tmp = path + ".tmp-" + std::to_string(::getpid());
+  auto fail = [&](const char* what, int fd) {
+    const std::string why = std::strerror(errno);
+    if (fd >= 0) ::close(fd);
+    ::unlink(tmp.c_str());
+    return Status::IoError(path + ": " + what + " failed (" + why + "); the file is unchanged");
+  };
+  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  if (fd < 0) {
+    return Status::IoError(path + ": cannot write (" + std::strerror(errno) +
+                           "); the file is unchanged");
+  }
+  size_t done = 0;
+  while (done < bytes.size()) {
+    const ssize_t n = ::write(fd, bytes.data() + done, bytes.size() - done);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) return fail("write", fd);
+    done += size_t(n);
+  }
+  if (::fsync(fd) != 0) return fail("fsync", fd);
+  if (::close(fd) != 0) return fail("close", -1);
+  if (::rename(tmp.c_str(), path.c_str()) != 0) return fail("rename", -1);
+  // The rename itself reaches the disk with the folder's fsync.
+  const std::string dir = std::filesystem::path(path).parent_path().string();
+  const int dfd = ::open(dir.empty() ? "." : dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+  if (dfd >= 0) {
+    ::fsync(dfd);
+    ::close(dfd);
+  }
+  return Status::Ok();
+}
 
 Status ReadWholeFile(const std::string& path, const std::string& what, size_t max_bytes,
                      std::string* out) {

@@ -6,6 +6,9 @@
 
 #include <fcntl.h>
 #include <unistd.h>
+#include <zlib.h>
+
+#include <cstring>
 
 namespace navsafe {
 
@@ -39,16 +42,62 @@ record::StepRecord MakeStepRecord(const Env& env, const StepInfo* info) {
   return r;
 }
 
+namespace {
+
+uint32_t Crc32(const std::string& b) {
+  return static_cast<uint32_t>(
+      crc32(0L, reinterpret_cast<const Bytef*>(b.data()), static_cast<uInt>(b.size())));
+}
+
+void PutVarint(uint32_t v, std::string* out) {
+  while (v >= 0x80) {
+    out->push_back(static_cast<char>((v & 0x7f) | 0x80));
+    v >>= 7;
+  }
+  out->push_back(static_cast<char>(v));
+}
+
+}  // namespace
+
 Status RecordWriter::Open(const std::string& path, bool append) {
+  path_ = path;
+  version_ = 2;
+  bool fresh = true;
+  if (append) {
+    // Continue an existing file in its own version.
+    std::ifstream in(path, std::ios::binary);
+    char first = 0;
+    if (in && in.get(first)) {
+      fresh = false;
+      version_ = first == '\0' ? 2 : 1;
+    }
+  }
   out_.open(path, std::ios::binary | (append ? std::ios::app : std::ios::trunc));
   if (!out_) return Status::IoError(path + ": cannot open record file for writing");
+  if (fresh) out_.write(kRecordMagicV2, sizeof(kRecordMagicV2));
+  if (!out_) return Status::IoError(path + ": record write failed");
   return Status::Ok();
 }
 
 Status RecordWriter::Write(const record::RecordEntry& e) {
-  if (!google::protobuf::util::SerializeDelimitedToOstream(e, &out_)) {
-    return Status::IoError("record write failed");
+  if (!out_.is_open()) return Status::IoError(path_ + ": record file is not open");
+  if (version_ == 1) {
+    if (!google::protobuf::util::SerializeDelimitedToOstream(e, &out_)) {
+      return Status::IoError(path_ + ": record write failed");
+    }
+    return Status::Ok();
   }
+  buf_.clear();
+  if (!e.SerializeToString(&buf_)) return Status::Internal(path_ + ": record entry too large");
+  std::string head;
+  PutVarint(static_cast<uint32_t>(buf_.size()), &head);
+  const uint32_t crc = Crc32(buf_);
+  char tail[4] = {char(crc & 0xff), char((crc >> 8) & 0xff), char((crc >> 16) & 0xff),
+                  char((crc >> 24) & 0xff)};
+  out_.write(head.data(), std::streamsize(head.size()));
+  out_.write(buf_.data(), std::streamsize(buf_.size()));
+  out_.write(tail, 4);
+  if (!out_) return Status::IoError(path_ + ": record write failed (disk full?)");
   return Status::Ok();
 }
 
@@ -82,11 +131,88 @@ Status RecordWriter::EndEpisode(Outcome outcome, int32_t steps, double path_leng
   e.mutable_footer()->set_path_length(static_cast<float>(path_length_m));
   NAVSAFE_RETURN_IF_ERROR(Write(e));
   out_.flush();
-  return out_ ? Status::Ok() : Status::IoError("record flush failed");
+  return out_ ? Status::Ok() : Status::IoError(path_ + ": record write failed (disk full?)");
 }
 
 Status RecordWriter::Close() {
+  if (!out_.is_open()) return Status::Ok();
+  out_.flush();
+  const bool ok = static_cast<bool>(out_);
   out_.close();
+  if (!ok || out_.fail()) return Status::IoError(path_ + ": record write failed (disk full?)");
+  return Status::Ok();
+}
+
+RecordEntryReader::RecordEntryReader(google::protobuf::io::ZeroCopyInputStream* in,
+                                     std::string name)
+    : in_(in), name_(std::move(name)) {}
+
+Status RecordEntryReader::Next(record::RecordEntry* e, bool* end, bool* truncated) {
+  *end = false;
+  *truncated = false;
+  if (version_ == 0) {
+    // Peek at the first byte: zero starts the version-2 magic.
+    const void* data = nullptr;
+    int size = 0;
+    while (size == 0) {
+      if (!in_->Next(&data, &size)) {
+        *end = true;  // an empty file
+        version_ = 2;
+        return Status::Ok();
+      }
+    }
+    const bool v2 = static_cast<const char*>(data)[0] == '\0';
+    in_->BackUp(size);
+    if (v2) {
+      google::protobuf::io::CodedInputStream cis(in_);
+      char magic[sizeof(kRecordMagicV2)];
+      if (!cis.ReadRaw(magic, sizeof(magic))) {
+        *end = *truncated = true;
+        version_ = 2;
+        return Status::Ok();
+      }
+      if (std::memcmp(magic, kRecordMagicV2, sizeof(magic)) != 0) {
+        return Status::Corrupt(name_ + ": not a navsafe record (bad magic)");
+      }
+      offset_ = sizeof(magic);
+      version_ = 2;
+    } else {
+      version_ = 1;
+    }
+  }
+  e->Clear();
+  if (version_ == 1) {
+    bool clean_eof = false;
+    if (!google::protobuf::util::ParseDelimitedFromZeroCopyStream(e, in_, &clean_eof)) {
+      *end = true;
+      *truncated = !clean_eof;
+      return Status::Ok();
+    }
+    ++entries_;
+    return Status::Ok();
+  }
+  google::protobuf::io::CodedInputStream cis(in_);
+  const int start = cis.CurrentPosition();
+  uint32_t len = 0;
+  if (!cis.ReadVarint32(&len)) {
+    *end = true;
+    *truncated = cis.CurrentPosition() != start;
+    return Status::Ok();
+  }
+  const std::string where =
+      name_ + ": entry " + std::to_string(entries_) + " (byte " + std::to_string(offset_) + ")";
+  if (len > kMaxRecordEntryBytes) {
+    return Status::Corrupt(where + ": length " + std::to_string(len) + " is impossible");
+  }
+  uint32_t crc = 0;
+  if (!cis.ReadString(&buf_, int(len)) || !cis.ReadLittleEndian32(&crc)) {
+    *end = *truncated = true;
+    return Status::Ok();
+  }
+  if (Crc32(buf_) != crc) return Status::Corrupt(where + ": checksum mismatch");
+  if (!e->ParseFromString(buf_)) return Status::Corrupt(where + ": entry does not parse");
+  offset_ += cis.CurrentPosition() - start;
+  ++entries_;
   return Status::Ok();
 }
 
@@ -96,14 +222,17 @@ Status ReadRecords(const std::string& path, std::vector<EpisodeRecord>* out, boo
   if (fd < 0) return Status::NotFound(path + ": cannot open record file");
   google::protobuf::io::FileInputStream raw(fd);
   raw.SetCloseOnDelete(true);
+  RecordEntryReader reader(&raw, path);
   out->clear();
   EpisodeRecord cur;
   bool in_episode = false;
   while (true) {
     record::RecordEntry e;
-    bool clean_eof = false;
-    if (!google::protobuf::util::ParseDelimitedFromZeroCopyStream(&e, &raw, &clean_eof)) {
-      if (!clean_eof && truncated) *truncated = true;
+    bool end = false, cut = false;
+    Status st = reader.Next(&e, &end, &cut);
+    if (!st.ok()) return st;
+    if (end) {
+      if (cut && truncated) *truncated = true;
       break;
     }
     if (e.has_header()) {

@@ -177,16 +177,23 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, "navsafe-sim: %s\n", st.ToString().c_str());
       return 1;
     }
-    if (!opt.record.empty()) writer.BeginEpisode(env);
+    // A record write error (a full disk) ends the run with an error: the
+    // episodes flushed before it stay in the file.
+    if (!opt.record.empty()) st = writer.BeginEpisode(env);
     navsafe::StepInfo info;
     double ret = 0;
     do {
       info = env.Step(StraightToGoal(env));
       ret += info.reward.total;
-      if (!opt.record.empty()) writer.AddStep(env, info);
+      if (!opt.record.empty() && st.ok()) st = writer.AddStep(env, info);
     } while (!info.done);
-    if (!opt.record.empty()) {
-      writer.EndEpisode(info.outcome, env.state().step, env.state().path_length_m);
+    if (!opt.record.empty() && st.ok()) {
+      st = writer.EndEpisode(info.outcome, env.state().step, env.state().path_length_m);
+    }
+    if (!st.ok()) {
+      std::fprintf(stderr, "navsafe-sim: episode %d: %s; the record keeps %d episode(s)\n", e,
+                   st.ToString().c_str(), e);
+      return 1;
     }
     counts[navsafe::OutcomeName(info.outcome)]++;
     steps_total += env.state().step;
@@ -203,5 +210,12 @@ int main(int argc, char** argv) {
       n ? steps_total / n : 0.0, (unsigned long long)env.counters().actions_clamped,
       (unsigned long long)env.counters().actions_nonfinite,
       (unsigned long long)env.counters().collision_disagreements);
+  if (!opt.record.empty()) {
+    st = writer.Close();
+    if (!st.ok()) {
+      std::fprintf(stderr, "navsafe-sim: %s\n", st.ToString().c_str());
+      return 1;
+    }
+  }
   return 0;
 }

@@ -303,6 +303,7 @@ int CmdLive(int argc, char** argv, std::atomic<bool>* stop) {
     src->Poll();
     if (c.duration_s > 0 && DdsSource::Now() - t0 >= c.duration_s) break;
     if (max_episodes > 0 && ev.counters().episodes_finished >= max_episodes) break;
+    if (!ev.persist_status().ok()) break;
     if (until_servers_gone) {
       const std::vector<DdsServerView> seen = src->Servers();
       bool any_alive = false;
@@ -323,6 +324,11 @@ int CmdLive(int argc, char** argv, std::atomic<bool>* stop) {
               (long long)a.episodes, (long long)a.complete,
               rejected.empty() ? " none" : rejected.c_str(), c.out_dir.c_str());
   if (!st.ok()) return Fail(st);
+  if (!ev.persist_status().ok()) {
+    std::fprintf(stderr, "navsafe-eval: %s (the lines written before it are kept)\n",
+                 ev.persist_status().ToString().c_str());
+    return 1;
+  }
   return 0;
 }
 
@@ -593,6 +599,10 @@ int CmdBenchmark(int argc, char** argv, std::atomic<bool>* stop) {
       covered(&chosen, &complete, &wrong, &done);
     }
     const double now = DdsSource::Now();
+    if (!ev.persist_status().ok()) {
+      end_reason = "--persist failed";
+      break;
+    }
     if (done) {
       end_reason = "every episode of the set finished";
       break;
@@ -663,6 +673,13 @@ int CmdBenchmark(int argc, char** argv, std::atomic<bool>* stop) {
     }
   }
   if (!st.ok()) return Fail(st);
+  if (!ev.persist_status().ok()) {
+    std::fprintf(stderr,
+                 "navsafe-eval: %s (the lines written before it are kept; fix the disk and run "
+                 "again to resume)\n",
+                 ev.persist_status().ToString().c_str());
+    return 1;
+  }
   return done ? 0 : 1;
 }
 

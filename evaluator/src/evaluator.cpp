@@ -30,6 +30,11 @@ Status Evaluator::Open() {
   return Status::Ok();
 }
 
+Status Evaluator::persist_status() const {
+  std::lock_guard<std::mutex> l(mu_);
+  return persist_status_;
+}
+
 void Evaluator::SetResultCallback(std::function<void(const EpisodeResult&)> cb) {
   std::lock_guard<std::mutex> l(mu_);
   on_result_ = std::move(cb);
@@ -251,7 +256,10 @@ void Evaluator::Finalise(const EpisodeKey& key, const EpisodeResult& r,
   ++counters_.episodes_finished;
   if (!cfg_.persist_path.empty()) {
     const Status st = AppendTextFile(cfg_.persist_path, EpisodeJsonLine(r));
-    if (!st.ok()) ++counters_.rejected["persist_failed"];
+    if (!st.ok()) {
+      ++counters_.rejected["persist_failed"];
+      if (persist_status_.ok()) persist_status_ = st;
+    }
   }
   if (monitor_) monitor_->OnEpisodeEnd(r);
   notify->push_back(r);

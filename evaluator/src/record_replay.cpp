@@ -1,5 +1,7 @@
 #include "navsafe/evaluator/record_replay.h"
 
+#include "navsafe/common/record.h"
+
 #include <fcntl.h>
 #include <google/protobuf/io/zero_copy_stream_impl.h>
 #include <google/protobuf/io/zero_copy_stream_impl_lite.h>
@@ -84,18 +86,19 @@ EpisodeEnd EndFromFooter(const record::EpisodeFooter& f) {
 
 namespace {
 
-Status ReadStream(gpio::ZeroCopyInputStream* in, const RecordCallbacks& cb,
+Status ReadStream(gpio::ZeroCopyInputStream* in, const std::string& name, const RecordCallbacks& cb,
                   RecordReadStats* stats) {
   RecordReadStats local;
   RecordReadStats* st = stats ? stats : &local;
   *st = RecordReadStats();
   record::RecordEntry e;
   bool in_episode = false;
+  RecordEntryReader reader(in, name);
   while (true) {
-    bool clean_eof = false;
-    e.Clear();
-    if (!google::protobuf::util::ParseDelimitedFromZeroCopyStream(&e, in, &clean_eof)) {
-      st->truncated = !clean_eof;
+    bool end = false, cut = false;
+    NAVSAFE_RETURN_IF_ERROR(reader.Next(&e, &end, &cut));
+    if (end) {
+      st->truncated = cut;
       break;
     }
     ++st->entries;
@@ -195,13 +198,13 @@ Status ReadRecordFile(const std::string& path, const RecordCallbacks& cb, Record
   if (fd < 0) return Status::NotFound(path + ": cannot open record file");
   gpio::FileInputStream raw(fd);
   raw.SetCloseOnDelete(true);
-  return ReadStream(&raw, cb, stats);
+  return ReadStream(&raw, path, cb, stats);
 }
 
 Status ReadRecordBuffer(const std::string& bytes, const RecordCallbacks& cb,
                         RecordReadStats* stats) {
   gpio::ArrayInputStream raw(bytes.data(), int(bytes.size()));
-  return ReadStream(&raw, cb, stats);
+  return ReadStream(&raw, "record buffer", cb, stats);
 }
 
 Status ReplayRecordFile(const std::string& path, const ReplayOptions& opt,

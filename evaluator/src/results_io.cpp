@@ -571,12 +571,7 @@ std::string TableOneMarkdown(const std::vector<AggregateResult>& results, bool w
 }
 
 Status WriteTextFile(const std::string& path, const std::string& text) {
-  std::ofstream out(path, std::ios::binary | std::ios::trunc);
-  if (!out) return Status::IoError(path + ": cannot open for writing");
-  out << text;
-  out.flush();
-  if (!out) return Status::IoError(path + ": write failed");
-  return Status::Ok();
+  return WriteFileAtomic(path, text);
 }
 
 Status AppendTextFile(const std::string& path, const std::string& text) {

@@ -12,6 +12,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdlib>
+#include <map>
 #include <set>
 #include <string>
 #include <thread>
@@ -349,6 +350,50 @@ TEST(DdsEval, ScheduleSkipsAServerOfAnotherSet) {
   EXPECT_NE(log.find("plays the paper set, not --set crossing"), std::string::npos) << log;
   EXPECT_NE(log.find("scheduled 0 episode(s)"), std::string::npos) << log;
   EXPECT_NE(log.find("1 server(s) not scheduled"), std::string::npos) << log;
+}
+
+// A --persist file that cannot be appended to any more (its folder was
+// removed mid-run) ends the run with an error naming it.
+TEST(DdsEval, PersistFailureEndsTheRunWithAnError) {
+  const Rig rig = MakeRig(12);
+  server::ChildProcess srv, planner;
+  ASSERT_TRUE(srv.Start(rig.ServerArgv(), {}, rig.dir + "/server.log").ok());
+  ASSERT_TRUE(planner.Start(rig.PlannerArgv(), {}, rig.dir + "/planner.log").ok());
+  const std::string pdir = rig.dir + "/persist";
+  ASSERT_EQ(std::system(("mkdir -p " + pdir).c_str()), 0);
+  const std::string persist = pdir + "/episodes.jsonl";
+  std::vector<std::string> argv = {kBin + "/evaluator/navsafe-eval",
+                                   "benchmark",
+                                   "--episodes",
+                                   "50",
+                                   "--persist",
+                                   persist,
+                                   "--out-dir",
+                                   rig.dir,
+                                   "--no-monitor",
+                                   "--timeout",
+                                   "60"};
+  for (const auto& s : rig.Dds()) argv.push_back(s);
+  server::ChildProcess ev;
+  ASSERT_TRUE(ev.Start(argv, {}, rig.dir + "/eval.log").ok());
+  const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+  std::string text;
+  while (std::chrono::steady_clock::now() < until && ev.running()) {
+    text.clear();
+    ReadTextFile(persist, &text);
+    if (!text.empty()) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  ASSERT_FALSE(text.empty()) << ev.ReadLog();
+  ASSERT_EQ(std::system(("rm -rf " + pdir).c_str()), 0);
+  int code = -1;
+  ASSERT_TRUE(ev.Wait(90.0, &code)) << ev.ReadLog();
+  const std::string log = ev.ReadLog();
+  EXPECT_EQ(code, 1) << log;
+  EXPECT_NE(log.find(persist), std::string::npos) << log;
+  EXPECT_NE(log.find("--persist failed"), std::string::npos) << log;
+  planner.Stop(5.0);
+  srv.Stop(5.0);
 }
 
 // Without --schedule the servers play their own stream: the episodes of a

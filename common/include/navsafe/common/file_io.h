@@ -22,6 +22,13 @@ constexpr size_t kMaxTextFileBytes = size_t(64) << 20;
 Status ReadWholeFile(const std::string& path, const std::string& what, size_t max_bytes,
                      std::string* out);
 
+// Replaces `path` with `bytes` atomically: writes "<path>.tmp-<pid>" in the
+// same folder, fsyncs it, renames it over `path` and fsyncs the folder. On
+// any error (a full disk, a read-only folder) the temporary file is
+// removed, `path` is left as it was, and the IoError names the path and the
+// system's reason.
+Status WriteFileAtomic(const std::string& path, const std::string& bytes);
+
 // Makes `dir` and its parents (mkdir -p, no shell); IoError naming the folder
 // when it cannot (a file of that name, no permission).
 Status MakeOutDir(const std::string& dir);

@@ -89,6 +89,10 @@ class Evaluator {
   std::vector<EpisodeResult> Episodes() const;
   AggregateResult Aggregate() const;
   EvaluatorCounters counters() const;
+  // The first failed append to persist_path (a full disk, a removed
+  // directory): the episode stays in memory, but a run that was asked to
+  // persist should stop with this error (navsafe-eval does). Ok: none.
+  Status persist_status() const;
 
  private:
   struct Open_ {
@@ -112,6 +116,7 @@ class Evaluator {
   std::unordered_set<EpisodeKey, EpisodeKeyHash> finalised_;  // checked per sample
   std::vector<EpisodeResult> results_;
   EvaluatorCounters counters_;
+  Status persist_status_;
   std::function<void(const EpisodeResult&)> on_result_;
   MonitorState* monitor_ = nullptr;
 };

@@ -52,7 +52,9 @@ Status LoadEpisodeLines(const std::string& path, std::vector<EpisodeResult>* out
 // integrity counters. `with_paper` = false leaves the paper's rows out.
 std::string TableOneMarkdown(const std::vector<AggregateResult>& results, bool with_paper = true);
 
-// Whole-file helpers. Errors name the path.
+// Whole-file helpers. Errors name the path. WriteTextFile replaces `path`
+// atomically (WriteFileAtomic): on any error the old file, if any, is left
+// as it was and no partial file is left behind.
 Status WriteTextFile(const std::string& path, const std::string& text);
 Status AppendTextFile(const std::string& path, const std::string& text);
 Status ReadTextFile(const std::string& path, std::string* text);
