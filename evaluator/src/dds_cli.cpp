@@ -435,6 +435,29 @@ int CmdBenchmark(int argc, char** argv, std::atomic<bool>* stop) {
   std::map<std::pair<std::string, uint32_t>, uint64_t> scheduled;
   int64_t next_k = 0;
   int64_t refused = 0;
+  // A restarted run (--persist) resumes: the seeds of the set that already
+  // have a complete result in the persisted lines are not played again
+  // (an incomplete one is, and the complete result then counts).
+  std::set<uint64_t> resumed_seeds;
+  if (schedule) {
+    for (const EpisodeResult& r : ev.Episodes())
+      if (r.complete) resumed_seeds.insert(r.seed);
+  }
+  int64_t skipped = 0;
+  auto skip_resumed = [&] {
+    while (next_k < episodes &&
+           resumed_seeds.count(EpisodeSeed(SeedStream::kEvaluation, base_seed, uint64_t(next_k)))) {
+      ++next_k;
+      ++skipped;
+    }
+  };
+  skip_resumed();
+  if (skipped > 0) {
+    std::printf(
+        "benchmark: resumed %lld finished episode(s) of the set from %s; scheduling the rest\n",
+        (long long)skipped, c.persist.c_str());
+    std::fflush(stdout);
+  }
   // The set's id in ServerStatus.benchmark_set; a server that plays another
   // set (by its config) is told once in the log and never scheduled.
   const int32_t set_id = bset.id;
@@ -455,6 +478,8 @@ int CmdBenchmark(int argc, char** argv, std::atomic<bool>* stop) {
         continue;
       }
       for (uint32_t e = 0; e < v.num_envs && next_k < episodes; ++e) {
+        skip_resumed();
+        if (next_k >= episodes) break;
         auto it = scheduled.find({v.server_id, e});
         if (it != scheduled.end() && !ended.count({v.server_id, it->second})) continue;
         const uint64_t seed = EpisodeSeed(SeedStream::kEvaluation, base_seed, uint64_t(next_k));
@@ -477,6 +502,7 @@ int CmdBenchmark(int argc, char** argv, std::atomic<bool>* stop) {
         }
         scheduled[{v.server_id, e}] = seed;
         ++next_k;
+        skip_resumed();
       }
     }
   };

@@ -352,6 +352,79 @@ TEST(DdsEval, ScheduleSkipsAServerOfAnotherSet) {
   EXPECT_NE(log.find("1 server(s) not scheduled"), std::string::npos) << log;
 }
 
+// A scheduled benchmark with --persist that is killed (SIGKILL) and started
+// again resumes: the seeds with a complete persisted result are not played
+// again, the run ends with the whole set, and each seed is persisted once.
+TEST(DdsEval, KilledScheduledBenchmarkResumesFromItsPersistedLines) {
+  const Rig rig = MakeRig(11);
+  server::ChildProcess srv, planner;
+  ASSERT_TRUE(srv.Start(SchedServerArgv(rig, ""), {}, rig.dir + "/server.log").ok());
+  std::vector<std::string> pl = {
+      kBin + "/agent/navsafe-agent",     "run",        "--backend", "dds", "--checkpoint",
+      kSrc + "/policies/table1/dz.ckpt", "--episodes", "100000"};
+  for (const auto& d : rig.Dds()) pl.push_back(d);
+  ASSERT_TRUE(planner.Start(pl, {}, rig.dir + "/planner.log").ok());
+  const std::string persist = rig.dir + "/episodes.jsonl";
+  const int kEpisodes = 8;
+  std::vector<std::string> argv = {kBin + "/evaluator/navsafe-eval",
+                                   "benchmark",
+                                   "--set",
+                                   "paper",
+                                   "--schedule",
+                                   "--episodes",
+                                   std::to_string(kEpisodes),
+                                   "--variant",
+                                   "dz",
+                                   "--config",
+                                   kSrc + "/configs/profiles/table1.pbtxt",
+                                   "--out-dir",
+                                   rig.dir,
+                                   "--no-monitor",
+                                   "--timeout",
+                                   "100",
+                                   "--persist",
+                                   persist};
+  for (const auto& d : rig.Dds()) argv.push_back(d);
+  auto persisted = [&] {
+    std::vector<EpisodeResult> lines;
+    int64_t bad = 0;
+    LoadEpisodeLines(persist, &lines, &bad);
+    return lines;
+  };
+  server::ChildProcess first;
+  ASSERT_TRUE(first.Start(argv, {}, rig.dir + "/eval1.log").ok());
+  const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(90);
+  while (persisted().size() < 3 && std::chrono::steady_clock::now() < until && first.running())
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  ASSERT_TRUE(first.running()) << first.ReadLog();
+  first.Kill();
+  const size_t before = persisted().size();
+  ASSERT_GE(before, 3u);
+  ASSERT_LT(before, size_t(kEpisodes)) << "the run finished before the kill";
+
+  server::ChildProcess second;
+  ASSERT_TRUE(second.Start(argv, {}, rig.dir + "/eval2.log").ok());
+  int code = -1;
+  ASSERT_TRUE(second.Wait(120.0, &code)) << second.ReadLog();
+  const std::string log = second.ReadLog();
+  ASSERT_EQ(code, 0) << log;
+  EXPECT_NE(log.find("resumed"), std::string::npos) << log;
+  const AggregateResult a = LoadResult(rig.dir + "/result.json");
+  EXPECT_EQ(a.episodes, kEpisodes);
+  EXPECT_EQ(a.complete, kEpisodes);
+  // Every seed of the set has exactly one complete persisted result: none
+  // was played twice to the end.
+  std::map<uint64_t, int> complete_per_seed;
+  for (const EpisodeResult& r : persisted())
+    if (r.complete) ++complete_per_seed[r.seed];
+  for (int k = 0; k < kEpisodes; ++k) {
+    const uint64_t seed = EpisodeSeed(SeedStream::kEvaluation, 1, uint64_t(k));
+    EXPECT_EQ(complete_per_seed[seed], 1) << "seed index " << k;
+  }
+  planner.Stop(5.0);
+  srv.Stop(5.0);
+}
+
 // A --persist file that cannot be appended to any more (its folder was
 // removed mid-run) ends the run with an error naming it.
 TEST(DdsEval, PersistFailureEndsTheRunWithAnError) {
