@@ -132,6 +132,8 @@ class Learner::Impl {
   int listen_fd = -1;
   int port = 0;
   std::thread acceptor;
+  std::atomic<int> open_conns{0};          // reader threads running
+  std::atomic<uint64_t> stats_refused{0};  // connections refused at the cap
   std::atomic<bool> shutdown{false};
   std::mutex mu;
   std::condition_variable cv;
@@ -167,6 +169,10 @@ class Learner::Impl {
   }
 
   void ReaderLoop(std::shared_ptr<Conn> c) {
+    struct Count {
+      std::atomic<int>* n;
+      ~Count() { --*n; }
+    } count{&open_conns};
     for (;;) {
       dist::Message m;
       bool timed_out = false;
@@ -192,9 +198,23 @@ class Learner::Impl {
   }
 
   void AcceptLoop() {
+    uint64_t refused = 0;
     while (!shutdown.load()) {
       int fd = -1;
       if (!wire::Accept(listen_fd, 0.2, &fd).ok()) continue;
+      // A bounded number of connections (each has a reader thread): more
+      // are closed at once, counted and logged (the first ones, then one in
+      // 1000).
+      if (open_conns.load() >= wire::kMaxConnections) {
+        wire::Close(fd);
+        if (refused++ % 1000 == 0) {
+          spdlog::warn("learner: {} connection(s) refused: {} are open already (the limit)",
+                       refused, wire::kMaxConnections);
+        }
+        stats_refused.store(refused);
+        continue;
+      }
+      ++open_conns;
       auto c = std::make_shared<Conn>();
       c->fd = fd;
       c->serial = next_serial++;  // only this thread writes it

@@ -9,6 +9,7 @@
 #include <sys/socket.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <chrono>
 #include <cstring>
@@ -203,8 +204,16 @@ Status Recv(int fd, double timeout_s, dist::Message* m, bool* timed_out) {
   if (len > kMaxFrame) {
     return Status::Corrupt("frame of " + std::to_string(len) + " bytes exceeds the limit");
   }
-  std::string payload(size_t(len), '\0');
-  NAVSAFE_RETURN_IF_ERROR(ReadAll(fd, payload.data(), payload.size()));
+  // The payload grows as its bytes arrive (1 MiB at a time): a header that
+  // announces 1 GiB and sends nothing must not make us allocate 1 GiB.
+  std::string payload;
+  constexpr size_t kChunk = size_t(1) << 20;
+  while (payload.size() < size_t(len)) {
+    const size_t at = payload.size();
+    const size_t n = std::min(kChunk, size_t(len) - at);
+    payload.resize(at + n);
+    NAVSAFE_RETURN_IF_ERROR(ReadAll(fd, payload.data() + at, n));
+  }
   if (!m->ParseFromString(payload)) return Status::Corrupt("frame payload does not parse");
   return Status::Ok();
 }

@@ -27,7 +27,10 @@ namespace navsafe {
 namespace agent {
 namespace wire {
 
-inline constexpr uint64_t kMaxFrame = uint64_t(1) << 30;  // 1 GiB
+inline constexpr uint64_t kMaxFrame = uint64_t(1) << 30;  // 1 GiB, allocated as it arrives
+// Connections a learner keeps open at once (workers and strays); more are
+// closed on accept.
+inline constexpr int kMaxConnections = 64;
 
 // The IPv4 address of `host`: a dotted quad, or a name resolved once
 // (getaddrinfo). InvalidArgument names the host when it has none.

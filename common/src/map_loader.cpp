@@ -38,6 +38,8 @@ namespace navsafe {
 namespace {
 // The largest PGM read (a 16k x 16k 16-bit image is 512 MiB).
 constexpr size_t kMaxPgmBytes = size_t(1) << 30;
+// Boxes (Box2D fixtures) one map may add to the static world.
+constexpr size_t kMaxMapBoxes = 20000;
 
 std::string Trim(const std::string& s) {
   const char* ws = " \t\r\n";
@@ -331,9 +333,13 @@ struct Rect {
 };
 
 // Greedy merge: row runs, then equal-extent runs on consecutive rows.
-std::vector<Rect> MergeCells(const std::vector<uint8_t>& occ, int w, int h) {
-  std::vector<Rect> done, active, next;
+// false (and *out partial) once more than `max_rects` rectangles come.
+bool MergeCells(const std::vector<uint8_t>& occ, int w, int h, size_t max_rects,
+                std::vector<Rect>* out) {
+  std::vector<Rect>& done = *out;
+  std::vector<Rect> active, next;
   for (int r = 0; r < h; ++r) {
+    if (done.size() + active.size() > max_rects) return false;
     next.clear();
     size_t ai = 0;  // active rects are sorted by c0 and disjoint
     const uint8_t* row = &occ[static_cast<size_t>(r) * w];
@@ -358,7 +364,7 @@ std::vector<Rect> MergeCells(const std::vector<uint8_t>& occ, int w, int h) {
     active.swap(next);
   }
   done.insert(done.end(), active.begin(), active.end());
-  return done;
+  return done.size() <= max_rects;
 }
 
 }  // namespace
@@ -391,7 +397,15 @@ Status LoadRosMap(const std::string& yaml_path, StaticWorld* world) {
     occ[i] = p > meta.occupied_thresh ? 1 : 0;
   }
 
-  const std::vector<Rect> rects = MergeCells(occ, w, h);
+  // Each rectangle becomes a Box2D fixture: a map that merges into more
+  // (a checkerboard) is refused before it exhausts memory.
+  std::vector<Rect> rects;
+  if (!MergeCells(occ, w, h, kMaxMapBoxes, &rects)) {
+    return Status::InvalidArgument(
+        yaml_path + ": the occupied cells merge into more than " + std::to_string(kMaxMapBoxes) +
+        " boxes (a checkerboard-like map); the simulator takes at most that many: coarsen the "
+        "map's resolution or simplify it");
+  }
   const double res = meta.resolution, yaw = meta.origin[2];
   const double cs = std::cos(yaw), sn = std::sin(yaw);
   for (const Rect& rc : rects) {

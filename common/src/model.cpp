@@ -59,6 +59,13 @@ Status CheckFinite(const Message& msg, const std::string& prefix, const std::str
         return Status::InvalidArgument(source + ": field '" + name + "' = " + FormatValue(v) +
                                        ": must be finite");
       }
+      // No physical quantity of a scene (metres, seconds, m/s, weights) is
+      // anywhere near this; a larger value is a typo that would overflow
+      // later (tighter bounds per field follow in Validate).
+      if (std::fabs(v) > 1e6) {
+        return Status::InvalidArgument(source + ": field '" + name + "' = " + FormatValue(v) +
+                                       ": must be in [-1e6, 1e6]");
+      }
     }
   }
   return Status::Ok();
@@ -93,7 +100,8 @@ Status Validate(const config::EnvConfig& c, const std::string& source) {
   Validator v(source);
   const auto& w = c.world();
   v.Require(w.dt_s() > 0 && w.dt_s() <= 1.0, "world.dt_s", w.dt_s(), "must be in (0, 1] s");
-  v.Require(w.max_steps() > 0, "world.max_steps", w.max_steps(), "must be > 0");
+  v.Require(w.max_steps() > 0 && w.max_steps() <= 10000000, "world.max_steps", w.max_steps(),
+            "must be in [1, 1e7]");
   v.Require(w.arena_width_m() > 2, "world.arena_width_m", w.arena_width_m(), "must be > 2 m");
   v.Require(w.arena_height_m() > 2, "world.arena_height_m", w.arena_height_m(), "must be > 2 m");
   v.Require(w.num_static_obstacles() >= 0 && w.num_static_obstacles() <= 1000,
@@ -142,7 +150,8 @@ Status Validate(const config::EnvConfig& c, const std::string& source) {
   const auto& l = c.lidar();
   v.Require(l.num_beams() >= 1 && l.num_beams() <= 4096, "lidar.num_beams", l.num_beams(),
             "must be in [1, 4096]");
-  v.Require(l.range_max_m() > 0, "lidar.range_max_m", l.range_max_m(), "must be > 0");
+  v.Require(l.range_max_m() > 0 && l.range_max_m() <= 1000, "lidar.range_max_m", l.range_max_m(),
+            "must be in (0, 1000] m");
   v.Require(l.noise_std_m() >= 0, "lidar.noise_std_m", l.noise_std_m(), "must be >= 0");
   v.Require(l.dropout_prob() >= 0 && l.dropout_prob() <= 1, "lidar.dropout_prob", l.dropout_prob(),
             "must be in [0, 1]");
@@ -163,12 +172,19 @@ Status Validate(const config::EnvConfig& c, const std::string& source) {
     v.Require(ids.insert(k.id()).second, f + ".id", k.id(), "duplicate class id");
     v.Require(k.has_desired_speed_mps() && k.desired_speed_mps() >= 0, f + ".desired_speed_mps",
               k.desired_speed_mps(), "required, must be >= 0");
+    v.Require(k.desired_speed_mps() <= 10, f + ".desired_speed_mps", k.desired_speed_mps(),
+              "must be <= 10 m/s (a pedestrian)");
     v.Require(k.has_radius_m() && k.radius_m() > 0, f + ".radius_m", k.radius_m(),
               "required, must be > 0");
+    v.Require(k.radius_m() <= 5, f + ".radius_m", k.radius_m(), "must be <= 5 m");
     v.Require(k.has_static_zone_m() && k.static_zone_m() > 0, f + ".static_zone_m",
               k.static_zone_m(), "required, must be > 0");
+    v.Require(k.static_zone_m() <= 100, f + ".static_zone_m", k.static_zone_m(),
+              "must be <= 100 m");
     v.Require(!k.has_reward_zone_m() || k.reward_zone_m() > 0, f + ".reward_zone_m",
               k.reward_zone_m(), "must be > 0 when set");
+    v.Require(k.reward_zone_m() <= 100, f + ".reward_zone_m", k.reward_zone_m(),
+              "must be <= 100 m");
   }
   const auto& sf = p.social_force();
   v.Require(sf.relaxation_time_s() > 0, "pedestrians.social_force.relaxation_time_s",
@@ -176,8 +192,9 @@ Status Validate(const config::EnvConfig& c, const std::string& source) {
   v.Require(sf.gamma() > 0, "pedestrians.social_force.gamma", sf.gamma(), "must be > 0");
   v.Require(sf.obstacle_sigma_m() > 0, "pedestrians.social_force.obstacle_sigma_m",
             sf.obstacle_sigma_m(), "must be > 0");
-  v.Require(sf.max_speed_factor() > 0, "pedestrians.social_force.max_speed_factor",
-            sf.max_speed_factor(), "must be > 0");
+  v.Require(sf.max_speed_factor() > 0 && sf.max_speed_factor() <= 10,
+            "pedestrians.social_force.max_speed_factor", sf.max_speed_factor(),
+            "must be in (0, 10]");
   v.Require(sf.waypoint_radius_m() > 0, "pedestrians.social_force.waypoint_radius_m",
             sf.waypoint_radius_m(), "must be > 0");
   for (const auto& [name, value] :
@@ -190,8 +207,9 @@ Status Validate(const config::EnvConfig& c, const std::string& source) {
         {"weight_obstacle", sf.weight_obstacle()}}) {
     v.Require(value >= 0, std::string("pedestrians.social_force.") + name, value, "must be >= 0");
   }
-  v.Require(sf.speed_jitter_std_mps() >= 0, "pedestrians.social_force.speed_jitter_std_mps",
-            sf.speed_jitter_std_mps(), "must be >= 0");
+  v.Require(sf.speed_jitter_std_mps() >= 0 && sf.speed_jitter_std_mps() <= 5,
+            "pedestrians.social_force.speed_jitter_std_mps", sf.speed_jitter_std_mps(),
+            "must be in [0, 5] m/s");
   v.Require(p.random_waypoint_count() >= 1 && p.random_waypoint_count() <= 1024,
             "pedestrians.random_waypoint_count", p.random_waypoint_count(), "must be in [1, 1024]");
   v.Require(p.random_waypoint_min_sep_m() >= 0, "pedestrians.random_waypoint_min_sep_m",
@@ -424,6 +442,29 @@ namespace {
 Status LoadOneEnvConfig(const std::string& path, config::EnvConfig* out) {
   std::string text;
   NAVSAFE_RETURN_IF_ERROR(ReadWholeFile(path, "config file", kMaxTextFileBytes, &text));
+  // A file with nothing but blanks and comments would be every default,
+  // i.e. silently the paper profile: refused (a config that wants the
+  // defaults says `profile: "paper"`).
+  {
+    bool content = false;
+    bool comment = false;
+    for (char ch : text) {
+      if (ch == '\n') comment = false;
+      if (comment || ch == ' ' || ch == '\t' || ch == '\r' || ch == '\n') continue;
+      if (ch == '#') {
+        comment = true;
+        continue;
+      }
+      content = true;
+      break;
+    }
+    if (!content) {
+      return Status::InvalidArgument(path +
+                                     ": the config file is empty (it would silently be every "
+                                     "default, the paper profile); write at least "
+                                     "profile: \"paper\"");
+    }
+  }
   config::EnvConfig cfg;
   if (EndsWith(path, ".json")) {
     google::protobuf::util::JsonParseOptions opt;

@@ -500,6 +500,20 @@ Status LoadScenarioFile(const Model& m, const std::string& path, Scenario* out) 
   s.robot_heading_rad = pb.robot().heading_rad();
   s.max_steps = pb.max_steps();
 
+  // Caps (every human is simulated each step, every obstacle is a Box2D
+  // fixture): as many humans as scenario.num_humans may ask for.
+  constexpr int kMaxScenarioHumans = 200;
+  constexpr int kMaxScenarioObstacles = 1000;
+  if (pb.humans_size() > kMaxScenarioHumans) {
+    return Status::InvalidArgument(path + ": field 'humans' has " +
+                                   std::to_string(pb.humans_size()) + " entries: at most " +
+                                   std::to_string(kMaxScenarioHumans));
+  }
+  if (pb.obstacles_size() > kMaxScenarioObstacles) {
+    return Status::InvalidArgument(path + ": field 'obstacles' has " +
+                                   std::to_string(pb.obstacles_size()) + " entries: at most " +
+                                   std::to_string(kMaxScenarioObstacles));
+  }
   auto world = std::make_shared<StaticWorld>();
   if (!pb.map_yaml().empty()) {
     std::string map = pb.map_yaml();

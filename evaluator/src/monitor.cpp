@@ -382,7 +382,11 @@ Status Monitor::Start() {
                                    std::to_string(cfg_.port));
   Impl* impl = impl_.get();
   MonitorState* st = state_.get();
-  const int pool = std::max(1, cfg_.max_event_clients) + 4;
+  // One thread per connection (httplib): the event streams, plus room for
+  // scrapers and for slow or idle connections, which hold a thread until
+  // their read times out (8-10 slow sockets used to starve /metrics with a
+  // pool of max_event_clients + 4 and a 5 s read timeout).
+  const int pool = std::max(1, cfg_.max_event_clients) + 60;
   impl->server.new_task_queue = [pool] { return new httplib::ThreadPool(size_t(pool)); };
   // SO_REUSEADDR only: httplib's default also sets SO_REUSEPORT, which would
   // let a second evaluator share (and silently split) the port.
@@ -391,7 +395,9 @@ Status Monitor::Start() {
     ::setsockopt(sock, SOL_SOCKET, SO_REUSEADDR, reinterpret_cast<void*>(&yes), sizeof(yes));
   });
   impl->server.set_keep_alive_max_count(100);
-  impl->server.set_read_timeout(5, 0);
+  impl->server.set_keep_alive_timeout(2);
+  impl->server.set_read_timeout(2, 0);
+  impl->server.set_write_timeout(5, 0);
   impl->server.Get("/metrics", [st](const httplib::Request&, httplib::Response& res) {
     res.set_content(st->PrometheusText(), "text/plain; version=0.0.4; charset=utf-8");
   });

@@ -5,12 +5,15 @@
 // server (own resets, episode limit; an env reset by another client,
 // claimed with --takeover; a clean exit on SIGTERM).
 #include <gtest/gtest.h>
+#include <poll.h>
 #include <signal.h>
+#include <sys/socket.h>
 
 #include <filesystem>
 #include <functional>
 
 #include "agent_dds_support.h"
+#include "distributed_wire.h"
 #include "navsafe/agent/checkpoint.h"
 #include "navsafe/agent/policy.h"
 #include "navsafe/common/observation.h"
@@ -35,6 +38,46 @@ void ExpectExitsOk(server::ChildProcess* p, double timeout_s, const char* what) 
   if (!exited) p->Kill();
   EXPECT_TRUE(exited) << what << " did not exit in " << timeout_s << " s:\n" << p->ReadLog();
   EXPECT_EQ(code, 0) << what << ":\n" << p->ReadLog();
+}
+
+// A learner keeps at most wire::kMaxConnections connections open: more are
+// closed at once (a flood of idle connections cannot exhaust its threads),
+// and the ones it kept still work.
+TEST(LearnActTest, ConnectionsBeyondTheCapAreClosed) {
+  auto t = MakeTestDds("conncap");
+  const std::string agent = testing::WriteAgentConfig(t, "agent", testing::TinyAgent(4));
+  const std::string out = t.dir + "/run", port_file = t.dir + "/port";
+  server::ChildProcess learner;
+  const std::vector<std::string> learn = {
+      "learn", "--env",       Paper(),   "--variant",     "raw",  "--agent",
+      agent,   "--out",       out,       "--total-steps", "1024", "--port",
+      "0",     "--port-file", port_file, "--workers",     "1",    "--worker-timeout",
+      "60",    "--quiet",     "--bind",  "127.0.0.1"};
+  ASSERT_TRUE(StartAgent(t, learn, "learner", &learner).ok());
+  int port = 0;
+  ASSERT_TRUE(agent::wire::ReadPortFile(port_file, 30.0, &port).ok()) << learner.ReadLog();
+  std::vector<int> fds;
+  for (int k = 0; k < agent::wire::kMaxConnections + 8; ++k) {
+    int fd = -1;
+    ASSERT_TRUE(agent::wire::Connect("127.0.0.1", port, 5.0, &fd).ok()) << k;
+    fds.push_back(fd);
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  // The learner closes the extra ones: a read sees the end of the stream.
+  int closed = 0;
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  for (int fd : fds) {
+    pollfd p{fd, POLLIN, 0};
+    if (::poll(&p, 1, 100) > 0) {
+      char b;
+      if (::recv(fd, &b, 1, MSG_DONTWAIT) == 0) ++closed;
+    }
+  }
+  EXPECT_EQ(closed, 8);
+  EXPECT_TRUE(learner.running()) << learner.ReadLog();
+  for (int fd : fds) agent::wire::Close(fd);
+  learner.Kill();
+  EXPECT_NE(learner.ReadLog().find("refused"), std::string::npos) << learner.ReadLog();
 }
 
 TEST(LearnActTest, TwoWorkersOneFragmentPerUpdateDropsStaleOnes) {

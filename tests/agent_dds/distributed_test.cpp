@@ -3,6 +3,7 @@
 // over a socketpair (round trip, bad magic, oversized length, truncation);
 // NAVSAFE_SHM into the DDS commands' options.
 #include <gtest/gtest.h>
+#include <sys/resource.h>
 #include <sys/socket.h>
 #include <unistd.h>
 
@@ -129,6 +130,38 @@ class WireTest : public ::testing::Test {
   }
   int fd_[2] = {-1, -1};
 };
+
+// A header that announces 1 GiB and sends a few bytes used to make the
+// reader allocate (and zero) the whole GiB before any byte arrived; the
+// payload now grows as it arrives.
+TEST_F(WireTest, AHugeFrameHeaderAllocatesOnlyWhatArrives) {
+  struct rusage before {};
+  ::getrusage(RUSAGE_SELF, &before);
+  char head[16] = {'N', 'S', 'D', 'W', 0, 0, 0, 0};
+  const uint64_t len = wire::kMaxFrame;  // the largest allowed
+  std::memcpy(head + 8, &len, 8);
+  ASSERT_EQ(::write(fd_[0], head, sizeof(head)), ssize_t(sizeof(head)));
+  const std::string some(1000, 'x');
+  ASSERT_EQ(::write(fd_[0], some.data(), some.size()), ssize_t(some.size()));
+  ::shutdown(fd_[0], SHUT_WR);
+  dist::Message got;
+  const Status st = wire::Recv(fd_[1], 5.0, &got);
+  EXPECT_EQ(st.code(), Status::kUnavailable) << st.ToString();
+  struct rusage after {};
+  ::getrusage(RUSAGE_SELF, &after);
+  // ru_maxrss: the peak, in KiB.
+  EXPECT_LT(after.ru_maxrss - before.ru_maxrss, 64 * 1024)
+      << "peak RSS grew by " << (after.ru_maxrss - before.ru_maxrss) / 1024 << " MiB";
+  // Above the limit: refused from the header alone.
+  const uint64_t too_big = wire::kMaxFrame + 1;
+  int p[2];
+  ASSERT_EQ(::socketpair(AF_UNIX, SOCK_STREAM, 0, p), 0);
+  std::memcpy(head + 8, &too_big, 8);
+  ASSERT_EQ(::write(p[0], head, sizeof(head)), ssize_t(sizeof(head)));
+  EXPECT_EQ(wire::Recv(p[1], 5.0, &got).code(), Status::kCorrupt);
+  ::close(p[0]);
+  ::close(p[1]);
+}
 
 TEST_F(WireTest, MessagesRoundTrip) {
   dist::Message m;

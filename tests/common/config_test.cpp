@@ -127,7 +127,36 @@ INSTANTIATE_TEST_SUITE_P(
         BadCase{"scenario { wall_margin_m: -1 }", "scenario.wall_margin_m' = -1"},
         BadCase{"pedestrians { social_force { n: -2 } }", "pedestrians.social_force.n' = -2"},
         BadCase{"pedestrians { random_waypoint_count: 100000000 }",
-                "random_waypoint_count' = 1e+08: must be in [1, 1024]"}));
+                "random_waypoint_count' = 1e+08: must be in [1, 1024]"},
+        // Physical magnitudes are bounded (issue 28): a class speed of 1e300
+        // used to be accepted.
+        BadCase{"pedestrians { classes { name: \"a\" id: 0 desired_speed_mps: 1e300 "
+                "radius_m: 0.3 static_zone_m: 1 } }",
+                "classes[0].desired_speed_mps' = 1e+300"},
+        BadCase{"pedestrians { classes { name: \"a\" id: 0 desired_speed_mps: 50 "
+                "radius_m: 0.3 static_zone_m: 1 } }",
+                "classes[0].desired_speed_mps' = 50: must be <= 10"},
+        BadCase{"lidar { range_max_m: 5000 }", "lidar.range_max_m' = 5000"},
+        BadCase{"zones { k_v: 1e9 }", "zones.k_v' = 1e+09"},
+        BadCase{"world { max_steps: 2000000000 }", "world.max_steps' = 2e+09"},
+        BadCase{"pedestrians { social_force { max_speed_factor: 1e5 } }",
+                "max_speed_factor' = 100000"}));
+
+// An empty file (blanks and comments only) used to load as every default,
+// i.e. silently as the paper profile.
+TEST(ConfigTest, AnEmptyConfigIsRefused) {
+  for (const char* text : {"", "\n  \n", "# nothing but a comment\n\n# and another\n"}) {
+    const std::string path = WriteTemp("empty_cfg.pbtxt", text);
+    Model m;
+    const Status st = LoadModel(path, &m);
+    ASSERT_FALSE(st.ok()) << "'" << text << "'";
+    EXPECT_NE(st.message().find("empty"), std::string::npos) << st.message();
+    EXPECT_NE(st.message().find(path), std::string::npos) << st.message();
+  }
+  const std::string ok = WriteTemp("profile_only.pbtxt", "profile: \"paper\"\n");
+  Model m;
+  EXPECT_TRUE(LoadModel(ok, &m).ok());
+}
 
 TEST(ConfigTest, MissingFileIsNotFound) {
   Model m;

@@ -204,6 +204,31 @@ TEST_F(MapLoaderTest, OriginYawRotatesTheMap) {
   EXPECT_NEAR(w.max_corner().y, 2.5, 1e-9);
 }
 
+// A checkerboard merges into one box per occupied cell: a large one used
+// to exhaust memory and crash inside Box2D. It is refused, by name.
+TEST_F(MapLoaderTest, ACheckerboardMapIsRefusedBeforeItExhaustsMemory) {
+  const int n = 400;  // 80,000 occupied cells: 80,000 boxes
+  std::vector<std::string> rows(n, std::string(n, '.'));
+  for (int r = 0; r < n; ++r)
+    for (int c = 0; c < n; ++c)
+      if ((r + c) % 2 == 0) rows[r][c] = '#';
+  Write("chk.pgm", PgmP5(rows));
+  const std::string y = Write("chk.yaml", Yaml("chk.pgm"));
+  StaticWorld w;
+  const Status st = LoadRosMap(y, &w);
+  ASSERT_FALSE(st.ok());
+  EXPECT_EQ(st.code(), Status::kInvalidArgument);
+  EXPECT_NE(st.message().find(y), std::string::npos) << st.message();
+  EXPECT_NE(st.message().find("boxes"), std::string::npos) << st.message();
+  // A plain room of the same size is fine.
+  std::vector<std::string> room(n, std::string(n, '.'));
+  room[0] = room[n - 1] = std::string(n, '#');
+  for (auto& r : room) r[0] = r[n - 1] = '#';
+  Write("room.pgm", PgmP5(room));
+  StaticWorld w2;
+  EXPECT_TRUE(LoadRosMap(Write("room.yaml", Yaml("room.pgm")), &w2).ok());
+}
+
 TEST_F(MapLoaderTest, ErrorsNameTheProblem) {
   Write("ok.pgm", PgmP5(kRows));
   ExpectError(dir_ + "does_not_exist.yaml", {"does_not_exist.yaml", "cannot open"});

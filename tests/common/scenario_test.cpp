@@ -154,6 +154,13 @@ struct BadScenario {
 };
 class BadScenarioTest : public ::testing::TestWithParam<BadScenario> {};
 
+// `n` copies of `item` as a JSON list.
+std::string JsonList(const std::string& item, int n) {
+  std::string s = "[";
+  for (int i = 0; i < n; ++i) s += (i ? "," : "") + item;
+  return s + "]";
+}
+
 TEST_P(BadScenarioTest, ClearError) {
   auto m = LoadProfile("paper");
   const std::string path = WriteTemp("bad_scenario.json", GetParam().json);
@@ -170,6 +177,15 @@ INSTANTIATE_TEST_SUITE_P(
     Cases, BadScenarioTest,
     ::testing::Values(
         BadScenario{"{\"robot\": {", "JSON"}, BadScenario{"{\"humans\": []}", "robot"},
+        // Uncapped people and obstacles (issue 28).
+        BadScenario{std::string("{") + kRobot + R"(, "humans": )" +
+                        JsonList(R"({"class_name": "adult", "start": {"x": 5, "y": 5}})", 201) +
+                        "}",
+                    "'humans' has 201 entries: at most 200"},
+        BadScenario{std::string("{") + kRobot + R"(, "obstacles": )" +
+                        JsonList(R"({"x": 5, "y": 5, "size_x_m": 0.2, "size_y_m": 0.2})", 1001) +
+                        "}",
+                    "'obstacles' has 1001 entries: at most 1000"},
         BadScenario{R"({"robot": {"start": {"x": 1, "y": 1}}})", "robot.goal"},
         BadScenario{R"({"robot": {"start": {"x": 1, "y": 1}, "goal": {"x": "NaN", "y": 2}}})",
                     "finite"},

@@ -152,6 +152,38 @@ TEST(MonitorHttp, MetricsPageAndEventStream) {
   mon.Stop();  // idempotent
 }
 
+// Slow clients (connections that send half a request and then nothing)
+// must not make /metrics unreachable: 10 of them used to starve it.
+TEST(MonitorHttp, SlowConnectionsDoNotStarveMetrics) {
+  MonitorConfig cfg;
+  Monitor mon(cfg);
+  ASSERT_TRUE(mon.Start().ok());
+  std::vector<int> slow;
+  for (int k = 0; k < 24; ++k) {
+    const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
+    ASSERT_GE(fd, 0);
+    sockaddr_in a{};
+    a.sin_family = AF_INET;
+    a.sin_port = htons(uint16_t(mon.port()));
+    a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    ASSERT_EQ(::connect(fd, reinterpret_cast<sockaddr*>(&a), sizeof(a)), 0);
+    const char part[] = "GET /metrics HTTP/1.1\r\nHost: x\r\n";  // no end of headers
+    ASSERT_GT(::send(fd, part, sizeof(part) - 1, MSG_NOSIGNAL), 0);
+    slow.push_back(fd);
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  httplib::Client cli("127.0.0.1", mon.port());
+  // Well below the server's read timeout (2 s): a starved pool would only
+  // answer once the slow connections time out.
+  cli.set_connection_timeout(1, 0);
+  cli.set_read_timeout(1, 0);
+  auto r = cli.Get("/metrics");
+  ASSERT_TRUE(r) << "no answer with " << slow.size() << " slow connections open";
+  EXPECT_EQ(r->status, 200);
+  for (int fd : slow) ::close(fd);
+  mon.Stop();
+}
+
 TEST(MonitorHttp, RejectsOutOfRangePortAndBusyPort) {
   MonitorConfig cfg;
   cfg.port = 70000;

@@ -84,6 +84,16 @@ TEST_F(ServerConfigTest, RejectsOutOfRangeFieldsByName) {
       {"dds { partition: \"has space\" }", "partition"},
       {"dds { transport: TRANSPORT_DISCOVERY discovery_server: \"nohost\" }", "discovery_server"},
       {"benchmark_hard: true benchmark_crossing: true", "benchmark_crossing"},
+      // Seconds become int64 nanoseconds: 1e12 s used to overflow.
+      {"action_timeout_s: 1e12", "action_timeout_s"},
+      {"match_wait_s: 1e12", "match_wait_s"},
+      {"status_period_s: 1e12", "status_period_s"},
+      {"command_timeout_s: 1e12", "command_timeout_s"},
+      {"id_check_s: 1e12", "id_check_s"},
+      {"reply_table_size: 0", "reply_table_size"},
+      {"reply_table_size: 5000", "reply_table_size"},
+      {"client_quiet_s: 0", "client_quiet_s"},
+      {"client_lost_grace_s: 100", "client_lost_grace_s"},
   };
   for (const Case& k : cases) {
     server_config::ServerConfig c;
