@@ -431,14 +431,32 @@ int CmdBenchmark(int argc, char** argv, std::atomic<bool>* stop) {
     st = client::Client::Create(co, &ctl);
     if (!st.ok()) return Fail(st);
   }
-  // Per env: the seed scheduled on it last (0 = none yet).
-  std::map<std::pair<std::string, uint32_t>, uint64_t> scheduled;
+  // Per env, the seed scheduled on it last; ours is the first episode of
+  // that env (server instance `key`) with an id above `after`, the largest
+  // seen when we scheduled it: an older episode with the same seed (one a
+  // killed run started, which our RESET may abort) is not the end of ours.
+  struct Sched {
+    uint64_t seed = 0;
+    std::string key;
+    uint32_t env = 0;
+    int64_t after = -1;
+    bool Ours(const EpisodeResult& r) const {
+      return r.seed == seed && r.key.server == key && r.key.env == env &&
+             int64_t(r.key.episode) > after;
+    }
+  };
+  std::map<std::pair<std::string, uint32_t>, Sched> scheduled;
+  std::map<uint64_t, Sched> seed_sched;  // per seed, its last scheduling
   int64_t next_k = 0;
   int64_t refused = 0;
   // A restarted run (--persist) resumes: the seeds of the set that already
   // have a complete result in the persisted lines are not played again
   // (an incomplete one is, and the complete result then counts).
   std::set<uint64_t> resumed_seeds;
+  // A seed counts as played when it has a complete result, or a result that
+  // came after this run scheduled it (seed_baseline): an incomplete result
+  // of an episode seen from its middle (one a killed run had started) does
+  // not end it.
   if (schedule) {
     for (const EpisodeResult& r : ev.Episodes())
       if (r.complete) resumed_seeds.insert(r.seed);
@@ -463,9 +481,7 @@ int CmdBenchmark(int argc, char** argv, std::atomic<bool>* stop) {
   const int32_t set_id = bset.id;
   std::set<std::string> other_set;
   auto schedule_free_envs = [&] {
-    std::set<std::pair<std::string, uint64_t>> ended;  // (server id, seed)
-    for (const EpisodeResult& r : ev.Episodes())
-      ended.insert({r.key.server.substr(0, r.key.server.find('@')), r.seed});
+    const std::vector<EpisodeResult> eps = ev.Episodes();
     for (const DdsServerView& v : src->Servers()) {
       if (!v.alive) continue;
       if (v.benchmark_set != set_id) {
@@ -481,7 +497,10 @@ int CmdBenchmark(int argc, char** argv, std::atomic<bool>* stop) {
         skip_resumed();
         if (next_k >= episodes) break;
         auto it = scheduled.find({v.server_id, e});
-        if (it != scheduled.end() && !ended.count({v.server_id, it->second})) continue;
+        if (it != scheduled.end() &&
+            std::none_of(eps.begin(), eps.end(),
+                         [&](const EpisodeResult& r) { return it->second.Ours(r); }))
+          continue;
         const uint64_t seed = EpisodeSeed(SeedStream::kEvaluation, base_seed, uint64_t(next_k));
         msg::Control ctrl;
         ctrl.command(msg::CONTROL_RESET);
@@ -492,6 +511,7 @@ int CmdBenchmark(int argc, char** argv, std::atomic<bool>* stop) {
         ctrl.evaluation(true);
         ctrl.keep_owner(true);
         msg::ControlReply reply;
+        const int64_t after = ev.LatestEpisode(v.key, e);
         Status cs = ctl->SendControl(v.server_id, ctrl, 2.0, &reply);
         if (!cs.ok()) {
           // Busy (its owner's episode still running) or not reachable yet:
@@ -500,7 +520,13 @@ int CmdBenchmark(int argc, char** argv, std::atomic<bool>* stop) {
           spdlog::debug("schedule: env {} of {}: {}", e, v.server_id, cs.ToString());
           continue;
         }
-        scheduled[{v.server_id, e}] = seed;
+        Sched sc;
+        sc.seed = seed;
+        sc.key = v.key;
+        sc.env = e;
+        sc.after = after;
+        scheduled[{v.server_id, e}] = sc;
+        seed_sched[seed] = sc;
         ++next_k;
         skip_resumed();
       }
@@ -600,7 +626,14 @@ int CmdBenchmark(int argc, char** argv, std::atomic<bool>* stop) {
   auto scheduled_results = [&](std::vector<EpisodeResult>* chosen, int64_t* complete,
                                int64_t* wrong, bool* done) {
     std::map<int64_t, EpisodeResult> by_index;  // in the set's order
-    for (auto& kv : best_per_seed(episodes, wrong)) by_index[index_of.at(kv.first)] = kv.second;
+    std::set<uint64_t> ours;
+    for (const EpisodeResult& r : ev.Episodes()) {
+      auto s = seed_sched.find(r.seed);
+      if (s != seed_sched.end() && s->second.Ours(r)) ours.insert(r.seed);
+    }
+    for (auto& kv : best_per_seed(episodes, wrong)) {
+      if (kv.second.complete || ours.count(kv.first)) by_index[index_of.at(kv.first)] = kv.second;
+    }
     chosen->clear();
     *complete = 0;
     for (const auto& kv : by_index) {

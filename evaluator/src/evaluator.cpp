@@ -30,6 +30,19 @@ Status Evaluator::Open() {
   return Status::Ok();
 }
 
+int64_t Evaluator::LatestEpisode(const std::string& server_key, uint32_t env) const {
+  std::lock_guard<std::mutex> l(mu_);
+  int64_t best = -1;
+  for (const auto& kv : open_) {
+    if (kv.first.server == server_key && kv.first.env == env)
+      best = std::max(best, int64_t(kv.first.episode));
+  }
+  for (const EpisodeKey& k : finalised_) {
+    if (k.server == server_key && k.env == env) best = std::max(best, int64_t(k.episode));
+  }
+  return best;
+}
+
 Status Evaluator::persist_status() const {
   std::lock_guard<std::mutex> l(mu_);
   return persist_status_;

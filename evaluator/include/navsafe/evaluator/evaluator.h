@@ -85,6 +85,10 @@ class Evaluator {
   void SetMonitor(MonitorState* m);
 
   bool IsFinalised(const EpisodeKey& key) const;
+  // The largest episode id seen (open or finalised) of env `env` of the
+  // server instance `server_key` (EpisodeKey::server); -1: none. A RESET
+  // sent now starts an episode with a larger id.
+  int64_t LatestEpisode(const std::string& server_key, uint32_t env) const;
   int64_t open_episodes() const;
   std::vector<EpisodeResult> Episodes() const;
   AggregateResult Aggregate() const;
