@@ -16,7 +16,9 @@ add_custom_command(
   OUTPUT ${NAVSAFE_IDL_GENERATED}
   COMMAND ${CMAKE_COMMAND} -E make_directory ${NAVSAFE_IDL_OUT}
   COMMAND ${FASTDDSGEN} -replace -d ${NAVSAFE_IDL_OUT} ${NAVSAFE_IDL_SRC}
-  DEPENDS ${NAVSAFE_IDL_SRC}
+  COMMAND ${CMAKE_COMMAND} -DFILE=${NAVSAFE_IDL_OUT}/protocol.cxx -P
+          ${CMAKE_CURRENT_SOURCE_DIR}/bound_sequences.cmake
+  DEPENDS ${NAVSAFE_IDL_SRC} ${CMAKE_CURRENT_SOURCE_DIR}/bound_sequences.cmake
   COMMENT "fastddsgen protocol.idl"
   VERBATIM)
 

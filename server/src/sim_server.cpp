@@ -1082,7 +1082,7 @@ void SimServer::Impl::HandleControl(const ControlIn& in) {
   }
   // Takeover is never silent: refused where the config forbids it, else
   // logged and counted per env taken from another live owner. Without DDS
-  // Security any participant may set the flag (docs/security.md).
+  // Security any participant may set the flag (docs/deployment.md).
   if (c.takeover() && (owned_cmd || keep_owner)) {
     std::vector<uint32_t> taken;
     for (uint32_t e : envs) {
