@@ -13,6 +13,7 @@ PKGS=(
   libgtest-dev libgmock-dev libbenchmark-dev
   libcpp-httplib-dev
   clang-format
+  clang libclang-rt-14-dev zlib1g-dev
 )
 # Optional extras for the evaluator's tests (real Prometheus scrape, headless
 # report rendering, compose validation). Skipped with NAVSAFE_SETUP_MINIMAL=1.

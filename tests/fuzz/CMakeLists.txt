@@ -1,0 +1,25 @@
+# libFuzzer targets (NAVSAFE_FUZZ=ON, clang only): one per parser of outside
+# input. scripts/fuzz.sh builds them and runs each over its corpus
+# (tests/fuzz/corpus/<target>/) for a bounded time.
+function(navsafe_fuzz_target name)
+  add_executable(${name} ${CMAKE_CURRENT_SOURCE_DIR}/${name}.cpp)
+  target_link_libraries(${name} PRIVATE ${ARGN})
+  target_compile_options(${name} PRIVATE -fsanitize=fuzzer)
+  target_link_options(${name} PRIVATE -fsanitize=fuzzer)
+  target_compile_definitions(${name} PRIVATE NAVSAFE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+endfunction()
+
+navsafe_fuzz_target(env_config_fuzz navsafe::common)
+navsafe_fuzz_target(scenario_fuzz navsafe::common)
+navsafe_fuzz_target(map_fuzz navsafe::common)
+if(TARGET navsafe_evaluator)
+  navsafe_fuzz_target(record_fuzz navsafe::evaluator)
+  navsafe_fuzz_target(json_fuzz navsafe::evaluator)
+endif()
+if(TARGET navsafe_agent)
+  navsafe_fuzz_target(checkpoint_fuzz navsafe::agent)
+endif()
+if(TARGET navsafe_idl)
+  navsafe_fuzz_target(samples_fuzz navsafe::idl)
+endif()
