@@ -61,9 +61,9 @@ TEST(WriteErrors, AnUnwritableOutDirLeavesNoPartialResults) {
   EXPECT_FALSE(err.empty());
   // Results already in a folder are replaced whole or not at all.
   ASSERT_EQ(RunTool(dir,
-                kBin + "/tools/navsafe-bench-policy --checkpoint " + kSrc +
-                    "/policies/table1/raw.ckpt --episodes 2 --out-dir " + dir + "/good",
-                &err),
+                    kBin + "/tools/navsafe-bench-policy --checkpoint " + kSrc +
+                        "/policies/table1/raw.ckpt --episodes 2 --out-dir " + dir + "/good",
+                    &err),
             0)
       << err;
   for (const auto& e : std::filesystem::directory_iterator(dir + "/good")) {
