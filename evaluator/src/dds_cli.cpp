@@ -461,20 +461,25 @@ int CmdBenchmark(int argc, char** argv, std::atomic<bool>* stop) {
     for (const EpisodeResult& r : ev.Episodes())
       if (r.complete) resumed_seeds.insert(r.seed);
   }
-  int64_t skipped = 0;
   auto skip_resumed = [&] {
     while (next_k < episodes &&
            resumed_seeds.count(EpisodeSeed(SeedStream::kEvaluation, base_seed, uint64_t(next_k)))) {
       ++next_k;
-      ++skipped;
     }
   };
   skip_resumed();
-  if (skipped > 0) {
-    std::printf(
-        "benchmark: resumed %lld finished episode(s) of the set from %s; scheduling the rest\n",
-        (long long)skipped, c.persist.c_str());
-    std::fflush(stdout);
+  {
+    // Finished seeds of the set found in the persisted lines (those after
+    // the first unfinished one are skipped when the scheduler gets there).
+    int64_t resumed = 0;
+    for (int64_t k = 0; k < episodes; ++k)
+      resumed += resumed_seeds.count(EpisodeSeed(SeedStream::kEvaluation, base_seed, uint64_t(k)));
+    if (resumed > 0) {
+      std::printf(
+          "benchmark: resumed %lld finished episode(s) of the set from %s; scheduling the rest\n",
+          (long long)resumed, c.persist.c_str());
+      std::fflush(stdout);
+    }
   }
   // The set's id in ServerStatus.benchmark_set; a server that plays another
   // set (by its config) is told once in the log and never scheduled.
