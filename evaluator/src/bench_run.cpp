@@ -113,7 +113,7 @@ Status PlayBenchmark(std::shared_ptr<const Model> model, const BenchRunOptions& 
         {"inprocess", static_cast<uint32_t>(i), static_cast<uint64_t>(k)}, InfoFromEnv(*envs[i])));
     SampleFromEnv(*envs[i], nullptr, false, &sample);
     accs[i].Add(sample);
-    if (!opt.records.empty()) rec.BeginEpisode(*envs[i]);
+    if (!opt.records.empty()) return rec.BeginEpisode(*envs[i]);
     return Status::Ok();
   };
   for (int i = 0; i < n; ++i) {
@@ -155,14 +155,15 @@ Status PlayBenchmark(std::shared_ptr<const Model> model, const BenchRunOptions& 
       const StepInfo info = envs[i]->Step(actions[j]);
       SampleFromEnv(*envs[i], &info, false, &sample);
       accs[i].Add(sample);
-      if (!opt.records.empty()) rec.AddStep(*envs[i], info);
+      if (!opt.records.empty()) NAVSAFE_RETURN_IF_ERROR(rec.AddStep(*envs[i], info));
       if (!info.done) continue;
       EpisodeEnd end;
       end.outcome = info.outcome;
       end.steps = envs[i]->state().step;
       agg.Add(accs[i].End(end));
       if (!opt.records.empty()) {
-        rec.EndEpisode(info.outcome, envs[i]->state().step, envs[i]->state().path_length_m);
+        NAVSAFE_RETURN_IF_ERROR(
+            rec.EndEpisode(info.outcome, envs[i]->state().step, envs[i]->state().path_length_m));
       }
       ++done;
       if (progress) progress->Update(done);
@@ -171,7 +172,7 @@ Status PlayBenchmark(std::shared_ptr<const Model> model, const BenchRunOptions& 
     }
   }
   if (progress) progress->Finish(done);
-  if (!opt.records.empty()) rec.Close();
+  if (!opt.records.empty()) NAVSAFE_RETURN_IF_ERROR(rec.Close());
 
   out->encounter = encounter;
   return Status::Ok();

@@ -237,6 +237,7 @@ int CmdLive(DdsCommands::Args* args, std::atomic<bool>* stop) {
     src->Poll();
     if (c.duration_s > 0 && DdsSource::Now() - t0 >= c.duration_s) break;
     if (max_episodes > 0 && ev.counters().episodes_finished >= max_episodes) break;
+    if (!ev.persist_status().ok()) break;
     if (until_servers_gone) {
       const std::vector<DdsServerView> seen = src->Servers();
       bool any_alive = false;
@@ -257,6 +258,11 @@ int CmdLive(DdsCommands::Args* args, std::atomic<bool>* stop) {
               (long long)a.episodes, (long long)a.complete,
               rejected.empty() ? " none" : rejected.c_str(), c.out_dir.c_str());
   if (!st.ok()) return Fail(st);
+  if (!ev.persist_status().ok()) {
+    std::fprintf(stderr, "navsafe-eval: %s (the lines written before it are kept)\n",
+                 ev.persist_status().ToString().c_str());
+    return 1;
+  }
   return 0;
 }
 
@@ -305,18 +311,62 @@ int CmdBenchmark(DdsCommands::Args* args, std::atomic<bool>* stop) {
     st = client::Client::Create(co, &ctl);
     if (!st.ok()) return Fail(st);
   }
-  // Per env: the seed scheduled on it last (0 = none yet).
-  std::map<std::pair<std::string, uint32_t>, uint64_t> scheduled;
+  // Per env, the seed scheduled on it last; ours is the first episode of
+  // that env (server instance `key`) with an id above `after`, the largest
+  // seen when we scheduled it: an older episode with the same seed (one a
+  // killed run started, which our RESET may abort) is not the end of ours.
+  struct Sched {
+    uint64_t seed = 0;
+    std::string key;
+    uint32_t env = 0;
+    int64_t after = -1;
+    bool Ours(const EpisodeResult& r) const {
+      return r.seed == seed && r.key.server == key && r.key.env == env &&
+             int64_t(r.key.episode) > after;
+    }
+  };
+  std::map<std::pair<std::string, uint32_t>, Sched> scheduled;
+  std::map<uint64_t, Sched> seed_sched;  // per seed, its last scheduling
   int64_t next_k = 0;
   int64_t refused = 0;
+  // A restarted run (--persist) resumes: the seeds of the set that already
+  // have a complete result in the persisted lines are not played again
+  // (an incomplete one is, and the complete result then counts).
+  std::set<uint64_t> resumed_seeds;
+  // A seed counts as played when it has a complete result, or a result that
+  // came after this run scheduled it (seed_baseline): an incomplete result
+  // of an episode seen from its middle (one a killed run had started) does
+  // not end it.
+  if (schedule) {
+    for (const EpisodeResult& r : ev.Episodes())
+      if (r.complete) resumed_seeds.insert(r.seed);
+  }
+  auto skip_resumed = [&] {
+    while (next_k < episodes &&
+           resumed_seeds.count(EpisodeSeed(SeedStream::kEvaluation, base_seed, uint64_t(next_k)))) {
+      ++next_k;
+    }
+  };
+  skip_resumed();
+  {
+    // Finished seeds of the set found in the persisted lines (those after
+    // the first unfinished one are skipped when the scheduler gets there).
+    int64_t resumed = 0;
+    for (int64_t k = 0; k < episodes; ++k)
+      resumed += resumed_seeds.count(EpisodeSeed(SeedStream::kEvaluation, base_seed, uint64_t(k)));
+    if (resumed > 0) {
+      std::printf(
+          "benchmark: resumed %lld finished episode(s) of the set from %s; scheduling the rest\n",
+          (long long)resumed, c.persist.c_str());
+      std::fflush(stdout);
+    }
+  }
   // The set's id in ServerStatus.benchmark_set; a server that plays another
   // set (by its config) is told once in the log and never scheduled.
   const int32_t set_id = bset.id;
   std::set<std::string> other_set;
   auto schedule_free_envs = [&] {
-    std::set<std::pair<std::string, uint64_t>> ended;  // (server id, seed)
-    for (const EpisodeResult& r : ev.Episodes())
-      ended.insert({r.key.server.substr(0, r.key.server.find('@')), r.seed});
+    const std::vector<EpisodeResult> eps = ev.Episodes();
     for (const DdsServerView& v : src->Servers()) {
       if (!v.alive) continue;
       if (v.benchmark_set != set_id) {
@@ -329,8 +379,13 @@ int CmdBenchmark(DdsCommands::Args* args, std::atomic<bool>* stop) {
         continue;
       }
       for (uint32_t e = 0; e < v.num_envs && next_k < episodes; ++e) {
+        skip_resumed();
+        if (next_k >= episodes) break;
         auto it = scheduled.find({v.server_id, e});
-        if (it != scheduled.end() && !ended.count({v.server_id, it->second})) continue;
+        if (it != scheduled.end() &&
+            std::none_of(eps.begin(), eps.end(),
+                         [&](const EpisodeResult& r) { return it->second.Ours(r); }))
+          continue;
         const uint64_t seed = EpisodeSeed(SeedStream::kEvaluation, base_seed, uint64_t(next_k));
         msg::Control ctrl;
         ctrl.command(msg::CONTROL_RESET);
@@ -341,6 +396,7 @@ int CmdBenchmark(DdsCommands::Args* args, std::atomic<bool>* stop) {
         ctrl.evaluation(true);
         ctrl.keep_owner(true);
         msg::ControlReply reply;
+        const int64_t after = ev.LatestEpisode(v.key, e);
         Status cs = ctl->SendControl(v.server_id, ctrl, 2.0, &reply);
         if (!cs.ok()) {
           // Busy (its owner's episode still running) or not reachable yet:
@@ -349,8 +405,15 @@ int CmdBenchmark(DdsCommands::Args* args, std::atomic<bool>* stop) {
           spdlog::debug("schedule: env {} of {}: {}", e, v.server_id, cs.ToString());
           continue;
         }
-        scheduled[{v.server_id, e}] = seed;
+        Sched sc;
+        sc.seed = seed;
+        sc.key = v.key;
+        sc.env = e;
+        sc.after = after;
+        scheduled[{v.server_id, e}] = sc;
+        seed_sched[seed] = sc;
         ++next_k;
+        skip_resumed();
       }
     }
   };
@@ -448,7 +511,14 @@ int CmdBenchmark(DdsCommands::Args* args, std::atomic<bool>* stop) {
   auto scheduled_results = [&](std::vector<EpisodeResult>* chosen, int64_t* complete,
                                int64_t* wrong, bool* done) {
     std::map<int64_t, EpisodeResult> by_index;  // in the set's order
-    for (auto& kv : best_per_seed(episodes, wrong)) by_index[index_of.at(kv.first)] = kv.second;
+    std::set<uint64_t> ours;
+    for (const EpisodeResult& r : ev.Episodes()) {
+      auto s = seed_sched.find(r.seed);
+      if (s != seed_sched.end() && s->second.Ours(r)) ours.insert(r.seed);
+    }
+    for (auto& kv : best_per_seed(episodes, wrong)) {
+      if (kv.second.complete || ours.count(kv.first)) by_index[index_of.at(kv.first)] = kv.second;
+    }
     chosen->clear();
     *complete = 0;
     for (const auto& kv : by_index) {
@@ -486,6 +556,10 @@ int CmdBenchmark(DdsCommands::Args* args, std::atomic<bool>* stop) {
       covered(&chosen, &complete, &wrong, &done);
     }
     const double now = DdsSource::Now();
+    if (!ev.persist_status().ok()) {
+      end_reason = "--persist failed";
+      break;
+    }
     if (done) {
       end_reason = "every episode of the set finished";
       break;
@@ -550,6 +624,13 @@ int CmdBenchmark(DdsCommands::Args* args, std::atomic<bool>* stop) {
     }
   }
   if (!st.ok()) return Fail(st);
+  if (!ev.persist_status().ok()) {
+    std::fprintf(stderr,
+                 "navsafe-eval: %s (the lines written before it are kept; fix the disk and run "
+                 "again to resume)\n",
+                 ev.persist_status().ToString().c_str());
+    return 1;
+  }
   return done ? 0 : 1;
 }
 

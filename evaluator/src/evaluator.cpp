@@ -30,6 +30,24 @@ Status Evaluator::Open() {
   return Status::Ok();
 }
 
+int64_t Evaluator::LatestEpisode(const std::string& server_key, uint32_t env) const {
+  std::lock_guard<std::mutex> l(mu_);
+  int64_t best = -1;
+  for (const auto& kv : open_) {
+    if (kv.first.server == server_key && kv.first.env == env)
+      best = std::max(best, int64_t(kv.first.episode));
+  }
+  for (const EpisodeKey& k : finalised_) {
+    if (k.server == server_key && k.env == env) best = std::max(best, int64_t(k.episode));
+  }
+  return best;
+}
+
+Status Evaluator::persist_status() const {
+  std::lock_guard<std::mutex> l(mu_);
+  return persist_status_;
+}
+
 void Evaluator::SetResultCallback(std::function<void(const EpisodeResult&)> cb) {
   std::lock_guard<std::mutex> l(mu_);
   on_result_ = std::move(cb);
@@ -251,7 +269,10 @@ void Evaluator::Finalise(const EpisodeKey& key, const EpisodeResult& r,
   ++counters_.episodes_finished;
   if (!cfg_.persist_path.empty()) {
     const Status st = AppendTextFile(cfg_.persist_path, EpisodeJsonLine(r));
-    if (!st.ok()) ++counters_.rejected["persist_failed"];
+    if (!st.ok()) {
+      ++counters_.rejected["persist_failed"];
+      if (persist_status_.ok()) persist_status_ = st;
+    }
   }
   if (monitor_) monitor_->OnEpisodeEnd(r);
   notify->push_back(r);

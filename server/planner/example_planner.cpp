@@ -50,10 +50,11 @@ struct Args {
   nd::DdsOptions dds;
   std::string server_id;  // empty: the first server found
   int env_id = 0;
-  int episodes = 0;   // stop after this many finished episodes (0 = until stopped)
-  int max_steps = 0;  // stop after this many steps (0 = no limit)
-  bool reset = true;  // RESET the env first (take ownership)
-  uint64_t seed = 0;  // 0: the server's seed stream, else RESET_SEED
+  int episodes = 0;       // stop after this many finished episodes (0 = until stopped)
+  int max_steps = 0;      // stop after this many steps (0 = no limit)
+  bool reset = true;      // RESET the env first (take ownership)
+  bool takeover = false;  // the RESET may take the env from another live client
+  uint64_t seed = 0;      // 0: the server's seed stream, else RESET_SEED
   double timeout_s = 20.0;
   std::string client_id;
 };
@@ -82,6 +83,9 @@ int ParseArgs(int argc, char** argv, Args* a) {
   bool no_reset = false;
   cli::AddFlag(&app, "--no-reset", &no_reset,
                "Join the running episode and never reset (someone else owns the episodes)");
+  cli::AddFlag(&app, "--takeover", &a->takeover,
+               "The RESET may take the env from another live client (logged and counted by the "
+               "server; refused with allow_takeover: false)");
   cli::AddU64(&app, "--seed", &a->seed, "0: the server's seed stream, else RESET_SEED with it");
   cli::AddDouble(&app, "--timeout", &a->timeout_s, 0.001, 1e6,
                  "Seconds to wait for the server and for each observation");
@@ -259,7 +263,7 @@ int Run(const Args& a) {
       !nd::CreateReader(sub, t_obs, nd::kQosObservationReader, &obs_m,
                         fdds::StatusMask::subscription_matched(), &obs_r)
            .ok() ||
-      !nd::CreateReader(sub, t_reply, nd::kQosControlReader, nullptr, fdds::StatusMask::none(),
+      !nd::CreateReader(sub, t_reply, nd::kQosControlReplyReader, nullptr, fdds::StatusMask::none(),
                         &reply_r)
            .ok() ||
       !nd::CreateWriter(pub, t_act, nd::kQosActionWriter, &act_m,
@@ -292,7 +296,7 @@ int Run(const Args& a) {
     c.reset_source(a.seed != 0 ? msg::RESET_SEED : msg::RESET_STREAM);
     c.seed(a.seed + request - 1);
     c.num_humans(-1);
-    c.takeover(true);
+    c.takeover(a.takeover);
     ctrl_w->write(&c);
     const auto until = Clock::now() + std::chrono::seconds(5);
     while (Clock::now() < until && !g_stop) {
@@ -322,12 +326,22 @@ int Run(const Args& a) {
   msg::Action act;
   act.server_id(sid);
   act.env_id(uint32_t(a.env_id));
+  // Lockstep: the action sent last is sent again every second while no
+  // newer observation comes (a lost sample must not stall the env; the
+  // server counts the extra copies as duplicates).
+  bool sent = false;
+  auto sent_at = Clock::now();
+  const auto resend_every = std::chrono::seconds(1);
   int rc = 0;
   while (!g_stop) {
     if (a.episodes > 0 && episodes >= a.episodes) break;
     if (a.max_steps > 0 && steps >= a.max_steps) break;
     const eprosima::fastrtps::Duration_t wait(0, 200000000);
     if (!obs_r->wait_for_unread_message(wait)) {
+      if (sent && !last_done && Clock::now() - sent_at >= resend_every) {
+        act_w->write(&act);
+        sent_at = Clock::now();
+      }
       if (Clock::now() - last_seen > std::chrono::milliseconds(int64_t(a.timeout_s * 1000))) {
         std::fprintf(stderr, "planner: no observation for %.1f s: server gone?\n", a.timeout_s);
         rc = 3;
@@ -395,6 +409,8 @@ int Run(const Args& a) {
     act.v_mps(v);
     act.w_radps(w);
     act_w->write(&act);
+    sent = true;
+    sent_at = Clock::now();
     ++steps;
   }
   std::printf("summary: episodes=%d success=%d collision=%d timeout=%d aborted=%d steps=%ld\n",

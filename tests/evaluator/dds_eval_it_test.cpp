@@ -12,6 +12,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdlib>
+#include <map>
 #include <set>
 #include <string>
 #include <thread>
@@ -349,6 +350,138 @@ TEST(DdsEval, ScheduleSkipsAServerOfAnotherSet) {
   EXPECT_NE(log.find("plays the paper set, not --set crossing"), std::string::npos) << log;
   EXPECT_NE(log.find("scheduled 0 episode(s)"), std::string::npos) << log;
   EXPECT_NE(log.find("1 server(s) not scheduled"), std::string::npos) << log;
+}
+
+// A scheduled benchmark with --persist that is killed (SIGKILL) and started
+// again resumes: the seeds with a complete persisted result are not played
+// again, the run ends with the whole set, and each seed is persisted once.
+TEST(DdsEval, KilledScheduledBenchmarkResumesFromItsPersistedLines) {
+  const Rig rig = MakeRig(11);
+  server::ChildProcess srv, planner;
+  ASSERT_TRUE(srv.Start(SchedServerArgv(rig, ""), {}, rig.dir + "/server.log").ok());
+  std::vector<std::string> pl = {
+      kBin + "/agent/navsafe-agent",     "run",        "--backend", "dds", "--checkpoint",
+      kSrc + "/policies/table1/dz.ckpt", "--episodes", "100000"};
+  for (const auto& d : rig.Dds()) pl.push_back(d);
+  ASSERT_TRUE(planner.Start(pl, {}, rig.dir + "/planner.log").ok());
+  const std::string persist = rig.dir + "/episodes.jsonl";
+  const int kEpisodes = 8;
+  std::vector<std::string> argv = {kBin + "/evaluator/navsafe-eval",
+                                   "benchmark",
+                                   "--set",
+                                   "paper",
+                                   "--schedule",
+                                   "--episodes",
+                                   std::to_string(kEpisodes),
+                                   "--variant",
+                                   "dz",
+                                   "--config",
+                                   kSrc + "/configs/profiles/table1.pbtxt",
+                                   "--out-dir",
+                                   rig.dir,
+                                   "--no-monitor",
+                                   "--timeout",
+                                   "100",
+                                   "--persist",
+                                   persist};
+  for (const auto& d : rig.Dds()) argv.push_back(d);
+  auto persisted = [&] {
+    std::vector<EpisodeResult> lines;
+    int64_t bad = 0;
+    LoadEpisodeLines(persist, &lines, &bad);
+    return lines;
+  };
+  server::ChildProcess first;
+  ASSERT_TRUE(first.Start(argv, {}, rig.dir + "/eval1.log").ok());
+  const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(90);
+  while (persisted().size() < 3 && std::chrono::steady_clock::now() < until && first.running())
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  ASSERT_TRUE(first.running()) << first.ReadLog();
+  first.Kill();
+  const size_t before = persisted().size();
+  ASSERT_GE(before, 3u);
+  std::set<uint64_t> done_before;
+  for (const EpisodeResult& r : persisted())
+    if (r.complete) done_before.insert(r.seed);
+  ASSERT_LT(before, size_t(kEpisodes)) << "the run finished before the kill";
+
+  server::ChildProcess second;
+  ASSERT_TRUE(second.Start(argv, {}, rig.dir + "/eval2.log").ok());
+  int code = -1;
+  ASSERT_TRUE(second.Wait(120.0, &code)) << second.ReadLog();
+  const std::string log = second.ReadLog();
+  ASSERT_EQ(code, 0) << log;
+  EXPECT_NE(log.find("resumed"), std::string::npos) << log;
+  const AggregateResult a = LoadResult(rig.dir + "/result.json");
+  EXPECT_EQ(a.episodes, kEpisodes);
+  // Every episode counted is complete, except (seen on the loaded 2-core
+  // machine, about 1 run in 6) one whose last world states came after the
+  // evaluator's end grace: "missing tail", a known limit of the live
+  // evaluator, not of resuming.
+  int64_t tail_only = 0;
+  for (const EpisodeResult& r : persisted()) {
+    if (!r.complete && r.incomplete_reason.rfind("missing tail", 0) == 0) ++tail_only;
+  }
+  EXPECT_GE(a.complete + tail_only, kEpisodes);
+  // The seeds finished before the kill were not played again (a.episodes
+  // above: every seed has a result). (An episode in flight
+  // at the kill may finish as well as its re-scheduled copy: the first
+  // complete result per seed counts.)
+  std::map<uint64_t, int> complete_per_seed;
+  for (const EpisodeResult& r : persisted())
+    if (r.complete) ++complete_per_seed[r.seed];
+  for (int k = 0; k < kEpisodes; ++k) {
+    const uint64_t seed = EpisodeSeed(SeedStream::kEvaluation, 1, uint64_t(k));
+    if (done_before.count(seed)) {
+      EXPECT_EQ(complete_per_seed[seed], 1) << "seed index " << k;
+    }
+  }
+  planner.Stop(5.0);
+  srv.Stop(5.0);
+}
+
+// A --persist file that cannot be appended to any more (its folder was
+// removed mid-run) ends the run with an error naming it.
+TEST(DdsEval, PersistFailureEndsTheRunWithAnError) {
+  const Rig rig = MakeRig(12);
+  server::ChildProcess srv, planner;
+  ASSERT_TRUE(srv.Start(rig.ServerArgv(), {}, rig.dir + "/server.log").ok());
+  ASSERT_TRUE(planner.Start(rig.PlannerArgv(), {}, rig.dir + "/planner.log").ok());
+  const std::string pdir = rig.dir + "/persist";
+  ASSERT_EQ(std::system(("mkdir -p " + pdir).c_str()), 0);
+  const std::string persist = pdir + "/episodes.jsonl";
+  std::vector<std::string> argv = {kBin + "/evaluator/navsafe-eval",
+                                   "benchmark",
+                                   "--episodes",
+                                   "50",
+                                   "--persist",
+                                   persist,
+                                   "--out-dir",
+                                   rig.dir,
+                                   "--no-monitor",
+                                   "--timeout",
+                                   "60"};
+  for (const auto& s : rig.Dds()) argv.push_back(s);
+  server::ChildProcess ev;
+  ASSERT_TRUE(ev.Start(argv, {}, rig.dir + "/eval.log").ok());
+  const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+  std::string text;
+  while (std::chrono::steady_clock::now() < until && ev.running()) {
+    text.clear();
+    ReadTextFile(persist, &text);
+    if (!text.empty()) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  ASSERT_FALSE(text.empty()) << ev.ReadLog();
+  ASSERT_EQ(std::system(("rm -rf " + pdir).c_str()), 0);
+  int code = -1;
+  ASSERT_TRUE(ev.Wait(90.0, &code)) << ev.ReadLog();
+  const std::string log = ev.ReadLog();
+  EXPECT_EQ(code, 1) << log;
+  EXPECT_NE(log.find(persist), std::string::npos) << log;
+  EXPECT_NE(log.find("--persist failed"), std::string::npos) << log;
+  planner.Stop(5.0);
+  srv.Stop(5.0);
 }
 
 // Without --schedule the servers play their own stream: the episodes of a

@@ -85,10 +85,18 @@ class Evaluator {
   void SetMonitor(MonitorState* m);
 
   bool IsFinalised(const EpisodeKey& key) const;
+  // The largest episode id seen (open or finalised) of env `env` of the
+  // server instance `server_key` (EpisodeKey::server); -1: none. A RESET
+  // sent now starts an episode with a larger id.
+  int64_t LatestEpisode(const std::string& server_key, uint32_t env) const;
   int64_t open_episodes() const;
   std::vector<EpisodeResult> Episodes() const;
   AggregateResult Aggregate() const;
   EvaluatorCounters counters() const;
+  // The first failed append to persist_path (a full disk, a removed
+  // directory): the episode stays in memory, but a run that was asked to
+  // persist should stop with this error (navsafe-eval does). Ok: none.
+  Status persist_status() const;
 
  private:
   struct Open_ {
@@ -112,6 +120,7 @@ class Evaluator {
   std::unordered_set<EpisodeKey, EpisodeKeyHash> finalised_;  // checked per sample
   std::vector<EpisodeResult> results_;
   EvaluatorCounters counters_;
+  Status persist_status_;
   std::function<void(const EpisodeResult&)> on_result_;
   MonitorState* monitor_ = nullptr;
 };

@@ -57,7 +57,9 @@ std::string TableOneMarkdown(const std::vector<AggregateResult>& results, bool w
 // success S % [lo, hi], collision C %, timeout T %".
 std::string FloorLine(const AggregateResult& straight);
 
-// Whole-file helpers. Errors name the path.
+// Whole-file helpers. Errors name the path. WriteTextFile replaces `path`
+// atomically (WriteFileAtomic): on any error the old file, if any, is left
+// as it was and no partial file is left behind.
 Status WriteTextFile(const std::string& path, const std::string& text);
 Status AppendTextFile(const std::string& path, const std::string& text);
 Status ReadTextFile(const std::string& path, std::string* text);
