@@ -86,4 +86,10 @@ if(NAVSAFE_BUILD_TESTS)
            COMMAND navsafe-config-doc --descriptor-set ${NAVSAFE_CONFIG_DESC}
                    --check ${PROJECT_SOURCE_DIR}/docs/configuration.md ${_doc_pairs})
   set_tests_properties(docs_configuration_fresh PROPERTIES LABELS unit TIMEOUT 60)
+  # Every relative link of the README and the docs points at a file and an
+  # anchor that exist.
+  add_test(NAME docs_links_resolve
+           COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/docs/tools/check_links.py
+                   ${PROJECT_SOURCE_DIR})
+  set_tests_properties(docs_links_resolve PROPERTIES LABELS unit TIMEOUT 60)
 endif()
