@@ -1,5 +1,6 @@
 // The live page served at "/": one HTML document with a canvas scene and a
-// metrics panel, both fed by the server-sent events of "/events".
+// metrics panel, both fed by the server-sent events of "/events", or, when
+// the stream fails, by polling "/scene.json" and "/metrics.json".
 //
 // Every string from the wire (server ids, class names) is text, never
 // markup: the page writes it with textContent or through esc(), so a peer
@@ -141,11 +142,72 @@ function drawMetrics(m) {
       fmt(c.t_hs, 2) + "</td><td>" + fmt(c.t_hd, 2) + "</td><td>" + fmt(c.t_as, 2) + "</td><td>" + fmt(c.t_ad, 2) + "</td></tr>").join("") + "</table>";
   document.getElementById("metrics").innerHTML = h;
 }
-const es = new EventSource("/events");
-es.onopen = () => { document.getElementById("status").textContent = "live (server-sent events)"; };
-es.onerror = () => { document.getElementById("status").textContent = "disconnected; retrying ..."; };
-es.addEventListener("scene", e => { try { drawScene(JSON.parse(e.data)); } catch (err) { console.log(err); } });
-es.addEventListener("metrics", e => { try { drawMetrics(JSON.parse(e.data)); } catch (err) { console.log(err); } });
+// Feeds: server-sent events first; when the stream fails (an error, not
+// open within 2 s, or open but silent for 5 s while the monitor sends
+// metrics every second: a proxy that buffers, the monitor's stream limit)
+// the page polls /scene.json and /metrics.json every 0.5 s, drawing the same
+// way, and tries the stream again every 30 s.
+const statusEl = document.getElementById("status");
+function setStatus(text) { statusEl.textContent = text; }
+function onScene(text) {
+  try { const s = JSON.parse(text); if (s && s.robot) drawScene(s); } catch (err) { console.log(err); }
+}
+function onMetrics(text) {
+  try { drawMetrics(JSON.parse(text)); } catch (err) { console.log(err); }
+}
+let es = null, watchTimer = null, pollTimer = null, retryTimer = null;
+function stopStream() {
+  if (watchTimer !== null) { clearInterval(watchTimer); watchTimer = null; }
+  if (es) { es.close(); es = null; }
+}
+function startStream() {
+  stopStream();
+  const src = new EventSource("/events");
+  const started = Date.now();
+  let heard = 0;  // when the last event came (0: none yet)
+  es = src;
+  src.onopen = () => {
+    if (es !== src) return;
+    heard = Date.now();
+    stopPolling();
+    setStatus("live (server-sent events)");
+  };
+  src.onerror = () => { if (es === src) startPolling(); };
+  src.addEventListener("scene", e => { heard = Date.now(); onScene(e.data); });
+  src.addEventListener("metrics", e => { heard = Date.now(); onMetrics(e.data); });
+  watchTimer = setInterval(() => {
+    if (es !== src) return;
+    const now = Date.now();
+    if (src.readyState !== EventSource.OPEN ? now - started > 2000 : now - heard > 5000) startPolling();
+  }, 500);
+}
+function poll() {
+  pollTimer = null;
+  const get = path => fetch(path, {cache: "no-store"}).then(r => {
+    if (!r.ok) throw new Error(path + ": HTTP " + r.status);
+    return r.text();
+  });
+  Promise.all([get("/scene.json"), get("/metrics.json")])
+    .then(([scene, metrics]) => {
+      if (retryTimer === null) return;  // the stream came back meanwhile
+      onScene(scene); onMetrics(metrics);
+      setStatus("live (polling every 0.5 s; server-sent events unavailable)");
+    })
+    .catch(err => { if (retryTimer !== null) setStatus("disconnected (" + err.message + "); retrying ..."); })
+    .finally(() => { if (retryTimer !== null) pollTimer = setTimeout(poll, 500); });
+}
+function startPolling() {
+  stopStream();
+  if (retryTimer !== null) return;
+  setStatus("server-sent events failed; polling ...");
+  retryTimer = setInterval(startStream, 30000);
+  poll();
+}
+function stopPolling() {
+  if (retryTimer !== null) { clearInterval(retryTimer); retryTimer = null; }
+  if (pollTimer !== null) { clearTimeout(pollTimer); pollTimer = null; }
+}
+startStream();
 </script></body></html>
 )HTML";
 }

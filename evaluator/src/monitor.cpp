@@ -428,10 +428,14 @@ Status Monitor::Start() {
   impl->server.Get("/", [](const httplib::Request&, httplib::Response& res) {
     res.set_content(LivePageHtml(), "text/html; charset=utf-8");
   });
+  // The JSON the events carry, for clients that poll (the live page when
+  // its event stream fails): never cached.
   impl->server.Get("/metrics.json", [st](const httplib::Request&, httplib::Response& res) {
+    res.set_header("Cache-Control", "no-cache");
     res.set_content(st->MetricsJson(), "application/json");
   });
   impl->server.Get("/scene.json", [st](const httplib::Request&, httplib::Response& res) {
+    res.set_header("Cache-Control", "no-cache");
     const std::string s = st->SceneJson(nullptr);
     res.set_content(s.empty() ? "{}" : s, "application/json");
   });

@@ -13,6 +13,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <atomic>
 #include <chrono>
 #include <cstdlib>
 #include <nlohmann/json.hpp>
@@ -199,14 +200,43 @@ class Chromium {
   std::string session_, buf_;
 };
 
-TEST(LivePageXss, ServerIdsAndClassNamesAreTextNotMarkup) {
-  if (std::system("command -v chromium > /dev/null 2>&1") != 0) {
-    GTEST_SKIP() << "chromium is not installed (scripts/setup.sh installs it)";
-  }
+// The page on a real Monitor with payloads in the names; `stream_busy`: the
+// monitor's one event stream is taken by another client first, so the page
+// gets 503 on /events and must draw by polling /scene.json and
+// /metrics.json. `mode` must appear in the page's #status.
+void CheckPage(bool stream_busy, const std::string& mode) {
   MonitorConfig cfg;
   cfg.scene_hz = 20;
+  cfg.max_event_clients = 1;
   Monitor mon(cfg);
   ASSERT_TRUE(mon.Start().ok());
+  // The other client's stream, held until the end of the check.
+  std::atomic<bool> stop{false}, streaming{false};
+  std::thread holder;
+  if (stream_busy) {
+    holder = std::thread([&] {
+      httplib::Client other("127.0.0.1", mon.port());
+      other.set_read_timeout(5, 0);
+      other.Get("/events", [&](const char*, size_t) {
+        streaming = true;
+        return !stop.load();
+      });
+    });
+    const auto until = Clock::now() + std::chrono::seconds(10);
+    while (!streaming && Clock::now() < until)
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  struct Join {
+    std::atomic<bool>& stop;
+    std::thread& t;
+    ~Join() {
+      stop = true;
+      if (t.joinable()) t.join();
+    }
+  } join{stop, holder};
+  if (stream_busy) {
+    ASSERT_TRUE(streaming.load()) << "the other client got no event stream";
+  }
   const EpisodeKey key{kServer, 0, 1};
   EpisodeInfo info;
   info.class_names = {kClass, "child", "elder"};
@@ -266,8 +296,25 @@ TEST(LivePageXss, ServerIdsAndClassNamesAreTextNotMarkup) {
   // ... and the names are shown as text.
   EXPECT_NE(dom.find("srv&lt;img src=x"), std::string::npos) << dom;
   EXPECT_NE(dom.find("adult&lt;img src=x"), std::string::npos) << dom;
+  // ... on the feed it says it uses.
+  EXPECT_NE(dom.find("<div id=\"status\">" + mode), std::string::npos) << dom;
+  stop = true;
   mon.Stop();
-  if (!HasFailure()) std::system(("rm -rf " + dir).c_str());
+  if (!::testing::Test::HasFailure()) std::system(("rm -rf " + dir).c_str());
+}
+
+bool HaveChromium() { return std::system("command -v chromium > /dev/null 2>&1") == 0; }
+
+TEST(LivePageXss, ServerIdsAndClassNamesAreTextNotMarkup) {
+  if (!HaveChromium()) GTEST_SKIP() << "chromium is not installed (scripts/setup.sh installs it)";
+  CheckPage(/*stream_busy=*/false, "live (server-sent events)");
+}
+
+// A page whose event stream fails (here: the monitor's stream limit) polls
+// the JSON endpoints and draws the same, names still as text.
+TEST(LivePageXss, WithoutTheEventStreamThePagePollsAndNamesStayText) {
+  if (!HaveChromium()) GTEST_SKIP() << "chromium is not installed (scripts/setup.sh installs it)";
+  CheckPage(/*stream_busy=*/true, "live (polling");
 }
 
 }  // namespace
