@@ -136,7 +136,8 @@ class Monitor {
   int port_ = 0;
 };
 
-// The live page (HTML + a small script reading /events).
+// The live page (HTML + a small script reading /events, or polling
+// /scene.json and /metrics.json when the event stream fails).
 const char* LivePageHtml();
 
 }  // namespace eval
