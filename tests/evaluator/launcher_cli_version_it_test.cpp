@@ -36,7 +36,7 @@ Outcome Exec(const std::string& dir, const std::string& binary, const std::strin
 
 TEST(CliVersion, EveryExecutableNamesItsBuild) {
   const std::string dir = testutil::MakeTempDir("navsafe_cli_version");
-  for (const std::string& b :
+  for (const std::string b :
        {"common/navsafe-sim", "server/navsafe-server", "server/navsafe-example-planner",
         "evaluator/navsafe-eval", "agent/navsafe-agent", "tools/navsafe-bench-policy"}) {
     SCOPED_TRACE(b);
