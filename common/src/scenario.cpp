@@ -176,9 +176,10 @@ void MaybeStandPairOnPath(const Model& m, uint64_t seed, Scenario* s) {
 
 // With probability cp.share per walking human (its own stream of
 // the episode seed), sends the human across the robot's start–goal segment
-// first: from a start to one side, through a point on the segment timed to
-// meet the robot there at its top speed, to a waypoint beyond; its random
-// waypoints follow. Start and waypoint must be free of the geometry, and
+// first: from a start to one side, through a point on the segment (cp's
+// along and lateral ranges) timed to meet the robot there at cp.speed_factor
+// of its top speed, to a waypoint beyond; its random waypoints follow (or,
+// with cp.shuttle, it walks back and forth). Start and waypoint must be free of the geometry, and
 // the start clear of the robot's start, the goal and the other humans;
 // after a few tries that fail the human walks as before.
 void CrossPaths(const Model& m, const CrossParams& cp, uint64_t seed, Scenario* s) {
@@ -356,8 +357,6 @@ bool PlaceSegment(const StaticWorld& world, double len, double margin, Rng* rng,
 }  // namespace internal
 
 namespace {
-
-using namespace internal;
 
 Status CheckPoint(const std::string& path, const std::string& field, bool present,
                   const scenario::Point& p) {
