@@ -56,7 +56,6 @@ int Parse(int argc, char** argv, Options* o) {
   return cli::Parse(&app, argc, argv);
 }
 
-
 }  // namespace
 
 int main(int argc, char** argv) {

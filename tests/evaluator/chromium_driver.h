@@ -141,7 +141,8 @@ class Chromium {
         continue;
       }
       const int left_ms =
-          int(std::chrono::duration_cast<std::chrono::milliseconds>(until - ChromiumClock::now()).count());
+          int(std::chrono::duration_cast<std::chrono::milliseconds>(until - ChromiumClock::now())
+                  .count());
       if (left_ms <= 0) return false;
       pollfd p{in_, POLLIN, 0};
       if (::poll(&p, 1, left_ms) <= 0) return false;

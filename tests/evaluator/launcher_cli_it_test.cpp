@@ -89,7 +89,8 @@ TEST(LauncherCli, ColourOnlyOnATerminalAndNeverWithNoColor) {
   const std::string run = Launcher() + " eval --set nope";
   const Outcome tty = Exec(dir, "TERM=xterm timeout 20 script -qec '" + run + "' /dev/null");
   EXPECT_NE(tty.out.find("\033["), std::string::npos) << "no colour on a terminal: " << tty.out;
-  EXPECT_NE(tty.out.find("--set must be paper, hard, crossing, dense"), std::string::npos) << tty.out;
+  EXPECT_NE(tty.out.find("--set must be paper, hard, crossing, dense"), std::string::npos)
+      << tty.out;
   const Outcome no_color =
       Exec(dir, "TERM=xterm NO_COLOR=1 timeout 20 script -qec '" + run + "' /dev/null");
   EXPECT_NE(no_color.out.find("--set must be paper, hard, crossing, dense"), std::string::npos)

@@ -131,9 +131,9 @@ TEST_F(EnvHostTest, BenchmarkResetPlaysTheHostsSet) {
   ASSERT_TRUE(BuildConfigWorld(*m, &world).ok());
   const uint64_t seed = EpisodeSeed(SeedStream::kEvaluation, 1, 3);
   int moved = 0;
-  for (const BenchmarkSet& set : {PaperBenchmarkSet(), CrossingBenchmarkSet(), DenseBenchmarkSet(),
-                                  SuiteBenchmarkSet(SetFamily::kCircle),
-                                  SuiteBenchmarkSet(SetFamily::kCorridor)}) {
+  for (const BenchmarkSet& set :
+       {PaperBenchmarkSet(), CrossingBenchmarkSet(), DenseBenchmarkSet(),
+        SuiteBenchmarkSet(SetFamily::kCircle), SuiteBenchmarkSet(SetFamily::kCorridor)}) {
     HostOptions o = Options(1);
     o.benchmark_set = set;
     MakeOwnedWithWorld(m, o);

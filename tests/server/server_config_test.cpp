@@ -172,11 +172,11 @@ TEST_F(ServerConfigTest, TransportsAndDiscoveryServerSyntax) {
 TEST_F(ServerConfigTest, ShippedConfigsLoadAndValidate) {
   const std::string dir = std::string(NAVSAFE_SOURCE_DIR) + "/configs/server";
   for (const char* f :
-       {"lockstep.pbtxt", "evaluation.pbtxt", "realtime.pbtxt", "multihost.pbtxt",
-        "watch.pbtxt", "evaluation_hard.pbtxt", "evaluation_crossing.pbtxt",
-        "evaluation_dense.pbtxt", "evaluation_circle.pbtxt", "evaluation_flows.pbtxt",
-        "evaluation_standing.pbtxt", "evaluation_corridor.pbtxt", "evaluation_clutter.pbtxt",
-        "evaluation_fast.pbtxt", "evaluation_crowd.pbtxt"}) {
+       {"lockstep.pbtxt", "evaluation.pbtxt", "realtime.pbtxt", "multihost.pbtxt", "watch.pbtxt",
+        "evaluation_hard.pbtxt", "evaluation_crossing.pbtxt", "evaluation_dense.pbtxt",
+        "evaluation_circle.pbtxt", "evaluation_flows.pbtxt", "evaluation_standing.pbtxt",
+        "evaluation_corridor.pbtxt", "evaluation_clutter.pbtxt", "evaluation_fast.pbtxt",
+        "evaluation_crowd.pbtxt"}) {
     server_config::ServerConfig c;
     Status st = LoadServerConfig(dir + "/" + f, &c);
     ASSERT_TRUE(st.ok()) << st.ToString();
