@@ -7,7 +7,9 @@
 #      1–15 people, crossers, 0–10 obstacles), the variant's agent config;
 #   b–e 12 M steps each with 60 % of the episodes from the suite's families
 #      (configs/training/suite.pbtxt), a constant learning rate of 1e-4.
-# raw trains on R_base only (configs/training/raw_base_only.pbtxt on table1).
+# raw trains on R_base only (configs/training/raw_base_only.pbtxt on table1);
+# sz's zone penalty is raised as semantic.pbtxt raises dz's
+# (configs/training/sz_zone.pbtxt).
 # With --init CKPT, stage a is replaced by a warm start from CKPT's weights
 # (a policy with the same network, e.g. a dz generalist for sz) and the
 # chain runs b–e only.
@@ -45,6 +47,7 @@ AGENT_BIN="${NAVSAFE_AGENT:-$ROOT/build/agent/navsafe-agent}"
 T=configs/training
 E="configs/profiles/$PROFILE.pbtxt,$T/semantic.pbtxt,$T/standing_on_path.pbtxt,$T/varied_crowds.pbtxt,$T/step_cost.pbtxt,$T/crossing.pbtxt,$T/obstacles.pbtxt"
 if [ "$VARIANT" = raw ] && [ "$PROFILE" = table1 ]; then E="$E,$T/raw_base_only.pbtxt"; fi
+if [ "$VARIANT" = sz ]; then E="$E,$T/sz_zone.pbtxt"; fi
 cd "$ROOT"
 stage() {  # name seed total agent_config env resume_or_init flag
   local name="$1" seed="$2" total="$3" agent="$4" env="$5" from_flag="$6" from_ckpt="$7"

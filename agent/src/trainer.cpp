@@ -168,6 +168,18 @@ Status Trainer::Resume(const std::string& path) {
   return Status::Ok();
 }
 
+Status Trainer::InitFrom(const std::string& path) {
+  if (!policy_) return Status::Internal("Trainer::InitFrom before Init");
+  if (started_) return Status::Internal("Trainer::InitFrom after training started");
+  pb::Checkpoint c;
+  NAVSAFE_RETURN_IF_ERROR(ReadCheckpointFile(path, &c));
+  const Status st = PolicyFromCheckpoint(c, policy_.get());
+  if (!st.ok())
+    return Status::InvalidArgument(path + ": cannot warm-start from it: " + st.message());
+  curriculum_->SetStage(c.curriculum_stage());
+  return Status::Ok();
+}
+
 Status Trainer::Start() {
   if (opt_.env.curriculum().enabled()) backend_->SetNumHumans(curriculum_->num_humans());
   NAVSAFE_RETURN_IF_ERROR(backend_->Reset());

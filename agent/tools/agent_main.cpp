@@ -71,6 +71,9 @@ const std::vector<FlagSpec>& TrainSpecs() {
         {"--total-steps", "N", "Env steps to train for"},
         {"--seed", "S", "Seed of the run"},
         {"--resume", "CKPT", "Continue from this checkpoint"},
+        {"--init", "CKPT",
+         "Start from this checkpoint's weights (warm start: a new optimiser and counters; the "
+         "network must match, the variant may differ)"},
         {"--threads", "1|2", "Threads"},
         {"--num-envs", "N", "Environments per rollout"},
         {"--quiet", "", "No progress lines"},
@@ -137,6 +140,10 @@ int Train(FlagValues& a) {
     agent.mutable_ppo()->set_num_envs(int(v));
   }
 
+  if (a.Has("--resume") && a.Has("--init")) {
+    return Usage(
+        "--resume and --init: give one (--resume continues a run, --init starts a new one)");
+  }
   config::EnvConfig env;
   Status st = LoadEnvConfig(a.kv["--env"], &env);
   if (!st.ok()) return Fail(st);
@@ -197,6 +204,10 @@ int Train(FlagValues& a) {
     if (!st.ok()) return Fail(st);
     spdlog::info("resumed from {} at {} env steps, update {}", a.kv["--resume"],
                  trainer.env_steps(), trainer.updates());
+  } else if (a.Has("--init")) {
+    st = trainer.InitFrom(a.kv["--init"]);
+    if (!st.ok()) return Fail(st);
+    spdlog::info("warm start from {}", a.kv["--init"]);
   }
   spdlog::info("training {} on {} ({} envs × {} steps per update, {} thread(s)) → {}",
                VariantName(variant), a.kv["--env"], agent.ppo().num_envs(),

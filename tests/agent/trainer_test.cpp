@@ -90,6 +90,55 @@ TEST(TrainerTest, ResumeRestoresLearnerState) {
   fs::remove_all(dir2);
 }
 
+TEST(TrainerTest, InitFromCopiesWeightsOfAnotherVariantAndStartsAFreshRun) {
+  const std::string dir = TempDir("init_from");
+  testing::ToyBackend::Options o;
+  o.num_envs = 4;
+  testing::ToyBackend env(o);
+  TrainerOptions to = Options(4);
+  to.out_dir = dir;
+  Trainer a(to, &env, nullptr);
+  ASSERT_TRUE(a.Init().ok());
+  ASSERT_TRUE(a.Train(3 * 64).ok());
+  const std::string ck = dir + "/final.ckpt";
+
+  // Another reward variant, the same network: Resume refuses, InitFrom
+  // takes the weights and the normaliser but not the optimiser or counters.
+  TrainerOptions t = Options(4);
+  t.env.mutable_reward()->set_variant(config::REWARD_DYNAMIC);
+  testing::ToyBackend env2(o);
+  Trainer b(t, &env2, nullptr);
+  ASSERT_TRUE(b.Init().ok());
+  EXPECT_FALSE(b.Resume(ck).ok());
+  const Status st = b.InitFrom(ck);
+  ASSERT_TRUE(st.ok()) << st.ToString();
+  EXPECT_EQ(b.policy().net().params().values(), a.policy().net().params().values());
+  EXPECT_EQ(b.policy().normalizer().robot().mean, a.policy().normalizer().robot().mean);
+  EXPECT_EQ(b.updater().adam().step(), 0);
+  EXPECT_EQ(b.env_steps(), 0);
+  EXPECT_EQ(b.updates(), 0);
+  ASSERT_TRUE(b.Train(64).ok());
+  EXPECT_EQ(b.updates(), 1);
+  EXPECT_NE(b.policy().net().params().values(), a.policy().net().params().values());
+
+  {  // Another network shape: refused, naming the file and the tensor.
+    TrainerOptions t2 = Options(4);
+    t2.agent.mutable_network()->set_shared_sizes(0, 33);
+    Trainer c(t2, &env2, nullptr);
+    ASSERT_TRUE(c.Init().ok());
+    const Status bad = c.InitFrom(ck);
+    EXPECT_EQ(bad.code(), Status::kInvalidArgument);
+    EXPECT_NE(bad.message().find(ck), std::string::npos) << bad.message();
+    EXPECT_NE(bad.message().find("shared0"), std::string::npos) << bad.message();
+  }
+  {  // A missing file.
+    Trainer c(Options(4), &env2, nullptr);
+    ASSERT_TRUE(c.Init().ok());
+    EXPECT_FALSE(c.InitFrom(dir + "/absent.ckpt").ok());
+  }
+  fs::remove_all(dir);
+}
+
 TEST(TrainerTest, ResumeRejectsMismatchedCheckpoints) {
   const std::string dir = TempDir("mismatch");
   testing::ToyBackend::Options o;

@@ -101,6 +101,12 @@ class Trainer {
   // the first update). A checkpoint for another variant, network or
   // observation layout is rejected with a Status naming the difference.
   Status Resume(const std::string& path);
+  // Warm start: the policy's weights and normaliser, and the curriculum
+  // stage, from another run's checkpoint whose network has the same layout
+  // (e.g. a dz policy for an sz run: the variant and the rewards may
+  // differ). The optimiser, the counters and the RNG start fresh. Call after
+  // Init(), before Train(); not together with Resume().
+  Status InitFrom(const std::string& path);
   // Runs updates until env_steps() ≥ total_steps (≤ 0: the config's),
   // writing checkpoints per the config and a final one.
   Status Train(int64_t total_steps = 0);
