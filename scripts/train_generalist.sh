@@ -14,8 +14,11 @@
 # (a policy with the same network, e.g. a dz generalist for sz) and the
 # chain runs b–e only.
 #
+# --overlay FILE adds an env overlay to stages b–e (the shipped generalists:
+# configs/training/generalist_margins.pbtxt, margins per class).
+#
 #   bash scripts/train_generalist.sh VARIANT PROFILE OUT [--init CKPT]
-#        [--threads 1|2] [--from a|b|c|d|e]
+#        [--overlay FILE] [--threads 1|2] [--from a|b|c|d|e]
 #   e.g. bash scripts/train_generalist.sh raw table1 runs/gen_raw
 #
 # Training seeds only (31, 33, … per stage); nothing is shipped
@@ -31,11 +34,12 @@ if [ $# -lt 3 ]; then
 fi
 VARIANT="$1" PROFILE="$2" OUT="$3"
 shift 3
-INIT="" THREADS=1 FROM=a
+INIT="" THREADS=1 FROM=a EXTRA=""
 while [ $# -gt 0 ]; do
   case "$1" in
     --init) INIT="$2"; shift 2 ;;
     --threads) THREADS="$2"; shift 2 ;;
+    --overlay) EXTRA="$EXTRA,$2"; shift 2 ;;
     --from) FROM="$2"; shift 2 ;;
     *) echo "train_generalist.sh: unknown option $1" >&2; exit 2 ;;
   esac
@@ -70,12 +74,12 @@ FINE="configs/agent/${VARIANT}_finetune.pbtxt"
 M=1000000
 if [ -z "$INIT" ]; then
   stage a 31 $((12 * M)) "configs/agent/$VARIANT.pbtxt" "$E" "" ""
-  stage b 33 $((24 * M)) "$FINE" "$E,$T/suite.pbtxt" --resume "${OUT}_a/latest.ckpt"
+  stage b 33 $((24 * M)) "$FINE" "$E,$T/suite.pbtxt$EXTRA" --resume "${OUT}_a/latest.ckpt"
 else
-  stage b 33 $((12 * M)) "$FINE" "$E,$T/suite.pbtxt" --init "$INIT"
+  stage b 33 $((12 * M)) "$FINE" "$E,$T/suite.pbtxt$EXTRA" --init "$INIT"
 fi
 base=$([ -z "$INIT" ] && echo 24 || echo 12)
-stage c 35 $(((base + 12) * M)) "$FINE" "$E,$T/suite.pbtxt" --resume "${OUT}_b/latest.ckpt"
-stage d 37 $(((base + 24) * M)) "$FINE" "$E,$T/suite.pbtxt" --resume "${OUT}_c/latest.ckpt"
-stage e 39 $(((base + 36) * M)) "$FINE" "$E,$T/suite.pbtxt" --resume "${OUT}_d/latest.ckpt"
+stage c 35 $(((base + 12) * M)) "$FINE" "$E,$T/suite.pbtxt$EXTRA" --resume "${OUT}_b/latest.ckpt"
+stage d 37 $(((base + 24) * M)) "$FINE" "$E,$T/suite.pbtxt$EXTRA" --resume "${OUT}_c/latest.ckpt"
+stage e 39 $(((base + 36) * M)) "$FINE" "$E,$T/suite.pbtxt$EXTRA" --resume "${OUT}_d/latest.ckpt"
 echo "== chain done: ${OUT}_e/latest.ckpt"
