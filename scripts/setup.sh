@@ -16,6 +16,7 @@ PKGS=(
   clang-format
   zlib1g-dev
   pybind11-dev python3-dev python3-numpy python3-pytest
+  cyclonedds-dev cyclonedds-tools
   clang libclang-rt-14-dev
 )
 # Optional extras for the evaluator's tests (real Prometheus scrape, headless

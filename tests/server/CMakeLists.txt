@@ -48,3 +48,7 @@ navsafe_server_test(hardening_test integration 120)
 target_compile_definitions(hardening_test PRIVATE
                            NAVSAFE_SPOOF_PEER_EXE="$<TARGET_FILE:navsafe_test_spoof_peer>")
 add_dependencies(hardening_test navsafe_test_spoof_peer)
+
+# The ROS 2 message types on the wire (idl/ros2/).
+navsafe_server_test(ros2_wire_test unit 60)
+target_link_libraries(ros2_wire_test PRIVATE navsafe::ros2_idl)
