@@ -81,6 +81,12 @@ if(NAVSAFE_BUILD_PYTHON AND TARGET navsafe_agent AND TARGET navsafe_evaluator)
   add_subdirectory(python)
 endif()
 
+# Examples in other languages and DDS vendors (examples/cyclone: Eclipse
+# Cyclone DDS's C API, where cyclonedds-dev is installed).
+if(NAVSAFE_BUILD_DDS)
+  add_subdirectory(examples)
+endif()
+
 if(NAVSAFE_BUILD_TESTS)
   enable_testing()
   find_package(GTest REQUIRED)

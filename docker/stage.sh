@@ -3,7 +3,8 @@
 # build stage runs it; it also works on a host build for a tarball):
 #   bash docker/stage.sh BUILD_DIR PREFIX
 #   PREFIX/bin/       navsafe-server, navsafe-agent, navsafe-eval (required),
-#                     navsafe-sim, the example planner (also linked as
+#                     navsafe-sim, navsafe-ros2-bridge (beside navsafe-server,
+#                     where the server finds it), the example planner (also linked as
 #                     navsafe-example-planner), the `navsafe` launcher
 #                     when the build has it, navsafe-entrypoint
 #                     (docker/entrypoint.sh)
@@ -27,7 +28,7 @@ mkdir -p "$PREFIX/bin" "$PREFIX/configs" "$PREFIX/policies"
 
 # --- binaries ----------------------------------------------------------------
 REQUIRED_BINS=(server/navsafe-server agent/navsafe-agent evaluator/navsafe-eval)
-OPTIONAL_BINS=(common/navsafe-sim navsafe tools/navsafe evaluator/navsafe)
+OPTIONAL_BINS=(common/navsafe-sim server/ros2/navsafe-ros2-bridge navsafe tools/navsafe evaluator/navsafe)
 missing=0
 for b in "${REQUIRED_BINS[@]}"; do
   if [ -x "$BUILD/$b" ]; then

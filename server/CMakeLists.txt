@@ -1,7 +1,8 @@
 # navsafe::server — navsafe-server: K envs of navsafe::common behind the DDS
 # topics of docs/protocol.md (lockstep and real-time). navsafe::client — the
 # client library (server/client/). navsafe-example-planner — an external
-# planner driving a robot through the topics alone.
+# planner driving a robot through the topics alone. navsafe-ros2-bridge — a
+# real-time server's robots as ROS 2 topics (server/ros2/).
 
 # server.proto (ServerConfig) generated into the build tree.
 set(NAVSAFE_SERVER_PROTO_DIR ${CMAKE_CURRENT_SOURCE_DIR}/proto)
@@ -39,4 +40,5 @@ if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/client/CMakeLists.txt)
   add_executable(navsafe-example-planner planner/example_planner.cpp)
   target_link_libraries(navsafe-example-planner PRIVATE navsafe::client navsafe::cli)
   target_compile_options(navsafe-example-planner PRIVATE ${NAVSAFE_WARNINGS})
+  add_subdirectory(ros2)
 endif()

@@ -577,5 +577,82 @@
       </qos>
       <historyMemoryPolicy>PREALLOCATED_WITH_REALLOC</historyMemoryPolicy>
     </data_reader>
+
+    <!-- ROS 2 topics of navsafe-ros2-bridge (docs/ros2.md): ROS 2's own
+         default profiles (rmw's qos_profiles.h, tf2_ros's qos.hpp), so that
+         ROS 2 nodes with their defaults match. No partition (ROS 2 uses
+         none); unkeyed, unbounded types: dynamic payloads. -->
+    <!-- rmw_qos_profile_sensor_data: scans -->
+    <data_writer profile_name="ros2.sensor_data.writer">
+      <topic>
+        <historyQos><kind>KEEP_LAST</kind><depth>5</depth></historyQos>
+      </topic>
+      <qos>
+        <reliability><kind>BEST_EFFORT</kind></reliability>
+        <durability><kind>VOLATILE</kind></durability>
+        <data_sharing><kind>OFF</kind></data_sharing>
+      </qos>
+      <historyMemoryPolicy>DYNAMIC_REUSABLE</historyMemoryPolicy>
+    </data_writer>
+    <!-- rmw_qos_profile_default: odometry, markers -->
+    <data_writer profile_name="ros2.default.writer">
+      <topic>
+        <historyQos><kind>KEEP_LAST</kind><depth>10</depth></historyQos>
+      </topic>
+      <qos>
+        <reliability><kind>RELIABLE</kind></reliability>
+        <durability><kind>VOLATILE</kind></durability>
+        <data_sharing><kind>OFF</kind></data_sharing>
+      </qos>
+      <historyMemoryPolicy>DYNAMIC_REUSABLE</historyMemoryPolicy>
+    </data_writer>
+    <!-- tf2_ros DynamicBroadcasterQoS: /tf -->
+    <data_writer profile_name="ros2.tf.writer">
+      <topic>
+        <historyQos><kind>KEEP_LAST</kind><depth>100</depth></historyQos>
+      </topic>
+      <qos>
+        <reliability><kind>RELIABLE</kind></reliability>
+        <durability><kind>VOLATILE</kind></durability>
+        <data_sharing><kind>OFF</kind></data_sharing>
+      </qos>
+      <historyMemoryPolicy>DYNAMIC_REUSABLE</historyMemoryPolicy>
+    </data_writer>
+    <!-- rclcpp ClockQoS (sensor data, depth 1): /clock -->
+    <data_writer profile_name="ros2.clock.writer">
+      <topic>
+        <historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos>
+      </topic>
+      <qos>
+        <reliability><kind>BEST_EFFORT</kind></reliability>
+        <durability><kind>VOLATILE</kind></durability>
+        <data_sharing><kind>OFF</kind></data_sharing>
+      </qos>
+      <historyMemoryPolicy>DYNAMIC_REUSABLE</historyMemoryPolicy>
+    </data_writer>
+    <!-- rmw_qos_profile_default: cmd_vel (a BEST_EFFORT cmd_vel writer does not match) -->
+    <data_reader profile_name="ros2.default.reader">
+      <topic>
+        <historyQos><kind>KEEP_LAST</kind><depth>10</depth></historyQos>
+      </topic>
+      <qos>
+        <reliability><kind>RELIABLE</kind></reliability>
+        <durability><kind>VOLATILE</kind></durability>
+        <data_sharing><kind>OFF</kind></data_sharing>
+      </qos>
+      <historyMemoryPolicy>DYNAMIC_REUSABLE</historyMemoryPolicy>
+    </data_reader>
+    <!-- rmw_qos_profile_sensor_data: tests and tools that read the scans -->
+    <data_reader profile_name="ros2.sensor_data.reader">
+      <topic>
+        <historyQos><kind>KEEP_LAST</kind><depth>5</depth></historyQos>
+      </topic>
+      <qos>
+        <reliability><kind>BEST_EFFORT</kind></reliability>
+        <durability><kind>VOLATILE</kind></durability>
+        <data_sharing><kind>OFF</kind></data_sharing>
+      </qos>
+      <historyMemoryPolicy>DYNAMIC_REUSABLE</historyMemoryPolicy>
+    </data_reader>
   </profiles>
 </dds>

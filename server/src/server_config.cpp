@@ -1,5 +1,6 @@
 #include "navsafe/server/server_config.h"
 
+#include <cctype>
 #include <cmath>
 #include <cstdlib>
 #include <sstream>
@@ -159,6 +160,23 @@ Status ResolveServerConfig(const server_config::ServerConfig& cfg_in, const std:
     if (c.benchmark_hard() || c.benchmark_crossing()) {
       return Field("benchmark_set", "\"" + c.benchmark_set() + "\"",
                    "does not go with benchmark_hard or benchmark_crossing (one set)");
+    }
+  }
+  if (c.ros2_bridge().enabled()) {
+    const auto& b = c.ros2_bridge();
+    if (c.mode() != server_config::MODE_REALTIME) {
+      return Field("ros2_bridge.enabled", "true", "needs mode: MODE_REALTIME");
+    }
+    if (b.domain_id() < -1 || b.domain_id() > 232) {
+      return Field("ros2_bridge.domain_id", std::to_string(b.domain_id()), "is out of [-1, 232]");
+    }
+    const std::string& p = b.robot_prefix();
+    bool ok = !p.empty() && p.size() <= 32 &&
+              (std::isalpha(static_cast<unsigned char>(p[0])) || p[0] == '_');
+    for (char ch : p) ok = ok && (std::isalnum(static_cast<unsigned char>(ch)) || ch == '_');
+    if (!ok) {
+      return Field("ros2_bridge.robot_prefix", "\"" + p + "\"",
+                   "is not a ROS 2 name token ([A-Za-z_][A-Za-z0-9_]*, at most 32 characters)");
     }
   }
   if (c.env_config().empty()) return Field("env_config", "\"\"", "must name an EnvConfig file");

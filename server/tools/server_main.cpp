@@ -4,18 +4,22 @@
 // published), 1 bad config or command line, 2 server id already in use,
 // 3 other start-up failure.
 #include <signal.h>
+#include <unistd.h>
 
 #include <atomic>
 #include <cstdio>
 #include <cstring>
 #include <ctime>
+#include <map>
 #include <mutex>
 #include <string>
 #include <thread>
+#include <vector>
 
 #include <spdlog/spdlog.h>
 
 #include "navsafe/common/cli_app.h"
+#include "navsafe/server/child_process.h"
 #include "navsafe/server/server_config.h"
 #include "navsafe/server/sim_server.h"
 
@@ -85,6 +89,50 @@ void SignalThread() {
   }
 }
 
+// The ROS 2 bridge of config block ros2_bridge (docs/ros2.md) as a child
+// process for server `id`: navsafe-ros2-bridge beside this program (the
+// installed layout), in the build tree's server/ros2/, or on PATH. Its output
+// goes to this process's.
+navsafe::Status StartRos2Bridge(const navsafe::server::ResolvedServerConfig& cfg,
+                                const std::string& id, navsafe::server::ChildProcess* child) {
+  const auto& b = cfg.cfg.ros2_bridge();
+  std::string exe = b.executable();
+  if (exe.empty()) {
+    char buf[4096];
+    const ssize_t n = ::readlink("/proc/self/exe", buf, sizeof(buf) - 1);
+    const std::string self = n > 0 ? std::string(buf, size_t(n)) : std::string("./x");
+    const std::string dir = self.substr(0, self.find_last_of('/'));
+    exe = "navsafe-ros2-bridge";
+    for (const std::string& p : {dir + "/navsafe-ros2-bridge", dir + "/ros2/navsafe-ros2-bridge"}) {
+      if (::access(p.c_str(), X_OK) == 0) {
+        exe = p;
+        break;
+      }
+    }
+  }
+  std::vector<std::string> argv = {exe,
+                                   "--server-id",
+                                   id,
+                                   "--domain",
+                                   std::to_string(cfg.dds.domain_id),
+                                   "--partition",
+                                   cfg.dds.partition,
+                                   "--transport",
+                                   navsafe::dds::TransportName(cfg.dds.transport),
+                                   "--robot-prefix",
+                                   b.robot_prefix()};
+  if (b.domain_id() >= 0) {
+    argv.push_back("--ros-domain");
+    argv.push_back(std::to_string(b.domain_id()));
+  }
+  if (!b.clock()) argv.push_back("--no-clock");
+  if (b.own()) argv.push_back("--own");
+  std::map<std::string, std::string> env = {{"NAVSAFE_DISCOVERY_SERVER", cfg.dds.discovery_server}};
+  if (!cfg.dds.qos_file.empty()) env["NAVSAFE_QOS_FILE"] = cfg.dds.qos_file;
+  spdlog::info("starting the ROS 2 bridge: {}", exe);
+  return child->Start(argv, env, "");
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -145,7 +193,18 @@ int main(int argc, char** argv) {
           g_server = srv.get();
           if (g_stop) srv->Stop();
         }
-        st = srv->Run();
+        // The ROS 2 bridge runs beside the server, from this (main) thread:
+        // the child dies with it.
+        server::ChildProcess bridge;
+        if (cfg.cfg.ros2_bridge().enabled()) {
+          st = StartRos2Bridge(cfg, srv->server_id(), &bridge);
+          if (!st.ok()) spdlog::error("ROS 2 bridge: {}", st.ToString());
+        }
+        if (st.ok()) st = srv->Run();
+        if (bridge.pid() > 0) {
+          const int code = bridge.Stop(5.0);
+          if (code != 0) spdlog::warn("the ROS 2 bridge exited with code {}", code);
+        }
         {
           std::lock_guard<std::mutex> lock(g_mu);
           g_server = nullptr;

@@ -52,3 +52,15 @@ add_dependencies(hardening_test navsafe_test_spoof_peer)
 # The ROS 2 message types on the wire (idl/ros2/).
 navsafe_server_test(ros2_wire_test unit 60)
 target_link_libraries(ros2_wire_test PRIVATE navsafe::ros2_idl)
+navsafe_server_test(ros2_convert_test unit 60)
+target_link_libraries(ros2_convert_test PRIVATE navsafe::ros2)
+# The bridge end to end (server + bridge + a Fast DDS peer; a Cyclone DDS
+# client where examples/cyclone is built).
+navsafe_server_test(ros2_bridge_it_test integration 150)
+target_link_libraries(ros2_bridge_it_test PRIVATE navsafe::ros2_idl)
+add_dependencies(ros2_bridge_it_test navsafe-ros2-bridge)
+if(TARGET navsafe-cyclone-ros2-drive)
+  target_compile_definitions(ros2_bridge_it_test PRIVATE
+                             NAVSAFE_CYCLONE_DRIVE_EXE="$<TARGET_FILE:navsafe-cyclone-ros2-drive>")
+  add_dependencies(ros2_bridge_it_test navsafe-cyclone-ros2-drive)
+endif()

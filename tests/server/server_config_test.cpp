@@ -96,6 +96,13 @@ TEST_F(ServerConfigTest, RejectsOutOfRangeFieldsByName) {
       {"reply_table_size: 5000", "reply_table_size"},
       {"client_quiet_s: 0", "client_quiet_s"},
       {"client_lost_grace_s: 100", "client_lost_grace_s"},
+      {"ros2_bridge { enabled: true }", "ros2_bridge.enabled"},  // lockstep
+      {"mode: MODE_REALTIME ros2_bridge { enabled: true domain_id: 233 }",
+       "ros2_bridge.domain_id"},
+      {"mode: MODE_REALTIME ros2_bridge { enabled: true robot_prefix: \"robot/\" }",
+       "ros2_bridge.robot_prefix"},
+      {"mode: MODE_REALTIME ros2_bridge { enabled: true robot_prefix: \"0robot\" }",
+       "ros2_bridge.robot_prefix"},
   };
   for (const Case& k : cases) {
     server_config::ServerConfig c;
@@ -176,7 +183,7 @@ TEST_F(ServerConfigTest, ShippedConfigsLoadAndValidate) {
         "evaluation_hard.pbtxt", "evaluation_crossing.pbtxt", "evaluation_dense.pbtxt",
         "evaluation_circle.pbtxt", "evaluation_flows.pbtxt", "evaluation_standing.pbtxt",
         "evaluation_corridor.pbtxt", "evaluation_clutter.pbtxt", "evaluation_fast.pbtxt",
-        "evaluation_crowd.pbtxt"}) {
+        "evaluation_crowd.pbtxt", "ros2.pbtxt"}) {
     server_config::ServerConfig c;
     Status st = LoadServerConfig(dir + "/" + f, &c);
     ASSERT_TRUE(st.ok()) << st.ToString();
