@@ -149,12 +149,12 @@ int main(int argc, char** argv) {
       }
       const ros2::BridgeStats s = bridge->stats();
       spdlog::info(
-          "published scans={} odoms={} people={} clocks={}; twists={} forwarded={} "
+          "published scans={} odoms={} people={} clocks={}; twists={} forwarded={} dropped={} "
           "nonfinite={} out_of_box={} other_axes={}; world_foreign={} writes_failed={} "
           "samples_malformed={}",
-          s.scans, s.odoms, s.people, s.clocks, s.twists, s.twists_forwarded, s.twists_nonfinite,
-          s.twists_out_of_box, s.twists_other_axes, s.world_foreign, s.writes_failed,
-          s.twists_malformed);
+          s.scans, s.odoms, s.people, s.clocks, s.twists, s.twists_forwarded, s.twists_dropped,
+          s.twists_nonfinite, s.twists_out_of_box, s.twists_other_axes, s.world_foreign,
+          s.writes_failed, s.twists_malformed);
       if (!st.ok()) {
         spdlog::error("{}", st.ToString());
         rc = 4;

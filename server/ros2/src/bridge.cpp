@@ -358,7 +358,7 @@ Status Bridge::Impl::Relay() {
       std::lock_guard<std::mutex> lock(mu);
       if (s.ok()) {
         ++st.twists_forwarded;
-      } else if (st.writes_failed++ < 20) {
+      } else if (st.twists_dropped++ < 20) {
         spdlog::warn("{}/cmd_vel: not forwarded: {}", names[size_t(k)], s.ToString());
       }
     }

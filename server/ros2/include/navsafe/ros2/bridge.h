@@ -51,6 +51,7 @@ struct BridgeStats {
   uint64_t clocks = 0;             // Clock samples published
   uint64_t twists = 0;             // Twist samples received
   uint64_t twists_forwarded = 0;   // sent to the server as commands
+  uint64_t twists_dropped = 0;     // not sent: no observation of the robot yet, or a failed write
   uint64_t twists_nonfinite = 0;   // NaN/inf: replaced by a stop
   uint64_t twists_out_of_box = 0;  // outside the action box: clamped by the server
   uint64_t twists_other_axes = 0;  // linear.y/z or angular.x/y set: ignored
