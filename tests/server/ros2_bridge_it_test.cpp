@@ -252,6 +252,18 @@ TEST(Ros2BridgeIt, FastDdsPeerReadsTheTopicsAndDrivesARobot) {
   scans.clear();
   ASSERT_TRUE(Eventually(5.0, [&] { return TakeAll(scan_r, &scans) > 0; }));
 
+  // Out of the action box (v_max 0.6 m/s, w_max pi/6 rad/s): clamped.
+  geometry_msgs::msg::dds_::Twist_ fast;
+  fast.linear().x(5.0);
+  fast.angular().z(-3.0);
+  ASSERT_TRUE(Eventually(10.0, [&] {
+    cmd_w->write(&fast);
+    odoms.clear();
+    TakeAll(odom_r, &odoms);
+    return !odoms.empty() && std::fabs(odoms.back().twist().twist().linear().x() - 0.6) < 1e-9 &&
+           std::fabs(odoms.back().twist().twist().angular().z() + M_PI / 6) < 1e-9;
+  }));
+
   // A clean stop: the server stops its bridge, which reports its counters.
   EXPECT_EQ(srv.Stop(15.0), 0);
   const std::string log = srv.ReadLog();
@@ -259,6 +271,9 @@ TEST(Ros2BridgeIt, FastDdsPeerReadsTheTopicsAndDrivesARobot) {
   const size_t at = log.find("nonfinite=");
   ASSERT_NE(at, std::string::npos) << log;
   EXPECT_GE(std::atoi(log.c_str() + at + 10), 1) << log;
+  const size_t box = log.find("out_of_box=");
+  ASSERT_NE(box, std::string::npos) << log;
+  EXPECT_GE(std::atoi(log.c_str() + box + 11), 1) << log;
   EXPECT_EQ(log.find("the ROS 2 bridge exited with code"), std::string::npos) << log;
 }
 
