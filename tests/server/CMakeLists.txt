@@ -58,6 +58,8 @@ target_link_libraries(ros2_convert_test PRIVATE navsafe::ros2)
 # client where examples/cyclone is built).
 navsafe_server_test(ros2_bridge_it_test integration 150)
 target_link_libraries(ros2_bridge_it_test PRIVATE navsafe::ros2_idl)
+target_compile_definitions(ros2_bridge_it_test PRIVATE
+                           NAVSAFE_ROS2_BRIDGE_EXE="$<TARGET_FILE:navsafe-ros2-bridge>")
 add_dependencies(ros2_bridge_it_test navsafe-ros2-bridge)
 if(TARGET navsafe-cyclone-ros2-drive)
   target_compile_definitions(ros2_bridge_it_test PRIVATE

@@ -277,6 +277,78 @@ TEST(Ros2BridgeIt, FastDdsPeerReadsTheTopicsAndDrivesARobot) {
   EXPECT_EQ(log.find("the ROS 2 bridge exited with code"), std::string::npos) << log;
 }
 
+TEST(Ros2BridgeIt, StandaloneBridgeOwnsTheEnvsWithItsRosSideInAnotherDomain) {
+  auto t = MakeTestDds("ros2own");
+  const std::string prefix = UniquePrefix();
+  const std::string cfg = testing::WriteServerConfig(
+      t, "rt", "num_envs: 2\nmode: MODE_REALTIME\ncommand_timeout_s: 0.5");
+  server::ChildProcess srv;
+  ASSERT_TRUE(StartServer(t, cfg, "server", &srv).ok());
+  const int ros_domain = t.domain + 20;
+  server::ChildProcess bridge;
+  ASSERT_TRUE(bridge
+                  .Start({NAVSAFE_ROS2_BRIDGE_EXE, "--domain", std::to_string(t.domain),
+                          "--partition", t.partition, "--transport", "loopback", "--ros-domain",
+                          std::to_string(ros_domain), "--robot-prefix", prefix, "--own",
+                          "--server-timeout", "30"},
+                         {{"ROS_DOMAIN_ID", "231"}}, t.dir + "/bridge.log")
+                  .ok());
+  RosPeer ros;
+  ASSERT_TRUE(ros.Init(ros_domain).ok());
+  auto* odom_r = ros.Reader<nav_msgs::msg::dds_::Odometry_PubSubType>("rt/" + prefix + "1/odom",
+                                                                      "ros2.default.reader");
+  auto* cmd_w = ros.Writer<geometry_msgs::msg::dds_::Twist_PubSubType>("rt/" + prefix + "1/cmd_vel",
+                                                                       "ros2.default.writer");
+  ASSERT_TRUE(odom_r && cmd_w);
+  std::vector<nav_msgs::msg::dds_::Odometry_> odoms;
+  ASSERT_TRUE(Eventually(30.0,
+                         [&] {
+                           TakeAll(odom_r, &odoms);
+                           return !odoms.empty();
+                         }))
+      << bridge.ReadLog() << srv.ReadLog();
+
+  // --own: the bridge RESET the envs and owns them.
+  std::unique_ptr<client::Client> obs;
+  ASSERT_TRUE(client::Client::Create(ClientOpts(t, "observer"), &obs).ok());
+  const std::string id = testing::OnlyServerId(*obs, 30.0);
+  ASSERT_FALSE(id.empty());
+  ASSERT_TRUE(Eventually(10.0, [&] {
+    client::ServerInfo si;
+    if (!obs->Server(id, &si) || si.status.envs().size() != 2) return false;
+    for (const auto& e : si.status.envs())
+      if (std::string(e.owner().c_str()).rfind("navsafe-ros2-bridge-", 0) != 0) return false;
+    return true;
+  }));
+
+  // Commands from the other domain drive robot 1.
+  geometry_msgs::msg::dds_::Twist_ tw;
+  tw.linear().x(0.2);
+  tw.angular().z(0.1);
+  ASSERT_TRUE(Eventually(15.0, [&] {
+    cmd_w->write(&tw);
+    odoms.clear();
+    TakeAll(odom_r, &odoms);
+    return !odoms.empty() && std::fabs(odoms.back().twist().twist().linear().x() - 0.2) < 1e-9 &&
+           std::fabs(odoms.back().twist().twist().angular().z() - 0.1) < 1e-9;
+  })) << bridge.ReadLog();
+
+  // Nothing of it in the navsafe domain's ROS 2 topics (ROS_DOMAIN_ID was
+  // overridden by --ros-domain; the navsafe side is another domain).
+  RosPeer other;
+  ASSERT_TRUE(other.Init(t.domain).ok());
+  auto* stray = other.Reader<nav_msgs::msg::dds_::Odometry_PubSubType>("rt/" + prefix + "1/odom",
+                                                                       "ros2.default.reader");
+  ASSERT_NE(stray, nullptr);
+  std::this_thread::sleep_for(std::chrono::seconds(2));
+  std::vector<nav_msgs::msg::dds_::Odometry_> none;
+  EXPECT_EQ(TakeAll(stray, &none), 0);
+
+  EXPECT_EQ(bridge.Stop(10.0), 0) << bridge.ReadLog();
+  EXPECT_NE(bridge.ReadLog().find("forwarded="), std::string::npos) << bridge.ReadLog();
+  EXPECT_EQ(srv.Stop(15.0), 0);
+}
+
 #ifdef NAVSAFE_CYCLONE_DRIVE_EXE
 // Cyclone DDS on loopback, without multicast (private network namespaces
 // have none on lo), disposing promptly (docs/protocol.md).

@@ -1,5 +1,7 @@
 #include "navsafe/ros2/bridge.h"
 
+#include <unistd.h>
+
 #include <algorithm>
 #include <atomic>
 #include <cctype>
@@ -172,6 +174,7 @@ Status Bridge::Impl::Init() {
   co.apply_environment = false;
   co.shm = false;            // real-time servers offer no channel
   co.action_resend_s = 0.0;  // real time: a command is the latest, never re-sent
+  co.client_id = "navsafe-ros2-bridge-" + std::to_string(::getpid());  // in EnvStatus.owner
   NAVSAFE_RETURN_IF_ERROR(client::Client::Create(co, &client));
   client::ServerInfo si;
   if (opt.server_id.empty()) {
