@@ -31,7 +31,7 @@ foreach(src ${NAVSAFE_EVAL_TESTS})
   endif()
   if(name MATCHES "^launcher")
     add_dependencies(${tname} navsafe navsafe-bench-policy navsafe-server navsafe-agent
-                     navsafe-eval navsafe-sim navsafe-example-planner)
+                     navsafe-eval navsafe-sim navsafe-example-planner navsafe-ros2-bridge)
   endif()
   # launcher_live_page: decodes Chromium's screenshots (PNG) with zlib.
   if(name STREQUAL "launcher_live_page_it_test")

@@ -38,11 +38,12 @@ TEST(CliVersion, EveryExecutableNamesItsBuild) {
   const std::string dir = testutil::MakeTempDir("navsafe_cli_version");
   for (const std::string b :
        {"common/navsafe-sim", "server/navsafe-server", "server/navsafe-example-planner",
-        "evaluator/navsafe-eval", "agent/navsafe-agent", "tools/navsafe-bench-policy"}) {
+        "evaluator/navsafe-eval", "agent/navsafe-agent", "tools/navsafe-bench-policy",
+        "server/ros2/navsafe-ros2-bridge"}) {
     SCOPED_TRACE(b);
     const Outcome r = Exec(dir, b, "--version");
     EXPECT_EQ(r.rc, 0) << r.err;
-    const std::string name = b.substr(b.find('/') + 1);
+    const std::string name = b.substr(b.find_last_of('/') + 1);
     EXPECT_EQ(r.out.rfind(name + " ", 0), 0u) << r.out;
     for (const char* k : {"(git ", "build: ", "ISA level: -march=", "-ffp-contract=off"}) {
       EXPECT_NE(r.out.find(k), std::string::npos) << k << " in " << r.out;
