@@ -384,10 +384,11 @@ Status Bridge::Impl::Relay() {
                                    std::to_string(opt.server_lost_s) + " s");
       }
     }
-    // Sleep until a command arrives or 5 ms pass (observations come at the
-    // server's rate, 10 Hz by default).
+    // Sleep until a command arrives or 10 ms pass: observations come at the
+    // server's rate (10 Hz by default) and go out within 10 ms; commands go
+    // out at once. (5 ms cost 3.5 % of a core on a loaded 2-core machine.)
     std::unique_lock<std::mutex> lock(mu);
-    cv.wait_for(lock, std::chrono::milliseconds(5), [&] {
+    cv.wait_for(lock, std::chrono::milliseconds(10), [&] {
       if (stop.load()) return true;
       for (const Robot& r : robots)
         if (r.cmd_pending) return true;
