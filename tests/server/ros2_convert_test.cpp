@@ -6,6 +6,7 @@
 #include <cmath>
 #include <limits>
 
+#include "navsafe/ros2/bridge.h"
 #include "navsafe/ros2/convert.h"
 
 namespace navsafe {
@@ -13,6 +14,16 @@ namespace ros2 {
 namespace {
 
 constexpr double kPi = 3.14159265358979323846;
+
+TEST(Ros2ConvertTest, RosNamesOnTheWire) {
+  EXPECT_EQ(RosTopic("/robot_0/scan"), "rt/robot_0/scan");
+  EXPECT_EQ(RosTopic("tf"), "rt/tf");
+  EXPECT_TRUE(ValidateRobotPrefix("robot_").ok());
+  EXPECT_TRUE(ValidateRobotPrefix("_r2").ok());
+  for (const char* bad : {"", "0robot", "robot/", "robot-", "r b"}) {
+    EXPECT_FALSE(ValidateRobotPrefix(bad).ok()) << bad;
+  }
+}
 
 TEST(Ros2ConvertTest, TimeSplitsSecondsAndNanoseconds) {
   EXPECT_EQ(ToTime(12.25).sec(), 12);

@@ -247,7 +247,7 @@ Status Bridge::Impl::Init() {
   for (int k = 0; k < n; ++k) {
     Robot& r = robots[size_t(k)];
     fdds::Topic* t = nullptr;
-    const std::string base = "rt/" + names[size_t(k)] + "/";
+    const std::string base = RosTopic(names[size_t(k)]) + "/";
     NAVSAFE_RETURN_IF_ERROR(dds::GetTopicOf<LaserScan_PubSubType>(rp, (base + "scan").c_str(), &t));
     NAVSAFE_RETURN_IF_ERROR(dds::CreateWriter(pub, t, "ros2.sensor_data.writer", nullptr,
                                               fdds::StatusMask::none(), &r.scan_w));
@@ -267,12 +267,12 @@ Status Bridge::Impl::Init() {
   }
   fdds::Topic* t = nullptr;
   NAVSAFE_RETURN_IF_ERROR(
-      dds::GetTopicOf<tf2_msgs::msg::dds_::TFMessage_PubSubType>(rp, "rt/tf", &t));
+      dds::GetTopicOf<tf2_msgs::msg::dds_::TFMessage_PubSubType>(rp, RosTopic("/tf").c_str(), &t));
   NAVSAFE_RETURN_IF_ERROR(
       dds::CreateWriter(pub, t, "ros2.tf.writer", nullptr, fdds::StatusMask::none(), &tf_w));
   if (opt.publish_clock) {
-    NAVSAFE_RETURN_IF_ERROR(
-        dds::GetTopicOf<rosgraph_msgs::msg::dds_::Clock_PubSubType>(rp, "rt/clock", &t));
+    NAVSAFE_RETURN_IF_ERROR(dds::GetTopicOf<rosgraph_msgs::msg::dds_::Clock_PubSubType>(
+        rp, RosTopic("/clock").c_str(), &t));
     NAVSAFE_RETURN_IF_ERROR(dds::CreateWriter(pub, t, "ros2.clock.writer", nullptr,
                                               fdds::StatusMask::none(), &clock_w));
   }
