@@ -70,6 +70,7 @@ struct Options {
   bool straight = false;          // --planner straight: the straight-to-goal planner
   std::string env_profile;        // --env: its env config (profile and overlays)
   std::string floor = "auto";     // --floor: the straight-to-goal floor beside the result
+  std::string baseline;           // --baseline: a class-blind policy on the same seeds
 };
 
 // The command line into `o`; -1 to go on, else the exit code (2: a bad
@@ -203,6 +204,12 @@ int Parse(int argc, char** argv, Options* o) {
       "The straight-to-goal planner's result on the same seeds beside the policy's (OUT/floor): "
       "auto = on the dense set and the crowd suite",
       "auto|on|off");
+  cli::AddString(&app, "--baseline", &o->baseline,
+                 "A class-blind policy (raw) played on the same seeds with the true classes "
+                 "(OUT/baseline): per class pair the excess G - G_baseline of the planner's gap, "
+                 "and with --shuffle-ablation the share of it the shuffle removes (SPEC §9's "
+                 "semantics criterion; docs/evaluation.md)",
+                 "CKPT");
   if (const int rc = cli::Parse(&app, argc, argv); rc >= 0) return rc;
   o->deterministic = !stochastic;
   std::string err;
@@ -230,6 +237,9 @@ int Parse(int argc, char** argv, Options* o) {
   } else if (o->straight && (o->shuffle_ablation || o->shuffle_ceiling || !o->shuffle.empty() ||
                              o->shuffle_random)) {
     err = "--planner straight is blind to classes: no class-shuffle options";
+  } else if (!o->baseline.empty() && (o->straight || !o->records.empty())) {
+    err = o->straight ? "--baseline compares a policy with another: not with --planner straight"
+                      : "--records holds one view: run it without --baseline";
   }
   return err.empty() ? -1 : cli::UsageError(&app, err);
 }
@@ -333,6 +343,51 @@ Status CeilingSection(const navsafe::eval::Aggregator& agg, std::string* out) {
   return Status::Ok();
 }
 
+// The class-blind baseline of --baseline on the same seeds, true classes,
+// written to OUT/baseline; its episodes in `out`.
+Status PlayBaseline(const Options& opt, View* out) {
+  navsafe::agent::pb::Checkpoint base;
+  Status st = navsafe::agent::ReadCheckpointFile(opt.baseline, &base);
+  if (!st.ok()) return st;
+  navsafe::config::EnvConfig env_cfg = navsafe::BenchmarkEnvOf(base.env());
+  if (!opt.env_overlay.empty()) {
+    navsafe::config::EnvConfig overlay;
+    st = navsafe::LoadEnvConfig(opt.env_overlay, &overlay);
+    if (!st.ok()) return st;
+    navsafe::OverlayEnvConfig(overlay, &env_cfg);
+    navsafe::agent::pb::AgentConfig agent = base.agent();
+    navsafe::agent::ApplyVariant(agent.variant(), &agent, &env_cfg);
+  }
+  Options bo = opt;
+  bo.checkpoint = opt.baseline;
+  bo.shuffle.clear();
+  bo.shuffle_random = bo.shuffle_derange = bo.shuffle_ablation = false;
+  bo.label = std::string("baseline ") + navsafe::agent::VariantName(base.agent().variant());
+  st = PlayView(bo, base, env_cfg, false, "", out);
+  if (!st.ok()) return st;
+  if (!opt.out_dir.empty()) {
+    const navsafe::eval::AggregateResult r = out->agg.Compute();
+    st = WriteView(opt.out_dir + "/baseline", out->agg, r,
+                   navsafe::eval::BenchTableMarkdown(*out, r));
+  }
+  return st;
+}
+
+// The --baseline section of table1.md.
+std::string ExcessSection(const std::string& label, const View& truth, const View* shuffled,
+                          const View& baseline) {
+  static const std::vector<navsafe::eval::EpisodeResult> kNone;
+  return "\n**Semantic excess over the baseline** (" + truth.agg.config().set_name + ", " +
+         baseline.agg.config().label +
+         ", same seeds): per seed the planner's gap G = d_a − d_b minus the baseline's; "
+         "paired over the seeds holding both classes in every view, t interval. The last "
+         "column is the share of the excess a class shuffle removes (SPEC §9: ≥ 0.75).\n\n" +
+         navsafe::eval::SemanticExcessMarkdown(
+             {{label, navsafe::eval::PairedSemanticExcess(
+                          truth.agg.episodes(), shuffled ? shuffled->agg.episodes() : kNone,
+                          baseline.agg.episodes())}});
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -390,6 +445,12 @@ int main(int argc, char** argv) {
     const navsafe::eval::AggregateResult res = v.agg.Compute();
     std::string table = navsafe::eval::BenchTableMarkdown(v, res);
     if (!floor_line.empty()) table += "\n" + floor_line + "\n";
+    if (!opt.baseline.empty()) {
+      View b;
+      st = PlayBaseline(opt, &b);
+      if (!st.ok()) return Fail(st);
+      table += ExcessSection(v.agg.config().label, v, nullptr, b);
+    }
     std::printf("%s\n", table.c_str());
     if (!opt.out_dir.empty()) {
       st = WriteView(opt.out_dir, v.agg, res, table);
@@ -420,7 +481,7 @@ int main(int argc, char** argv) {
       navsafe::eval::TableOneMarkdown({rs}, true) + PairedGapsSection(shuffled.agg);
   const std::string label =
       opt.label.empty() ? navsafe::agent::VariantName(ckpt.agent().variant()) : opt.label;
-  const std::string table =
+  std::string table =
       navsafe::eval::TableOneMarkdown({rt, rs}, true) + "\n**Paired class gaps** (" +
       truth.agg.config().set_name + ", true classes and shuffled, same seeds)\n\n" +
       navsafe::eval::PairedGapsMarkdown(
@@ -435,6 +496,12 @@ int main(int argc, char** argv) {
           {{label,
             navsafe::eval::PairedShuffleEffects(truth.agg.episodes(), shuffled.agg.episodes())}}) +
       (floor_line.empty() ? "" : "\n" + floor_line + "\n");
+  if (!opt.baseline.empty()) {
+    View b;
+    st = PlayBaseline(opt, &b);
+    if (!st.ok()) return Fail(st);
+    table += ExcessSection(label, truth, &shuffled, b);
+  }
   std::printf("%s\n", table.c_str());
   if (!opt.out_dir.empty()) {
     st = WriteView(opt.out_dir + "/true", truth.agg, rt, tt);

@@ -263,29 +263,115 @@ std::vector<PairedGap> PairedClassGaps(const std::vector<EpisodeResult>& episode
   return out;
 }
 
-std::vector<ShuffleEffect> PairedShuffleEffects(const std::vector<EpisodeResult>& truth,
-                                                const std::vector<EpisodeResult>& shuffled) {
-  std::vector<std::string> names, shuffled_names;
-  const SeedGroups t = GroupBySeed(truth, &names);
-  const SeedGroups s = GroupBySeed(shuffled, &shuffled_names);
-  if (shuffled_names.size() > names.size()) names = shuffled_names;
-  std::vector<ShuffleEffect> out;
-  for (size_t a = 0; a < names.size(); ++a) {
+namespace {
+
+// Per class pair (a later than b), the gap d_a − d_b of every seed whose
+// group holds both classes in every view: gaps[v][i] is view v's gap on the
+// i-th such seed.
+struct PairGaps {
+  size_t a = 0, b = 0;
+  std::vector<std::vector<double>> gaps;
+};
+std::vector<PairGaps> GapsPairedAcross(const std::vector<const std::vector<EpisodeResult>*>& views,
+                                       std::vector<std::string>* names) {
+  std::vector<SeedGroups> groups;
+  for (const auto* v : views) {
+    std::vector<std::string> n;
+    groups.push_back(GroupBySeed(*v, &n));
+    if (n.size() > names->size()) *names = n;
+  }
+  std::vector<PairGaps> out;
+  for (size_t a = 0; a < names->size(); ++a) {
     for (size_t b = 0; b < a; ++b) {
-      std::vector<double> gt, gs, eff;
-      double x = 0, y = 0;
-      for (const auto& [seed, g] : t) {
-        const auto it = s.find(seed);
-        if (it == s.end() || !GroupGap(g, a, b, &x) || !GroupGap(it->second, a, b, &y)) continue;
-        gt.push_back(x);
-        gs.push_back(y);
-        eff.push_back(x - y);
+      PairGaps p{a, b, std::vector<std::vector<double>>(views.size())};
+      for (const auto& [seed, g0] : groups[0]) {
+        std::vector<double> x(views.size(), 0.0);
+        bool all = GroupGap(g0, a, b, &x[0]);
+        for (size_t v = 1; all && v < views.size(); ++v) {
+          const auto it = groups[v].find(seed);
+          all = it != groups[v].end() && GroupGap(it->second, a, b, &x[v]);
+        }
+        if (!all) continue;
+        for (size_t v = 0; v < views.size(); ++v) p.gaps[v].push_back(x[v]);
       }
-      if (eff.empty()) continue;
-      out.push_back({names[a], names[b], MeanEstimate(gt), MeanEstimate(gs), MeanEstimate(eff)});
+      if (!p.gaps[0].empty()) out.push_back(std::move(p));
     }
   }
   return out;
+}
+
+std::vector<double> Differences(const std::vector<double>& x, const std::vector<double>& y) {
+  std::vector<double> d(x.size());
+  for (size_t i = 0; i < x.size(); ++i) d[i] = x[i] - y[i];
+  return d;
+}
+
+}  // namespace
+
+std::vector<ShuffleEffect> PairedShuffleEffects(const std::vector<EpisodeResult>& truth,
+                                                const std::vector<EpisodeResult>& shuffled) {
+  std::vector<std::string> names;
+  std::vector<ShuffleEffect> out;
+  for (const PairGaps& p : GapsPairedAcross({&truth, &shuffled}, &names)) {
+    out.push_back({names[p.a], names[p.b], MeanEstimate(p.gaps[0]), MeanEstimate(p.gaps[1]),
+                   MeanEstimate(Differences(p.gaps[0], p.gaps[1]))});
+  }
+  return out;
+}
+
+std::vector<SemanticExcess> PairedSemanticExcess(const std::vector<EpisodeResult>& truth,
+                                                 const std::vector<EpisodeResult>& shuffled,
+                                                 const std::vector<EpisodeResult>& baseline) {
+  std::vector<std::string> names;
+  std::vector<SemanticExcess> out;
+  const bool with_shuffle = !shuffled.empty();
+  std::vector<const std::vector<EpisodeResult>*> views = {&truth, &baseline};
+  if (with_shuffle) views.push_back(&shuffled);
+  for (const PairGaps& p : GapsPairedAcross(views, &names)) {
+    SemanticExcess e;
+    e.a = names[p.a];
+    e.b = names[p.b];
+    e.truth_m = MeanEstimate(p.gaps[0]);
+    e.baseline_m = MeanEstimate(p.gaps[1]);
+    e.excess_m = MeanEstimate(Differences(p.gaps[0], p.gaps[1]));
+    if (with_shuffle) {
+      e.shuffled_m = MeanEstimate(p.gaps[2]);
+      e.removed_m = MeanEstimate(Differences(p.gaps[0], p.gaps[2]));
+      if (e.excess_m.value >= 1e-3) e.removed_share = e.removed_m.value / e.excess_m.value;
+    }
+    out.push_back(std::move(e));
+  }
+  return out;
+}
+
+std::string SemanticExcessMarkdown(
+    const std::vector<std::pair<std::string, std::vector<SemanticExcess>>>& runs) {
+  std::ostringstream os;
+  os << "| planner | gap | paired seeds | G m | G_baseline m | G − G_baseline m | 95% interval m | "
+        "G_shuffled m | (G − G_shuffled) ÷ (G − G_baseline) |\n"
+        "|---|---|---|---|---|---|---|---|---|\n";
+  os.setf(std::ios::fixed);
+  for (const auto& [label, rows] : runs) {
+    for (const auto& e : rows) {
+      os.precision(3);
+      os << "| " << label << " | d_" << e.a << " − d_" << e.b << " | " << e.excess_m.n << " | "
+         << e.truth_m.value << " | " << e.baseline_m.value << " | " << e.excess_m.value << " | ["
+         << e.excess_m.lo << ", " << e.excess_m.hi << "] | ";
+      if (e.shuffled_m.n > 0) {
+        os << e.shuffled_m.value << " | ";
+      } else {
+        os << "– | ";
+      }
+      if (std::isfinite(e.removed_share)) {
+        os.precision(2);
+        os << e.removed_share;
+      } else {
+        os << "–";
+      }
+      os << " |\n";
+    }
+  }
+  return os.str();
 }
 
 std::string ShuffleEffectsMarkdown(

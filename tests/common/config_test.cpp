@@ -207,6 +207,9 @@ TEST(ConfigOverlayTest, EveryShippedTrainingOverlayLoadsOnBothProfiles) {
   for (const auto& e : std::filesystem::directory_iterator(dir)) {
     if (e.path().extension() != ".pbtxt") continue;
     ++files;
+    // It loads on both profiles and changes at least one (raw_base_only
+    // turns off table1's near-obstacle term, which paper does not have).
+    int changed = 0;
     for (const char* profile : {"table1", "paper"}) {
       const std::string base =
           testing::SourcePath(std::string("configs/profiles/") + profile + ".pbtxt");
@@ -214,8 +217,9 @@ TEST(ConfigOverlayTest, EveryShippedTrainingOverlayLoadsOnBothProfiles) {
       ASSERT_TRUE(LoadModel(base, &plain).ok());
       const Status st = LoadModel(base + "," + e.path().string(), &overlaid);
       ASSERT_TRUE(st.ok()) << e.path() << ": " << st.ToString();
-      EXPECT_NE(plain.cfg.SerializeAsString(), overlaid.cfg.SerializeAsString()) << e.path();
+      if (plain.cfg.SerializeAsString() != overlaid.cfg.SerializeAsString()) ++changed;
     }
+    EXPECT_GE(changed, 1) << e.path() << " changes neither profile";
   }
   EXPECT_GE(files, 6);  // semantic, standing_on_path, varied_crowds, step_cost, pairs, obstacles
 }

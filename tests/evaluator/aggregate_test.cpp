@@ -532,6 +532,51 @@ TEST(ShuffleEffectTest, TheGeometryCancelsAndWhatTheClassesChangeRemains) {
   EXPECT_TRUE(PairedShuffleEffects(truth, {OneClass(9, 0, 1.0), OneClass(9, 2, 2.0)}).empty());
 }
 
+TEST(SemanticExcessTest, ExcessOverTheBaselineAndTheShareTheShuffleRemoves) {
+  // Truth: seeds 1, 2 elder − adult gaps 0.6, 0.4 (seed 3 has no baseline).
+  // Baseline (class-blind): 0.1, 0.1. Shuffled: 0.2, 0.2. Excess 0.5, 0.3
+  // (mean 0.4); removed 0.4, 0.2 (mean 0.3); share 0.3 / 0.4 = 0.75.
+  const std::vector<EpisodeResult> truth = {OneClass(1, 0, 1.0), OneClass(1, 2, 1.6),
+                                            OneClass(2, 0, 2.0), OneClass(2, 2, 2.4),
+                                            OneClass(3, 0, 1.0), OneClass(3, 2, 1.2)};
+  const std::vector<EpisodeResult> shuffled = {OneClass(1, 0, 1.1), OneClass(1, 2, 1.3),
+                                               OneClass(2, 0, 2.0), OneClass(2, 2, 2.2),
+                                               OneClass(3, 0, 1.0), OneClass(3, 2, 1.1)};
+  const std::vector<EpisodeResult> baseline = {OneClass(1, 0, 1.0), OneClass(1, 2, 1.1),
+                                               OneClass(2, 0, 2.0), OneClass(2, 2, 2.1)};
+  const auto ex = PairedSemanticExcess(truth, shuffled, baseline);
+  ASSERT_EQ(ex.size(), 1u);
+  EXPECT_EQ(ex[0].a, "elder");
+  EXPECT_EQ(ex[0].b, "adult");
+  EXPECT_EQ(ex[0].excess_m.n, 2);
+  EXPECT_NEAR(ex[0].truth_m.value, 0.5, 1e-12);
+  EXPECT_NEAR(ex[0].baseline_m.value, 0.1, 1e-12);
+  EXPECT_NEAR(ex[0].excess_m.value, 0.4, 1e-12);
+  EXPECT_NEAR(ex[0].shuffled_m.value, 0.2, 1e-12);
+  EXPECT_NEAR(ex[0].removed_m.value, 0.3, 1e-12);
+  EXPECT_NEAR(ex[0].removed_share, 0.75, 1e-12);
+  // Paired per seed: the interval is the one of the differences (0.5, 0.3).
+  EXPECT_NEAR(ex[0].excess_m.hi - ex[0].excess_m.value, 12.7062 * 0.14142136 / std::sqrt(2.0),
+              1e-3);
+  const std::string md = SemanticExcessMarkdown({{"dz", ex}});
+  EXPECT_NE(md.find("| dz | d_elder − d_adult | 2 | 0.500 | 0.100 | 0.400 |"), std::string::npos)
+      << md;
+  EXPECT_NE(md.find("| 0.200 | 0.75 |"), std::string::npos) << md;
+
+  // Without a shuffled view: the excess alone, no share.
+  const auto plain = PairedSemanticExcess(truth, {}, baseline);
+  ASSERT_EQ(plain.size(), 1u);
+  EXPECT_NEAR(plain[0].excess_m.value, 0.4, 1e-12);
+  EXPECT_EQ(plain[0].shuffled_m.n, 0);
+  EXPECT_TRUE(std::isnan(plain[0].removed_share));
+  EXPECT_NE(SemanticExcessMarkdown({{"dz", plain}}).find("| – | – |"), std::string::npos);
+  // A planner no different from the baseline: no excess, no share.
+  const auto same = PairedSemanticExcess(baseline, shuffled, baseline);
+  ASSERT_EQ(same.size(), 1u);
+  EXPECT_NEAR(same[0].excess_m.value, 0.0, 1e-12);
+  EXPECT_TRUE(std::isnan(same[0].removed_share));
+}
+
 }  // namespace
 }  // namespace eval
 }  // namespace navsafe

@@ -287,6 +287,38 @@ TEST(BenchPolicyCli, TrioSetRotatesTheLabelsPerSeed) {
   std::system(("rm -rf " + dir).c_str());
 }
 
+// --baseline: the class-blind policy on the same seeds (OUT/baseline), and
+// the semantic-excess table; the baseline against itself has no excess.
+TEST(BenchPolicyCli, BaselineGivesTheSemanticExcessOnTheSameSeeds) {
+  const std::string dir = TempDir();
+  std::string err;
+  const std::string raw = std::string(NAVSAFE_SOURCE_DIR) + "/policies/table1/raw.ckpt";
+  ASSERT_EQ(BenchPolicy(dir,
+                        "--set trio --episodes 6 --shuffle-ablation --baseline " + raw +
+                            " --out-dir " + dir + "/dz",
+                        &err, "dz"),
+            0)
+      << err;
+  EXPECT_EQ(Column(Read(dir + "/dz/baseline/episodes.csv"), "seed"),
+            Column(Read(dir + "/dz/true/episodes.csv"), "seed"));
+  const std::string table = Read(dir + "/dz/table1.md");
+  EXPECT_NE(table.find("**Semantic excess over the baseline** (trio, baseline raw"),
+            std::string::npos)
+      << table;
+  EXPECT_NE(table.find("| dz | d_elder − d_adult | 2 |"), std::string::npos) << table;
+  // raw against itself: G − G_baseline is exactly zero on every pair.
+  ASSERT_EQ(
+      BenchPolicy(dir, "--set trio --episodes 6 --baseline " + raw + " --out-dir " + dir + "/raw",
+                  &err, "raw"),
+      0)
+      << err;
+  const std::string self = Read(dir + "/raw/table1.md");
+  EXPECT_NE(self.find("| 0.000 | [0.000, 0.000] | – | – |"), std::string::npos) << self;
+  EXPECT_EQ(BenchPolicy(dir, "--baseline " + raw + " --records " + dir + "/r.navrec", &err), 2);
+  EXPECT_NE(err.find("without --baseline"), std::string::npos) << err;
+  std::system(("rm -rf " + dir).c_str());
+}
+
 TEST(BenchPolicyCli, ShuffleCeilingReadsTheRunsSuccessfulEpisodes) {
   const std::string dir = TempDir();
   std::string err;

@@ -21,6 +21,7 @@
 #pragma once
 
 #include <cstdint>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -152,6 +153,26 @@ std::vector<ShuffleEffect> PairedShuffleEffects(const std::vector<EpisodeResult>
 // the true gap the shuffle removes.
 std::string ShuffleEffectsMarkdown(
     const std::vector<std::pair<std::string, std::vector<ShuffleEffect>>>& runs);
+
+// SPEC §9's semantics criterion on a symmetric set: the same seeds played
+// by the planner with the true classes, by a class-blind baseline (raw), and
+// optionally by the planner with the classes shuffled. Per class pair,
+// paired over the seeds holding both classes in every view: G (the
+// planner's gap d_a − d_b), G_baseline, the excess G − G_baseline with its t
+// interval, G_shuffled, and the share of the excess that the shuffle
+// removes, (G − G_shuffled) ÷ (G − G_baseline) (NaN when the excess is
+// below 1 mm or no shuffled view is given).
+struct SemanticExcess {
+  std::string a, b;  // class names: gap = d_a − d_b
+  Estimate truth_m, baseline_m, excess_m;
+  Estimate shuffled_m, removed_m;  // n = 0 without a shuffled view
+  double removed_share = std::numeric_limits<double>::quiet_NaN();
+};
+std::vector<SemanticExcess> PairedSemanticExcess(const std::vector<EpisodeResult>& truth,
+                                                 const std::vector<EpisodeResult>& shuffled,
+                                                 const std::vector<EpisodeResult>& baseline);
+std::string SemanticExcessMarkdown(
+    const std::vector<std::pair<std::string, std::vector<SemanticExcess>>>& runs);
 
 }  // namespace eval
 }  // namespace navsafe
