@@ -25,6 +25,7 @@
 # (scripts/ship_policy.sh OUT_e policies/PROFILE/VARIANT does that). A
 # stage whose OUT_x/latest.ckpt already holds its total is skipped, so a
 # killed chain is resumed by running the same command again.
+# NAVSAFE_STAGE_STEPS (default 12000000) sets the steps of a stage.
 set -euo pipefail
 usage() { sed -n '2,/^set -euo/p' "$0" | sed '$d' | sed 's/^# \{0,1\}//'; }
 case "${1:-}" in -h | --help) usage; exit 0 ;; esac
@@ -71,7 +72,7 @@ stage() {  # name seed total agent_config env resume_or_init flag
 }
 FINE="configs/agent/${VARIANT}_finetune.pbtxt"
 [ -f "$FINE" ] || { echo "train_generalist.sh: no $FINE" >&2; exit 2; }
-M=1000000
+M=$((${NAVSAFE_STAGE_STEPS:-12000000} / 12))  # a stage is 12 M; NAVSAFE_STAGE_STEPS scales it (tests)
 if [ -z "$INIT" ]; then
   stage a 31 $((12 * M)) "configs/agent/$VARIANT.pbtxt" "$E" "" ""
   stage b 33 $((24 * M)) "$FINE" "$E,$T/suite.pbtxt$EXTRA" --resume "${OUT}_a/latest.ckpt"
