@@ -16,7 +16,12 @@
 //
 // Usage: navsafe-bench-dds [--ks 1,4,16] [--rounds N] [--threads T]
 //        [--transport shm_udp|udp|loopback] [--pipeline G] [--no-shm] [--no-pin]
-//        [--json]
+//        [--secure] [--json]
+// --secure adds, per K, the lockstep cases over DDS again with DDS Security
+// (identities made by navsafe::dds::InitSecurityDir in a temporary
+// directory, the server and the client authenticated, payload and
+// submessages encrypted); their last column is the secured ÷ unsecured
+// lockstep RTT (medians) of the same K and topics, measured in this run.
 // --pipeline G adds, for K >= 8, a case with G groups of slots in flight
 // (Client::SendActions/AwaitStep on slot subsets). Every K also gets a
 // "shm" case: the batches through the server's shared-memory lockstep
@@ -32,7 +37,9 @@
 #include <condition_variable>
 #include <cstdio>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
+#include <map>
 #include <mutex>
 #include <random>
 #include <sstream>
@@ -85,9 +92,11 @@ struct Options {
   int threads = 1;
   std::string transport = "shm_udp";
   bool json = false;
-  int pipeline = 1;  // > 1: also a pipelined case with this many groups (K >= 8)
-  bool shm = true;   // also the shared-memory channel case per K
-  bool pin = true;   // --no-pin: leave placement to the scheduler
+  int pipeline = 1;          // > 1: also a pipelined case with this many groups (K >= 8)
+  bool shm = true;           // also the shared-memory channel case per K
+  bool pin = true;           // --no-pin: leave placement to the scheduler
+  bool secure = false;       // --secure: also the DDS cases with DDS Security
+  std::string security_dir;  // made by main() for --secure
   // Pong child.
   bool pong = false;
   int domain = 0;
@@ -219,6 +228,17 @@ navsafe::dds::DdsOptions DdsOf(const Options& o, int domain, const std::string& 
   d.domain_id = domain;
   d.partition = partition;
   navsafe::dds::ParseTransport(o.transport, &d.transport);
+  return d;
+}
+
+// The lockstep client's options; secured: as the learner.
+navsafe::dds::DdsOptions ClientDdsOf(const Options& o, int domain, const std::string& partition,
+                                     bool secure) {
+  navsafe::dds::DdsOptions d = DdsOf(o, domain, partition);
+  if (secure) {
+    d.security_dir = o.security_dir;
+    d.security_role = navsafe::dds::Role::kLearner;
+  }
   return d;
 }
 
@@ -426,8 +446,9 @@ struct LockstepResult {
   double steps_per_s = 0;
 };
 
-LockstepResult Lockstep(const Options& o, int k, bool batched, bool shm, int groups, int domain,
-                        const std::string& partition, InProcess* inproc, std::string* err) {
+LockstepResult Lockstep(const Options& o, int k, bool batched, bool shm, int groups, bool secure,
+                        int domain, const std::string& partition, InProcess* inproc,
+                        std::string* err) {
   LockstepResult res;
   const std::string cfg_path = "/tmp/navsafe-bench-dds-" + std::to_string(getpid()) + ".pbtxt";
   {
@@ -439,9 +460,11 @@ LockstepResult Lockstep(const Options& o, int k, bool batched, bool shm, int gro
   Status st;
   {
     OnStepCpu on_step;  // the server and all its threads
-    st = srv.Start({NAVSAFE_SERVER_EXE, "--config", cfg_path, "--domain", std::to_string(domain),
-                    "--partition", partition, "--transport", o.transport, "--log-level", "warn"},
-                   {{"NAVSAFE_SERVER_ID", ""}}, "/tmp/navsafe-bench-server.log");
+    st = srv.Start(
+        {NAVSAFE_SERVER_EXE, "--config", cfg_path, "--domain", std::to_string(domain),
+         "--partition", partition, "--transport", o.transport, "--log-level", "warn"},
+        {{"NAVSAFE_SERVER_ID", ""}, {"NAVSAFE_SECURITY", secure ? o.security_dir : std::string()}},
+        "/tmp/navsafe-bench-server.log");
   }
   if (!st.ok()) {
     *err = st.ToString();
@@ -449,7 +472,7 @@ LockstepResult Lockstep(const Options& o, int k, bool batched, bool shm, int gro
   }
   navsafe::client::ClientOptions co;
   co.apply_environment = false;
-  co.dds = DdsOf(o, domain, partition);
+  co.dds = ClientDdsOf(o, domain, partition, secure);
   std::unique_ptr<navsafe::client::Client> c;
   st = navsafe::client::Client::Create(co, &c);
   if (st.ok()) st = c->WaitForServers(1, 20.0);
@@ -595,6 +618,9 @@ int ParseArgs(int argc, char** argv, Options* o) {
   bool no_shm = false, no_pin = false;
   cli::AddFlag(&app, "--no-shm", &no_shm, "Leave out the shared-memory channel cases");
   cli::AddFlag(&app, "--no-pin", &no_pin, "Leave placement to the scheduler");
+  cli::AddFlag(&app, "--secure", &o->secure,
+               "Also the lockstep cases over DDS with DDS Security (identities made in a "
+               "temporary directory); last column: secured / unsecured RTT");
   // The ping-pong child (started by the benchmark itself): not in --help.
   cli::AddFlag(&app, "--pong", &o->pong, "")->group("");
   cli::AddInt(&app, "--domain", &o->domain, 0, 232, "")->group("");
@@ -634,17 +660,45 @@ int main(int argc, char** argv) {
   struct Case {
     int k;
     bool batched;
-    int groups;  // > 1: pipelined groups of slots in flight
-    bool shm;    // batches through the shared-memory channel
+    int groups;   // > 1: pipelined groups of slots in flight
+    bool shm;     // batches through the shared-memory channel
+    bool secure;  // DDS Security on (server and client)
   };
+  // --secure: one CA and identities for the whole run, removed at the end.
+  struct SecurityDir {
+    std::string path;
+    ~SecurityDir() {
+      std::error_code ec;
+      if (!path.empty()) std::filesystem::remove_all(path, ec);
+    }
+  } secdir;
+  if (o.secure) {
+    char tmpl[] = "/tmp/navsafe-bench-dds-sec-XXXXXX";
+    if (mkdtemp(tmpl) == nullptr) {
+      std::fprintf(stderr, "cannot make a temporary directory\n");
+      return 1;
+    }
+    secdir.path = tmpl;
+    const Status st = navsafe::dds::InitSecurityDir(secdir.path, navsafe::dds::InitOptions{});
+    if (!st.ok()) {
+      std::fprintf(stderr, "security init: %s\n", st.ToString().c_str());
+      return 1;
+    }
+    o.security_dir = secdir.path;
+  }
   std::vector<Case> cases;
   for (int k : o.ks) {
-    if (k == 1) cases.push_back({1, false, 1, false});
-    cases.push_back({k, true, 1, false});
-    if (k >= 8 && o.pipeline > 1) cases.push_back({k, true, o.pipeline, false});
-    if (o.shm) cases.push_back({k, true, 1, true});
-    if (o.shm && k >= 8 && o.pipeline > 1) cases.push_back({k, true, o.pipeline, true});
+    if (k == 1) cases.push_back({1, false, 1, false, false});
+    if (k == 1 && o.secure) cases.push_back({1, false, 1, false, true});
+    cases.push_back({k, true, 1, false, false});
+    if (o.secure) cases.push_back({k, true, 1, false, true});
+    if (k >= 8 && o.pipeline > 1) cases.push_back({k, true, o.pipeline, false, false});
+    if (o.shm) cases.push_back({k, true, 1, true, false});
+    if (o.shm && k >= 8 && o.pipeline > 1) cases.push_back({k, true, o.pipeline, true, false});
   }
+  // Unsecured lockstep RTT median per (K, batched): the secured case's
+  // reference.
+  std::map<std::pair<int, bool>, double> plain_rtt;
   if (!o.json) {
     std::printf("navsafe-bench-dds: transport %s, %d server thread(s), %d rounds, obs %d floats, ",
                 o.transport.c_str(), o.threads, o.rounds, dim);
@@ -665,12 +719,14 @@ int main(int argc, char** argv) {
   for (const Case& cs : cases) {
     const std::string partition = "bench-" + std::to_string(getpid()) + "-" + std::to_string(cs.k) +
                                   (cs.batched ? "b" : "s") + std::to_string(cs.groups) +
-                                  (cs.shm ? "m" : "") + "-" + std::to_string(rd() % 10000);
-    const std::string label = !cs.batched ? "per-env"
-                              : cs.groups > 1
-                                  ? (cs.shm ? "shm/" : "batch/") + std::to_string(cs.groups)
-                              : cs.shm ? "shm"
-                                       : "batch";
+                                  (cs.shm ? "m" : "") + (cs.secure ? "x" : "") + "-" +
+                                  std::to_string(rd() % 10000);
+    const std::string label =
+        std::string(!cs.batched     ? "per-env"
+                    : cs.groups > 1 ? (cs.shm ? "shm/" : "batch/") + std::to_string(cs.groups)
+                    : cs.shm        ? "shm"
+                                    : "batch") +
+        (cs.secure ? "+sec" : "");
     InProcess inproc(o, cs.k);
     std::string err;
     if (!inproc.ok()) {
@@ -678,12 +734,13 @@ int main(int argc, char** argv) {
       ++failures;
       continue;
     }
-    const Stats pp = cs.groups > 1 || cs.shm ? last_pp
-                                             : PingPong(o, argv[0], cs.k, cs.batched, dim, domain,
-                                                        partition + "-pp", &err);
+    const Stats pp =
+        cs.groups > 1 || cs.shm || cs.secure
+            ? last_pp
+            : PingPong(o, argv[0], cs.k, cs.batched, dim, domain, partition + "-pp", &err);
     last_pp = pp;
-    const LockstepResult ls =
-        Lockstep(o, cs.k, cs.batched, cs.shm, cs.groups, domain, partition, &inproc, &err);
+    const LockstepResult ls = Lockstep(o, cs.k, cs.batched, cs.shm, cs.groups, cs.secure, domain,
+                                       partition, &inproc, &err);
     const Stats in = inproc.stats();
     const double inproc_sps = inproc.steps_per_s();
     if (!err.empty()) {
@@ -692,8 +749,15 @@ int main(int argc, char** argv) {
       continue;
     }
     // The overhead is defined for one round trip at a time; a pipelined
-    // case reports throughput (its RTT includes the other group's turn).
-    const bool has_ovh = cs.groups <= 1 && pp.median_us > 0;
+    // case reports throughput (its RTT includes the other group's turn). A
+    // secured case reports its RTT over the unsecured one instead (the
+    // ping-pong is unsecured).
+    if (!cs.secure && !cs.shm && cs.groups <= 1) plain_rtt[{cs.k, cs.batched}] = ls.rtt.median_us;
+    const auto plain = plain_rtt.find({cs.k, cs.batched});
+    const double secure_ratio = cs.secure && plain != plain_rtt.end() && plain->second > 0
+                                    ? ls.rtt.median_us / plain->second
+                                    : 0.0;
+    const bool has_ovh = cs.groups <= 1 && pp.median_us > 0 && !cs.secure;
     const double overhead =
         has_ovh ? (ls.rtt.median_us - in.median_us - ls.compute.median_us) / pp.median_us : 0.0;
     const double ratio = inproc_sps > 0 ? ls.steps_per_s / inproc_sps : 0.0;
@@ -706,7 +770,7 @@ int main(int argc, char** argv) {
           "\"lockstep_rtt_median_us\": %.2f, \"lockstep_rtt_p99_us\": %.2f, "
           "\"client_compute_median_us\": %.3f, \"dds_steps_per_s\": %.1f, "
           "\"inproc_steps_per_s\": %.1f, \"throughput_ratio\": %.3f, "
-          "\"protocol_overhead\": %s}\n",
+          "\"protocol_overhead\": %s, \"secure\": %s, \"secure_rtt_ratio\": %s}\n",
           cs.k,
           !cs.batched ? "per-env"
           : cs.shm    ? "shm"
@@ -714,11 +778,14 @@ int main(int argc, char** argv) {
           cs.groups, o.transport.c_str(), o.threads, o.rounds, dim, g_place.on ? "true" : "false",
           in.median_us, in.p99_us, pp.median_us, pp.p99_us, ls.rtt.median_us, ls.rtt.p99_us,
           ls.compute.median_us, ls.steps_per_s, inproc_sps, ratio,
-          has_ovh ? std::to_string(overhead).c_str() : "null");
+          has_ovh ? std::to_string(overhead).c_str() : "null", cs.secure ? "true" : "false",
+          secure_ratio > 0 ? std::to_string(secure_ratio).c_str() : "null");
     } else {
       char ovh[16];
       if (has_ovh) {
         std::snprintf(ovh, sizeof(ovh), "%6.2f", overhead);
+      } else if (secure_ratio > 0) {
+        std::snprintf(ovh, sizeof(ovh), "x%5.2f", secure_ratio);
       } else {
         std::snprintf(ovh, sizeof(ovh), "%6s", "-");
       }
@@ -734,6 +801,8 @@ int main(int argc, char** argv) {
     std::printf(
         "ovh = (lockstep RTT - in-process step - client compute) / ping-pong RTT (medians); "
         "batch/G = G groups of slots in flight (pipelined, RTT per group); "
+        "+sec = DDS Security on, its last column the secured / unsecured lockstep RTT "
+        "(medians, target <= 1.3); "
         "targets: ovh <= 1.3, K=16 throughput >= 70%%\n");
   }
   return failures == 0 ? 0 : 2;

@@ -27,13 +27,17 @@ add_library(navsafe_idl STATIC
   ${NAVSAFE_IDL_OUT}/protocolPubSubTypes.cxx
   src/dds_setup.cpp
   src/shm_channel.cpp
-  src/shm_lockstep.cpp)
+  src/shm_lockstep.cpp
+  src/security.cpp
+  src/security_pki.cpp)
 add_library(navsafe::idl ALIAS navsafe_idl)
 target_include_directories(navsafe_idl PUBLIC
   ${CMAKE_CURRENT_SOURCE_DIR}/include ${CMAKE_CURRENT_BINARY_DIR}/gen)
-target_link_libraries(navsafe_idl PUBLIC navsafe::common fastrtps fastcdr)
+find_package(OpenSSL REQUIRED)
+target_link_libraries(navsafe_idl PUBLIC navsafe::common fastrtps fastcdr PRIVATE OpenSSL::Crypto)
 # Generated code is not ours to fix: warnings only for our own sources.
-set_source_files_properties(src/dds_setup.cpp src/shm_channel.cpp src/shm_lockstep.cpp PROPERTIES COMPILE_OPTIONS "${NAVSAFE_WARNINGS}")
+set_source_files_properties(src/dds_setup.cpp src/shm_channel.cpp src/shm_lockstep.cpp
+  src/security.cpp src/security_pki.cpp PROPERTIES COMPILE_OPTIONS "${NAVSAFE_WARNINGS}")
 target_compile_definitions(navsafe_idl PUBLIC
   NAVSAFE_DEFAULT_QOS_FILE="${PROJECT_SOURCE_DIR}/configs/qos/navsafe_qos.xml")
 set_target_properties(navsafe_idl PROPERTIES POSITION_INDEPENDENT_CODE ON)

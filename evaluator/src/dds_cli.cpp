@@ -307,6 +307,9 @@ int CmdBenchmark(DdsCommands::Args* args, std::atomic<bool>* stop) {
     client::ClientOptions co;
     co.dds = c.src.dds;
     co.apply_environment = c.src.apply_environment;
+    // Its own identity: the evaluator's reads nothing but may write no
+    // control (docs/security.md).
+    co.dds.security_role = dds::Role::kScheduler;
     co.client_id = "navsafe-eval-" + std::to_string(dds::RandomU64() % 1000000);
     st = client::Client::Create(co, &ctl);
     if (!st.ok()) return Fail(st);

@@ -157,6 +157,7 @@ Status DdsSource::Impl::Init() {
   for (const std::string& id : opt_.servers) NAVSAFE_RETURN_IF_ERROR(dds::ValidateServerId(id));
   dds::DdsOptions o = opt_.dds;
   o.participant_name = "navsafe-eval";
+  if (o.security_role == dds::Role::kNone) o.security_role = dds::Role::kEvaluator;
   NAVSAFE_RETURN_IF_ERROR(
       dds::CreateParticipant(o, &participant_cb_, fdds::StatusMask::none(), &participant_));
   fdds::Topic *t_status, *t_world, *t_world_batch, *t_event, *t_obs;

@@ -132,6 +132,16 @@ Status ApplyEnvironment(DdsOptions* o) {
     }
     o->clean_zombie_shm = b == "1";
   }
+  if (const char* v = std::getenv("NAVSAFE_SECURITY"); v != nullptr && *v != '\0') {
+    o->security_dir = v;
+  }
+  // The role only where the process left it open (a planner of one's own
+  // on navsafe::client, which otherwise joins as a learner).
+  if (const char* v = std::getenv("NAVSAFE_SECURITY_ROLE");
+      v != nullptr && *v != '\0' && o->security_role == Role::kNone) {
+    Status st = ParseRole(v, &o->security_role);
+    if (!st.ok()) return Status::InvalidArgument("NAVSAFE_SECURITY_ROLE: " + st.message());
+  }
   return ValidateDdsOptions(*o);
 }
 
@@ -280,6 +290,9 @@ Status CreateParticipant(const DdsOptions& o, fdds::DomainParticipantListener* l
     return Status::NotFound("participant profile '" + profile + "' is missing from the QoS file");
   }
   qos.name(o.participant_name);
+  if (!o.security_dir.empty()) {
+    NAVSAFE_RETURN_IF_ERROR(ApplySecurity(o.security_dir, o.security_role, &qos));
+  }
   if (o.transport == Transport::kDiscovery) {
     // The profile names the discovery server of id 0; the address comes from
     // the options so that deployments need not edit the XML.
@@ -332,7 +345,15 @@ Status CreateParticipant(const DdsOptions& o, fdds::DomainParticipantListener* l
   }
   if (p == nullptr) {
     return Status::Unavailable("cannot create a DDS participant in domain " +
-                               std::to_string(o.domain_id) + " with profile '" + profile + "'");
+                               std::to_string(o.domain_id) + " with profile '" + profile + "'" +
+                               (o.security_dir.empty()
+                                    ? std::string()
+                                    : std::string(" and DDS Security (") + o.security_dir +
+                                          ", role " + RoleName(o.security_role) + ")"));
+  }
+  if (!o.security_dir.empty()) {
+    spdlog::info("DDS Security on: participant '{}' joins as role {} ({})", o.participant_name,
+                 RoleName(o.security_role), o.security_dir);
   }
   *out = p;
   return Status::Ok();

@@ -63,6 +63,7 @@ struct Args {
 // else the exit code (2: a bad command line).
 int ParseArgs(int argc, char** argv, Args* a) {
   namespace cli = navsafe::cli;
+  a->dds.security_role = nd::Role::kPlanner;
   const navsafe::Status env = nd::ApplyEnvironment(&a->dds);
   if (!env.ok()) {
     std::fprintf(stderr, "navsafe-example-planner: %s\n", env.ToString().c_str());

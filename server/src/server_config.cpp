@@ -186,6 +186,9 @@ Status ResolveServerConfig(const server_config::ServerConfig& cfg_in, const std:
   }
   r.dds.discovery_server = d.discovery_server();
   r.dds.participant_name = "navsafe-server";
+  r.dds.security_dir =
+      d.security_dir().empty() ? std::string() : Join(config_dir, d.security_dir());
+  r.dds.security_role = dds::Role::kServer;
   Status st = dds::ApplyEnvironment(&r.dds);
   if (!st.ok()) return Status::InvalidArgument("server config: " + st.message());
 

@@ -630,7 +630,11 @@ Status SimServer::Impl::Init() {
   batch_sample_.server_instance(instance_);
   batch_sample_.obs_dim(uint32_t(layout.size));
   boot_id_ = shm::BootId();
-  if (!realtime_ && c.shm_channel()) {
+  // Under DDS Security no shared-memory lockstep channel: it is a side
+  // channel outside authentication and access control (docs/security.md).
+  if (!realtime_ && c.shm_channel() && !cfg_.dds.security_dir.empty()) {
+    spdlog::info("DDS Security is on: no shared-memory lockstep channel; clients use DDS");
+  } else if (!realtime_ && c.shm_channel()) {
     char name[64];
     std::snprintf(name, sizeof(name), "/navsafe-%d-%016llx", int(getpid()),
                   static_cast<unsigned long long>(instance_));
@@ -1029,6 +1033,13 @@ void SimServer::Impl::HandleControl(const ControlIn& in) {
   if (c.server_id() != cfg_.server_id.c_str()) {
     ++controls_rejected_;  // not for us (a client publishing in our partition by mistake)
     return;
+  }
+  // Under DDS Security the sender's GUID prefix is bound to its
+  // certificate, hence to its role: takeover, SET_STAGE and scheduling rest
+  // on that, not on flags a peer sets (docs/security.md).
+  if (!cfg_.dds.security_dir.empty()) {
+    Status auth = dds::AuthorizeControl(dds::RoleOfPrefix(in.sender), c);
+    if (!auth.ok()) return Reply(in, false, auth.message(), {});
   }
   Alive(in.sender);
   // Retries carry the same request id: answer again, do not redo.

@@ -29,6 +29,7 @@ navsafe_server_test(server_config_test unit 60)
 navsafe_server_test(shm_clean_test unit 60)
 navsafe_server_test(shm_channel_test unit 60)
 navsafe_server_test(wire_decode_test unit 60)
+navsafe_server_test(security_test unit 60)
 navsafe_server_test(lockstep_test integration 90)
 navsafe_server_test(robustness_test integration 90)
 navsafe_server_test(realtime_test integration 90)
@@ -48,3 +49,8 @@ navsafe_server_test(hardening_test integration 120)
 target_compile_definitions(hardening_test PRIVATE
                            NAVSAFE_SPOOF_PEER_EXE="$<TARGET_FILE:navsafe_test_spoof_peer>")
 add_dependencies(hardening_test navsafe_test_spoof_peer)
+
+# DDS Security: certificates made by the launcher's `navsafe security init`.
+navsafe_server_test(security_it_test integration 120)
+target_compile_definitions(security_it_test PRIVATE NAVSAFE_LAUNCHER_EXE="$<TARGET_FILE:navsafe>")
+add_dependencies(security_it_test navsafe)

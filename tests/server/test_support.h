@@ -10,6 +10,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <memory>
 #include <random>
 #include <string>
@@ -72,15 +73,20 @@ inline std::string WriteServerConfig(const TestDds& t, const std::string& name,
   return path;
 }
 
+// `env_extra` adds to (or replaces) the test's environment, e.g.
+// NAVSAFE_SECURITY.
 inline Status StartServer(const TestDds& t, const std::string& config, const std::string& log_name,
-                          server::ChildProcess* p, std::vector<std::string> extra = {}) {
+                          server::ChildProcess* p, std::vector<std::string> extra = {},
+                          const std::map<std::string, std::string>& env_extra = {}) {
   std::vector<std::string> argv = {NAVSAFE_SERVER_EXE, "--config", config};
   argv.insert(argv.end(), extra.begin(), extra.end());
   // The environment must not leak the developer's settings into the test.
   std::map<std::string, std::string> env = {{"NAVSAFE_DOMAIN_ID", std::to_string(t.domain)},
                                             {"NAVSAFE_PARTITION", t.partition},
                                             {"NAVSAFE_TRANSPORT", "loopback"},
-                                            {"NAVSAFE_SERVER_ID", ""}};
+                                            {"NAVSAFE_SERVER_ID", ""},
+                                            {"NAVSAFE_SECURITY", ""}};
+  for (const auto& [k, v] : env_extra) env[k] = v;
   return p->Start(argv, env, t.dir + "/" + log_name + ".log");
 }
 

@@ -11,6 +11,7 @@
 //   navsafe train   [--variant raw|sz|dz] [--profile table1|paper] [--servers N]
 //                   [--steps N] [--out DIR]
 //   navsafe compare RESULT.json... [--out FILE] [--no-paper]
+//   navsafe security init DIR [--days 365] [--ca-days 3650] [--reuse-ca | --force]
 //   navsafe --version | navsafe [SUBCOMMAND] --help
 //
 // The command line goes through CLI11: -h/--help per subcommand on stdout
@@ -22,6 +23,10 @@
 // keeps its live page up after the report, with episodes at real time,
 // until Ctrl-C / SIGTERM (exit 0); elsewhere, or with --no-wait, it ends
 // after the report. --watch skips the benchmark.
+//
+// demo, eval and train take --security DIR (or NAVSAFE_SECURITY): every
+// process they start then joins with DDS Security, each with its role's
+// identity from DIR (docs/security.md); the launcher checks DIR first.
 //
 // Every job gets its own DDS domain id and partition (NAVSAFE_DOMAIN_ID /
 // NAVSAFE_PARTITION, derived from the launcher's pid unless set), so jobs
@@ -36,6 +41,7 @@
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
+#include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <map>
@@ -49,6 +55,7 @@
 
 #include "navsafe/common/cli.h"
 #include "navsafe/common/file_io.h"
+#include "navsafe/idl/security.h"
 #include "navsafe/server/child_process.h"
 #include "navsafe_launcher_version.h"
 
@@ -575,6 +582,42 @@ int CmdCompare(const std::vector<std::string>& results, const std::string& out, 
   return rc;
 }
 
+// `navsafe security init DIR`.
+int CmdSecurityInit(const std::string& dir, const navsafe::dds::InitOptions& opt) {
+  Status st = navsafe::dds::InitSecurityDir(dir, opt);
+  if (!st.ok()) return Fail(st.message());
+  std::printf("%s: CA %s, identities", dir.c_str(), opt.reuse_ca ? "kept" : "made");
+  for (navsafe::dds::Role r : navsafe::dds::AllRoles()) {
+    std::printf(" %s", navsafe::dds::RoleName(r));
+  }
+  std::printf(", governance.p7s and permissions.p7s signed by the CA\n");
+  std::printf("use: NAVSAFE_SECURITY=%s (or --security %s); keep %s/ca/key.pem offline\n",
+              dir.c_str(), dir.c_str(), dir.c_str());
+  return 0;
+}
+
+// --security DIR or NAVSAFE_SECURITY: checked for the roles a job's
+// processes use, then passed on to them in the environment (absolute).
+int ApplySecurityFlag(const std::string& flag) {
+  std::string dir = flag;
+  if (dir.empty()) {
+    const char* v = std::getenv("NAVSAFE_SECURITY");
+    if (v == nullptr || *v == '\0') return 0;
+    dir = v;
+  }
+  namespace nd = navsafe::dds;
+  for (nd::Role r : {nd::Role::kServer, nd::Role::kLearner, nd::Role::kPlanner,
+                     nd::Role::kEvaluator, nd::Role::kScheduler}) {
+    Status st = nd::CheckSecurityFiles(dir, r);
+    if (!st.ok()) return Fail(st.message());
+  }
+  std::error_code ec;
+  const std::string abs = std::filesystem::absolute(dir, ec).lexically_normal().string();
+  ::setenv("NAVSAFE_SECURITY", ec ? dir.c_str() : abs.c_str(), 1);
+  Note("DDS Security on: " + (ec ? dir : abs));
+  return 0;
+}
+
 // "navsafe <git describe> (<build type>, <ISA level>)".
 std::string VersionString() {
   return std::string("navsafe ") + NAVSAFE_GIT_DESCRIBE + " (" + NAVSAFE_BUILD_TYPE + ", " +
@@ -610,6 +653,13 @@ void AddEvalFlags(CLI::App* c, EvalArgs* a, bool demo) {
                 "for the example planner)")
       ->type_name("raw|sz|dz")
       ->check(CLI::IsMember({"raw", "sz", "dz"}).description(""));
+}
+
+void AddSecurityFlag(CLI::App* c, std::string* dir) {
+  c->add_option("--security", *dir,
+                "DDS Security on for every process, identities from DIR (`navsafe security "
+                "init DIR`; default NAVSAFE_SECURITY; docs/security.md)")
+      ->type_name("DIR");
 }
 
 }  // namespace
@@ -676,7 +726,33 @@ int main(int argc, char** argv) {
       ->required();
   compare->add_option("--out", compare_out, "write the table to this file")->type_name("FILE");
   compare->add_flag("--no-paper", compare_no_paper, "without the paper's rows");
-  for (CLI::App* sub : {demo, eval, train, compare}) sub->fallthrough(false);
+  CLI::App* security = app.add_subcommand(
+      "security", "DDS Security: the CA, identities and signed documents (docs/security.md)");
+  security->require_subcommand(1);
+  CLI::App* sec_init = security->add_subcommand(
+      "init",
+      "makes DIR: a CA, one identity per role (server, learner, planner, evaluator, "
+      "scheduler), and the governance and permissions documents signed by the CA");
+  std::string sec_dir;
+  navsafe::dds::InitOptions sec_opt;
+  sec_init->add_option("dir", sec_dir, "directory to write")->type_name("DIR")->required();
+  sec_init
+      ->add_option("--days", sec_opt.identity_days,
+                   "validity of the identities and permissions [days] (default 365)")
+      ->type_name("N")
+      ->check(CLI::Range(1, 36500));
+  sec_init->add_option("--ca-days", sec_opt.ca_days, "validity of a new CA [days] (default 3650)")
+      ->type_name("N")
+      ->check(CLI::Range(1, 36500));
+  sec_init->add_flag("--reuse-ca", sec_opt.reuse_ca,
+                     "keep DIR's CA; issue new identities and documents (rotation)");
+  sec_init->add_flag("--force", sec_opt.force, "replace DIR's CA as well (a new trust root)");
+  sec_init->fallthrough(false);
+  std::string demo_security, eval_security, train_security;
+  AddSecurityFlag(demo, &demo_security);
+  AddSecurityFlag(eval, &eval_security);
+  AddSecurityFlag(train, &train_security);
+  for (CLI::App* sub : {demo, eval, train, compare, security}) sub->fallthrough(false);
 
   try {
     app.parse(argc, argv);
@@ -693,6 +769,10 @@ int main(int argc, char** argv) {
   // The terminal closed (a watched demo's window): stop as for Ctrl-C,
   // leaving nothing running.
   sigaction(SIGHUP, &sa, nullptr);
+  if (*sec_init) return CmdSecurityInit(sec_dir, sec_opt);
+  const std::string& security_dir =
+      *demo ? demo_security : (*eval ? eval_security : train_security);
+  if ((*demo || *eval || *train) && ApplySecurityFlag(security_dir) != 0) return 1;
   if (*demo) return RunEvaluation(*demo, demo_args, true);
   if (*eval) return RunEvaluation(*eval, eval_args, false);
   if (*train) return CmdTrain(*train, train_args);

@@ -480,6 +480,7 @@ Status Client::Impl::Init() {
   }
   dds::DdsOptions o = opt_.dds;
   o.participant_name = "navsafe-client " + client_id_;
+  if (o.security_role == dds::Role::kNone) o.security_role = dds::Role::kLearner;
   NAVSAFE_RETURN_IF_ERROR(
       dds::CreateParticipant(o, &participant_cb_, fdds::StatusMask::none(), &participant_));
   fdds::Topic* t_status;

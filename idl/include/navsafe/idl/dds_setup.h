@@ -23,6 +23,7 @@
 
 #include "navsafe/common/status.h"
 #include "navsafe/idl/safe_type.h"
+#include "navsafe/idl/security.h"
 
 namespace navsafe {
 namespace dds {
@@ -88,12 +89,21 @@ struct DdsOptions {
   // Before this process's first shared-memory participant: remove the
   // shared-memory files that dead DDS processes left (CleanZombieShm).
   bool clean_zombie_shm = true;
+  // DDS Security (docs/security.md): a directory made by `navsafe security
+  // init`; empty = off (the domain is trusted). NAVSAFE_SECURITY overrides.
+  std::string security_dir;
+  // The identity this process uses under security: chosen by the process
+  // (server, evaluator, planner, ...); where it is left kNone,
+  // NAVSAFE_SECURITY_ROLE, else the library's default (navsafe::client:
+  // learner).
+  Role security_role = Role::kNone;
 };
 
 // Overrides `o` from the environment where set: NAVSAFE_DOMAIN_ID,
 // NAVSAFE_PARTITION, NAVSAFE_QOS_FILE, NAVSAFE_TRANSPORT,
-// NAVSAFE_DISCOVERY_SERVER, NAVSAFE_CLEAN_ZOMBIE_SHM (0 or 1). Errors name
-// the variable and the bad value.
+// NAVSAFE_DISCOVERY_SERVER, NAVSAFE_CLEAN_ZOMBIE_SHM (0 or 1),
+// NAVSAFE_SECURITY (a directory), NAVSAFE_SECURITY_ROLE (a role name).
+// Errors name the variable and the bad value.
 Status ApplyEnvironment(DdsOptions* o);
 // Range and syntax checks (domain id, partition characters, transport).
 Status ValidateDdsOptions(const DdsOptions& o);
@@ -104,6 +114,9 @@ Status LoadQosProfiles(const std::string& path);
 
 // Creates a participant from the transport's profile with `o`'s domain and
 // name (and discovery server). The listener (may be null) gets `mask`.
+// With o.security_dir set, the participant authenticates as
+// o.security_role (ApplySecurity); a missing or bad file is an error that
+// names it.
 Status CreateParticipant(const DdsOptions& o, fdds::DomainParticipantListener* listener,
                          const fdds::StatusMask& mask, fdds::DomainParticipant** out);
 // Shared-memory files of Fast DDS processes that died without deleting their
