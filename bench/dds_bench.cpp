@@ -621,6 +621,9 @@ int ParseArgs(int argc, char** argv, Options* o) {
   cli::AddFlag(&app, "--secure", &o->secure,
                "Also the lockstep cases over DDS with DDS Security (identities made in a "
                "temporary directory); last column: secured / unsecured RTT");
+  cli::AddString(&app, "--security-dir", &o->security_dir,
+                 "With --secure: this directory (`navsafe security init`) instead of a "
+                 "temporary one");
   // The ping-pong child (started by the benchmark itself): not in --help.
   cli::AddFlag(&app, "--pong", &o->pong, "")->group("");
   cli::AddInt(&app, "--domain", &o->domain, 0, 232, "")->group("");
@@ -672,7 +675,7 @@ int main(int argc, char** argv) {
       if (!path.empty()) std::filesystem::remove_all(path, ec);
     }
   } secdir;
-  if (o.secure) {
+  if (o.secure && o.security_dir.empty()) {
     char tmpl[] = "/tmp/navsafe-bench-dds-sec-XXXXXX";
     if (mkdtemp(tmpl) == nullptr) {
       std::fprintf(stderr, "cannot make a temporary directory\n");

@@ -53,7 +53,7 @@ RUN set -e; for b in /opt/navsafe/bin/*; do \
 RUN useradd --system --uid 10001 --user-group --create-home --home-dir /var/lib/navsafe \
       --shell /usr/sbin/nologin navsafe \
  && install -d -o navsafe -g navsafe /var/lib/navsafe/checkpoints /var/lib/navsafe/results \
-      /var/lib/navsafe/logs
+      /var/lib/navsafe/logs /var/lib/navsafe/security
 ENV PATH=/opt/navsafe/bin:$PATH \
     NAVSAFE_HOME=/opt/navsafe \
     NAVSAFE_QOS_FILE=/opt/navsafe/configs/qos/navsafe_qos_containers.xml

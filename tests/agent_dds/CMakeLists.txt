@@ -30,3 +30,7 @@ endfunction()
 navsafe_agent_dds_test(distributed_test unit 60)
 navsafe_agent_dds_test(dds_backend_it_test integration 180)
 navsafe_agent_dds_test(distributed_it_test integration 180)
+# DDS Security: certificates made by the launcher's `navsafe security init`.
+navsafe_agent_dds_test(secure_train_it_test integration 240)
+target_compile_definitions(secure_train_it_test PRIVATE NAVSAFE_LAUNCHER_EXE="$<TARGET_FILE:navsafe>")
+add_dependencies(secure_train_it_test navsafe)

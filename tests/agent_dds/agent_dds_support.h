@@ -85,13 +85,16 @@ inline std::string WriteAgentConfig(const TestDds& t, const std::string& name,
 
 // navsafe-agent with the test's DDS environment (flags may override it).
 inline Status StartAgent(const TestDds& t, const std::vector<std::string>& args,
-                         const std::string& log_name, server::ChildProcess* p) {
+                         const std::string& log_name, server::ChildProcess* p,
+                         const std::map<std::string, std::string>& env_extra = {}) {
   std::vector<std::string> argv = {NAVSAFE_AGENT_EXE};
   argv.insert(argv.end(), args.begin(), args.end());
   std::map<std::string, std::string> env = {{"NAVSAFE_DOMAIN_ID", std::to_string(t.domain)},
                                             {"NAVSAFE_PARTITION", t.partition},
                                             {"NAVSAFE_TRANSPORT", "loopback"},
-                                            {"NAVSAFE_LEARNER_PORT", ""}};
+                                            {"NAVSAFE_LEARNER_PORT", ""},
+                                            {"NAVSAFE_SECURITY", ""}};
+  for (const auto& [k, v] : env_extra) env[k] = v;
   return p->Start(argv, env, t.dir + "/" + log_name + ".log");
 }
 

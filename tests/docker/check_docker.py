@@ -790,6 +790,15 @@ def check_qos(repo):
                 if not uses_navsafe_image(svc):
                     continue
                 env = env_dict(svc.get("environment"))
+                # The secured demo uses simple discovery over UDP: a
+                # Discovery Server would need an identity of its own
+                # (docs/security.md §7); every service there is secured.
+                if os.path.basename(f) == "compose.secure.yml":
+                    if env.get("NAVSAFE_TRANSPORT") != "udp":
+                        p.add(os.path.relpath(f, repo), f"service {name}: NAVSAFE_TRANSPORT must be udp")
+                    if not env.get("NAVSAFE_SECURITY"):
+                        p.add(os.path.relpath(f, repo), f"service {name}: NAVSAFE_SECURITY unset")
+                    continue
                 if env.get("NAVSAFE_TRANSPORT") != "discovery":
                     p.add(os.path.relpath(f, repo), f"service {name}: NAVSAFE_TRANSPORT must be discovery")
                 if not env.get("NAVSAFE_DISCOVERY_HOST") and not env.get("NAVSAFE_DISCOVERY_SERVER"):

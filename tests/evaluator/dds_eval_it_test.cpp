@@ -94,12 +94,15 @@ Rig MakeRig(int salt) {
 }
 
 // Runs navsafe-eval with `args`; returns its exit code (bounded by timeout_s).
+// `env` adds to the environment (the commands it starts inherit it).
 int RunEval(const Rig& rig, const std::vector<std::string>& args, const std::string& log,
-            double timeout_s) {
+            double timeout_s, const std::map<std::string, std::string>& env = {}) {
   server::ChildProcess p;
   std::vector<std::string> argv = {kBin + "/evaluator/navsafe-eval"};
   argv.insert(argv.end(), args.begin(), args.end());
-  EXPECT_TRUE(p.Start(argv, {}, rig.dir + "/" + log).ok());
+  std::map<std::string, std::string> e = {{"NAVSAFE_SECURITY", ""}};
+  for (const auto& [k, v] : env) e[k] = v;
+  EXPECT_TRUE(p.Start(argv, e, rig.dir + "/" + log).ok());
   int code = -1;
   if (!p.Wait(timeout_s, &code)) {
     p.Kill();
@@ -158,6 +161,32 @@ std::vector<std::string> CsvRowsWithoutServer(const std::string& path) {
     at = end + 1;
   }
   return rows;
+}
+
+// With DDS Security (certificates from `navsafe security init` in the
+// test): the evaluator, the server and the example planner it starts join
+// with their roles' identities, and the benchmark finishes with every
+// episode complete. An unsecured evaluator meets none of them.
+TEST(DdsEval, SecuredBenchmarkRunsEndToEnd) {
+  const Rig rig = MakeRig(9);
+  const std::string sec = rig.dir + "/security";
+  {
+    server::ChildProcess init;
+    ASSERT_TRUE(
+        init.Start({kBin + "/tools/navsafe", "security", "init", sec}, {}, rig.dir + "/init.log")
+            .ok());
+    int code = -1;
+    if (!init.Wait(60.0, &code)) init.Kill();
+    ASSERT_EQ(code, 0) << init.ReadLog();
+  }
+  const std::map<std::string, std::string> secured = {{"NAVSAFE_SECURITY", sec}};
+  ASSERT_EQ(RunEval(rig, BenchmarkArgs(rig, 3, rig.dir), "bench.log", 120, secured), 0);
+  const AggregateResult a = LoadResult(rig.dir + "/result.json");
+  EXPECT_EQ(a.episodes, 3);
+  EXPECT_EQ(a.complete, 3);
+  std::string log;
+  ASSERT_TRUE(ReadTextFile(rig.dir + "/bench.log", &log).ok());
+  EXPECT_NE(log.find("joins as role evaluator"), std::string::npos) << log;
 }
 
 TEST(DdsEval, BenchmarkProducesOutputsAndReport) {
