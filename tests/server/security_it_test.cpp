@@ -7,11 +7,14 @@
 // check on the authenticated role); each identity's GUID prefix names its
 // role. Loopback, the test's own domain and partition, bounded waits.
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <atomic>
 #include <chrono>
 #include <string>
 #include <thread>
+#include <utility>
+#include <vector>
 
 #include <fastdds/dds/domain/DomainParticipantListener.hpp>
 #include <fastdds/dds/subscriber/DataReaderListener.hpp>
@@ -263,6 +266,22 @@ TEST(SecurityIt, TakeoverAndStageRestOnTheAuthenticatedRole) {
   ASSERT_TRUE(planner->WaitForServer(id, 20.0).ok());
   ASSERT_TRUE(scheduler->WaitForServer(id, 20.0).ok());
   ASSERT_TRUE(learner->Attach({{id, 0}}, client::AttachOptions{}).ok());
+  // The scheduler schedules a free env's next episode (keep_owner) ...
+  msg::Control c;
+  c.command(msg::CONTROL_RESET);
+  c.env_ids({1});
+  c.keep_owner(true);
+  msg::ControlReply reply;
+  const Status sched = scheduler->SendControl(id, c, 5.0, &reply);
+  EXPECT_TRUE(sched.ok()) << sched.ToString();
+  // ... but sends no plain RESET, and drives nothing.
+  c.keep_owner(false);
+  const Status plain = scheduler->SendControl(id, c, 5.0, &reply);
+  EXPECT_FALSE(plain.ok());
+  EXPECT_NE(plain.message().find("role scheduler may not"), std::string::npos) << plain.ToString();
+  const Status drive = scheduler->Attach({{id, 1}}, client::AttachOptions{});
+  EXPECT_FALSE(drive.ok());
+  EXPECT_NE(drive.message().find("may not write actions"), std::string::npos) << drive.ToString();
   // The planner drives a free env ...
   ASSERT_TRUE(planner->Attach({{id, 1}}, client::AttachOptions{}).ok());
   // ... but may not take the learner's, whatever flag it sets.
@@ -282,13 +301,6 @@ TEST(SecurityIt, TakeoverAndStageRestOnTheAuthenticatedRole) {
   EXPECT_NE(stage.message().find("may not set the curriculum stage"), std::string::npos)
       << stage.ToString();
   EXPECT_TRUE(learner->SetStage(id, 3, 5.0).ok());
-  // The scheduler only schedules (keep_owner).
-  msg::Control c;
-  c.command(msg::CONTROL_RESET);
-  c.env_ids({1});
-  msg::ControlReply reply;
-  const Status plain = scheduler->SendControl(id, c, 5.0, &reply);
-  EXPECT_FALSE(plain.ok() && reply.ok()) << "a scheduler's plain RESET was accepted";
   // A learner may take over (the flag is honoured for the role allowed it).
   std::unique_ptr<client::Client> learner2;
   ASSERT_TRUE(
@@ -303,6 +315,28 @@ TEST(SecurityIt, TakeoverAndStageRestOnTheAuthenticatedRole) {
   planner.reset();
   learner.reset();
   EXPECT_EQ(srv.Stop(5.0), 0) << srv.ReadLog();
+}
+
+// `navsafe eval --security DIR` checks DIR for every role before it starts
+// anything, and names the file that is wrong.
+TEST(SecurityIt, LauncherChecksTheDirectoryBeforeStarting) {
+  auto t = MakeTestDds("seclaunch");
+  const std::string sec = InitSecurity(t);
+  ASSERT_EQ(::unlink((sec + "/evaluator/key.pem").c_str()), 0);
+  for (const auto& [dir, file] : std::vector<std::pair<std::string, std::string>>{
+           {t.dir + "/none", t.dir + "/none/ca/cert.pem"}, {sec, sec + "/evaluator/key.pem"}}) {
+    server::ChildProcess p;
+    ASSERT_TRUE(p.Start({NAVSAFE_LAUNCHER_EXE, "eval", "--security", dir, "--episodes", "1",
+                         "--out", t.dir + "/out"},
+                        {{"NAVSAFE_SECURITY", ""}}, t.dir + "/launch.log")
+                    .ok());
+    int code = -1;
+    if (!p.Wait(30.0, &code)) p.Kill();
+    const std::string log = p.ReadLog();
+    EXPECT_EQ(code, 1) << log;
+    EXPECT_NE(log.find(file), std::string::npos) << log;
+    EXPECT_EQ(log.find("started"), std::string::npos) << "a process was started:\n" << log;
+  }
 }
 
 // PKI-DH binds the GUID prefix to the certificate subject: each identity's

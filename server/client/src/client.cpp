@@ -262,6 +262,10 @@ class Client::Impl {
 
   ClientOptions opt_;
   std::string client_id_;
+  // Under DDS Security: whether this client's role may write actions
+  // (a scheduler may not). Without security: true.
+  bool can_drive_ = true;
+  std::string role_name_;
   ParticipantCb participant_cb_{this};
   StatusCb status_cb_{this};
   fdds::DomainParticipant* participant_ = nullptr;
@@ -481,6 +485,8 @@ Status Client::Impl::Init() {
   dds::DdsOptions o = opt_.dds;
   o.participant_name = "navsafe-client " + client_id_;
   if (o.security_role == dds::Role::kNone) o.security_role = dds::Role::kLearner;
+  can_drive_ = o.security_dir.empty() || dds::MayPublish(o.security_role, dds::kTopicAction);
+  role_name_ = dds::RoleName(o.security_role);
   NAVSAFE_RETURN_IF_ERROR(
       dds::CreateParticipant(o, &participant_cb_, fdds::StatusMask::none(), &participant_));
   fdds::Topic* t_status;
@@ -616,16 +622,22 @@ Status Client::Impl::GetLink(const std::string& id, Link** out) {
   NAVSAFE_RETURN_IF_ERROR(dds::CreateSubscriber(participant_, partition, &l->sub));
   const auto wm = fdds::StatusMask::publication_matched();
   const auto rm = fdds::StatusMask::data_available() << fdds::StatusMask::subscription_matched();
-  NAVSAFE_RETURN_IF_ERROR(dds::CreateWriter(l->pub, topics.action, dds::kQosActionWriter,
-                                            &l->action_cb, wm, &l->action_w));
-  NAVSAFE_RETURN_IF_ERROR(dds::CreateWriter(l->pub, topics.action_batch, dds::kQosBatchWriter,
-                                            &l->batchw_cb, wm, &l->batch_w));
+  // A role that may not drive envs (the scheduler) gets only the control
+  // endpoints: access control would refuse the others (Attach refuses it).
+  if (can_drive_) {
+    NAVSAFE_RETURN_IF_ERROR(dds::CreateWriter(l->pub, topics.action, dds::kQosActionWriter,
+                                              &l->action_cb, wm, &l->action_w));
+    NAVSAFE_RETURN_IF_ERROR(dds::CreateWriter(l->pub, topics.action_batch, dds::kQosBatchWriter,
+                                              &l->batchw_cb, wm, &l->batch_w));
+  }
   NAVSAFE_RETURN_IF_ERROR(dds::CreateWriter(l->pub, topics.control, dds::kQosControlWriter,
                                             &l->control_cb, wm, &l->control_w));
-  NAVSAFE_RETURN_IF_ERROR(dds::CreateReader(l->sub, topics.observation, dds::kQosObservationReader,
-                                            &l->obs_cb, rm, &l->obs_r));
-  NAVSAFE_RETURN_IF_ERROR(dds::CreateReader(l->sub, topics.observation_batch, dds::kQosBatchReader,
-                                            &l->batch_cb, rm, &l->batch_r));
+  if (can_drive_) {
+    NAVSAFE_RETURN_IF_ERROR(dds::CreateReader(
+        l->sub, topics.observation, dds::kQosObservationReader, &l->obs_cb, rm, &l->obs_r));
+    NAVSAFE_RETURN_IF_ERROR(dds::CreateReader(l->sub, topics.observation_batch,
+                                              dds::kQosBatchReader, &l->batch_cb, rm, &l->batch_r));
+  }
   NAVSAFE_RETURN_IF_ERROR(dds::CreateReader(l->sub, topics.control_reply,
                                             dds::kQosControlReplyReader, &l->reply_cb,
                                             fdds::StatusMask::data_available(), &l->reply_r));
@@ -635,7 +647,7 @@ Status Client::Impl::GetLink(const std::string& id, Link** out) {
                                               fdds::StatusMask::data_available(), &l->event_r));
   }
   l->action_batch.server_id(id);
-  l->batch_handle = l->batch_w->register_instance(&l->action_batch);
+  if (l->batch_w != nullptr) l->batch_handle = l->batch_w->register_instance(&l->action_batch);
   msg::Control kc;
   kc.server_id(id);
   l->control_handle = l->control_w->register_instance(&kc);
@@ -1048,6 +1060,10 @@ Status Client::Attach(const std::vector<EnvRef>& envs, const AttachOptions& opt)
   Impl& m = *impl_;
   const auto deadline = Deadline(opt.timeout_s);
   if (envs.empty()) return Status::InvalidArgument("Attach: no envs");
+  if (!m.can_drive_) {
+    return Status::InvalidArgument("Attach: DDS Security role " + m.role_name_ +
+                                   " may not write actions (docs/security.md)");
+  }
   std::vector<int> added;
   for (const EnvRef& e : envs) {
     NAVSAFE_RETURN_IF_ERROR(m.WaitServer(e.server_id, deadline, 0));
