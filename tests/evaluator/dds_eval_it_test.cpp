@@ -356,6 +356,38 @@ void ExpectScheduledBenchmark(const std::string& set, const std::string& server_
   EXPECT_NE(plog.find("episode 6:"), std::string::npos) << plog;
 }
 
+// --schedule under DDS Security: the evaluator's control client joins as the
+// scheduler (keep_owner RESETs only), the agent as the learner.
+TEST(DdsEval, SecuredScheduledBenchmarkRunsEndToEnd) {
+  const Rig rig = MakeRig(10);
+  const std::string sec = rig.dir + "/security";
+  {
+    server::ChildProcess init;
+    ASSERT_TRUE(
+        init.Start({kBin + "/tools/navsafe", "security", "init", sec}, {}, rig.dir + "/init.log")
+            .ok());
+    int code = -1;
+    if (!init.Wait(60.0, &code)) init.Kill();
+    ASSERT_EQ(code, 0) << init.ReadLog();
+  }
+  const std::vector<std::string> server = SchedServerArgv(rig, "");
+  std::vector<std::string> planner = {
+      kBin + "/agent/navsafe-agent",     "run",        "--backend", "dds", "--checkpoint",
+      kSrc + "/policies/table1/dz.ckpt", "--episodes", "100000"};
+  for (const auto& d : rig.Dds()) planner.push_back(d);
+  std::vector<std::string> args = SchedArgs(rig, "paper", 3, 90, server);
+  args.push_back("--planner-cmd");
+  args.push_back(rig.Join(planner));
+  ASSERT_EQ(RunEval(rig, args, "sched.log", 120, {{"NAVSAFE_SECURITY", sec}}), 0);
+  const AggregateResult a = LoadResult(rig.dir + "/result.json");
+  EXPECT_EQ(a.episodes, 3);
+  EXPECT_EQ(a.complete, 3);
+  std::string log;
+  ASSERT_TRUE(ReadTextFile(rig.dir + "/sched.log", &log).ok());
+  EXPECT_NE(log.find("scheduled 3 episode(s)"), std::string::npos) << log;
+  EXPECT_NE(log.find("joins as role scheduler"), std::string::npos) << log;
+}
+
 TEST(DdsEval, ScheduledBenchmarkStartsEveryEpisodeWhileThePlannerDrives) {
   ExpectScheduledBenchmark("paper", "", "benchmark-7 x6");
 }
