@@ -453,6 +453,113 @@ std::string ExceedBars(const std::vector<AggregateResult>& rs, double thr) {
   return s.Finish();
 }
 
+// The sets of the results in order of appearance, and the planners.
+std::vector<std::string> SetsOf(const std::vector<AggregateResult>& rs) {
+  std::vector<std::string> v;
+  for (const AggregateResult& r : rs)
+    if (std::find(v.begin(), v.end(), r.config.set_name) == v.end()) v.push_back(r.config.set_name);
+  return v;
+}
+std::vector<std::string> PlannersOf(const std::vector<AggregateResult>& rs) {
+  std::vector<std::string> v;
+  for (const AggregateResult& r : rs)
+    if (std::find(v.begin(), v.end(), r.config.label) == v.end()) v.push_back(r.config.label);
+  return v;
+}
+const AggregateResult* Find(const std::vector<AggregateResult>& rs, const std::string& set,
+                            const std::string& label) {
+  for (const AggregateResult& r : rs)
+    if (r.config.set_name == set && (label.empty() || r.config.label == label)) return &r;
+  return nullptr;
+}
+
+// Success per set and planner (Wilson whiskers), the straight-to-goal
+// floor of the set as a dashed line across its group.
+std::string SuiteBars(const std::vector<AggregateResult>& rs,
+                      const std::vector<AggregateResult>& floors) {
+  const std::vector<std::string> sets = SetsOf(rs), planners = PlannersOf(rs);
+  Axes ax;
+  ax.left = 64;
+  ax.top = 40;
+  ax.width = std::max(400.0, (28.0 * double(planners.size()) + 24.0) * double(sets.size()));
+  ax.height = 260;
+  ax.x0 = 0;
+  ax.x1 = double(sets.size());
+  ax.y0 = 0;
+  ax.y1 = 100;
+  Svg s(ax.left + ax.width + 20, ax.top + ax.height + 90, "success per set");
+  s.Rect(ax.left, ax.top, ax.width, ax.height, "#fff", "#999");
+  for (double t : NiceTicks(ax.y0, ax.y1, 5)) {
+    s.Line(ax.left, ax.Y(t), ax.left + ax.width, ax.Y(t), "#eee", 1);
+    s.Text(ax.left - 7, ax.Y(t) + 4, TickLabel(t), 11, "end", "#444");
+  }
+  s.Text(ax.left - 44, ax.top + ax.height / 2, "success [%]", 12, "middle", "#222", -90);
+  s.Text(ax.left, 20, "Success per set (whiskers: Wilson 95 %; dashed: straight-to-goal floor)", 13,
+         "start");
+  const double group = ax.width / double(sets.size());
+  const double bw = group * 0.8 / double(std::max<size_t>(1, planners.size()));
+  for (size_t k = 0; k < sets.size(); ++k) {
+    const double gx = ax.left + group * double(k) + group * 0.1;
+    for (size_t p = 0; p < planners.size(); ++p) {
+      const AggregateResult* r = Find(rs, sets[k], planners[p]);
+      if (r == nullptr || r->complete == 0) continue;
+      const Estimate& e = r->success_rate;
+      const double x = gx + bw * double(p);
+      const double y = ax.Y(100.0 * e.value);
+      s.Rect(x + 1, y, bw - 2, ax.Y(0) - y, PlannerColor(p), "none", 0.9,
+             planners[p] + " " + sets[k] + ": " + N(100.0 * e.value, 1) + " % of " +
+                 std::to_string(e.n) + " [" + N(100.0 * e.lo, 1) + ", " + N(100.0 * e.hi, 1) + "]");
+      const double cx = x + bw / 2;
+      s.Line(cx, ax.Y(100.0 * e.lo), cx, ax.Y(100.0 * e.hi), "#222", 1.2);
+      s.Text(cx, y - 4, N(100.0 * e.value, 0), 9, "middle", "#222");
+    }
+    if (const AggregateResult* f = Find(floors, sets[k], ""); f != nullptr && f->complete > 0) {
+      const double fy = ax.Y(100.0 * f->success_rate.value);
+      s.Line(gx - group * 0.05, fy, gx + group * 0.85, fy, "#000", 1.6, "5,3");
+    }
+    s.Text(ax.left + group * (double(k) + 0.5), ax.top + ax.height + 16, sets[k], 11, "end", "#222",
+           -30);
+  }
+  std::vector<std::pair<std::string, std::string>> pl;
+  for (size_t p = 0; p < planners.size(); ++p) pl.emplace_back(planners[p], PlannerColor(p));
+  Legend(&s, ax.left, ax.top + ax.height + 80, pl);
+  return s.Finish();
+}
+
+}  // namespace
+
+std::string SuiteTableMarkdown(const std::vector<AggregateResult>& rs,
+                               const std::vector<AggregateResult>& floors) {
+  std::ostringstream o;
+  o << "| set | planner | episodes | success % [95% CI] | collision % | timeout % | d_adult m | "
+       "d_child m | d_elder m | floor success % |\n|---|---|---|---|---|---|---|---|---|---|\n";
+  for (const std::string& set : SetsOf(rs)) {
+    const AggregateResult* f = Find(floors, set, "");
+    for (const std::string& label : PlannersOf(rs)) {
+      const AggregateResult* r = Find(rs, set, label);
+      if (r == nullptr) continue;
+      o << "| " << set << " | " << label << " | " << r->complete << " | "
+        << N(100.0 * r->success_rate.value, 1) << " [" << N(100.0 * r->success_rate.lo, 1) << ", "
+        << N(100.0 * r->success_rate.hi, 1) << "] | " << N(100.0 * r->collision_rate.value, 1)
+        << " | " << N(100.0 * r->timeout_rate.value, 1);
+      for (const char* c : {"adult", "child", "elder"}) {
+        const int ci = r->ClassIndex(c);
+        o << " | ";
+        if (ci >= 0 && r->classes[size_t(ci)].episodes_present > 0) {
+          o << N(r->classes[size_t(ci)].min_dist_m.value, 2);
+        } else {
+          o << "–";
+        }
+      }
+      o << " | " << (f != nullptr && f->complete > 0 ? N(100.0 * f->success_rate.value, 1) : "–")
+        << " |\n";
+    }
+  }
+  return o.str();
+}
+
+namespace {
+
 std::string DistanceHistogram(const std::vector<AggregateResult>& rs, const std::string& cls,
                               double thr) {
   const double bin = 0.25, xmax = 8.0;
@@ -676,9 +783,23 @@ std::string RenderReport(const ReportInput& in) {
   o << "<h1>" << Esc(in.title) << "</h1>\n";
   if (!in.subtitle.empty()) o << "<p>" << Esc(in.subtitle) << "</p>\n";
 
+  // Results of several sets (a suite report): the suite's table and bars;
+  // Table I and the per-class figures then show the first set's results.
+  std::vector<AggregateResult> first_set;
+  for (const AggregateResult& r : in.results)
+    if (r.config.set_name == in.results.front().config.set_name) first_set.push_back(r);
+  const std::vector<AggregateResult>& table_rs = first_set;
+  if (SetsOf(in.results).size() > 1) {
+    o << "<h2>Sets and families</h2>\n<p>Each planner on each set, deterministic policies, "
+         "evaluation seeds; the floor is the straight-to-goal planner on the same seeds. "
+         "Table I and the figures below show the first set ("
+      << Esc(in.results.front().config.set_name) << ").</p>\n";
+    o << "<figure>" << SuiteBars(in.results, in.floors) << "</figure>\n";
+    o << MarkdownToHtml(SuiteTableMarkdown(in.results, in.floors));
+  }
   if (!in.results.empty()) {
     o << "<h2>Table I: ours beside the paper</h2>\n";
-    o << MarkdownToHtml(TableOneMarkdown(in.results, true));
+    o << MarkdownToHtml(TableOneMarkdown(table_rs, true));
   }
 
   if (!in.tracks.empty()) {
@@ -721,12 +842,12 @@ std::string RenderReport(const ReportInput& in) {
       << " m (centre distance) to at least one human of the class, over the episodes in which "
          "the class is present; whiskers: Wilson 95% intervals. The paper's wording is "
          "ambiguous between share of time and share of runs: this is share of runs.</p>\n";
-    o << "<figure>" << ExceedBars(in.results, in.threshold_m) << "</figure>\n";
+    o << "<figure>" << ExceedBars(table_rs, in.threshold_m) << "</figure>\n";
     o << "<h2>Minimum distance per episode, by class</h2>\n<p>Distribution over episodes of "
          "the minimum robot–human centre distance to the class (short ticks on top: the "
          "means, Table I's d columns).</p>\n<div class=\"grid\">\n";
-    for (const std::string& c : ClassOrder(in.results))
-      o << "<figure>" << DistanceHistogram(in.results, c, in.threshold_m) << "</figure>\n";
+    for (const std::string& c : ClassOrder(table_rs))
+      o << "<figure>" << DistanceHistogram(table_rs, c, in.threshold_m) << "</figure>\n";
     o << "</div>\n";
   }
 

@@ -215,7 +215,7 @@ int CmdCompare(const CompareArgs& args) {
 }
 
 struct ReportArgs {
-  std::vector<std::string> results, tracks, logs;
+  std::vector<std::string> results, floors, tracks, logs;
   std::string out, config, title, subtitle;
 };
 
@@ -226,6 +226,11 @@ void AddReport(CLI::App* app, ReportArgs* a) {
       "--no-sandbox --disable-gpu --screenshot=out.png --window-size=1200,1600 "
       "file://$PWD/report.html");
   cli::AddRepeated(c, "--result", &a->results, "A result JSON (repeatable)", "A.json");
+  cli::AddRepeated(c, "--floor", &a->floors,
+                   "The straight-to-goal planner's result JSON of a set, drawn beside the "
+                   "planners' results of the same set (repeatable; navsafe-bench-policy's "
+                   "OUT/floor/result.json)",
+                   "F.json");
   cli::AddRepeated(c, "--tracks", &a->tracks, "Episode tracks of a record (repeatable)",
                    "LABEL=FILE.navrec");
   cli::AddRepeated(c, "--training-log", &a->logs, "A training curve (repeatable)",
@@ -248,6 +253,12 @@ int CmdReport(const ReportArgs& args) {
     const Status st = LoadAggregateJson(v, &r);
     if (!st.ok()) return Fail(st);
     in.results.push_back(std::move(r));
+  }
+  for (const std::string& v : args.floors) {
+    AggregateResult r;
+    const Status st = LoadAggregateJson(v, &r);
+    if (!st.ok()) return Fail(st);
+    in.floors.push_back(std::move(r));
   }
   for (const std::string& v : args.tracks) {
     const auto lp = LabelPath(v);

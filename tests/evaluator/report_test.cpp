@@ -150,6 +150,57 @@ TEST(Report, TracksFromRealRecordsAndPageStructure) {
   std::remove(slow.c_str());
 }
 
+// A result of `label` on `set` with the given success share of 100
+// episodes and an adult at `d_adult` m.
+AggregateResult SetResult(const std::string& set, const std::string& label, double success,
+                          double d_adult) {
+  AggregateResult r;
+  r.config.set_name = set;
+  r.config.label = label;
+  r.episodes = r.complete = 100;
+  r.success_rate = {success, success - 0.05, success + 0.05, 100};
+  r.collision_rate = {1.0 - success, 0, 0, 100};
+  ClassAggregate a;
+  a.name = "adult";
+  a.episodes_present = 100;
+  a.min_dist_m = {d_adult, d_adult, d_adult, 100};
+  r.classes.push_back(a);
+  return r;
+}
+
+// Results on several sets: the suite's bars (a bar per planner and set, the
+// floor dashed) and table; Table I keeps to the first set.
+TEST(Report, SeveralSetsGetTheSuiteFigureAndTable) {
+  ReportInput in;
+  in.results = {SetResult("crowd-flows", "dz", 0.9, 2.1), SetResult("crowd-flows", "raw", 0.6, 1.8),
+                SetResult("crowd-fast", "dz", 0.8, 2.5), SetResult("crowd-fast", "raw", 0.5, 1.5)};
+  in.floors = {SetResult("crowd-flows", "straight", 0.15, 0.9)};
+  const std::string html = RenderReport(in);
+  EXPECT_NE(html.find("<h2>Sets and families</h2>"), std::string::npos);
+  EXPECT_NE(html.find("aria-label=\"success per set\""), std::string::npos);
+  EXPECT_NE(html.find("<title>dz crowd-fast: 80.0 % of 100 [75.0, 85.0]</title>"),
+            std::string::npos);
+  EXPECT_EQ(Count(html, "stroke-dasharray=\"5,3\""), 1u);  // flows has a floor, fast none
+  const std::string md = SuiteTableMarkdown(in.results, in.floors);
+  EXPECT_NE(
+      md.find("| crowd-flows | raw | 100 | 60.0 [55.0, 65.0] | 40.0 | 0.0 | 1.80 | – | – | 15.0 |"),
+      std::string::npos)
+      << md;
+  EXPECT_NE(
+      md.find("| crowd-fast | dz | 100 | 80.0 [75.0, 85.0] | 20.0 | 0.0 | 2.50 | – | – | – |"),
+      std::string::npos)
+      << md;
+  // Table I: the first set's two planners only.
+  const size_t t1 = html.find("<h2>Table I");
+  ASSERT_NE(t1, std::string::npos);
+  const std::string table_one = html.substr(t1, html.find("<h2>", t1 + 4) - t1);
+  EXPECT_EQ(Count(table_one, "<td>dz</td>"), 1u) << table_one;
+  EXPECT_EQ(Count(table_one, "<td>raw</td>"), 1u) << table_one;
+  // One set: no suite section.
+  in.results.resize(2);
+  EXPECT_EQ(RenderReport(in).find("Sets and families"), std::string::npos);
+}
+
 // Axis ticks from values whose spread is below their resolution (1e20 and
 // the next double) or enormous, or not finite: the page renders, bounded.
 TEST(Report, TrainingCurvesWithExtremeValuesRender) {

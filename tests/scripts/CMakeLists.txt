@@ -9,10 +9,11 @@ if(TARGET navsafe-agent)
   set_tests_properties(scripts_never_overwrite_shipped_files PROPERTIES LABELS integration
                        TIMEOUT 300)
 endif()
-if(TARGET navsafe-agent AND TARGET navsafe-bench-policy)
+if(TARGET navsafe-agent AND TARGET navsafe-bench-policy AND TARGET navsafe-eval)
   add_test(NAME scripts_generalist_chain_and_suite_report
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/generalist_scripts_test.sh ${PROJECT_SOURCE_DIR}
-                   $<TARGET_FILE:navsafe-agent> $<TARGET_FILE:navsafe-bench-policy>)
+                   $<TARGET_FILE:navsafe-agent> $<TARGET_FILE:navsafe-bench-policy>
+                   $<TARGET_FILE:navsafe-eval>)
   set_tests_properties(scripts_generalist_chain_and_suite_report PROPERTIES LABELS integration
                        TIMEOUT 600)
 endif()

@@ -3,11 +3,12 @@
 # scratch copy of the repository, with stages of one update and reports of a
 # few episodes. Each check prints FAIL and the test exits 1 at the end if
 # any failed.
-#   generalist_scripts_test.sh SOURCE_DIR NAVSAFE_AGENT NAVSAFE_BENCH_POLICY
+#   generalist_scripts_test.sh SOURCE_DIR NAVSAFE_AGENT NAVSAFE_BENCH_POLICY NAVSAFE_EVAL
 set -uo pipefail
 SRC="$1"
 AGENT="$2"
 BENCH="$3"
+EVAL="$4"
 TMP="$(mktemp -d /tmp/navsafe_generalist_test_XXXXXX)"
 trap 'rm -rf "$TMP"' EXIT
 failed=0
@@ -51,11 +52,16 @@ bash scripts/train_generalist.sh raw table1 runs/bad --frobnicate > bad.log 2>&1
 
 # 3. The suite report: a set, a family with its floor, a symmetric set with
 # the baseline; then the tables.
-NAVSAFE_BENCH_POLICY="$BENCH" SETS="paper crowd" SYMMETRIC="trio" timeout 300 \
+NAVSAFE_BENCH_POLICY="$BENCH" NAVSAFE_EVAL="$EVAL" SETS="paper crowd" SYMMETRIC="trio" timeout 300 \
   bash scripts/suite_report.sh rep 1 3 policies/table1/raw.ckpt dz=policies/table1/dz.ckpt \
   > report.log 2>&1 || fail "suite_report.sh exited $?: $(tail -5 report.log)"
 grep -q "^| paper | dz | 3 | " rep/suite.md || fail "no paper row: $(cat rep/suite.md)"
 grep -qE "^\| crowd \| dz \| 3 \| .* \| [0-9.]+ \|$" rep/suite.md || fail "no crowd row with a floor"
 grep -q "^| trio | dz | d_elder − d_adult | " rep/suite.md || fail "no trio excess row"
 [ -f rep/dz_trio/baseline/result.json ] || fail "no baseline view"
+grep -q "<h2>Sets and families</h2>" rep/report.html || fail "the report has no suite section"
+[ "$(grep -c 'aria-label="trajectories benchmark7"' rep/report.html)" -eq 1 ] ||
+  fail "the report has no thumbnail of the paper set"
+[ "$(grep -c 'aria-label="trajectories ' rep/report.html)" -ge 2 ] ||
+  fail "the report has no thumbnail of the crowd set"
 exit $failed

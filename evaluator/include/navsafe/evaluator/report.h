@@ -54,7 +54,10 @@ struct ReportInput {
   std::string title = "navsafe evaluation report";
   std::string subtitle;                  // free text (profile, sets, commit)
   std::vector<AggregateResult> results;  // one per planner (and set)
-  std::vector<EpisodeTrack> tracks;      // qualitative scenarios, any planners
+  // The straight-to-goal planner's result per set (matched by set name):
+  // the floor drawn and listed beside a suite report's sets.
+  std::vector<AggregateResult> floors;
+  std::vector<EpisodeTrack> tracks;  // qualitative scenarios, any planners
   std::vector<TrainingCurve> curves;
   // Static zone radius per class name for drawing zones [m]; classes not
   // listed get no zone circle.
@@ -63,6 +66,11 @@ struct ReportInput {
 };
 
 std::string RenderReport(const ReportInput& in);
+
+// The suite table of a report over several sets: per set and planner the
+// rates, the mean minimum distance per class and the set's floor.
+std::string SuiteTableMarkdown(const std::vector<AggregateResult>& results,
+                               const std::vector<AggregateResult>& floors);
 
 }  // namespace eval
 }  // namespace navsafe
