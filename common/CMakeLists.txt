@@ -44,6 +44,7 @@ add_library(navsafe_common STATIC
   src/vec_env.cpp
   src/curriculum.cpp
   src/record.cpp
+  src/mcap.cpp
   src/progress.cpp)
 add_library(navsafe::common ALIAS navsafe_common)
 target_include_directories(navsafe_common PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
