@@ -7,6 +7,20 @@
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(NAVSAFE_HTTPLIB REQUIRED IMPORTED_TARGET GLOBAL cpp-httplib)
 
+# navsafe::recording — episode recorders by format: .navrec (common/) and
+# MCAP with ROS 2 messages serialised by the generated types of
+# idl/ros2/ros2_msgs.idl (fastcdr; no DDS entity is created).
+add_library(navsafe_recording STATIC src/ros2_schemas.cpp src/mcap_recorder.cpp src/recorder.cpp)
+add_library(navsafe::recording ALIAS navsafe_recording)
+target_include_directories(navsafe_recording PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(navsafe_recording PUBLIC navsafe::common
+                      PRIVATE navsafe::ros2_idl navsafe::cli nlohmann_json::nlohmann_json)
+target_compile_options(navsafe_recording PRIVATE ${NAVSAFE_WARNINGS})
+set_target_properties(navsafe_recording PROPERTIES POSITION_INDEPENDENT_CODE ON)
+# navsafe-sim (common/tools) records MCAP through it.
+target_link_libraries(navsafe-sim PRIVATE navsafe::recording)
+target_compile_definitions(navsafe-sim PRIVATE NAVSAFE_SIM_WITH_MCAP=1)
+
 add_library(navsafe_evaluator STATIC
   src/episode.cpp
   src/stats.cpp
@@ -23,7 +37,8 @@ add_library(navsafe_evaluator STATIC
   src/bench_run.cpp)
 add_library(navsafe::evaluator ALIAS navsafe_evaluator)
 target_include_directories(navsafe_evaluator PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(navsafe_evaluator PUBLIC navsafe::common navsafe::proto Threads::Threads
+target_link_libraries(navsafe_evaluator PUBLIC navsafe::common navsafe::proto navsafe::recording
+                      Threads::Threads
                       PRIVATE PkgConfig::NAVSAFE_HTTPLIB nlohmann_json::nlohmann_json)
 target_compile_options(navsafe_evaluator PRIVATE ${NAVSAFE_WARNINGS})
 # Linked into the Python module (python/) too.

@@ -25,6 +25,11 @@ PKGS=(
 # Skipped with NAVSAFE_SETUP_MINIMAL=1.
 EXTRA_PKGS=(prometheus chromium docker-compose python3-torch libopenblas0-serial)
 
+# node and npm run the MCAP recording tests (tests/tools/mcap_reader): Debian's
+# nodejs and npm, unless a node with npm is already there (NodeSource's
+# nodejs bundles npm and conflicts with Debian's npm package).
+if ! command -v npm >/dev/null 2>&1; then PKGS+=(nodejs npm); fi
+
 SUDO=""
 if [ "$(id -u)" -ne 0 ]; then SUDO="sudo"; fi
 
@@ -51,4 +56,18 @@ if [ ${#missing[@]} -gt 0 ]; then
   $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"
 else
   echo "[setup] all packages present"
+fi
+
+# The official MCAP reader for the recording tests: @mcap/core from npm,
+# pinned by tests/tools/mcap_reader/package-lock.json (`npm ci`; skipped
+# when that lockfile is what is installed).
+MCAP_READER="$(cd "$(dirname "$0")/.." && pwd)/tests/tools/mcap_reader"
+if [ -f "$MCAP_READER/package-lock.json" ]; then
+  if cmp -s "$MCAP_READER/package-lock.json" "$MCAP_READER/node_modules/.navsafe-installed-lock"; then
+    echo "[setup] @mcap/core present"
+  else
+    echo "[setup] npm ci in tests/tools/mcap_reader"
+    (cd "$MCAP_READER" && npm ci --no-audit --no-fund --loglevel=error)
+    cp "$MCAP_READER/package-lock.json" "$MCAP_READER/node_modules/.navsafe-installed-lock"
+  fi
 fi

@@ -14,7 +14,8 @@
 //       [--planner policy|straight --env PROFILE] [--floor auto|on|off]
 //       [--class-shuffle 2,1,0|random|derange] [--shuffle-keeps-radius] [--human-range M]
 //       [--env-overlay FILE[,FILE...]]
-//       [--label NAME] [--out-dir DIR] [--records FILE]
+//       [--label NAME] [--out-dir DIR] [--records FILE[.mcap]]
+//       [--record-format auto|navrec|mcap]
 //       [--stochastic | --action mean|expected] [--shuffle-ablation] [--shuffle-ceiling]
 #include <cmath>
 #include <cstdio>
@@ -58,6 +59,7 @@ struct Options {
   std::string label;
   std::string out_dir;
   std::string records;
+  navsafe::RecordFormat records_format = navsafe::RecordFormat::kAuto;
   bool deterministic = true;
   navsafe::agent::Policy::DeterministicAction action =
       navsafe::agent::Policy::DeterministicAction::kMean;  // --action
@@ -136,7 +138,15 @@ int Parse(int argc, char** argv, Options* o) {
   cli::AddString(&app, "--label", &o->label, "Row label (default: the variant)", "L");
   cli::AddString(&app, "--out-dir", &o->out_dir, "Write result.json, episodes.csv, table1.md here",
                  "DIR");
-  cli::AddString(&app, "--records", &o->records, "Record the episodes to this file", "FILE");
+  cli::AddString(&app, "--records", &o->records,
+                 "Record the episodes to this file (.mcap: MCAP for Foxglove)", "FILE");
+  cli::AddParsed(
+      &app, "--record-format",
+      [o](const std::string& v) {
+        const navsafe::Status st = navsafe::ParseRecordFormat(v, &o->records_format);
+        return st.ok() ? std::string() : st.message();
+      },
+      "Record format: auto (by the file name), navrec or mcap", "FORMAT");
   bool stochastic = false;
   cli::AddFlag(&app, "--stochastic", &stochastic, "Sample the actions");
   cli::AddParsed(
@@ -288,6 +298,7 @@ Status PlayView(const Options& opt, const navsafe::agent::pb::Checkpoint& ckpt,
   run.humans = opt.humans;
   run.num_envs = opt.num_envs;
   run.records = opt.records;
+  run.records_format = opt.records_format;
   run.label = (opt.label.empty() ? variant : opt.label) + label_suffix;
   run.variant = opt.straight ? "raw" : variant;
   run.straight_to_goal = opt.straight;

@@ -1,10 +1,11 @@
 // navsafe-sim: runs scenario files or N random episodes headless with the
 // built-in straight-to-goal planner, prints outcome counts, and can write
-// episode records.
+// episode records (.navrec, or MCAP for Foxglove: docs/recordings.md).
 //
 //   navsafe-sim --config configs/profiles/table1.pbtxt [--episodes 20]
 //               [--seed 1] [--humans 7] [--benchmark] [--eval]
-//               [--scenario FILE ...] [--record out.navrec]
+//               [--scenario FILE ...] [--record out.navrec|out.mcap]
+//               [--record-format auto|navrec|mcap]
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -18,6 +19,9 @@
 #include "navsafe/common/env.h"
 #include "navsafe/common/record.h"
 #include "navsafe/common/scenario.h"
+#ifdef NAVSAFE_SIM_WITH_MCAP
+#include "navsafe/evaluator/recorder.h"
+#endif
 
 namespace {
 
@@ -30,6 +34,7 @@ struct Options {
   bool eval = false;
   std::vector<std::string> scenarios;
   std::string record;
+  std::string record_format = "auto";
 };
 
 // The command line into `o`; -1 to go on, else the exit code.
@@ -52,7 +57,10 @@ int Parse(int argc, char** argv, Options* o) {
   cli::AddFlag(&app, "--eval", &o->eval, "Evaluation mode and seed stream");
   cli::AddRepeated(&app, "--scenario", &o->scenarios,
                    "A scenario file to play once (repeatable); replaces --episodes", "FILE");
-  cli::AddString(&app, "--record", &o->record, "Write the episodes to this record file", "FILE");
+  cli::AddString(&app, "--record", &o->record,
+                 "Write the episodes to this record file (.mcap: MCAP for Foxglove)", "FILE");
+  cli::AddString(&app, "--record-format", &o->record_format,
+                 "Record format: auto (by the file name), navrec or mcap", "FORMAT");
   return cli::Parse(&app, argc, argv);
 }
 
@@ -83,14 +91,28 @@ int main(int argc, char** argv) {
     }
     fixed.push_back(sc);
   }
-  navsafe::RecordWriter writer;
+  std::unique_ptr<navsafe::EpisodeRecorder> recorder;
   if (!opt.record.empty()) {
-    st = writer.Open(opt.record);
+#ifdef NAVSAFE_SIM_WITH_MCAP
+    navsafe::RecordFormat format = navsafe::RecordFormat::kAuto;
+    st = navsafe::ParseRecordFormat(opt.record_format, &format);
+    if (st.ok()) st = navsafe::OpenEpisodeRecorder(opt.record, format, &recorder);
+#else
+    // Without the DDS build there is no MCAP recorder (it needs the ROS 2 types).
+    auto w = std::make_unique<navsafe::RecordWriter>();
+    const bool mcap =
+        opt.record_format == "mcap" || (opt.record_format == "auto" && opt.record.size() >= 5 &&
+                                        opt.record.compare(opt.record.size() - 5, 5, ".mcap") == 0);
+    st = mcap ? navsafe::Status::InvalidArgument("MCAP records need the DDS build (idl/ros2)")
+              : w->Open(opt.record);
+    recorder = std::move(w);
+#endif
     if (!st.ok()) {
       std::fprintf(stderr, "navsafe-sim: %s\n", st.ToString().c_str());
       return 1;
     }
   }
+  navsafe::EpisodeRecorder* writer = recorder.get();
   navsafe::Env env(model);
   env.SetEvaluationMode(opt.eval);
   const int n = fixed.empty() ? opt.episodes : static_cast<int>(fixed.size());
@@ -124,20 +146,25 @@ int main(int argc, char** argv) {
     }
     // A record write error (a full disk) ends the run with an error: the
     // episodes flushed before it stay in the file.
-    if (!opt.record.empty()) st = writer.BeginEpisode(env);
+    if (!opt.record.empty()) st = writer->BeginEpisode(env);
     navsafe::StepInfo info;
     double ret = 0;
     do {
       info = env.Step(navsafe::StraightToGoalAction(env));
       ret += info.reward.total;
-      if (!opt.record.empty() && st.ok()) st = writer.AddStep(env, info);
+      if (!opt.record.empty() && st.ok()) st = writer->AddStep(env, info);
     } while (!info.done);
     if (!opt.record.empty() && st.ok()) {
-      st = writer.EndEpisode(info.outcome, env.state().step, env.state().path_length_m);
+      st = writer->EndEpisode(info.outcome, env.state().step, env.state().path_length_m);
     }
     if (!st.ok()) {
       std::fprintf(stderr, "navsafe-sim: episode %d: %s; the record keeps %d episode(s)\n", e,
                    st.ToString().c_str(), e);
+      // Where the finished episodes are (an MCAP file stays <path>.partial).
+      const navsafe::Status closed = writer->Close();
+      if (!closed.ok() && closed.message() != st.message()) {
+        std::fprintf(stderr, "navsafe-sim: %s\n", closed.ToString().c_str());
+      }
       return 1;
     }
     counts[navsafe::OutcomeName(info.outcome)]++;
@@ -156,7 +183,7 @@ int main(int argc, char** argv) {
       (unsigned long long)env.counters().actions_nonfinite,
       (unsigned long long)env.counters().collision_disagreements);
   if (!opt.record.empty()) {
-    st = writer.Close();
+    st = writer->Close();
     if (!st.ok()) {
       std::fprintf(stderr, "navsafe-sim: %s\n", st.ToString().c_str());
       return 1;

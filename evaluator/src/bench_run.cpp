@@ -72,11 +72,20 @@ Status PlayBenchmark(std::shared_ptr<const Model> model, const BenchRunOptions& 
 
   out->agg = Aggregator(acfg);
   Aggregator& agg = out->agg;
-  RecordWriter rec;
+  std::unique_ptr<EpisodeRecorder> recorder;
   if (!opt.records.empty()) {
-    st = rec.Open(opt.records);
+    st = OpenEpisodeRecorder(opt.records, opt.records_format, &recorder);
     if (!st.ok()) return st;
   }
+  // A write error ends the run; Close() then says where the finished
+  // episodes are (an MCAP file stays <path>.partial).
+  auto rec_failed = [&](const Status& s) {
+    const Status closed = recorder->Close();
+    return closed.ok() || closed.message() == s.message()
+               ? s
+               : Status::IoError(s.message() + "; " + closed.message());
+  };
+  EpisodeRecorder* rec = recorder.get();
 
   // A record stream holds one episode after the other: record with one env.
   const int n = opt.records.empty() ? std::min(opt.num_envs, total) : 1;
@@ -113,7 +122,9 @@ Status PlayBenchmark(std::shared_ptr<const Model> model, const BenchRunOptions& 
         {"inprocess", static_cast<uint32_t>(i), static_cast<uint64_t>(k)}, InfoFromEnv(*envs[i])));
     SampleFromEnv(*envs[i], nullptr, false, &sample);
     accs[i].Add(sample);
-    if (!opt.records.empty()) return rec.BeginEpisode(*envs[i]);
+    if (rec) {
+      if (Status s = rec->BeginEpisode(*envs[i]); !s.ok()) return rec_failed(s);
+    }
     return Status::Ok();
   };
   for (int i = 0; i < n; ++i) {
@@ -155,15 +166,18 @@ Status PlayBenchmark(std::shared_ptr<const Model> model, const BenchRunOptions& 
       const StepInfo info = envs[i]->Step(actions[j]);
       SampleFromEnv(*envs[i], &info, false, &sample);
       accs[i].Add(sample);
-      if (!opt.records.empty()) NAVSAFE_RETURN_IF_ERROR(rec.AddStep(*envs[i], info));
+      if (rec) {
+        if (Status s = rec->AddStep(*envs[i], info); !s.ok()) return rec_failed(s);
+      }
       if (!info.done) continue;
       EpisodeEnd end;
       end.outcome = info.outcome;
       end.steps = envs[i]->state().step;
       agg.Add(accs[i].End(end));
-      if (!opt.records.empty()) {
-        NAVSAFE_RETURN_IF_ERROR(
-            rec.EndEpisode(info.outcome, envs[i]->state().step, envs[i]->state().path_length_m));
+      if (rec) {
+        const Status s =
+            rec->EndEpisode(info.outcome, envs[i]->state().step, envs[i]->state().path_length_m);
+        if (!s.ok()) return rec_failed(s);
       }
       ++done;
       if (progress) progress->Update(done);
@@ -172,7 +186,7 @@ Status PlayBenchmark(std::shared_ptr<const Model> model, const BenchRunOptions& 
     }
   }
   if (progress) progress->Finish(done);
-  if (!opt.records.empty()) NAVSAFE_RETURN_IF_ERROR(rec.Close());
+  if (rec) NAVSAFE_RETURN_IF_ERROR(rec->Close());
 
   out->encounter = encounter;
   return Status::Ok();

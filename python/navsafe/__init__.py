@@ -86,6 +86,10 @@ def evaluate(
 
     The label of the table is the variant for a Policy (as the tool's) and
     'python' for other callables, unless ``label`` is given.
+
+    ``records`` records every episode to that file: a ``.mcap`` name writes
+    MCAP with ROS 2 messages (opens in Foxglove; docs/recordings.md), any
+    other name a .navrec stream, as navsafe-bench-policy --records does.
     """
     if not callable(policy):
         raise TypeError("policy must be callable: a batch of observations to actions")

@@ -66,17 +66,32 @@ struct EpisodeRecord {
   bool complete = false;  // footer seen
 };
 
-class RecordWriter {
+// Where played episodes are recorded, whatever the file format: a .navrec
+// stream (RecordWriter) or an MCAP file (navsafe/evaluator/recorder.h opens
+// either by name). Each call's Status is the first write error; a caller
+// that gets one stops and reports it (the episodes finished before it are
+// kept, as each format says).
+class EpisodeRecorder {
+ public:
+  virtual ~EpisodeRecorder() = default;
+  // Header from the env's freshly reset state.
+  virtual Status BeginEpisode(const Env& env) = 0;
+  // One step: the env's state after Step() and its info.
+  virtual Status AddStep(const Env& env, const StepInfo& info) = 0;
+  virtual Status EndEpisode(Outcome outcome, int32_t steps, double path_length_m) = 0;
+  // Finishes the file; the error of a failed flush (a full disk) is
+  // returned here if no earlier call reported it.
+  virtual Status Close() = 0;
+};
+
+class RecordWriter : public EpisodeRecorder {
  public:
   Status Open(const std::string& path, bool append = false);
-  // Header from the env's freshly reset state.
-  Status BeginEpisode(const Env& env);
-  // One step: the env's state after Step() and its info.
-  Status AddStep(const Env& env, const StepInfo& info);
-  Status EndEpisode(Outcome outcome, int32_t steps, double path_length_m);
-  // Flushes and closes; the error of a failed flush (a full disk) is
-  // returned here if no earlier call reported it.
-  Status Close();
+  Status BeginEpisode(const Env& env) override;
+  Status AddStep(const Env& env, const StepInfo& info) override;
+  // Flushes: a crash after it keeps the episode.
+  Status EndEpisode(Outcome outcome, int32_t steps, double path_length_m) override;
+  Status Close() override;
 
  private:
   Status Write(const record::RecordEntry& e);

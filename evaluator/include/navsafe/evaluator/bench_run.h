@@ -20,6 +20,7 @@
 #include "navsafe/common/status.h"
 #include "navsafe/common/types.h"
 #include "navsafe/evaluator/aggregate.h"
+#include "navsafe/evaluator/recorder.h"
 
 namespace navsafe {
 namespace eval {
@@ -50,8 +51,10 @@ struct BenchRunOptions {
   std::string progress_prefix;
   // Envs stepped per policy batch (the batch holds the envs still playing).
   int num_envs = 16;
-  // A record stream of every episode (empty: none); records with one env.
+  // A record of every episode (empty: none); records with one env.
   std::string records;
+  // Its format: by the file name (".mcap": MCAP for Foxglove), or forced.
+  RecordFormat records_format = RecordFormat::kAuto;
   // The aggregate's label (tables, plots) and variant (raw | sz | dz: its
   // own zone and the paper's row beside it).
   std::string label;
