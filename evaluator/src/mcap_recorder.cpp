@@ -8,6 +8,7 @@
 
 #include <cmath>
 #include <functional>
+#include <limits>
 #include <nlohmann/json.hpp>
 #include <set>
 
@@ -96,10 +97,11 @@ vm::Marker_ NewMarker(const std::string& frame, uint64_t t_ns, const std::string
 // A zone around `c` at time t: a flat translucent disc (a CYLINDER), or
 // for a sector the outline of its arc and radii (a LINE_STRIP, 16 arc
 // segments). `strong`: the robot is inside it.
-vm::Marker_ ZoneMarker(const ZoneGeometry& z, const Vec2& c, uint64_t t_ns, const std::string& ns,
-                       int32_t id, int32_t class_index, bool strong) {
+vm::Marker_ ZoneMarker(const ZoneGeometry& z, const Vec2& c, const std::string& odom_frame,
+                       uint64_t t_ns, const std::string& ns, int32_t id, int32_t class_index,
+                       bool strong) {
   if (z.full_disc) {
-    vm::Marker_ m = NewMarker("map", t_ns, ns, id, vm::Marker_Constants::CYLINDER);
+    vm::Marker_ m = NewMarker(odom_frame, t_ns, ns, id, vm::Marker_Constants::CYLINDER);
     m.pose().position(Point(c.x, c.y, 0.01));
     m.scale().x(2 * z.radius_m);
     m.scale().y(2 * z.radius_m);
@@ -108,7 +110,7 @@ vm::Marker_ ZoneMarker(const ZoneGeometry& z, const Vec2& c, uint64_t t_ns, cons
     return m;
   }
   constexpr int kArc = 16;
-  vm::Marker_ m = NewMarker("map", t_ns, ns, id, vm::Marker_Constants::LINE_STRIP);
+  vm::Marker_ m = NewMarker(odom_frame, t_ns, ns, id, vm::Marker_Constants::LINE_STRIP);
   m.scale().x(strong ? 0.06 : 0.03);
   m.color(ClassColor(class_index, strong ? 0.9f : 0.4f));
   auto& pts = m.points();
@@ -177,7 +179,7 @@ Status McapEpisodeRecorder::SetUp(const Env& env) {
     NAVSAFE_RETURN_IF_ERROR(writer_.AddSchema(type, "ros2msg", text, &schema));
     return writer_.AddChannel(schema, topic, "cdr", {{"offered_qos_profiles", qos}}, channel);
   };
-  // ROS 2's defaults: sensor data best effort, the rest reliable; /tf_static
+  // ROS 2's defaults: sensor data best effort, the rest reliable; /world
   // transient local (latched).
   const std::string sensor = QosYaml(2, 2, 5), reliable = QosYaml(1, 2, 10),
                     latched = QosYaml(1, 1, 1);
@@ -190,8 +192,6 @@ Status McapEpisodeRecorder::SetUp(const Env& env) {
       writer_.AddSchema("tf2_msgs/msg/TFMessage", "ros2msg", tf_text, &tf_schema));
   NAVSAFE_RETURN_IF_ERROR(
       writer_.AddChannel(tf_schema, "/tf", "cdr", {{"offered_qos_profiles", reliable}}, &tf_));
-  NAVSAFE_RETURN_IF_ERROR(writer_.AddChannel(tf_schema, "/tf_static", "cdr",
-                                             {{"offered_qos_profiles", latched}}, &tf_static_));
   std::string ma_text;
   NAVSAFE_RETURN_IF_ERROR(ros2::Ros2MsgSchema("visualization_msgs/msg/MarkerArray", &ma_text));
   uint16_t ma_schema = 0;
@@ -271,30 +271,17 @@ Status McapEpisodeRecorder::BeginEpisode(const Env& env) {
   const uint64_t t = episode_start_ns_;
   last_ns_ = t;
   const std::string& r = options_.robot;
+  const std::string odom_frame = r + "/odom";
   const Model& m = env.model();
-
-  // Static frames: the world ("map") is the robot's odom frame; the scanner
-  // sits at the robot's centre.
-  tf2_msgs::msg::dds_::TFMessage_ st;
-  gm::TransformStamped_ a;
-  a.header().stamp(Stamp(t));
-  a.header().frame_id("map");
-  a.child_frame_id(r + "/odom");
-  a.transform().rotation().w(1.0);
-  gm::TransformStamped_ b = a;
-  b.header().frame_id(r + "/base_link");
-  b.child_frame_id(r + "/base_scan");
-  st.transforms({a, b});
-  NAVSAFE_PUT(tf_static_, st, t);
 
   // The world: walls and obstacles of this episode's map, the goal and the
   // robot's footprint (drawn in its own frame, so it follows the TF).
   vm::MarkerArray_ world;
-  vm::Marker_ clear = NewMarker("map", t, "", 0, 0);
+  vm::Marker_ clear = NewMarker(odom_frame, t, "", 0, 0);
   clear.action(vm::Marker_Constants::DELETEALL);
   world.markers().push_back(clear);
   const StaticWorld& sw = *env.scenario().world;
-  vm::Marker_ walls = NewMarker("map", t, "walls", 0, vm::Marker_Constants::LINE_LIST);
+  vm::Marker_ walls = NewMarker(odom_frame, t, "walls", 0, vm::Marker_Constants::LINE_LIST);
   walls.scale().x(0.05);
   walls.color(Color(0.15f, 0.15f, 0.15f, 1.0f));
   for (const Segment& s : sw.segments()) {
@@ -304,7 +291,7 @@ Status McapEpisodeRecorder::BeginEpisode(const Env& env) {
   world.markers().push_back(walls);
   int32_t id = 0;
   for (const Circle& c : sw.circles()) {
-    vm::Marker_ o = NewMarker("map", t, "obstacles", id++, vm::Marker_Constants::CYLINDER);
+    vm::Marker_ o = NewMarker(odom_frame, t, "obstacles", id++, vm::Marker_Constants::CYLINDER);
     o.pose().position(Point(c.c.x, c.c.y, 0.25));
     o.scale().x(2 * c.r);
     o.scale().y(2 * c.r);
@@ -312,7 +299,7 @@ Status McapEpisodeRecorder::BeginEpisode(const Env& env) {
     o.color(Color(0.3f, 0.3f, 0.3f, 1.0f));
     world.markers().push_back(o);
   }
-  vm::Marker_ goal = NewMarker("map", t, "goal", 0, vm::Marker_Constants::CYLINDER);
+  vm::Marker_ goal = NewMarker(odom_frame, t, "goal", 0, vm::Marker_Constants::CYLINDER);
   goal.pose().position(Point(env.state().goal.x, env.state().goal.y, 0.01));
   goal.scale().x(2 * env.goal_radius_m());
   goal.scale().y(2 * env.goal_radius_m());
@@ -359,11 +346,12 @@ Status McapEpisodeRecorder::WriteStep(const Env& env, const StepInfo* info) {
   const uint64_t t = std::max(StepTimeNs(s.step), last_ns_);
   last_ns_ = t;
   const std::string& r = options_.robot;
+  const std::string odom_frame = r + "/odom";
   const Model& m = env.model();
 
   sm::LaserScan_ scan;
   scan.header().stamp(Stamp(t));
-  scan.header().frame_id(r + "/base_scan");
+  scan.header().frame_id(r + "/base_link");
   const LidarParams& lp = m.lidar;
   const double inc = 2 * kPi / lp.num_beams;
   scan.angle_min(static_cast<float>(lp.first_beam_rad));
@@ -373,7 +361,15 @@ Status McapEpisodeRecorder::WriteStep(const Env& env, const StepInfo* info) {
   scan.scan_time(static_cast<float>(dt_s_));
   scan.range_min(0.0f);
   scan.range_max(static_cast<float>(lp.range_max_m));
-  scan.ranges(std::vector<float>(env.scan(), env.scan() + lp.num_beams));
+  // No return (at range_max) and non-finite readings are +inf (REP 117), as
+  // navsafe's ROS 2 bridge publishes them.
+  auto& ranges = scan.ranges();
+  ranges.assign(env.scan(), env.scan() + lp.num_beams);
+  for (float& v : ranges) {
+    if (!std::isfinite(v) || v >= static_cast<float>(lp.range_max_m)) {
+      v = std::numeric_limits<float>::infinity();
+    }
+  }
   NAVSAFE_PUT(scan_, scan, t);
 
   nav_msgs::msg::dds_::Odometry_ odom;
@@ -401,7 +397,7 @@ Status McapEpisodeRecorder::WriteStep(const Env& env, const StepInfo* info) {
   // dynamic zone (SPEC §4), stronger while the robot is inside.
   vm::MarkerArray_ people;
   if (s.step == 0 || steps_in_episode_ == 0) {
-    vm::Marker_ clear = NewMarker("map", t, "", 0, 0);
+    vm::Marker_ clear = NewMarker(odom_frame, t, "", 0, 0);
     clear.action(vm::Marker_Constants::DELETEALL);
     people.markers().push_back(clear);
   }
@@ -409,7 +405,7 @@ Status McapEpisodeRecorder::WriteStep(const Env& env, const StepInfo* info) {
   for (size_t i = 0; i < s.humans.size(); ++i) {
     const Human& h = s.humans[i];
     const auto id = static_cast<int32_t>(i);
-    vm::Marker_ body = NewMarker("map", t, "people", id, vm::Marker_Constants::CYLINDER);
+    vm::Marker_ body = NewMarker(odom_frame, t, "people", id, vm::Marker_Constants::CYLINDER);
     body.pose().position(Point(h.pos.x, h.pos.y, 0.5 * kPersonHeightM));
     body.scale().x(2 * h.radius_m);
     body.scale().y(2 * h.radius_m);
@@ -420,11 +416,11 @@ Status McapEpisodeRecorder::WriteStep(const Env& env, const StepInfo* info) {
     const double zone_m = m.classes[h.class_index].static_zone_m;
     const bool in_static = i < derived.size() && derived[i].in_static;
     const bool in_dynamic = i < derived.size() && derived[i].in_dynamic;
-    people.markers().push_back(
-        ZoneMarker(StaticZone(zone_m), h.pos, t, "static_zone", id, h.class_index, in_static));
+    people.markers().push_back(ZoneMarker(StaticZone(zone_m), h.pos, odom_frame, t, "static_zone",
+                                          id, h.class_index, in_static));
     people.markers().push_back(
         ZoneMarker(DynamicZone(h.vel, zone_m, m.cfg.zones(), m.cfg.zones().dynamic_model()), h.pos,
-                   t, "dynamic_zone", id, h.class_index, in_dynamic));
+                   odom_frame, t, "dynamic_zone", id, h.class_index, in_dynamic));
   }
   NAVSAFE_PUT(people_, people, t);
 

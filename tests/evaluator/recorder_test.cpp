@@ -105,7 +105,7 @@ int32_t PlayOne(std::shared_ptr<Model> model, EpisodeRecorder* rec) {
   return env.state().step;
 }
 
-TEST(McapEpisodeRecorder, AnEpisodeIsEightChannelsAndAMessageSetPerStep) {
+TEST(McapEpisodeRecorder, AnEpisodeIsAMessageSetPerStepAndFivePerEpisode) {
   const std::string path = TempPath("one.mcap");
   std::unique_ptr<EpisodeRecorder> rec;
   ASSERT_TRUE(OpenEpisodeRecorder(path, RecordFormat::kAuto, &rec).ok());
@@ -117,8 +117,8 @@ TEST(McapEpisodeRecorder, AnEpisodeIsEightChannelsAndAMessageSetPerStep) {
   EXPECT_GE(mcap->writer().chunk_count(), 1u);
   EXPECT_FALSE(std::filesystem::exists(path));
   // Per step (the reset state included): scan, odom, tf, people, record;
-  // per episode: tf_static, world, two episode events, record header+footer.
-  EXPECT_EQ(mcap->writer().message_count(), uint64_t(5 * (steps + 1) + 6));
+  // per episode: world, two episode events, the record's header and footer.
+  EXPECT_EQ(mcap->writer().message_count(), uint64_t(5 * (steps + 1) + 5));
   ASSERT_TRUE(rec->Close().ok());
   EXPECT_TRUE(std::filesystem::exists(path));
   EXPECT_FALSE(std::filesystem::exists(path + ".partial"));

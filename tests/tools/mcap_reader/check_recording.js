@@ -142,7 +142,6 @@ async function main() {
     [`/${r}/scan`]: ["cdr", "ros2msg", "sensor_msgs/msg/LaserScan"],
     [`/${r}/odom`]: ["cdr", "ros2msg", "nav_msgs/msg/Odometry"],
     "/tf": ["cdr", "ros2msg", "tf2_msgs/msg/TFMessage"],
-    "/tf_static": ["cdr", "ros2msg", "tf2_msgs/msg/TFMessage"],
     [`/${r}/people`]: ["cdr", "ros2msg", "visualization_msgs/msg/MarkerArray"],
     "/world": ["cdr", "ros2msg", "visualization_msgs/msg/MarkerArray"],
     "/navsafe/record": ["protobuf", "protobuf", "navsafe.record.RecordEntry"],
@@ -212,9 +211,7 @@ async function main() {
   for (const t of [`/${r}/scan`, `/${r}/odom`, "/tf", `/${r}/people`]) {
     check(counts.get(t) === steps, `${t}: ${steps} messages, one per step (got ${counts.get(t)})`);
   }
-  for (const t of ["/tf_static", "/world"]) {
-    check(counts.get(t) === args.episodes, `${t}: one per episode (got ${counts.get(t)})`);
-  }
+  check(counts.get("/world") === args.episodes, `/world: one per episode (got ${counts.get("/world")})`);
   check(counts.get("/navsafe/record") === steps + 2 * args.episodes,
         `/navsafe/record: header, steps, footer (${steps + 2 * args.episodes}, got ${counts.get("/navsafe/record")})`);
   for (const e of ends) {
@@ -225,7 +222,7 @@ async function main() {
   // One scan decoded from its CDR bytes.
   if (check(scan, "a second scan to decode")) {
     const s = decodeLaserScan(scan.data);
-    check(s.frame_id === `${r}/base_scan`, `scan frame_id ${r}/base_scan (got '${s.frame_id}')`);
+    check(s.frame_id === `${r}/base_link`, `scan frame_id ${r}/base_link (got '${s.frame_id}')`);
     const stampNs = BigInt(s.sec) * 1000000000n + BigInt(s.nanosec);
     check(stampNs === scan.logTime, `scan stamp ${stampNs} = log time ${scan.logTime}`);
     check(s.ranges.length === args.beams, `scan has ${args.beams} ranges (got ${s.ranges.length})`);
@@ -235,12 +232,14 @@ async function main() {
     check(Math.abs(s.angle_max - (s.angle_min + (args.beams - 1) * s.angle_increment)) < 1e-4,
           "angle_max = angle_min + (n-1)·increment");
     check(s.range_max > 0 && s.scan_time > 0, "range_max and scan_time set");
+    // A return lies in [range_min, range_max); no return is +inf (REP 117).
     let inRange = true, hits = 0;
     for (const v of s.ranges) {
-      if (!(v >= s.range_min && v <= s.range_max + 1e-4)) inRange = false;
-      if (v < s.range_max - 1e-3) hits++;
+      if (v === Infinity) continue;
+      if (!(v >= s.range_min && v < s.range_max)) inRange = false;
+      hits++;
     }
-    check(inRange, "every range within [range_min, range_max]");
+    check(inRange, "every range in [range_min, range_max) or +inf");
     check(hits > 0, "the scan sees something (walls)");
     check(s.consumed === scan.data.byteLength, `the CDR is consumed whole (${s.consumed} of ${scan.data.byteLength})`);
   }

@@ -6,16 +6,16 @@
 // topics, frames and time line.
 //
 // Topics (robot namespace "robot_0" by default; one robot per recording):
-//   /robot_0/scan     sensor_msgs/msg/LaserScan         every step
-//   /robot_0/odom     nav_msgs/msg/Odometry             every step
-//   /tf               tf2_msgs/msg/TFMessage            every step: robot_0/odom ->
-//   robot_0/base_link /tf_static        tf2_msgs/msg/TFMessage            each episode: map ->
-//   robot_0/odom,
-//                                                       robot_0/base_link -> robot_0/base_scan
-//   /robot_0/people   visualization_msgs/msg/MarkerArray every step: people, their zones
-//   /world            visualization_msgs/msg/MarkerArray each episode: walls, obstacles, goal,
-//   robot /navsafe/record   navsafe.record.RecordEntry (protobuf) header, every step, footer
-//   /navsafe/episode  JSON                               episode start and end
+//   /robot_0/scan    sensor_msgs/msg/LaserScan, every step
+//   /robot_0/odom    nav_msgs/msg/Odometry, every step
+//   /tf              tf2_msgs/msg/TFMessage, every step: robot_0/odom -> robot_0/base_link
+//   /robot_0/people  visualization_msgs/msg/MarkerArray, every step: people, their zones
+//   /world           visualization_msgs/msg/MarkerArray, each episode: walls, obstacles,
+//                    goal, robot
+//   /navsafe/record  navsafe.record.RecordEntry (protobuf): header, every step, footer
+//   /navsafe/episode JSON: episode start and end
+// Frames as navsafe's ROS 2 bridge has them: robot_0/odom is the world
+// frame (the markers are in it), robot_0/base_link the robot (the scan too).
 // Time: every episode starts 1 s after the previous one ended; within one,
 // step k is at k * dt (sim time, not wall time). Message log, publish and
 // header stamps are that time.
@@ -68,8 +68,7 @@ class McapEpisodeRecorder : public EpisodeRecorder {
   mcap::Writer writer_;
   McapRecorderOptions options_;
   bool set_up_ = false;
-  uint16_t scan_ = 0, odom_ = 0, tf_ = 0, tf_static_ = 0, people_ = 0, world_ = 0, record_ = 0,
-           episode_ = 0;
+  uint16_t scan_ = 0, odom_ = 0, tf_ = 0, people_ = 0, world_ = 0, record_ = 0, episode_ = 0;
   double dt_s_ = 0.1;
   uint64_t episode_start_ns_ = 0;  // this episode's step 0
   uint64_t last_ns_ = 0;           // the latest message time
