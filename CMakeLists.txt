@@ -81,6 +81,12 @@ if(NAVSAFE_BUILD_PYTHON AND TARGET navsafe_agent AND TARGET navsafe_evaluator)
   add_subdirectory(python)
 endif()
 
+# The C++ example of docs/use-it-from.md (the in-process API and an MCAP
+# recording).
+if(NAVSAFE_BUILD_DDS AND TARGET navsafe_agent)
+  add_subdirectory(examples/cpp)
+endif()
+
 if(NAVSAFE_BUILD_TESTS)
   enable_testing()
   find_package(GTest REQUIRED)

@@ -92,4 +92,10 @@ if(NAVSAFE_BUILD_TESTS)
            COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/docs/tools/check_links.py
                    ${PROJECT_SOURCE_DIR})
   set_tests_properties(docs_links_resolve PROPERTIES LABELS unit TIMEOUT 60)
+  # The code docs/use-it-from.md quotes is the examples' files, which tests
+  # run (docs/tools/check_quotes.py --fix rewrites the quotes).
+  add_test(NAME docs_quotes_match
+           COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/docs/tools/check_quotes.py
+                   ${PROJECT_SOURCE_DIR} docs/use-it-from.md)
+  set_tests_properties(docs_quotes_match PROPERTIES LABELS unit TIMEOUT 60)
 endif()

@@ -19,5 +19,11 @@ if(TARGET navsafe_recording)
                      $<TARGET_FILE:navsafe-bench-policy>)
     list(APPEND _tests mcap_reader_bench_policy)
   endif()
+  if(TARGET navsafe-example-cpp)
+    add_test(NAME use_it_from_cpp_example
+             COMMAND bash ${_mcap} example-cpp ${PROJECT_SOURCE_DIR}
+                     $<TARGET_FILE:navsafe-example-cpp>)
+    list(APPEND _tests use_it_from_cpp_example)
+  endif()
   set_tests_properties(${_tests} PROPERTIES LABELS integration TIMEOUT 300)
 endif()

@@ -4,7 +4,7 @@
 # scripts/setup.sh with `npm ci` in this folder) reads them back
 # (check_recording.js). Bounded by `timeout`; works in a scratch folder it
 # removes.
-#   run_check.sh sim|sim-format|bench-policy|full-disk SOURCE_DIR PROGRAM
+#   run_check.sh sim|sim-format|bench-policy|example-cpp|full-disk SOURCE_DIR PROGRAM
 set -euo pipefail
 mode="$1" src="$2" prog="$3"
 here="$(cd "$(dirname "$0")" && pwd)"
@@ -31,6 +31,12 @@ case "$mode" in
     timeout 120 "$prog" --checkpoint "$src/policies/table1/dz.ckpt" --episodes 2 \
       --records "$tmp/dz.mcap" > /dev/null 2> "$tmp/err.log" || { cat "$tmp/err.log" >&2; exit 1; }
     check "$tmp/dz.mcap" --episodes 2 --beams 360
+    ;;
+  example-cpp)  # examples/cpp/use_it_from.cpp as docs/use-it-from.md runs it
+    (cd "$src" && timeout 120 "$prog" policies/table1/dz.ckpt "$tmp/dz_episode.mcap") \
+      > "$tmp/out.log"
+    grep -q "recorded to $tmp/dz_episode.mcap" "$tmp/out.log" || { cat "$tmp/out.log" >&2; exit 1; }
+    check "$tmp/dz_episode.mcap" --episodes 1 --beams 360
     ;;
   full-disk)  # a write error: non-zero exit naming the file, nothing claims success
     set +e
