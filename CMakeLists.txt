@@ -81,10 +81,11 @@ if(NAVSAFE_BUILD_PYTHON AND TARGET navsafe_agent AND TARGET navsafe_evaluator)
   add_subdirectory(python)
 endif()
 
-# The C++ example of docs/use-it-from.md (the in-process API and an MCAP
-# recording).
-if(NAVSAFE_BUILD_DDS AND TARGET navsafe_agent)
-  add_subdirectory(examples/cpp)
+# Examples in other languages and DDS vendors (examples/cyclone: Eclipse
+# Cyclone DDS's C API, where cyclonedds-dev is installed; examples/cpp: the
+# in-process C++ API of docs/use-it-from.md).
+if(NAVSAFE_BUILD_DDS)
+  add_subdirectory(examples)
 endif()
 
 if(NAVSAFE_BUILD_TESTS)
