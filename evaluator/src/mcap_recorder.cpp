@@ -72,12 +72,21 @@ std_msgs::msg::dds_::ColorRGBA_ Color(float r, float g, float b, float a) {
   return c;
 }
 
-// A colour per pedestrian class (by index; cycles past six).
+// A colour per pedestrian class index: the palette of navsafe's ROS 2
+// bridge (ClassColour, server/ros2/src/convert.cpp: Okabe-Ito), so a class
+// looks the same live and recorded. Keep the two in step.
 std_msgs::msg::dds_::ColorRGBA_ ClassColor(int32_t class_index, float alpha) {
-  static const float rgb[6][3] = {{0.20f, 0.45f, 0.90f}, {1.00f, 0.60f, 0.10f},
-                                  {0.60f, 0.30f, 0.80f}, {0.10f, 0.70f, 0.40f},
-                                  {0.85f, 0.25f, 0.25f}, {0.50f, 0.50f, 0.50f}};
-  const float* c = rgb[((class_index % 6) + 6) % 6];
+  static const float rgb[8][3] = {
+      {0.90f, 0.62f, 0.00f},  // orange
+      {0.34f, 0.71f, 0.91f},  // sky blue
+      {0.80f, 0.47f, 0.65f},  // reddish purple
+      {0.94f, 0.89f, 0.26f},  // yellow
+      {0.84f, 0.37f, 0.00f},  // vermillion
+      {0.00f, 0.45f, 0.70f},  // blue
+      {0.60f, 0.60f, 0.60f},  // grey
+      {0.00f, 0.62f, 0.45f},  // bluish green
+  };
+  const float* c = rgb[((class_index % 8) + 8) % 8];
   return Color(c[0], c[1], c[2], alpha);
 }
 
@@ -182,7 +191,7 @@ Status McapEpisodeRecorder::SetUp(const Env& env) {
   // ROS 2's defaults: sensor data best effort, the rest reliable; /world
   // transient local (latched).
   const std::string sensor = QosYaml(2, 2, 5), reliable = QosYaml(1, 2, 10),
-                    latched = QosYaml(1, 1, 1);
+                    tf_qos = QosYaml(1, 2, 100), latched = QosYaml(1, 1, 1);
   NAVSAFE_RETURN_IF_ERROR(ros("sensor_msgs/msg/LaserScan", "/" + r + "/scan", sensor, &scan_));
   NAVSAFE_RETURN_IF_ERROR(ros("nav_msgs/msg/Odometry", "/" + r + "/odom", reliable, &odom_));
   std::string tf_text;
@@ -191,7 +200,7 @@ Status McapEpisodeRecorder::SetUp(const Env& env) {
   NAVSAFE_RETURN_IF_ERROR(
       writer_.AddSchema("tf2_msgs/msg/TFMessage", "ros2msg", tf_text, &tf_schema));
   NAVSAFE_RETURN_IF_ERROR(
-      writer_.AddChannel(tf_schema, "/tf", "cdr", {{"offered_qos_profiles", reliable}}, &tf_));
+      writer_.AddChannel(tf_schema, "/tf", "cdr", {{"offered_qos_profiles", tf_qos}}, &tf_));
   std::string ma_text;
   NAVSAFE_RETURN_IF_ERROR(ros2::Ros2MsgSchema("visualization_msgs/msg/MarkerArray", &ma_text));
   uint16_t ma_schema = 0;
@@ -312,7 +321,7 @@ Status McapEpisodeRecorder::BeginEpisode(const Env& env) {
   robot.scale().x(2 * rr);
   robot.scale().y(2 * rr);
   robot.scale().z(0.3);
-  robot.color(Color(0.9f, 0.9f, 0.9f, 1.0f));
+  robot.color(Color(0.1f, 0.3f, 1.0f, 0.8f));
   robot.frame_locked(true);
   world.markers().push_back(robot);
   NAVSAFE_PUT(world_, world, t);
