@@ -8,21 +8,26 @@
 // caught by the chunk CRC.
 //
 //   node check_recording.js FILE --episodes N [--beams 360] [--robot robot_0]
-// Exit status 0 when every check holds; 1 with the failures listed.
+//   node check_recording.js FILE.partial --partial
+// --partial: the file of a killed run: read from the start with the stream
+// reader (chunk CRCs checked), it must hold at least one finished episode
+// and end before a footer. Exit status 0 when every check holds; 1 with the
+// failures listed.
 "use strict";
 
 const fs = require("fs");
 const { McapIndexedReader, McapStreamReader } = require("@mcap/core");
 
 function parseArgs(argv) {
-  const a = { file: null, episodes: null, beams: 360, robot: "robot_0" };
+  const a = { file: null, episodes: null, beams: 360, robot: "robot_0", partial: false };
   for (let i = 2; i < argv.length; ++i) {
-    if (argv[i] === "--episodes") a.episodes = Number(argv[++i]);
+    if (argv[i] === "--partial") a.partial = true;
+    else if (argv[i] === "--episodes") a.episodes = Number(argv[++i]);
     else if (argv[i] === "--beams") a.beams = Number(argv[++i]);
     else if (argv[i] === "--robot") a.robot = argv[++i];
     else a.file = argv[i];
   }
-  if (!a.file || !Number.isInteger(a.episodes)) {
+  if (!a.file || (!a.partial && !Number.isInteger(a.episodes))) {
     console.error("usage: check_recording.js FILE --episodes N [--beams B] [--robot R]");
     process.exit(2);
   }
@@ -129,8 +134,38 @@ function decodeLaserScan(data) {
   return s;
 }
 
+// A killed run's .partial file: complete chunks, then a cut.
+function checkPartial(args) {
+  const bytes = fs.readFileSync(args.file);
+  const stream = new McapStreamReader({ validateCrcs: true });
+  stream.append(bytes);
+  const topics = new Map();
+  let messages = 0, ends = 0, rec;
+  try {
+    while ((rec = stream.nextRecord())) {
+      if (rec.type === "Channel") topics.set(rec.id, rec.topic);
+      if (rec.type !== "Message") continue;
+      messages++;
+      if (topics.get(rec.channelId) === "/navsafe/episode" &&
+          JSON.parse(Buffer.from(rec.data).toString("utf8")).event === "end") {
+        ends++;
+      }
+    }
+  } catch (e) {
+    check(false, `the stream reader fails: ${e}`);
+  }
+  check(!stream.done(), "a killed run's file has no footer");
+  check(ends >= 1, `at least one finished episode (got ${ends})`);
+  if (failures.length) {
+    console.error(`FAIL ${args.file}:\n  ` + failures.join("\n  "));
+    process.exit(1);
+  }
+  console.log(`ok ${args.file}: ${messages} messages, ${ends} finished episodes before the cut`);
+}
+
 async function main() {
   const args = parseArgs(process.argv);
+  if (args.partial) return checkPartial(args);
   const r = args.robot;
   const bytes = fs.readFileSync(args.file);
   const readable = await fileReadable(args.file);

@@ -4,7 +4,8 @@
 # scripts/setup.sh with `npm ci` in this folder) reads them back
 # (check_recording.js). Bounded by `timeout`; works in a scratch folder it
 # removes.
-#   run_check.sh sim|sim-format|bench-policy|example-cpp|full-disk SOURCE_DIR PROGRAM
+#   run_check.sh sim|sim-format|bench-policy|example-cpp|full-disk|full-disk-bench|killed
+#                SOURCE_DIR PROGRAM
 set -euo pipefail
 mode="$1" src="$2" prog="$3"
 here="$(cd "$(dirname "$0")" && pwd)"
@@ -38,10 +39,33 @@ case "$mode" in
     grep -q "recorded to $tmp/dz_episode.mcap" "$tmp/out.log" || { cat "$tmp/out.log" >&2; exit 1; }
     check "$tmp/dz_episode.mcap" --episodes 1 --beams 360
     ;;
-  full-disk)  # a write error: non-zero exit naming the file, nothing claims success
+  killed)  # SIGKILL mid-run: no file at the name, the .partial keeps the finished episodes
+    # The program itself in the background (not under timeout, whose kill
+    # would orphan it); the loop below bounds it.
+    "$prog" --config "$src/configs/profiles/paper.pbtxt" --episodes 100000 \
+      --record "$tmp/long.mcap" > /dev/null 2>&1 &
+    pid=$!
+    trap 'kill -9 "$pid" 2> /dev/null || true; rm -rf "$tmp"' EXIT
+    # Until two episodes are flushed (~3 MB each), bounded.
+    for _ in $(seq 600); do
+      size=$(stat -c %s "$tmp/long.mcap.partial" 2>/dev/null || echo 0)
+      [ "$size" -lt 7000000 ] || break
+      sleep 0.1
+    done
+    kill -9 "$pid"
+    wait "$pid" 2> /dev/null || true
+    [ ! -e "$tmp/long.mcap" ] || { echo "FAIL: a killed run left $tmp/long.mcap" >&2; exit 1; }
+    check "$tmp/long.mcap.partial" --partial
+    ;;
+  full-disk|full-disk-bench)  # a write error: non-zero exit naming the file
     set +e
-    timeout 120 "$prog" --config "$src/configs/profiles/paper.pbtxt" --episodes 2 \
-      --record /dev/full --record-format mcap > /dev/null 2> "$tmp/err.log"
+    if [ "$mode" = full-disk ]; then
+      timeout 120 "$prog" --config "$src/configs/profiles/paper.pbtxt" --episodes 2 \
+        --record /dev/full --record-format mcap > /dev/null 2> "$tmp/err.log"
+    else
+      timeout 120 "$prog" --checkpoint "$src/policies/table1/dz.ckpt" --episodes 2 \
+        --records /dev/full --record-format mcap > /dev/null 2> "$tmp/err.log"
+    fi
     rc=$?
     set -e
     err="$(cat "$tmp/err.log")"
