@@ -7,6 +7,7 @@
 
 #include <cerrno>
 #include <cstring>
+#include <memory>
 
 namespace navsafe {
 namespace mcap {
@@ -390,6 +391,164 @@ Status Writer::Close() {
     ::close(dfd);
   }
   return Status::Ok();
+}
+
+namespace {
+
+// Little-endian reads from a record's content; ok() false once past its end.
+struct Bytes {
+  const char* p;
+  size_t n;
+  size_t at = 0;
+  bool ok = true;
+  uint64_t Int(int w) {
+    if (at + w > n) {
+      ok = false;
+      return 0;
+    }
+    uint64_t v = 0;
+    for (int i = 0; i < w; ++i) v |= uint64_t(uint8_t(p[at + i])) << (8 * i);
+    at += w;
+    return v;
+  }
+  std::string Str() {
+    const uint64_t len = Int(4);
+    if (!ok || at + len > n) {
+      ok = false;
+      return "";
+    }
+    std::string s(p + at, len);
+    at += len;
+    return s;
+  }
+};
+
+struct McapReadState {
+  std::map<uint16_t, std::pair<std::string, std::string>> schemas;  // id -> name, encoding
+  std::map<uint16_t, ChannelInfo> channels;
+};
+
+// One record's content (op, bytes) of a data section or a chunk.
+Status HandleRecord(const std::string& where, uint8_t op, const char* p, size_t n,
+                    McapReadState* st, const MessageFn& fn) {
+  Bytes b{p, n};
+  if (op == uint8_t(Op::kSchema)) {
+    const auto id = uint16_t(b.Int(2));
+    std::string name = b.Str(), enc = b.Str();
+    if (!b.ok) return Status::Corrupt(where + ": a truncated Schema record");
+    st->schemas[id] = {name, enc};
+  } else if (op == uint8_t(Op::kChannel)) {
+    ChannelInfo c;
+    c.id = uint16_t(b.Int(2));
+    const auto schema = uint16_t(b.Int(2));
+    c.topic = b.Str();
+    c.message_encoding = b.Str();
+    if (!b.ok) return Status::Corrupt(where + ": a truncated Channel record");
+    if (schema != 0) {
+      const auto it = st->schemas.find(schema);
+      if (it == st->schemas.end()) {
+        return Status::Corrupt(where + ": channel " + c.topic + " names unknown schema " +
+                               std::to_string(schema));
+      }
+      c.schema_name = it->second.first;
+      c.schema_encoding = it->second.second;
+    }
+    st->channels[c.id] = c;
+  } else if (op == uint8_t(Op::kMessage)) {
+    MessageView m;
+    m.channel_id = uint16_t(b.Int(2));
+    m.sequence = uint32_t(b.Int(4));
+    m.log_time_ns = b.Int(8);
+    m.publish_time_ns = b.Int(8);
+    if (!b.ok) return Status::Corrupt(where + ": a truncated Message record");
+    const auto it = st->channels.find(m.channel_id);
+    if (it == st->channels.end()) {
+      return Status::Corrupt(where + ": a message on unknown channel " +
+                             std::to_string(m.channel_id));
+    }
+    m.data = p + b.at;
+    m.size = n - b.at;
+    return fn(it->second, m);
+  }
+  return Status::Ok();  // other records carry nothing a message reader needs
+}
+
+}  // namespace
+
+bool IsMcapFile(const std::string& path) {
+  std::FILE* f = std::fopen(path.c_str(), "rb");
+  if (!f) return false;
+  char head[sizeof(kMagic)];
+  const bool yes = std::fread(head, 1, sizeof(head), f) == sizeof(head) &&
+                   std::memcmp(head, kMagic, sizeof(kMagic)) == 0;
+  std::fclose(f);
+  return yes;
+}
+
+Status ReadMessages(const std::string& path, const MessageFn& fn, bool* truncated) {
+  if (truncated) *truncated = false;
+  std::FILE* f = std::fopen(path.c_str(), "rb");
+  if (!f) return Status::NotFound(path + ": cannot open MCAP file");
+  std::unique_ptr<std::FILE, int (*)(std::FILE*)> closer(f, std::fclose);
+  char magic[sizeof(kMagic)];
+  if (std::fread(magic, 1, sizeof(magic), f) != sizeof(magic) ||
+      std::memcmp(magic, kMagic, sizeof(kMagic)) != 0) {
+    return Status::Corrupt(path + ": not an MCAP file (bad magic)");
+  }
+  McapReadState st;
+  std::string buf;
+  uint64_t offset = sizeof(kMagic);
+  while (true) {
+    unsigned char head[9];
+    const size_t got = std::fread(head, 1, sizeof(head), f);
+    if (got < sizeof(head)) {
+      if (truncated) *truncated = true;  // no Data End: cut short
+      return Status::Ok();
+    }
+    const uint8_t op = head[0];
+    uint64_t len = 0;
+    for (int i = 0; i < 8; ++i) len |= uint64_t(head[1 + i]) << (8 * i);
+    const std::string where = path + ": record at byte " + std::to_string(offset);
+    if (len > (uint64_t(1) << 36)) return Status::Corrupt(where + ": impossible length");
+    if (op == uint8_t(Op::kDataEnd) || op == uint8_t(Op::kFooter)) return Status::Ok();
+    buf.resize(len);
+    if (std::fread(&buf[0], 1, len, f) != len) {
+      if (truncated) *truncated = true;
+      return Status::Ok();
+    }
+    offset += sizeof(head) + len;
+    if (op != uint8_t(Op::kChunk)) {
+      NAVSAFE_RETURN_IF_ERROR(HandleRecord(where, op, buf.data(), buf.size(), &st, fn));
+      continue;
+    }
+    // A chunk: its header, then its records (uncompressed only).
+    Bytes c{buf.data(), buf.size()};
+    c.Int(8);
+    c.Int(8);
+    const uint64_t size = c.Int(8);
+    const auto crc = uint32_t(c.Int(4));
+    const std::string compression = c.Str();
+    const uint64_t records = c.Int(8);
+    if (!c.ok || records > buf.size() - c.at) return Status::Corrupt(where + ": a truncated chunk");
+    if (!compression.empty()) {
+      return Status::InvalidArgument(where + ": a " + compression +
+                                     "-compressed chunk (only uncompressed chunks are read)");
+    }
+    const char* r = buf.data() + c.at;
+    if (records != size) return Status::Corrupt(where + ": chunk sizes disagree");
+    if (crc != 0 && Crc32(r, records) != crc)
+      return Status::Corrupt(where + ": chunk CRC mismatch");
+    for (uint64_t at = 0; at < records;) {
+      if (records - at < 9) return Status::Corrupt(where + ": a truncated record in the chunk");
+      Bytes h{r + at, 9};
+      const auto iop = uint8_t(h.Int(1));
+      const uint64_t ilen = h.Int(8);
+      if (ilen > records - at - 9)
+        return Status::Corrupt(where + ": a record longer than its chunk");
+      NAVSAFE_RETURN_IF_ERROR(HandleRecord(where, iop, r + at + 9, ilen, &st, fn));
+      at += 9 + ilen;
+    }
+  }
 }
 
 }  // namespace mcap

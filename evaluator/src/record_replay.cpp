@@ -1,5 +1,6 @@
 #include "navsafe/evaluator/record_replay.h"
 
+#include "navsafe/common/mcap.h"
 #include "navsafe/common/record.h"
 
 #include <fcntl.h>
@@ -86,6 +87,37 @@ EpisodeEnd EndFromFooter(const record::EpisodeFooter& f) {
 
 namespace {
 
+// One entry to the callbacks; a step or footer outside an episode is
+// counted and skipped.
+void Dispatch(const record::RecordEntry& e, const RecordCallbacks& cb, bool* in_episode,
+              RecordReadStats* st) {
+  ++st->entries;
+  switch (e.entry_case()) {
+    case record::RecordEntry::kHeader:
+      *in_episode = true;
+      if (cb.on_header) cb.on_header(e.header());
+      break;
+    case record::RecordEntry::kStep:
+      if (!*in_episode) {
+        ++st->orphan_entries;
+        break;
+      }
+      if (cb.on_step) cb.on_step(e.step());
+      break;
+    case record::RecordEntry::kFooter:
+      if (!*in_episode) {
+        ++st->orphan_entries;
+        break;
+      }
+      *in_episode = false;
+      if (cb.on_footer) cb.on_footer(e.footer());
+      break;
+    default:
+      ++st->orphan_entries;
+      break;
+  }
+}
+
 Status ReadStream(gpio::ZeroCopyInputStream* in, const std::string& name, const RecordCallbacks& cb,
                   RecordReadStats* stats) {
   RecordReadStats local;
@@ -101,31 +133,37 @@ Status ReadStream(gpio::ZeroCopyInputStream* in, const std::string& name, const 
       st->truncated = cut;
       break;
     }
-    ++st->entries;
-    switch (e.entry_case()) {
-      case record::RecordEntry::kHeader:
-        in_episode = true;
-        if (cb.on_header) cb.on_header(e.header());
-        break;
-      case record::RecordEntry::kStep:
-        if (!in_episode) {
-          ++st->orphan_entries;
-          break;
+    Dispatch(e, cb, &in_episode, st);
+  }
+  return Status::Ok();
+}
+
+// An MCAP recording (navsafe/evaluator/mcap_recorder.h): the RecordEntry
+// messages of its /navsafe/record channel, in file order.
+Status ReadMcap(const std::string& path, const RecordCallbacks& cb, RecordReadStats* stats) {
+  RecordReadStats local;
+  RecordReadStats* st = stats ? stats : &local;
+  *st = RecordReadStats();
+  bool in_episode = false, found = false;
+  record::RecordEntry e;
+  const std::string want = record::RecordEntry::descriptor()->full_name();
+  const Status read = mcap::ReadMessages(
+      path,
+      [&](const mcap::ChannelInfo& ch, const mcap::MessageView& m) -> Status {
+        if (ch.message_encoding != "protobuf" || ch.schema_name != want) return Status::Ok();
+        found = true;
+        if (!e.ParseFromArray(m.data, static_cast<int>(m.size))) {
+          return Status::Corrupt(path + ": " + ch.topic + " message " + std::to_string(m.sequence) +
+                                 " is not a " + want);
         }
-        if (cb.on_step) cb.on_step(e.step());
-        break;
-      case record::RecordEntry::kFooter:
-        if (!in_episode) {
-          ++st->orphan_entries;
-          break;
-        }
-        in_episode = false;
-        if (cb.on_footer) cb.on_footer(e.footer());
-        break;
-      default:
-        ++st->orphan_entries;
-        break;
-    }
+        Dispatch(e, cb, &in_episode, st);
+        return Status::Ok();
+      },
+      &st->truncated);
+  if (!read.ok()) return read;
+  if (!found && st->entries == 0) {
+    return Status::InvalidArgument(path + ": an MCAP file without a " + want +
+                                   " channel (not a navsafe recording)");
   }
   return Status::Ok();
 }
@@ -194,6 +232,7 @@ class Replayer {
 }  // namespace
 
 Status ReadRecordFile(const std::string& path, const RecordCallbacks& cb, RecordReadStats* stats) {
+  if (mcap::IsMcapFile(path)) return ReadMcap(path, cb, stats);
   const int fd = ::open(path.c_str(), O_RDONLY);
   if (fd < 0) return Status::NotFound(path + ": cannot open record file");
   gpio::FileInputStream raw(fd);

@@ -404,5 +404,91 @@ TEST(McapWriter, AFullDiskIsAStickyErrorAndNoSuccess) {
   EXPECT_FALSE(w.Close().ok());
 }
 
+TEST(McapReader, ReadsBackEveryMessageWithItsChannelInOrder) {
+  const std::string path = TempPath("read.mcap");
+  const int n = 40;
+  WriteSample(path, n, 200);
+  std::vector<std::string> topics, payloads;
+  std::vector<uint64_t> times;
+  bool truncated = true;
+  ASSERT_TRUE(ReadMessages(
+                  path,
+                  [&](const ChannelInfo& ch, const MessageView& m) {
+                    topics.push_back(ch.topic + "|" + ch.message_encoding + "|" + ch.schema_name);
+                    payloads.emplace_back(m.data, m.size);
+                    times.push_back(m.log_time_ns);
+                    return Status::Ok();
+                  },
+                  &truncated)
+                  .ok());
+  EXPECT_FALSE(truncated);
+  ASSERT_EQ(payloads.size(), size_t(n));
+  for (int i = 0; i < n; ++i) {
+    EXPECT_EQ(payloads[i], "message " + std::to_string(i));
+    EXPECT_EQ(times[i], 1000u + 10 * i);
+  }
+  EXPECT_EQ(topics[0], "/a|cdr|pkg/msg/A");
+  EXPECT_EQ(topics[1], "/b|json|B");
+  EXPECT_EQ(topics[2], "/raw|x-bytes|");
+  EXPECT_TRUE(IsMcapFile(path));
+  // A callback's error stops the read.
+  int seen = 0;
+  const Status stop = ReadMessages(path, [&](const ChannelInfo&, const MessageView&) {
+    return ++seen == 3 ? Status::Internal("enough") : Status::Ok();
+  });
+  EXPECT_EQ(stop.code(), Status::kInternal);
+  EXPECT_EQ(seen, 3);
+}
+
+TEST(McapReader, ACutFileReadsItsWholeChunksAndSaysItWasCut) {
+  const std::string path = TempPath("cut.mcap");
+  WriteSample(path, 40, 200);
+  std::string b = ReadAll(path);
+  // Cut in the middle: the chunks before the cut are read.
+  b.resize(b.size() / 2);
+  const std::string cut = path + ".cut";
+  std::ofstream(cut, std::ios::binary) << b;
+  int n = 0;
+  bool truncated = false;
+  ASSERT_TRUE(ReadMessages(
+                  cut, [&](const ChannelInfo&, const MessageView&) { return ++n, Status::Ok(); },
+                  &truncated)
+                  .ok());
+  EXPECT_TRUE(truncated);
+  EXPECT_GT(n, 0);
+  EXPECT_LT(n, 40);
+}
+
+TEST(McapReader, AFlippedByteInAChunkIsCorruptNotOtherData) {
+  const std::string path = TempPath("flip.mcap");
+  WriteSample(path, 40, 200);
+  std::string b = ReadAll(path);
+  const auto recs = Records(b, 8, b.size() - 8);
+  size_t chunk = 0;
+  for (const auto& r : recs) {
+    if (r.op == uint8_t(Op::kChunk)) {
+      chunk = r.content;
+      break;
+    }
+  }
+  ASSERT_GT(chunk, 0u);
+  b[chunk + 40 + 30] ^= 0x04;  // inside the first chunk's records
+  const std::string bad = path + ".bad";
+  std::ofstream(bad, std::ios::binary) << b;
+  const Status st =
+      ReadMessages(bad, [](const ChannelInfo&, const MessageView&) { return Status::Ok(); });
+  EXPECT_EQ(st.code(), Status::kCorrupt);
+  EXPECT_NE(st.message().find("CRC"), std::string::npos) << st.ToString();
+  EXPECT_EQ(ReadMessages(TempPath("none.mcap"),
+                         [](const ChannelInfo&, const MessageView&) { return Status::Ok(); })
+                .code(),
+            Status::kNotFound);
+  std::ofstream(TempPath("text.mcap")) << "not mcap at all";
+  EXPECT_EQ(ReadMessages(TempPath("text.mcap"),
+                         [](const ChannelInfo&, const MessageView&) { return Status::Ok(); })
+                .code(),
+            Status::kCorrupt);
+}
+
 }  // namespace
 }  // namespace navsafe::mcap

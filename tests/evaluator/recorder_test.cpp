@@ -14,7 +14,9 @@
 #include "navsafe/common/mcap.h"
 #include "navsafe/common/scenario.h"
 #include "navsafe/evaluator/mcap_recorder.h"
+#include "navsafe/evaluator/record_replay.h"
 #include "navsafe/evaluator/recorder.h"
+#include "navsafe/evaluator/results_io.h"
 #include "navsafe/evaluator/ros2_schemas.h"
 
 namespace navsafe {
@@ -137,6 +139,47 @@ TEST(McapEpisodeRecorder, ANavrecNameGetsTheNavrecWriter) {
   ASSERT_EQ(eps.size(), 1u);
   EXPECT_TRUE(eps[0].complete);
   std::filesystem::remove(path);
+}
+
+TEST(McapEpisodeRecorder, ReplaysToTheSameResultsAsTheNavrecOfTheSameEpisodes) {
+  // navsafe-eval replay, report --tracks and serve-replay read an MCAP
+  // recording's /navsafe/record channel: the same entries as a .navrec.
+  std::vector<std::string> csv;
+  for (const char* name : {"two.navrec", "two.mcap"}) {
+    const std::string path = TempPath(name);
+    std::unique_ptr<EpisodeRecorder> rec;
+    ASSERT_TRUE(OpenEpisodeRecorder(path, RecordFormat::kAuto, &rec).ok());
+    auto model = Paper();
+    PlayOne(model, rec.get());
+    PlayOne(model, rec.get());
+    ASSERT_TRUE(rec->Close().ok());
+    eval::ReplayOptions opt;
+    opt.source = "same";
+    std::vector<eval::EpisodeResult> eps;
+    eval::ReplayStats st;
+    ASSERT_TRUE(eval::ReplayRecordFile(path, opt, &eps, &st).ok()) << name;
+    EXPECT_EQ(eps.size(), 2u) << name;
+    EXPECT_FALSE(st.read.truncated) << name;
+    EXPECT_EQ(st.read.orphan_entries, 0) << name;
+    csv.push_back(eval::EpisodesCsv(eps));
+    std::filesystem::remove(path);
+  }
+  EXPECT_EQ(csv[0], csv[1]);
+  EXPECT_NE(csv[0].find("success"), std::string::npos) << csv[0];
+}
+
+TEST(McapEpisodeRecorder, AnMcapFileWithoutNavsafeRecordsIsRefusedForReplay) {
+  const std::string path = TempPath("foreign.mcap");
+  mcap::Writer w;
+  ASSERT_TRUE(w.Open(path).ok());
+  uint16_t c = 0;
+  ASSERT_TRUE(w.AddChannel(0, "/x", "json", {}, &c).ok());
+  ASSERT_TRUE(w.WriteMessage(c, 0, 0, "{}", 2).ok());
+  ASSERT_TRUE(w.Close().ok());
+  std::vector<eval::EpisodeResult> eps;
+  const Status st = eval::ReplayRecordFile(path, eval::ReplayOptions(), &eps, nullptr);
+  EXPECT_EQ(st.code(), Status::kInvalidArgument);
+  EXPECT_NE(st.message().find("not a navsafe recording"), std::string::npos) << st.ToString();
 }
 
 TEST(McapEpisodeRecorder, ABadPathIsAnErrorNamingIt) {

@@ -27,6 +27,7 @@
 
 #include <cstdint>
 #include <cstdio>
+#include <functional>
 #include <map>
 #include <string>
 #include <utility>
@@ -165,6 +166,37 @@ class Writer {
   bool chunk_has_messages_ = false;
   std::map<uint16_t, std::vector<std::pair<uint64_t, uint64_t>>> chunk_index_;
 };
+
+// What a reader knows of a channel (its record and its schema's).
+struct ChannelInfo {
+  uint16_t id = 0;
+  std::string topic, message_encoding;
+  std::string schema_name, schema_encoding;  // empty without a schema
+};
+
+// One message as read; `data` is valid during the callback only.
+struct MessageView {
+  uint16_t channel_id = 0;
+  uint32_t sequence = 0;
+  uint64_t log_time_ns = 0, publish_time_ns = 0;
+  const char* data = nullptr;
+  size_t size = 0;
+};
+
+using MessageFn = std::function<Status(const ChannelInfo&, const MessageView&)>;
+
+// Reads the MCAP file `path` from the start and hands every message, in
+// file order, to `fn` (a non-ok return stops the read and is returned),
+// checking each chunk's CRC. It reads what this writer writes and any file
+// with uncompressed chunks (a compressed chunk is InvalidArgument); it
+// stops at Data End. A file cut short (a killed run's .partial) ends at the
+// last whole record: *truncated (may be null) is set, no error. NotFound:
+// cannot open; Corrupt: not MCAP, a CRC mismatch, a message on an unknown
+// channel, a record too long for its chunk. Streams: memory is one chunk.
+Status ReadMessages(const std::string& path, const MessageFn& fn, bool* truncated = nullptr);
+
+// True when the file at `path` starts with the MCAP magic.
+bool IsMcapFile(const std::string& path);
 
 }  // namespace mcap
 }  // namespace navsafe
