@@ -58,9 +58,17 @@ target_link_libraries(ros2_convert_test PRIVATE navsafe::ros2)
 # client where examples/cyclone is built).
 navsafe_server_test(ros2_bridge_it_test integration 150)
 target_link_libraries(ros2_bridge_it_test PRIVATE navsafe::ros2_idl)
+target_compile_definitions(ros2_bridge_it_test PRIVATE
+                           NAVSAFE_ROS2_BRIDGE_EXE="$<TARGET_FILE:navsafe-ros2-bridge>")
 add_dependencies(ros2_bridge_it_test navsafe-ros2-bridge)
 if(TARGET navsafe-cyclone-ros2-drive)
   target_compile_definitions(ros2_bridge_it_test PRIVATE
                              NAVSAFE_CYCLONE_DRIVE_EXE="$<TARGET_FILE:navsafe-cyclone-ros2-drive>")
   add_dependencies(ros2_bridge_it_test navsafe-cyclone-ros2-drive)
+endif()
+navsafe_server_test(cyclone_it_test integration 120)
+if(TARGET navsafe-cyclone-drive)
+  target_compile_definitions(cyclone_it_test PRIVATE
+                             NAVSAFE_CYCLONE_NAVSAFE_DRIVE_EXE="$<TARGET_FILE:navsafe-cyclone-drive>")
+  add_dependencies(cyclone_it_test navsafe-cyclone-drive)
 endif()

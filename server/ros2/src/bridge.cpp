@@ -1,5 +1,7 @@
 #include "navsafe/ros2/bridge.h"
 
+#include <unistd.h>
+
 #include <algorithm>
 #include <atomic>
 #include <cctype>
@@ -172,6 +174,7 @@ Status Bridge::Impl::Init() {
   co.apply_environment = false;
   co.shm = false;            // real-time servers offer no channel
   co.action_resend_s = 0.0;  // real time: a command is the latest, never re-sent
+  co.client_id = "navsafe-ros2-bridge-" + std::to_string(::getpid());  // in EnvStatus.owner
   NAVSAFE_RETURN_IF_ERROR(client::Client::Create(co, &client));
   client::ServerInfo si;
   if (opt.server_id.empty()) {
@@ -358,7 +361,7 @@ Status Bridge::Impl::Relay() {
       std::lock_guard<std::mutex> lock(mu);
       if (s.ok()) {
         ++st.twists_forwarded;
-      } else if (st.writes_failed++ < 20) {
+      } else if (st.twists_dropped++ < 20) {
         spdlog::warn("{}/cmd_vel: not forwarded: {}", names[size_t(k)], s.ToString());
       }
     }
@@ -381,10 +384,11 @@ Status Bridge::Impl::Relay() {
                                    std::to_string(opt.server_lost_s) + " s");
       }
     }
-    // Sleep until a command arrives or 5 ms pass (observations come at the
-    // server's rate, 10 Hz by default).
+    // Sleep until a command arrives or 10 ms pass: observations come at the
+    // server's rate (10 Hz by default) and go out within 10 ms; commands go
+    // out at once. (5 ms cost 3.5 % of a core on a loaded 2-core machine.)
     std::unique_lock<std::mutex> lock(mu);
-    cv.wait_for(lock, std::chrono::milliseconds(5), [&] {
+    cv.wait_for(lock, std::chrono::milliseconds(10), [&] {
       if (stop.load()) return true;
       for (const Robot& r : robots)
         if (r.cmd_pending) return true;
