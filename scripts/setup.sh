@@ -67,7 +67,11 @@ if [ -f "$MCAP_READER/package-lock.json" ]; then
     echo "[setup] @mcap/core present"
   else
     echo "[setup] npm ci in tests/tools/mcap_reader"
-    (cd "$MCAP_READER" && npm ci --no-audit --no-fund --loglevel=error)
-    cp "$MCAP_READER/package-lock.json" "$MCAP_READER/node_modules/.navsafe-installed-lock"
+    # Not fatal: without it only the MCAP reader tests fail, saying why.
+    if (cd "$MCAP_READER" && npm ci --no-audit --no-fund --loglevel=error); then
+      cp "$MCAP_READER/package-lock.json" "$MCAP_READER/node_modules/.navsafe-installed-lock"
+    else
+      echo "[setup] WARNING: npm ci failed: the mcap_reader_* tests will fail" >&2
+    fi
   fi
 fi
