@@ -5,6 +5,7 @@
 #include <unistd.h>
 #include <zlib.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cstring>
 #include <memory>
@@ -495,6 +496,9 @@ Status ReadMessages(const std::string& path, const MessageFn& fn, bool* truncate
       std::memcmp(magic, kMagic, sizeof(kMagic)) != 0) {
     return Status::Corrupt(path + ": not an MCAP file (bad magic)");
   }
+  struct stat sb;
+  if (::fstat(fileno(f), &sb) != 0) return Status::IoError(path + ": cannot stat MCAP file");
+  const auto file_size = static_cast<uint64_t>(sb.st_size);
   McapReadState st;
   std::string buf;
   uint64_t offset = sizeof(kMagic);
@@ -509,8 +513,13 @@ Status ReadMessages(const std::string& path, const MessageFn& fn, bool* truncate
     uint64_t len = 0;
     for (int i = 0; i < 8; ++i) len |= uint64_t(head[1 + i]) << (8 * i);
     const std::string where = path + ": record at byte " + std::to_string(offset);
-    if (len > (uint64_t(1) << 36)) return Status::Corrupt(where + ": impossible length");
     if (op == uint8_t(Op::kDataEnd) || op == uint8_t(Op::kFooter)) return Status::Ok();
+    // A record longer than what is left of the file is a cut file (never
+    // allocate what a damaged length asks for).
+    if (len > file_size - std::min(file_size, offset + sizeof(head))) {
+      if (truncated) *truncated = true;
+      return Status::Ok();
+    }
     buf.resize(len);
     if (std::fread(&buf[0], 1, len, f) != len) {
       if (truncated) *truncated = true;

@@ -459,6 +459,23 @@ TEST(McapReader, ACutFileReadsItsWholeChunksAndSaysItWasCut) {
   EXPECT_LT(n, 40);
 }
 
+TEST(McapReader, ADamagedHugeLengthIsACutNotAnAllocation) {
+  // Magic, then a Chunk record claiming 2^40 bytes: read as a cut file at
+  // once (the reader never allocates what a damaged length asks for).
+  std::string b(kMagic, 8);
+  b.push_back(char(Op::kChunk));
+  for (int i = 0; i < 8; ++i) b.push_back(i == 5 ? char(1) : char(0));
+  b += std::string(64, 'x');
+  const std::string path = TempPath("huge.mcap");
+  std::ofstream(path, std::ios::binary) << b;
+  bool truncated = false;
+  EXPECT_TRUE(
+      ReadMessages(
+          path, [](const ChannelInfo&, const MessageView&) { return Status::Ok(); }, &truncated)
+          .ok());
+  EXPECT_TRUE(truncated);
+}
+
 TEST(McapReader, AFlippedByteInAChunkIsCorruptNotOtherData) {
   const std::string path = TempPath("flip.mcap");
   WriteSample(path, 40, 200);

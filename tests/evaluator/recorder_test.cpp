@@ -6,6 +6,8 @@
 #include <unistd.h>
 
 #include <filesystem>
+#include <fstream>
+#include <iterator>
 #include <memory>
 #include <set>
 #include <string>
@@ -180,6 +182,46 @@ TEST(McapEpisodeRecorder, AnMcapFileWithoutNavsafeRecordsIsRefusedForReplay) {
   const Status st = eval::ReplayRecordFile(path, eval::ReplayOptions(), &eps, nullptr);
   EXPECT_EQ(st.code(), Status::kInvalidArgument);
   EXPECT_NE(st.message().find("not a navsafe recording"), std::string::npos) << st.ToString();
+}
+
+TEST(McapEpisodeRecorder, MangledRecordingsAreErrorsOrCutsNeverCrashes) {
+  // The record_fuzz seed, mutated deterministically: every result is a
+  // Status (under the sanitizer builds, also no memory error).
+  std::ifstream in(std::string(NAVSAFE_SOURCE_DIR) + "/tests/fuzz/corpus/record_fuzz/v1.mcap",
+                   std::ios::binary);
+  const std::string seed((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  ASSERT_GT(seed.size(), 100u);
+  const std::string path = TempPath("mangled.mcap");
+  uint64_t x = 88172645463325252ull;  // xorshift64
+  auto next = [&] {
+    x ^= x << 13;
+    x ^= x >> 7;
+    x ^= x << 17;
+    return x;
+  };
+  int errors = 0, cut = 0;
+  for (int i = 0; i < 600; ++i) {
+    std::string b = seed;
+    const int edits = 1 + int(next() % 4);
+    for (int k = 0; k < edits; ++k) {
+      const size_t at = 8 + next() % (b.size() - 8);  // keep the magic: reach the parser
+      if (next() % 5 == 0) {
+        b.resize(at);
+      } else {
+        b[at] = char(next() & 0xff);
+      }
+    }
+    std::ofstream(path, std::ios::binary | std::ios::trunc) << b;
+    std::vector<eval::EpisodeResult> eps;
+    eval::ReplayStats st;
+    const Status s = eval::ReplayRecordFile(path, eval::ReplayOptions(), &eps, &st);
+    errors += !s.ok();
+    cut += s.ok() && st.read.truncated;
+  }
+  // Most mutations hit a chunk (its CRC) or a length; some only cut.
+  EXPECT_GT(errors, 100);
+  EXPECT_GT(cut, 10);
+  std::filesystem::remove(path);
 }
 
 TEST(McapEpisodeRecorder, ABadPathIsAnErrorNamingIt) {

@@ -190,7 +190,8 @@ using MessageFn = std::function<Status(const ChannelInfo&, const MessageView&)>;
 // checking each chunk's CRC. It reads what this writer writes and any file
 // with uncompressed chunks (a compressed chunk is InvalidArgument); it
 // stops at Data End. A file cut short (a killed run's .partial) ends at the
-// last whole record: *truncated (may be null) is set, no error. NotFound:
+// last whole record (a record longer than the rest of the file counts as
+// cut): *truncated (may be null) is set, no error. A regular file. NotFound:
 // cannot open; Corrupt: not MCAP, a CRC mismatch, a message on an unknown
 // channel, a record too long for its chunk. Streams: memory is one chunk.
 Status ReadMessages(const std::string& path, const MessageFn& fn, bool* truncated = nullptr);
