@@ -97,5 +97,8 @@ if(NAVSAFE_BUILD_TESTS)
   add_test(NAME docs_quotes_match
            COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/docs/tools/check_quotes.py
                    ${PROJECT_SOURCE_DIR} docs/use-it-from.md)
-  set_tests_properties(docs_quotes_match PROPERTIES LABELS unit TIMEOUT 60)
+  add_test(NAME docs_quotes_checker_catches_stale_quotes
+           COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/docs/tools/check_quotes.py --self-test)
+  set_tests_properties(docs_quotes_match docs_quotes_checker_catches_stale_quotes PROPERTIES
+                       LABELS unit TIMEOUT 60)
 endif()

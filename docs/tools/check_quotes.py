@@ -9,6 +9,7 @@ shows what the tests run. A quote is a marker line followed by a fenced block:
 
 Usage: check_quotes.py ROOT PAGE [PAGE...]   (paths relative to ROOT)
        check_quotes.py --fix ROOT PAGE...    rewrites the blocks from the files
+       check_quotes.py --self-test           the checker catches what it must
 Exit status 1 when a quoted file is missing, a block differs from its file, a
 marker has no block after it, or a page quotes nothing.
 """
@@ -21,7 +22,37 @@ MARKER = re.compile(r"^<!-- quote: (\S+) -->\n(```[^\n]*\n)(.*?)^```$", re.M | r
 LONE = re.compile(r"^<!-- quote: (\S+) -->$", re.M)
 
 
+def self_test():
+    """A stale quote, a missing file and a marker without a block fail; a
+    fresh quote passes; --fix makes a stale page fresh."""
+    import contextlib
+    import io
+    import tempfile
+    with tempfile.TemporaryDirectory() as d:
+        root = pathlib.Path(d)
+        (root / "ex.py").write_text("print('new')\n")
+        cases = {
+            "fresh.md": "<!-- quote: ex.py -->\n```python\nprint('new')\n```\n",
+            "stale.md": "<!-- quote: ex.py -->\n```python\nprint('old')\n```\n",
+            "missing.md": "<!-- quote: nope.py -->\n```python\n```\n",
+            "lone.md": "<!-- quote: ex.py -->\ntext\n",
+            "none.md": "no quotes\n",
+        }
+        for name, text in cases.items():
+            (root / name).write_text(text)
+        with contextlib.redirect_stdout(io.StringIO()):
+            got = {n: main([d, n]) for n in cases}
+            main(["--fix", d, "stale.md"])
+            fixed = main([d, "stale.md"])
+    want = {"fresh.md": 0, "stale.md": 1, "missing.md": 1, "lone.md": 1, "none.md": 1}
+    ok = got == want and fixed == 0
+    print("self-test", "ok" if ok else f"FAILED: {got} (fixed: {fixed})")
+    return 0 if ok else 1
+
+
 def main(argv):
+    if argv == ["--self-test"]:
+        return self_test()
     fix = "--fix" in argv
     args = [a for a in argv if a != "--fix"]
     if len(args) < 2:
