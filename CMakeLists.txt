@@ -82,7 +82,8 @@ if(NAVSAFE_BUILD_PYTHON AND TARGET navsafe_agent AND TARGET navsafe_evaluator)
 endif()
 
 # Examples in other languages and DDS vendors (examples/cyclone: Eclipse
-# Cyclone DDS's C API, where cyclonedds-dev is installed).
+# Cyclone DDS's C API, where cyclonedds-dev is installed; examples/cpp: the
+# in-process C++ API of docs/use-it-from.md).
 if(NAVSAFE_BUILD_DDS)
   add_subdirectory(examples)
 endif()
