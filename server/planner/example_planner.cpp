@@ -321,6 +321,7 @@ int Run(const Args& a) {
   uint32_t last_step = 0;
   bool last_done = false;
   bool have = false;
+  uint64_t reset_after = ~0ull;  // the finished episode our last RESET followed
   auto last_seen = Clock::now();
   msg::Observation o;
   msg::Action act;
@@ -333,7 +334,18 @@ int Run(const Args& a) {
   auto sent_at = Clock::now();
   const auto resend_every = std::chrono::seconds(1);
   int rc = 0;
+  // Replies to other clients (every reply of the partition reaches this
+  // reader) are taken as they come, so that they never pile up in its
+  // history: a peer's control flood would otherwise grow it to its resource
+  // limits between two of our resets.
+  auto drain_replies = [&] {
+    msg::ControlReply r;
+    fdds::SampleInfo info;
+    while (reply_r->take_next_sample(&r, &info) == ReturnCode_t::RETCODE_OK) {
+    }
+  };
   while (!g_stop) {
+    drain_replies();
     if (a.episodes > 0 && episodes >= a.episodes) break;
     if (a.max_steps > 0 && steps >= a.max_steps) break;
     const eprosima::fastrtps::Duration_t wait(0, 200000000);
@@ -396,8 +408,12 @@ int Run(const Args& a) {
     }
     last_seen = Clock::now();
     if (!fresh) {
-      // An episode ended; without auto-reset the env waits for a RESET.
-      if (a.reset && have && !server.auto_reset() && (a.episodes == 0 || episodes < a.episodes)) {
+      // Our env's episode ended; without auto-reset it waits for a RESET,
+      // one per finished episode. (Nothing fresh can also mean only other
+      // envs' observations came: a RESET then would abort our episode.)
+      if (a.reset && have && last_done && reset_after != last_ep && !server.auto_reset() &&
+          (a.episodes == 0 || episodes < a.episodes)) {
+        reset_after = last_ep;
         if (!reset()) break;
       }
       continue;

@@ -81,6 +81,35 @@ TEST(RealtimeTest, PlannerDrivesARealTimeServerThroughTheTopics) {
   EXPECT_EQ(srv.Stop(5.0), 0) << srv.ReadLog();
 }
 
+// Two planners drive the two envs of one lockstep server. Each reads every
+// env's observations; one used to answer another env's observation (nothing
+// new for its own) with a RESET of its own env, aborting its running
+// episode after a few steps (found by scripts/soak.sh).
+TEST(RealtimeTest, PlannersOnEnvsOfOneServerDoNotAbortEachOthersEpisodes) {
+  auto t = MakeTestDds("two-planners");
+  const std::string cfg = WriteServerConfig(t, "ls", "num_envs: 2\nauto_reset: false");
+  server::ChildProcess srv;
+  ASSERT_TRUE(StartServer(t, cfg, "server", &srv).ok());
+  server::ChildProcess planners[2];
+  for (int e = 0; e < 2; ++e) {
+    ASSERT_TRUE(planners[e]
+                    .Start({NAVSAFE_PLANNER_EXE, "--env-id", std::to_string(e), "--episodes", "2",
+                            "--timeout", "30", "--domain", std::to_string(t.domain), "--partition",
+                            t.partition, "--transport", "loopback"},
+                           {}, t.dir + "/planner" + std::to_string(e) + ".log")
+                    .ok());
+  }
+  for (server::ChildProcess& p : planners) {
+    int code = -1;
+    ASSERT_TRUE(p.Wait(80.0, &code)) << p.ReadLog();
+    EXPECT_EQ(code, 0) << p.ReadLog();
+    const std::string log = p.ReadLog();
+    EXPECT_EQ(SummaryField(log, "episodes"), 2) << log;
+    EXPECT_EQ(SummaryField(log, "aborted"), 0) << log;
+  }
+  EXPECT_EQ(srv.Stop(5.0), 0) << srv.ReadLog();
+}
+
 TEST(RealtimeTest, LockstepEpisodeOverTheDiscoveryServer) {
   auto t = MakeTestDds("discovery");
   const int port = 20000 + int(getpid() % 20000);
