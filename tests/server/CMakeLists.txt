@@ -48,3 +48,22 @@ navsafe_server_test(hardening_test integration 120)
 target_compile_definitions(hardening_test PRIVATE
                            NAVSAFE_SPOOF_PEER_EXE="$<TARGET_FILE:navsafe_test_spoof_peer>")
 add_dependencies(hardening_test navsafe_test_spoof_peer)
+
+# The soak (scripts/soak.sh): its DDS helper (a heartbeat watcher and a
+# foreign participant's control flood), and a short run of it as a test:
+# 90 s, judged after 30 s of warm-up. The documented run is 30 minutes
+# (docs/deployment.md). Not in the sanitizer builds: ASan's quarantine and
+# TSan's shadow memory grow RSS by design, so flatness means nothing there.
+add_executable(navsafe_test_soak_peer ${CMAKE_CURRENT_SOURCE_DIR}/soak_peer_main.cpp)
+target_link_libraries(navsafe_test_soak_peer PRIVATE navsafe::server navsafe::client GTest::gtest)
+target_compile_options(navsafe_test_soak_peer PRIVATE ${NAVSAFE_WARNINGS})
+target_compile_definitions(navsafe_test_soak_peer PRIVATE ${NAVSAFE_SERVER_TEST_DEFS})
+target_include_directories(navsafe_test_soak_peer PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+if(TARGET navsafe-eval AND NOT NAVSAFE_SANITIZE AND NOT NAVSAFE_TSAN)
+  add_test(NAME soak_short
+           COMMAND env NAVSAFE_BUILD_DIR=${PROJECT_BINARY_DIR} NAVSAFE_SOAK_WARMUP=30
+                   NAVSAFE_SOAK_PERIOD=3 NAVSAFE_SOAK_OUT=${CMAKE_CURRENT_BINARY_DIR}/soak_short
+                   bash ${PROJECT_SOURCE_DIR}/scripts/soak.sh 90)
+  set_tests_properties(soak_short PROPERTIES LABELS "integration;soak" TIMEOUT 300)
+  add_dependencies(navsafe_test_soak_peer navsafe-server navsafe-example-planner navsafe-eval)
+endif()
