@@ -182,12 +182,27 @@ Status RecordEntryReader::Next(record::RecordEntry* e, bool* end, bool* truncate
   }
   e->Clear();
   if (version_ == 1) {
-    bool clean_eof = false;
-    if (!google::protobuf::util::ParseDelimitedFromZeroCopyStream(e, in_, &clean_eof)) {
+    // Length-delimited entries. The length is bounded like version 2's: an
+    // unbounded one let a 33-byte file make protobuf reserve ~50 MB for a
+    // string it declared (found by record_fuzz).
+    google::protobuf::io::CodedInputStream cis(in_);
+    const int start = cis.CurrentPosition();
+    uint32_t len = 0;
+    if (!cis.ReadVarint32(&len)) {
       *end = true;
-      *truncated = !clean_eof;
+      *truncated = cis.CurrentPosition() != start;
       return Status::Ok();
     }
+    if (len > kMaxRecordEntryBytes) {
+      return Status::Corrupt(name_ + ": entry " + std::to_string(entries_) + ": length " +
+                             std::to_string(len) + " is impossible");
+    }
+    const auto limit = cis.PushLimit(int(len));
+    if (!e->ParseFromCodedStream(&cis) || !cis.ConsumedEntireMessage()) {
+      *end = *truncated = true;
+      return Status::Ok();
+    }
+    cis.PopLimit(limit);
     ++entries_;
     return Status::Ok();
   }

@@ -142,6 +142,38 @@ TEST(RecordV2Test, VersionOneFilesAreStillRead) {
   EXPECT_EQ(eps.size(), 2u);
 }
 
+// A version-1 entry whose length is beyond any entry's is corrupt, like in
+// version 2; it used to be parsed under that length, so that a 33-byte file
+// (found by record_fuzz) made protobuf reserve ~50 MB for a string it
+// declared, per read.
+TEST(RecordV2Test, VersionOneEntryLengthIsBounded) {
+  const std::string path = TempPath("v1-huge.navrec");
+  {
+    std::ofstream o(path, std::ios::binary | std::ios::trunc);
+    // Length 2^31 - 1, then field 5 (length-delimited) claiming ~70 MB.
+    const unsigned char b[] = {0xff, 0xff, 0xff, 0xff, 0x07, 0x2a, 0xff, 0xff, 0xa4, 0x21, 0x00};
+    o.write(reinterpret_cast<const char*>(b), sizeof(b));
+  }
+  std::vector<EpisodeRecord> eps;
+  bool truncated = false;
+  const Status st = ReadRecords(path, &eps, &truncated);
+  ASSERT_FALSE(st.ok());
+  EXPECT_NE(st.message().find("is impossible"), std::string::npos) << st.ToString();
+  // A v1 file cut inside an entry still reads as truncated.
+  {
+    std::ofstream o(path, std::ios::binary | std::ios::trunc);
+    record::RecordEntry h;
+    h.mutable_header()->set_seed(7);
+    ASSERT_TRUE(google::protobuf::util::SerializeDelimitedToOstream(h, &o));
+    const unsigned char cut[] = {0x10, 0x0a};  // 16 bytes announced, 1 there
+    o.write(reinterpret_cast<const char*>(cut), sizeof(cut));
+  }
+  ASSERT_TRUE(ReadRecords(path, &eps, &truncated).ok());
+  EXPECT_TRUE(truncated);
+  ASSERT_EQ(eps.size(), 1u);
+  EXPECT_EQ(eps[0].header.seed(), 7u);
+}
+
 TEST(RecordV2Test, AFullDiskIsAWriteError) {
   auto m = LoadProfile("paper");
   VecEnvOptions opt;
