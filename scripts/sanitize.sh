@@ -51,7 +51,14 @@ if [[ ",$JOBS," == *,asan,* ]]; then
   t=$(date +%s)
   (
     cd build-asan
-    export ASAN_OPTIONS="detect_leaks=1:abort_on_error=0:exitcode=23:strict_string_checks=1"
+    # new_delete_type_mismatch=0: a bug of Fast DDS 2.9.1 itself, not ours.
+    # Every DataReader it deletes (at any participant's shutdown) frees its
+    # StatisticsReaderImpl (64 bytes, allocated in the library's
+    # statistics build) through RTPSReader's destructor as a 56-byte type;
+    # ASan reports new-delete-type-mismatch inside libfastrtps.so.2.9 and
+    # aborts every DDS process. ASan's suppression files cannot name this
+    # check, so it is turned off; every other ASan check stays on.
+    export ASAN_OPTIONS="detect_leaks=1:abort_on_error=0:exitcode=23:strict_string_checks=1:new_delete_type_mismatch=0"
     export LSAN_OPTIONS="suppressions=$SUPP/lsan.supp:print_suppressions=0"
     export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1:suppressions=$SUPP/ubsan.supp"
     ctest --output-on-failure --timeout 600 -j2 ${NAVSAFE_ASAN_TESTS:+-R "$NAVSAFE_ASAN_TESTS"}
