@@ -12,13 +12,14 @@
 # (configs/training/sz_zone.pbtxt).
 # With --init CKPT, stage a is replaced by a warm start from CKPT's weights
 # (a policy with the same network, e.g. a dz generalist for sz) and the
-# chain runs b–e only.
+# chain runs b–e only. --until STAGE stops after that stage (the shipped sz:
+# --init the dz generalist --until b).
 #
 # --overlay FILE adds an env overlay to stages b–e (the shipped generalists:
 # configs/training/generalist_margins.pbtxt, margins per class).
 #
 #   bash scripts/train_generalist.sh VARIANT PROFILE OUT [--init CKPT]
-#        [--overlay FILE] [--threads 1|2] [--from a|b|c|d|e]
+#        [--overlay FILE] [--threads 1|2] [--from a|b|c|d|e] [--until a|b|c|d|e]
 #   e.g. bash scripts/train_generalist.sh raw table1 runs/gen_raw
 #
 # Training seeds only (31, 33, … per stage); nothing is shipped
@@ -35,13 +36,14 @@ if [ $# -lt 3 ]; then
 fi
 VARIANT="$1" PROFILE="$2" OUT="$3"
 shift 3
-INIT="" THREADS=1 FROM=a EXTRA=""
+INIT="" THREADS=1 FROM=a UNTIL=e EXTRA=""
 while [ $# -gt 0 ]; do
   case "$1" in
     --init) INIT="$2"; shift 2 ;;
     --threads) THREADS="$2"; shift 2 ;;
     --overlay) EXTRA="$EXTRA,$2"; shift 2 ;;
     --from) FROM="$2"; shift 2 ;;
+    --until) UNTIL="$2"; shift 2 ;;
     *) echo "train_generalist.sh: unknown option $1" >&2; exit 2 ;;
   esac
 done
@@ -57,7 +59,7 @@ cd "$ROOT"
 stage() {  # name seed total agent_config env resume_or_init flag
   local name="$1" seed="$2" total="$3" agent="$4" env="$5" from_flag="$6" from_ckpt="$7"
   local dir="${OUT}_$name"
-  if [[ "$name" < "$FROM" ]]; then return 0; fi
+  if [[ "$name" < "$FROM" ]] || [[ "$name" > "$UNTIL" ]]; then return 0; fi
   local args=(train --env "$env" --variant "$VARIANT" --agent "$agent" --out-dir "$dir"
     --total-steps "$total" --seed "$seed" --threads "$THREADS")
   if [ -f "$dir/latest.ckpt" ]; then
@@ -83,4 +85,4 @@ base=$([ -z "$INIT" ] && echo 24 || echo 12)
 stage c 35 $(((base + 12) * M)) "$FINE" "$E,$T/suite.pbtxt$EXTRA" --resume "${OUT}_b/latest.ckpt"
 stage d 37 $(((base + 24) * M)) "$FINE" "$E,$T/suite.pbtxt$EXTRA" --resume "${OUT}_c/latest.ckpt"
 stage e 39 $(((base + 36) * M)) "$FINE" "$E,$T/suite.pbtxt$EXTRA" --resume "${OUT}_d/latest.ckpt"
-echo "== chain done: ${OUT}_e/latest.ckpt"
+echo "== chain done: ${OUT}_$UNTIL/latest.ckpt"

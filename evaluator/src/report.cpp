@@ -515,7 +515,7 @@ std::string SuiteBars(const std::vector<AggregateResult>& rs,
     }
     if (const AggregateResult* f = Find(floors, sets[k], ""); f != nullptr && f->complete > 0) {
       const double fy = ax.Y(100.0 * f->success_rate.value);
-      s.Line(gx - group * 0.05, fy, gx + group * 0.85, fy, "#000", 1.6, "5,3");
+      s.Line(gx - group * 0.05, fy, gx + group * 0.85, fy, "#000", 1.6, "7,4");
     }
     s.Text(ax.left + group * (double(k) + 0.5), ax.top + ax.height + 16, sets[k], 11, "end", "#222",
            -30);

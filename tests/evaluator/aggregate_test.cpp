@@ -570,6 +570,13 @@ TEST(SemanticExcessTest, ExcessOverTheBaselineAndTheShareTheShuffleRemoves) {
   EXPECT_EQ(plain[0].shuffled_m.n, 0);
   EXPECT_TRUE(std::isnan(plain[0].removed_share));
   EXPECT_NE(SemanticExcessMarkdown({{"dz", plain}}).find("| – | – |"), std::string::npos);
+  // An excess below 5 cm has no share.
+  const std::vector<EpisodeResult> close = {OneClass(1, 0, 1.0), OneClass(1, 2, 1.13),
+                                            OneClass(2, 0, 2.0), OneClass(2, 2, 2.13)};
+  const auto tiny = PairedSemanticExcess(close, shuffled, baseline);
+  ASSERT_EQ(tiny.size(), 1u);
+  EXPECT_NEAR(tiny[0].excess_m.value, 0.03, 1e-9);
+  EXPECT_TRUE(std::isnan(tiny[0].removed_share));
   // A planner no different from the baseline: no excess, no share.
   const auto same = PairedSemanticExcess(baseline, shuffled, baseline);
   ASSERT_EQ(same.size(), 1u);

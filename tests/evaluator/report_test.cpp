@@ -180,7 +180,7 @@ TEST(Report, SeveralSetsGetTheSuiteFigureAndTable) {
   EXPECT_NE(html.find("aria-label=\"success per set\""), std::string::npos);
   EXPECT_NE(html.find("<title>dz crowd-fast: 80.0 % of 100 [75.0, 85.0]</title>"),
             std::string::npos);
-  EXPECT_EQ(Count(html, "stroke-dasharray=\"5,3\""), 1u);  // flows has a floor, fast none
+  EXPECT_EQ(Count(html, "stroke-dasharray=\"7,4\""), 1u);  // flows has a floor, fast none
   const std::string md = SuiteTableMarkdown(in.results, in.floors);
   EXPECT_NE(
       md.find("| crowd-flows | raw | 100 | 60.0 [55.0, 65.0] | 40.0 | 0.0 | 1.80 | – | – | 15.0 |"),
@@ -194,8 +194,8 @@ TEST(Report, SeveralSetsGetTheSuiteFigureAndTable) {
   const size_t t1 = html.find("<h2>Table I");
   ASSERT_NE(t1, std::string::npos);
   const std::string table_one = html.substr(t1, html.find("<h2>", t1 + 4) - t1);
-  EXPECT_EQ(Count(table_one, "<td>dz</td>"), 1u) << table_one;
-  EXPECT_EQ(Count(table_one, "<td>raw</td>"), 1u) << table_one;
+  EXPECT_NE(table_one.find("crowd-flows"), std::string::npos) << table_one;
+  EXPECT_EQ(table_one.find("crowd-fast"), std::string::npos) << table_one;
   // One set: no suite section.
   in.results.resize(2);
   EXPECT_EQ(RenderReport(in).find("Sets and families"), std::string::npos);

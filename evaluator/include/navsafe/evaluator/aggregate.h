@@ -161,7 +161,9 @@ std::string ShuffleEffectsMarkdown(
 // planner's gap d_a − d_b), G_baseline, the excess G − G_baseline with its t
 // interval, G_shuffled, and the share of the excess that the shuffle
 // removes, (G − G_shuffled) ÷ (G − G_baseline) (NaN when the excess is
-// below 1 mm or no shuffled view is given).
+// below kMinExcessForShareM or no shuffled view is given: a share of an
+// excess of a few millimetres says nothing).
+constexpr double kMinExcessForShareM = 0.05;
 struct SemanticExcess {
   std::string a, b;  // class names: gap = d_a − d_b
   Estimate truth_m, baseline_m, excess_m;
