@@ -20,6 +20,7 @@ set_target_properties(navsafe_server_proto PROPERTIES POSITION_INDEPENDENT_CODE 
 
 add_library(navsafe_server STATIC
   src/env_host.cpp
+  src/round_engine.cpp
   src/step_pool.cpp
   src/server_config.cpp
   src/sim_server.cpp

@@ -387,7 +387,7 @@ bool EnvHost::Resume(int i, EnvOutput* out) {
 }
 
 ActionVerdict EnvHost::Offer(int i, uint64_t episode_id, uint32_t step, const Action& a,
-                             const dds::GuidPrefix& sender) {
+                             const PeerId& sender) {
   ++counters_.actions_received;
   auto verdict = [this](ActionVerdict v) {
     switch (v) {

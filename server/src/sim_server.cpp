@@ -22,8 +22,7 @@
 #include "navsafe/common/model.h"
 #include "navsafe/idl/shm_lockstep.h"
 #include "navsafe/msg/protocolPubSubTypes.h"
-#include "navsafe/server/env_host.h"
-#include "navsafe/server/step_pool.h"
+#include "navsafe/server/round_engine.h"
 
 namespace navsafe {
 namespace server {
@@ -38,6 +37,17 @@ constexpr int64_t kNsPerS = 1000000000;
 // Envs per shared-memory message of a round of all of a client's channel
 // envs.
 constexpr int kShmRowsPerFlush = 4;
+
+TimeoutPolicy ToEngine(server_config::TimeoutPolicy p) {
+  switch (p) {
+    case server_config::TIMEOUT_STOP:
+      return TimeoutPolicy::kStop;
+    case server_config::TIMEOUT_ABORT:
+      return TimeoutPolicy::kAbort;
+    default:
+      return TimeoutPolicy::kHold;
+  }
+}
 
 int64_t SecondsToNs(double s) { return static_cast<int64_t>(std::llround(s * 1e9)); }
 
@@ -56,7 +66,12 @@ bool LogBudget(uint64_t* n) {
 
 // ---------------------------------------------------------------- Impl ----
 
-class SimServer::Impl {
+// The DDS adapter around the RoundEngine: DDS entities, listeners, the
+// inbox, the reply table, the status topic and the shared-memory channel.
+// Each transport (per-env topics, batch topics, channel) decodes an action
+// once into an ActionIn; controls become ControlRequests; what the engine
+// publishes goes out through RoundTransport.
+class SimServer::Impl : private RoundTransport {
  public:
   explicit Impl(const ResolvedServerConfig& cfg) : cfg_(cfg) {}
   ~Impl();
@@ -69,15 +84,8 @@ class SimServer::Impl {
   uint64_t instance() const { return instance_; }
 
  private:
-  // Samples handed over by listeners.
-  struct ActionIn {
-    uint32_t env = 0;
-    uint64_t episode = 0;
-    uint32_t step = 0;
-    Action a;
-    GuidPrefix sender{};
-    bool other_server = false;
-  };
+  // Samples handed over by listeners (actions for another server are
+  // counted by the listener and never reach the inbox).
   struct ControlIn {
     msg::Control c;
     GuidPrefix sender{};
@@ -122,7 +130,10 @@ class SimServer::Impl {
     int refs = 0;
   };
 
-  // Listeners: hand data over, never run the simulation.
+  // Listeners decode samples and hand them over. A listener may then run a
+  // lockstep round itself (Deliver: inline rounds, under round_mu_, when no
+  // other round runs) — that is where most lockstep steps happen; controls,
+  // participant news and real-time ticks go to the control thread.
   class ActionListener : public fdds::DataReaderListener {
    public:
     explicit ActionListener(Impl* s) : s_(s) {}
@@ -184,21 +195,19 @@ class SimServer::Impl {
   void OnParticipantLost(const GuidPrefix& p);
   void OnParticipantFound(const GuidPrefix& p);
 
-  // Control logic: one round over an inbox (controls, actions, timeouts,
-  // ticks, stepping, publishing). Runs under round_mu_, on the control
-  // thread or inline on the DDS thread that delivered lockstep actions.
+  // One round over an inbox: participant news, controls and actions into
+  // the engine, then its FinishRound (timeouts or tick, stepping,
+  // publishing), replies aged, the status. Runs under round_mu_, on the
+  // control thread or inline on the DDS thread that delivered lockstep
+  // actions.
   void RunRound(Inbox& in);
   // Listener side of a lockstep action: runs the round inline when no other
   // round is running, else wakes the control thread.
   void Deliver();
+  // Decodes one action sample's fields (all three transports).
+  static ActionIn Decode(uint32_t env, uint64_t episode, uint32_t step, double v_mps,
+                         double w_radps, const GuidPrefix& sender);
   Status CheckIdFree();
-  void HandleLost(const GuidPrefix& p);
-  // A participant reported gone: an owner's loss waits client_lost_grace_s
-  // for a sign of life from its prefix (Alive) before HandleLost.
-  void Lost(const GuidPrefix& p, int64_t now);
-  void Alive(const GuidPrefix& p);
-  void ApplyDueLosses(int64_t now);
-  bool Owns(const GuidPrefix& p) const;
   void HandleControl(const ControlIn& in);
   // shm_epoch: the channel grant made for this control (0: none), reported
   // even when part of a RESET failed (the envs that did reset use it).
@@ -214,34 +223,33 @@ class SimServer::Impl {
   void WriteReply(const msg::ControlReply& r);
   // Counts (and logs, within a budget) a DDS write that failed.
   void WriteFailed(const char* what);
-  void HandleAction(const ActionIn& in, int64_t now);
-  void CheckTimeouts(int64_t now);
-  void Tick(int64_t now);
-  void StepReady();
-  void Emit(int i, const GuidPrefix* gate, int64_t now);
-  void Publish(int i, EnvOutput& o, int64_t now);
   void PublishRow(int i, EnvOutput& o, int r);
   void FlushBatch();  // the observation and world-state batches of the round
   // Sends the world-state batch when it is full or old enough, or now.
   void FlushWorldBatch(bool force);
-  void CheckGates(int64_t now, bool force);
   void PublishStatus(msg::ServerState state);
   int64_t NextDeadline(int64_t now) const;
   bool Matched(bool batched, const GuidPrefix& p);
-  void PrepareOutput(int i);
   void Shutdown();
-  // Shared-memory channel: the thread that takes action batches from it;
-  // a grant to a client (round state, under shm_mu_ for the thread).
+  // Shared-memory channel: the thread that takes action batches from it.
   void ShmLoop();
-  bool GrantShm(const GuidPrefix& client);
-  void RevokeShm(const char* why);
-  // The current grant's epoch (0: none); in rounds.
-  uint64_t ShmEpoch() const { return shm_ ? shm_->epoch() : 0; }
+
+  // RoundTransport (round state).
+  void PrepareOutput(int env, EnvOutput* o) override;
+  void Publish(int env, EnvOutput& o) override;
+  bool CanReach(int, bool batched, const PeerId& peer) override { return Matched(batched, peer); }
+  void Flush() override { FlushBatch(); }
+  void BeginSteppedPublish(const std::vector<int>& envs) override;
+  void SteppedEnvPublished(int env) override;
+  uint64_t GrantChannel(const PeerId& peer) override;
+  void RevokeChannel(const char* why) override;
+  bool KnowsPeer(const PeerId& p) override;
+  void ForgetPeer(const PeerId& p) override { ForgetParticipant(p); }
 
   ResolvedServerConfig cfg_;
   std::shared_ptr<Model> model_;
-  std::unique_ptr<EnvHost> host_;
-  std::unique_ptr<StepPool> pool_;
+  std::unique_ptr<RoundEngine> engine_;
+  const EnvHost* host_ = nullptr;  // engine_'s
   bool realtime_ = false;
   uint64_t instance_ = 0;
   uint64_t start_time_ns_ = 0;
@@ -298,22 +306,11 @@ class SimServer::Impl {
   std::atomic<bool> inline_rounds_{false};
   Inbox listener_in_;
 
-  // Control-thread state.
-  std::vector<EnvOutput> out_;
-  std::vector<EnvOutput> gated_out_;
-  std::vector<bool> gated_;
-  std::vector<GuidPrefix> gate_prefix_;
-  std::vector<int64_t> gate_deadline_;
-  std::vector<int64_t> published_ns_;  // lockstep: when the obs to answer went out (0 = none)
-  std::vector<int64_t> command_ns_;    // real time: when the latest command arrived
-  std::vector<bool> stale_counted_;    // real time: its staleness is counted
+  // Round state (the adapter's part).
   std::vector<uint64_t> world_count_;
-  std::vector<int> ready_;
-  std::vector<msg::ActionSource> ready_source_;
-  std::vector<bool> is_ready_;
+  int shm_per_flush_ = 0;    // channel rows per message this round; 0: one message
+  int shm_since_flush_ = 0;  // channel envs published since the last message
   int64_t next_status_ns_ = 0;
-  int64_t next_tick_ns_ = 0;
-  int64_t tick_ns_ = 0;
   uint64_t heartbeat_seq_ = 0;
   uint64_t batch_seq_ = 0;
   msg::Observation obs_sample_;
@@ -330,25 +327,20 @@ class SimServer::Impl {
   msg::ServerStatus status_sample_;
   std::map<ReplyKey, ReplyEntry> replies_;
   std::map<std::string, ReplyInstance> reply_instances_;  // per client id
-  // Owners reported gone: when their loss applies (client_lost_grace_s).
-  std::map<GuidPrefix, int64_t> pending_lost_;
   int64_t next_age_ns_ = 0;
   // Server-level counters (control thread, except samples_lost_).
   uint64_t controls_received_ = 0;
   uint64_t controls_rejected_ = 0;
-  uint64_t clients_lost_ = 0;
-  uint64_t other_server_actions_ = 0;
+  std::atomic<uint64_t> other_server_actions_{0};  // counted by the listeners
   uint64_t writes_failed_ = 0;
-  uint64_t takeovers_ = 0;
-  uint64_t lost_deferred_ = 0;
-  uint64_t log_rejected_ = 0, log_write_ = 0, log_timeout_ = 0;
+  uint64_t log_rejected_ = 0, log_write_ = 0;
   std::atomic<uint64_t> samples_lost_{0};
 
   // Shared-memory lockstep channel (docs/protocol.md): the offer segment
   // (advertised, no data) and the current grant's data segment (its epoch
   // is the grant's). shm_ and shm_owner_ change in rounds, under shm_mu_
-  // (the channel thread reads them); shm_env_ and shm_writer_ are round
-  // state.
+  // (the channel thread reads them); shm_writer_ is round state. Which
+  // envs use the grant is the engine's (on_channel).
   std::unique_ptr<shm::Segment> shm_offer_;
   shm::Spec shm_spec_;
   std::shared_ptr<shm::Segment> shm_;
@@ -359,7 +351,6 @@ class SimServer::Impl {
   std::condition_variable shm_cv_;
   uint64_t shm_last_epoch_ = 0;  // the latest grant's (epochs count from 1)
   GuidPrefix shm_owner_{};
-  std::vector<uint8_t> shm_env_;
   std::unique_ptr<shm::ObsWriter> shm_writer_;  // rows into shm_'s ring
   uint64_t shm_grants_ = 0;
   uint64_t shm_fallbacks_ = 0;
@@ -375,21 +366,31 @@ SimServer::Impl::~Impl() {
 
 // ------------------------------------------------------------- listeners --
 
+ActionIn SimServer::Impl::Decode(uint32_t env, uint64_t episode, uint32_t step, double v_mps,
+                                 double w_radps, const GuidPrefix& sender) {
+  ActionIn a;
+  a.env = env;
+  a.episode = episode;
+  a.step = step;
+  a.a.v_mps = v_mps;
+  a.a.w_radps = w_radps;
+  a.sender = sender;
+  return a;
+}
+
 void SimServer::Impl::OnActions(fdds::DataReader* r) {
   fdds::SampleInfo info;
   std::vector<ActionIn> got;
   std::unique_lock<std::mutex> take(take_action_mu_);
   while (r->take_next_sample(&action_sample_, &info) == ReturnCode_t::RETCODE_OK) {
     if (!info.valid_data) continue;
-    ActionIn a;
-    a.env = action_sample_.env_id();
-    a.episode = action_sample_.episode_id();
-    a.step = action_sample_.step();
-    a.a.v_mps = action_sample_.v_mps();
-    a.a.w_radps = action_sample_.w_radps();
-    a.sender = SenderOf(info);
-    a.other_server = action_sample_.server_id() != cfg_.server_id.c_str();
-    got.push_back(a);
+    if (action_sample_.server_id() != cfg_.server_id.c_str()) {
+      ++other_server_actions_;
+      continue;
+    }
+    const msg::Action& s = action_sample_;
+    got.push_back(
+        Decode(s.env_id(), s.episode_id(), s.step(), s.v_mps(), s.w_radps(), SenderOf(info)));
   }
   take.unlock();
   if (got.empty()) return;
@@ -425,18 +426,14 @@ void SimServer::Impl::OnActionBatches(fdds::DataReader* r) {
   while (r->take_next_sample(&action_batch_sample_, &info) == ReturnCode_t::RETCODE_OK) {
     if (!info.valid_data) continue;
     const GuidPrefix sender = SenderOf(info);
-    const bool other = action_batch_sample_.server_id() != cfg_.server_id.c_str();
+    if (action_batch_sample_.server_id() != cfg_.server_id.c_str()) {
+      other_server_actions_ += action_batch_sample_.actions().size();
+      continue;
+    }
     std::lock_guard<std::mutex> lock(mu_);
     for (const msg::ActionEntry& e : action_batch_sample_.actions()) {
-      ActionIn a;
-      a.env = e.env_id();
-      a.episode = e.episode_id();
-      a.step = e.step();
-      a.a.v_mps = e.v_mps();
-      a.a.w_radps = e.w_radps();
-      a.sender = sender;
-      a.other_server = other;
-      inbox_.actions.push_back(a);
+      inbox_.actions.push_back(
+          Decode(e.env_id(), e.episode_id(), e.step(), e.v_mps(), e.w_radps(), sender));
     }
     any = true;
   }
@@ -531,21 +528,26 @@ Status SimServer::Impl::Init() {
   ho.realtime = realtime_;
   ho.scenario_dir = cfg_.scenario_dir;
   ho.state_hash = c.state_hash();
-  host_ = std::make_unique<EnvHost>(model_, ho);
-  NAVSAFE_RETURN_IF_ERROR(host_->Init());
-  pool_ = std::make_unique<StepPool>(std::min(c.threads(), c.num_envs()));
+  EngineOptions eo;
+  eo.realtime = realtime_;
+  eo.realtime_rate_hz = c.realtime_rate_hz();
+  eo.realtime_autostart = c.realtime_autostart();
+  eo.action_timeout_s = c.action_timeout_s();
+  eo.timeout_policy = ToEngine(c.timeout_policy());
+  eo.command_timeout_s = c.command_timeout_s();
+  eo.lost_policy = c.client_lost_policy() == server_config::CLIENT_LOST_RESET ? LostPolicy::kReset
+                                                                              : LostPolicy::kPause;
+  eo.client_lost_grace_s = c.client_lost_grace_s();
+  eo.match_wait_s = c.match_wait_s();
+  eo.allow_takeover = c.allow_takeover();
+  eo.threads = c.threads();
+  RoundTransport* transport = this;
+  engine_ =
+      std::make_unique<RoundEngine>(model_, ho, eo, transport, [] { return dds::MonotonicNs(); });
+  NAVSAFE_RETURN_IF_ERROR(engine_->Init());
+  host_ = &engine_->host();
   const int k = c.num_envs();
-  out_.resize(k);
-  gated_out_.resize(k);
-  gated_.assign(k, false);
-  gate_prefix_.assign(k, GuidPrefix{});
-  gate_deadline_.assign(k, 0);
-  published_ns_.assign(k, 0);
-  command_ns_.assign(k, 0);
-  stale_counted_.assign(k, false);
   world_count_.assign(k, 0);
-  is_ready_.assign(k, false);
-  shm_env_.assign(size_t(k), 0);
 
   // DDS: participant, discovery topic in the experiment partition.
   dds::DdsOptions o = cfg_.dds;
@@ -691,9 +693,7 @@ bool SimServer::Impl::Matched(bool batched, const GuidPrefix& p) {
   return m.count(p) != 0;
 }
 
-void SimServer::Impl::PrepareOutput(int i) {
-  EnvOutput& o = out_[i];
-  o.Clear();
+void SimServer::Impl::PrepareOutput(int i, EnvOutput* o) {
   const int every = cfg_.cfg.world_state_every();
   bool to_env = false, to_batch = false;
   if (every > 0) {
@@ -701,45 +701,9 @@ void SimServer::Impl::PrepareOutput(int i) {
     to_env = !world_matched_.empty();
     to_batch = !world_batch_matched_.empty();
   }
-  o.want_world = (to_env || to_batch) && (world_count_[i]++ % uint64_t(every) == 0);
+  o->want_world = (to_env || to_batch) && (world_count_[i]++ % uint64_t(every) == 0);
   world_to_env_[i] = to_env;
   world_to_batch_[i] = to_batch;
-}
-
-void SimServer::Impl::Emit(int i, const GuidPrefix* gate, int64_t now) {
-  EnvOutput& o = out_[i];
-  if (o.rows == 0 && !o.has_end && !o.has_start) return;
-  if (gated_[i]) {
-    // An older gated output goes first, whatever its match state.
-    Publish(i, gated_out_[i], now);
-    gated_[i] = false;
-  }
-  if (gate != nullptr && !realtime_ && !Matched(host_->batched(i), *gate)) {
-    // Handshake: the requester's reader has not matched yet; publishing now
-    // would lose this first observation (VOLATILE).
-    out_[i].Own();  // held past this round: no pointers into the env
-    std::swap(out_[i], gated_out_[i]);
-    out_[i].Clear();
-    gated_[i] = true;
-    gate_prefix_[i] = *gate;
-    gate_deadline_[i] = now + SecondsToNs(cfg_.cfg.match_wait_s());
-    return;
-  }
-  Publish(i, o, now);
-}
-
-void SimServer::Impl::CheckGates(int64_t now, bool force) {
-  for (int i = 0; i < host_->num_envs(); ++i) {
-    if (!gated_[i]) continue;
-    const bool matched = Matched(host_->batched(i), gate_prefix_[i]);
-    if (!matched && !force && now < gate_deadline_[i]) continue;
-    if (!matched && !force) {
-      spdlog::warn("env {}: the requester's reader ({}) did not match within {} s; publishing", i,
-                   dds::PrefixToString(gate_prefix_[i]), cfg_.cfg.match_wait_s());
-    }
-    gated_[i] = false;
-    Publish(i, gated_out_[i], now);
-  }
 }
 
 void SimServer::Impl::PublishRow(int i, EnvOutput& o, int r) {
@@ -763,7 +727,7 @@ void SimServer::Impl::PublishRow(int i, EnvOutput& o, int r) {
     }
   }
   if (host_->batched(i)) {
-    if (shm_env_[i] && shm_writer_) {
+    if (shm_writer_ && engine_->on_channel(i)) {
       // Straight into the ring; a full ring sends the row over DDS (the
       // client reads both).
       if (float* dst = shm_writer_->AddRow(o.header[r])) {
@@ -788,7 +752,7 @@ void SimServer::Impl::PublishRow(int i, EnvOutput& o, int r) {
   }
 }
 
-void SimServer::Impl::Publish(int i, EnvOutput& o, int64_t now) {
+void SimServer::Impl::Publish(int i, EnvOutput& o) {
   int r = 0;
   if (o.has_end) {
     if (o.rows > 0) PublishRow(i, o, r++);
@@ -804,9 +768,6 @@ void SimServer::Impl::Publish(int i, EnvOutput& o, int64_t now) {
       WriteFailed("episode start event");
   }
   for (; r < o.rows; ++r) PublishRow(i, o, r);
-  // The observation to answer is out: the lockstep timeout clock starts.
-  published_ns_[i] = host_->phase(i) == msg::PHASE_RUNNING ? now : 0;
-  o.Clear();
 }
 
 void SimServer::Impl::FlushWorldBatch(bool force) {
@@ -838,84 +799,9 @@ void SimServer::Impl::FlushBatch() {
   FlushWorldBatch(false);
 }
 
-void SimServer::Impl::HandleLost(const GuidPrefix& p) {
-  bool owned = false;
-  const int64_t now = dds::MonotonicNs();
-  for (int i = 0; i < host_->num_envs(); ++i) {
-    const Owner& o = host_->owner(i);
-    if (!o.set || o.prefix != p) continue;
-    owned = true;
-    shm_env_[i] = 0;
-    spdlog::warn("env {}: client '{}' lost; {}", i, o.client_id,
-                 cfg_.cfg.client_lost_policy() == server_config::CLIENT_LOST_RESET ? "resetting"
-                                                                                   : "pausing");
-    if (gated_[i]) {
-      gated_[i] = false;
-      Publish(i, gated_out_[i], now);
-    }
-    if (cfg_.cfg.client_lost_policy() == server_config::CLIENT_LOST_RESET) {
-      PrepareOutput(i);
-      host_->Abort(i, &out_[i]);
-      host_->ClearOwner(i);
-      Emit(i, nullptr, now);
-    } else {
-      host_->Pause(i);
-      host_->ClearOwner(i);
-    }
-    published_ns_[i] = 0;
-  }
-  if (owned) ++clients_lost_;
-  if (ShmEpoch() != 0 && shm_owner_ == p) RevokeShm("its client was lost");
-}
-
-bool SimServer::Impl::Owns(const GuidPrefix& p) const {
-  for (int i = 0; i < host_->num_envs(); ++i) {
-    if (host_->owner(i).set && host_->owner(i).prefix == p) return true;
-  }
-  return ShmEpoch() != 0 && shm_owner_ == p;
-}
-
-void SimServer::Impl::Lost(const GuidPrefix& p, int64_t now) {
-  const bool owner = Owns(p);
-  if (!owner && replies_.lower_bound(ReplyKey{p, ""}) == replies_.end()) return;
-  if (!owner && (replies_.lower_bound(ReplyKey{p, ""})->first.prefix != p)) return;
-  // Without DDS Security any process may take a live client's GUID prefix;
-  // when such a participant leaves, Fast DDS reports the prefix gone. The
-  // real owner announces itself every second (and sends samples): wait for
-  // that before dropping it.
-  const double grace = cfg_.cfg.client_lost_grace_s();
-  if (grace <= 0.0) {
-    HandleLost(p);
-    ForgetParticipant(p);
-    return;
-  }
-  if (pending_lost_.emplace(p, now + SecondsToNs(grace)).second) {
-    spdlog::info("participant {} reported gone; {} in {} s unless it shows life",
-                 dds::PrefixToString(p), owner ? "its envs go" : "its replies are forgotten",
-                 grace);
-  }
-}
-
-void SimServer::Impl::Alive(const GuidPrefix& p) {
-  if (pending_lost_.erase(p) == 0) return;
-  ++lost_deferred_;
-  spdlog::warn(
-      "participant {} was reported gone but is alive (another participant with its GUID "
-      "prefix left?): it keeps its envs",
-      dds::PrefixToString(p));
-}
-
-void SimServer::Impl::ApplyDueLosses(int64_t now) {
-  for (auto it = pending_lost_.begin(); it != pending_lost_.end();) {
-    if (it->second > now) {
-      ++it;
-      continue;
-    }
-    const GuidPrefix p = it->first;
-    it = pending_lost_.erase(it);
-    HandleLost(p);
-    ForgetParticipant(p);
-  }
+bool SimServer::Impl::KnowsPeer(const PeerId& p) {
+  auto it = replies_.lower_bound(ReplyKey{p, ""});
+  return it != replies_.end() && it->first.prefix == p;
 }
 
 void SimServer::Impl::WriteFailed(const char* what) {
@@ -1030,7 +916,7 @@ void SimServer::Impl::HandleControl(const ControlIn& in) {
     ++controls_rejected_;  // not for us (a client publishing in our partition by mistake)
     return;
   }
-  Alive(in.sender);
+  engine_->PeerAlive(in.sender);
   // Retries carry the same request id: answer again, do not redo.
   const std::string client = c.client_id().c_str();
   if (auto it = replies_.find(ReplyKey{in.sender, client});
@@ -1039,257 +925,27 @@ void SimServer::Impl::HandleControl(const ControlIn& in) {
     if (c.request_id() == it->second.request_id) WriteReply(it->second.reply);
     return;
   }
-  const int k = host_->num_envs();
-  std::vector<uint32_t> envs;
-  if (c.env_ids().empty()) {
-    for (int i = 0; i < k; ++i) envs.push_back(uint32_t(i));
-  } else {
-    std::vector<bool> seen(k, false);
-    for (uint32_t e : c.env_ids()) {
-      if (e >= uint32_t(k)) {
-        return Reply(in, false,
-                     "env id " + std::to_string(e) + " is out of [0, " + std::to_string(k) + ")",
-                     {});
-      }
-      if (seen[e]) return Reply(in, false, "env id " + std::to_string(e) + " is listed twice", {});
-      seen[e] = true;
-      envs.push_back(e);
-    }
-  }
-  const bool owned_cmd = c.command() == msg::CONTROL_RESET || c.command() == msg::CONTROL_PAUSE ||
-                         c.command() == msg::CONTROL_RESUME || c.command() == msg::CONTROL_RELEASE;
-  // A scheduling reset leaves the owner in place: it may start the next
-  // episode of an env someone else drives, but not cut a running one short.
-  const bool keep_owner = c.command() == msg::CONTROL_RESET && c.keep_owner();
-  if (keep_owner && !c.takeover()) {
-    for (uint32_t e : envs) {
-      const Owner& o = host_->owner(int(e));
-      if (o.set && o.prefix != in.sender && host_->phase(int(e)) == msg::PHASE_RUNNING) {
-        return Reply(in, false,
-                     "env " + std::to_string(e) + " is running an episode of client '" +
-                         o.client_id + "' (a keep_owner reset waits for its end, or set takeover)",
-                     {});
-      }
-    }
-  } else if (owned_cmd && !c.takeover()) {
-    for (uint32_t e : envs) {
-      const Owner& o = host_->owner(int(e));
-      if (o.set && o.prefix != in.sender) {
-        return Reply(in, false,
-                     "env " + std::to_string(e) + " is owned by client '" + o.client_id +
-                         "' (set takeover to take it)",
-                     {});
-      }
-    }
-  }
-  // Takeover is never silent: refused where the config forbids it, else
-  // logged and counted per env taken from another live owner. Without DDS
-  // Security any participant may set the flag (docs/deployment.md).
-  if (c.takeover() && (owned_cmd || keep_owner)) {
-    std::vector<uint32_t> taken;
-    for (uint32_t e : envs) {
-      const Owner& o = host_->owner(int(e));
-      if (o.set && o.prefix != in.sender &&
-          (!keep_owner || host_->phase(int(e)) == msg::PHASE_RUNNING))
-        taken.push_back(e);
-    }
-    if (!taken.empty() && !cfg_.cfg.allow_takeover()) {
-      return Reply(in, false,
-                   "env " + std::to_string(taken[0]) + " is owned by client '" +
-                       host_->owner(int(taken[0])).client_id +
-                       "' and this server refuses takeover (allow_takeover: false)",
-                   {});
-    }
-    for (uint32_t e : taken) {
-      ++takeovers_;
-      spdlog::warn("env {}: takeover by client '{}' ({}) from client '{}' ({}), command {}", e,
-                   client, dds::PrefixToString(in.sender), host_->owner(int(e)).client_id,
-                   dds::PrefixToString(host_->owner(int(e)).prefix), int(c.command()));
-    }
-  }
-  const int64_t now = dds::MonotonicNs();
-  Owner owner;
-  owner.set = true;
-  owner.prefix = in.sender;
-  owner.client_id = client;
-  switch (c.command()) {
-    case msg::CONTROL_RESET: {
-      ResetRequest r;
-      r.source = c.reset_source();
-      r.seed = c.seed();
-      r.scenario = c.scenario().c_str();
-      r.num_humans = c.num_humans();
-      r.evaluation = c.evaluation();
-      r.request_id = c.request_id();
-      Status st = host_->PrepareReset(&r);
-      if (!st.ok()) return Reply(in, false, st.message(), {});
-      const bool shm = !keep_owner && c.batched() && c.shm() && GrantShm(in.sender);
-      std::string errors;
-      for (uint32_t e : envs) {
-        const int i = int(e);
-        if (gated_[i]) {
-          gated_[i] = false;
-          Publish(i, gated_out_[i], now);
-        }
-        if (!keep_owner) {
-          host_->SetOwner(i, owner);
-          host_->SetBatched(i, c.batched());
-          shm_env_[i] = shm;
-        }
-        PrepareOutput(i);
-        st = host_->Reset(i, r, &out_[i]);
-        if (!st.ok()) errors += "env " + std::to_string(i) + ": " + st.message() + "; ";
-        // The first observation waits for the reader of whoever drives the
-        // env: the sender, or under keep_owner the owner (none: nobody to
-        // wait for).
-        const Owner& drv = host_->owner(i);
-        Emit(i, !keep_owner ? &in.sender : (drv.set ? &drv.prefix : nullptr), now);
-      }
-      return Reply(in, errors.empty(), errors, envs, shm ? ShmEpoch() : 0);
-    }
-    case msg::CONTROL_PAUSE:
-      for (uint32_t e : envs) {
-        host_->Pause(int(e));
-        published_ns_[e] = 0;
-      }
-      return Reply(in, true, "", envs);
-    case msg::CONTROL_RESUME: {
-      const bool shm = c.batched() && c.shm() && GrantShm(in.sender);
-      for (uint32_t e : envs) {
-        const int i = int(e);
-        host_->SetOwner(i, owner);
-        host_->SetBatched(i, c.batched());
-        shm_env_[i] = shm;
-        PrepareOutput(i);
-        if (host_->Resume(i, &out_[i])) Emit(i, &in.sender, now);
-      }
-      return Reply(in, true, "", envs, shm ? ShmEpoch() : 0);
-    }
-    case msg::CONTROL_SET_STAGE: {
-      // The stage of the envs listed (empty: all): each must be the
-      // sender's or nobody's; another client's curriculum is its own.
-      for (uint32_t e : envs) {
-        const Owner& o = host_->owner(int(e));
-        if (o.set && o.prefix != in.sender) {
-          return Reply(in, false,
-                       "env " + std::to_string(e) + " is owned by client '" + o.client_id +
-                           "': only its owner sets its curriculum stage",
-                       {});
-        }
-      }
-      Status st = host_->SetStage(c.stage(), envs);
-      return Reply(in, st.ok(), st.ok() ? "" : st.message(), envs);
-    }
-    case msg::CONTROL_RELEASE:
-      for (uint32_t e : envs) {
-        host_->ClearOwner(int(e));
-        host_->Pause(int(e));
-        published_ns_[e] = 0;
-        shm_env_[e] = 0;
-      }
-      return Reply(in, true, "", envs);
-    default:
-      break;
-  }
-  Reply(in, false, "unknown command " + std::to_string(int(c.command())), {});
+  ControlRequest r;
+  r.command = c.command();
+  r.sender = in.sender;
+  r.client_id = client;
+  r.env_ids.assign(c.env_ids().begin(), c.env_ids().end());
+  r.takeover = c.takeover();
+  r.keep_owner = c.keep_owner();
+  r.batched = c.batched();
+  r.channel = c.shm();
+  r.reset.source = c.reset_source();
+  r.reset.seed = c.seed();
+  r.reset.scenario = c.scenario().c_str();
+  r.reset.num_humans = c.num_humans();
+  r.reset.evaluation = c.evaluation();
+  r.reset.request_id = c.request_id();
+  r.stage = c.stage();
+  const ControlResult res = engine_->Control(r);
+  Reply(in, res.ok, res.error, res.envs, res.channel_epoch);
 }
 
-void SimServer::Impl::HandleAction(const ActionIn& in, int64_t now) {
-  if (in.other_server) {
-    ++other_server_actions_;
-    return;
-  }
-  if (!pending_lost_.empty()) Alive(in.sender);
-  const ActionVerdict v = host_->Offer(int(in.env), in.episode, in.step, in.a, in.sender);
-  if (v != ActionVerdict::kAccepted) {
-    spdlog::debug("action for env {} (episode {}, step {}) dropped: {}", in.env, in.episode,
-                  in.step, VerdictName(v));
-    return;
-  }
-  if (realtime_) {
-    command_ns_[in.env] = now;
-    stale_counted_[in.env] = false;
-    return;
-  }
-  if (!is_ready_[in.env]) {
-    is_ready_[in.env] = true;
-    ready_.push_back(int(in.env));
-    ready_source_.push_back(msg::ACTION_CLIENT);
-  }
-}
-
-void SimServer::Impl::CheckTimeouts(int64_t now) {
-  const double t = cfg_.cfg.action_timeout_s();
-  if (t <= 0.0) return;
-  const int64_t tn = SecondsToNs(t);
-  for (int i = 0; i < host_->num_envs(); ++i) {
-    if (published_ns_[i] == 0 || is_ready_[i] || gated_[i]) continue;
-    if (host_->phase(i) != msg::PHASE_RUNNING || host_->has_pending(i)) continue;
-    if (now - published_ns_[i] < tn) continue;
-    host_->CountTimeout(i);
-    if (LogBudget(&log_timeout_)) {
-      spdlog::warn(
-          "env {}: no action for step {} of episode {} within {} s; policy {} ({} "
-          "timeout(s) so far)",
-          i, host_->step(i), host_->episode_id(i), t,
-          server_config::TimeoutPolicy_Name(cfg_.cfg.timeout_policy()),
-          host_->counters().action_timeouts);
-    }
-    published_ns_[i] = 0;
-    switch (cfg_.cfg.timeout_policy()) {
-      case server_config::TIMEOUT_HOLD:
-      case server_config::TIMEOUT_STOP:
-        is_ready_[i] = true;
-        ready_.push_back(i);
-        ready_source_.push_back(cfg_.cfg.timeout_policy() == server_config::TIMEOUT_HOLD
-                                    ? msg::ACTION_HOLD
-                                    : msg::ACTION_STOP);
-        break;
-      case server_config::TIMEOUT_ABORT: {
-        PrepareOutput(i);
-        host_->Abort(i, &out_[i]);
-        if (host_->options().auto_reset) {
-          Status st = host_->Reset(i, ResetRequest(), &out_[i]);
-          if (!st.ok()) spdlog::error("env {}: reset after timeout failed: {}", i, st.ToString());
-        }
-        Emit(i, nullptr, now);
-        break;
-      }
-    }
-  }
-}
-
-void SimServer::Impl::Tick(int64_t now) {
-  const int64_t stale = SecondsToNs(cfg_.cfg.command_timeout_s());
-  for (int i = 0; i < host_->num_envs(); ++i) {
-    if (host_->phase(i) != msg::PHASE_RUNNING || is_ready_[i]) continue;
-    msg::ActionSource src = msg::ACTION_STOP;
-    if (host_->has_command(i)) {
-      if (now - command_ns_[i] <= stale) {
-        src = msg::ACTION_LATEST;
-      } else if (!stale_counted_[i]) {
-        host_->CountTimeout(i);  // once per command that went stale
-        stale_counted_[i] = true;
-      }
-    }
-    is_ready_[i] = true;
-    ready_.push_back(i);
-    ready_source_.push_back(src);
-  }
-}
-
-void SimServer::Impl::StepReady() {
-  if (ready_.empty()) return;
-  for (int i : ready_) {
-    PrepareOutput(i);
-    // Every env steps once and is emitted before it steps again: its rows
-    // can point into the env (one copy fewer, straight into the ring).
-    out_[i].borrow = true;
-  }
-  pool_->Run(static_cast<int>(ready_.size()), [this](int k) {
-    const int i = ready_[k];
-    host_->Step(i, ready_source_[k], &out_[i]);
-  });
+void SimServer::Impl::BeginSteppedPublish(const std::vector<int>& envs) {
   // The channel's rows are written only after every env of the round has
   // stepped: writing a row stalls on the ring lines the client last read
   // (their ownership moves back across cores), and between env steps those
@@ -1300,25 +956,20 @@ void SimServer::Impl::StepReady() {
   // goes out as one message (FlushBatch): the client reads it while the
   // server steps the next group, and each commit in between would cost the
   // server a cache line the client polls.
-  const int64_t now = dds::MonotonicNs();
-  int per_flush = 0;  // channel rows per message; 0: one message
-  if (shm_writer_) {
-    int in_round = 0, granted = 0;
-    for (int i : ready_) in_round += shm_env_[i];
-    for (uint8_t g : shm_env_) granted += g;
-    if (in_round == granted) per_flush = kShmRowsPerFlush;
+  shm_per_flush_ = 0;
+  shm_since_flush_ = 0;
+  if (!shm_writer_) return;
+  int in_round = 0, granted = 0;
+  for (int i : envs) in_round += engine_->on_channel(i);
+  for (int i = 0; i < host_->num_envs(); ++i) granted += engine_->on_channel(i);
+  if (in_round == granted) shm_per_flush_ = kShmRowsPerFlush;
+}
+
+void SimServer::Impl::SteppedEnvPublished(int i) {
+  if (shm_per_flush_ > 0 && engine_->on_channel(i) && ++shm_since_flush_ == shm_per_flush_) {
+    shm_writer_->Flush();
+    shm_since_flush_ = 0;
   }
-  int since_flush = 0;
-  for (int i : ready_) {
-    Emit(i, nullptr, now);
-    is_ready_[i] = false;
-    if (per_flush > 0 && shm_env_[i] && ++since_flush == per_flush) {
-      shm_writer_->Flush();
-      since_flush = 0;
-    }
-  }
-  ready_.clear();
-  ready_source_.clear();
 }
 
 void SimServer::Impl::PublishStatus(msg::ServerState state) {
@@ -1350,7 +1001,7 @@ void SimServer::Impl::PublishStatus(msg::ServerState state) {
   s.benchmark_set(host_->options().benchmark_set.id);
   s.lidar_first_beam_rad(m.cfg.lidar().first_beam_rad());
   s.lidar_range_max_m(m.cfg.lidar().range_max_m());
-  s.realtime_rate_hz(realtime_ ? double(kNsPerS) / double(tick_ns_ > 0 ? tick_ns_ : kNsPerS) : 0.0);
+  s.realtime_rate_hz(realtime_ ? (engine_->tick_hz() > 0.0 ? engine_->tick_hz() : 1.0) : 0.0);
   s.action_timeout_s(cfg_.cfg.action_timeout_s());
   s.auto_reset(realtime_ || cfg_.cfg.auto_reset());
   s.num_envs(uint32_t(host_->num_envs()));
@@ -1372,11 +1023,12 @@ void SimServer::Impl::PublishStatus(msg::ServerState state) {
   const HostCounters& hc = host_->counters();
   const EnvCounters ec = host_->SumEnvCounters();
   msg::ServerCounters& sc = s.counters();
-  sc.actions_received(hc.actions_received + other_server_actions_);
+  const uint64_t other = other_server_actions_.load();
+  sc.actions_received(hc.actions_received + other);
   sc.actions_applied(hc.actions_applied);
   sc.actions_late(hc.actions_late);
   sc.actions_duplicate(hc.actions_duplicate);
-  sc.actions_foreign(hc.actions_foreign + other_server_actions_);
+  sc.actions_foreign(hc.actions_foreign + other);
   sc.actions_malformed(hc.actions_malformed);
   sc.action_timeouts(hc.action_timeouts);
   sc.actions_clamped(ec.actions_clamped);
@@ -1385,7 +1037,7 @@ void SimServer::Impl::PublishStatus(msg::ServerState state) {
   sc.controls_rejected(controls_rejected_);
   sc.steps(host_->total_steps());
   sc.episodes(host_->total_episodes());
-  sc.clients_lost(clients_lost_);
+  sc.clients_lost(engine_->counters().clients_lost);
   sc.reader_sample_lost(samples_lost_.load());
   sc.samples_malformed(dds::MalformedSampleCounter().load());
   sc.shm_grants(shm_grants_);
@@ -1393,8 +1045,8 @@ void SimServer::Impl::PublishStatus(msg::ServerState state) {
   sc.shm_fallbacks(shm_fallbacks_);
   sc.writes_failed(writes_failed_);
   sc.reply_instances(reply_instances_.size());
-  sc.takeovers(takeovers_);
-  sc.lost_deferred(lost_deferred_);
+  sc.takeovers(engine_->counters().takeovers);
+  sc.lost_deferred(engine_->counters().lost_deferred);
   s.envs().resize(size_t(host_->num_envs()));
   for (int i = 0; i < host_->num_envs(); ++i) {
     msg::EnvStatus& e = s.envs()[size_t(i)];
@@ -1404,7 +1056,7 @@ void SimServer::Impl::PublishStatus(msg::ServerState state) {
     e.step(uint32_t(host_->step(i)));
     e.owner(host_->owner(i).set ? host_->owner(i).client_id.substr(0, 47) : std::string());
     e.batched(host_->batched(i));
-    e.shm(shm_env_[size_t(i)] != 0);
+    e.shm(engine_->on_channel(i));
   }
   s.shm_segment(shm_offer_ ? shm_offer_->name() : std::string());
   s.boot_id(boot_id_);
@@ -1413,7 +1065,7 @@ void SimServer::Impl::PublishStatus(msg::ServerState state) {
 }
 
 int64_t SimServer::Impl::NextDeadline(int64_t now) const {
-  int64_t d = next_status_ns_;
+  int64_t d = std::min(next_status_ns_, engine_->NextDeadline(now));
   // Pending world states go out by their age even when no round comes. An
   // inline round may start a batch while this thread sleeps: with a reader
   // matched, wake at least every max(age, 10 ms) (a batch is then at most
@@ -1426,49 +1078,18 @@ int64_t SimServer::Impl::NextDeadline(int64_t now) const {
     if (!world_batch_matched_.empty())
       d = std::min(d, now + std::max<int64_t>(age_ns, 10 * 1000 * 1000));
   }
-  if (realtime_) d = std::min(d, next_tick_ns_);
-  const double t = cfg_.cfg.action_timeout_s();
-  if (!realtime_ && t > 0.0) {
-    const int64_t tn = SecondsToNs(t);
-    // An inline round may publish an observation while this thread sleeps:
-    // its timeout cannot end before now + t.
-    d = std::min(d, now + tn);
-    for (int i = 0; i < host_->num_envs(); ++i) {
-      if (published_ns_[i] != 0 && host_->phase(i) == msg::PHASE_RUNNING && !gated_[i]) {
-        d = std::min(d, published_ns_[i] + tn);
-      }
-    }
-  }
-  for (int i = 0; i < host_->num_envs(); ++i) {
-    if (gated_[i]) d = std::min(d, gate_deadline_[i]);
-  }
-  for (const auto& [p, when] : pending_lost_) d = std::min(d, when);
   if (!replies_.empty()) d = std::min(d, next_age_ns_);
   return std::max(d, now);
 }
 
 void SimServer::Impl::RunRound(Inbox& in) {
-  int64_t now = dds::MonotonicNs();
-  for (const GuidPrefix& p : in.lost) Lost(p, now);
-  for (const GuidPrefix& p : in.found) Alive(p);
+  for (const GuidPrefix& p : in.lost) engine_->PeerLost(p);
+  for (const GuidPrefix& p : in.found) engine_->PeerAlive(p);
   for (const ControlIn& ci : in.controls) HandleControl(ci);
-  for (const ActionIn& a : in.actions) HandleAction(a, now);
-  if (in.match_changed || !in.controls.empty()) CheckGates(now, false);
-  if (realtime_) {
-    if (now >= next_tick_ns_) {
-      Tick(now);
-      next_tick_ns_ += tick_ns_;
-      if (next_tick_ns_ < now) next_tick_ns_ = now + tick_ns_;  // overrun: skip, never burst
-    }
-  } else {
-    CheckTimeouts(now);
-  }
-  StepReady();
-  FlushBatch();
-  now = dds::MonotonicNs();
-  CheckGates(now, false);
-  FlushBatch();
-  ApplyDueLosses(now);
+  for (const ActionIn& a : in.actions) engine_->Offer(a);
+  if (in.match_changed || !in.controls.empty()) engine_->RecheckHeld();
+  engine_->FinishRound();
+  const int64_t now = dds::MonotonicNs();
   if (now >= next_age_ns_) {
     AgeReplies(now);
     next_age_ns_ = now + kNsPerS / 2;
@@ -1480,23 +1101,9 @@ void SimServer::Impl::RunRound(Inbox& in) {
 }
 
 Status SimServer::Impl::Run() {
-  int64_t now = dds::MonotonicNs();
+  const int64_t now = dds::MonotonicNs();
   const auto& c = cfg_.cfg;
-  if (realtime_) {
-    const double hz =
-        c.realtime_rate_hz() > 0.0 ? c.realtime_rate_hz() : 1.0 / model_->cfg.world().dt_s();
-    tick_ns_ = std::max<int64_t>(SecondsToNs(1.0 / hz), 100000);
-    next_tick_ns_ = now + tick_ns_;
-    if (c.realtime_autostart()) {
-      for (int i = 0; i < host_->num_envs(); ++i) {
-        PrepareOutput(i);
-        Status st = host_->Reset(i, ResetRequest(), &out_[i]);
-        if (!st.ok()) return st;
-        Emit(i, nullptr, now);
-      }
-      FlushBatch();
-    }
-  }
+  NAVSAFE_RETURN_IF_ERROR(engine_->Start());
   PublishStatus(msg::SERVER_RUNNING);
   next_status_ns_ = now + SecondsToNs(c.status_period_s());
   inline_rounds_ = !realtime_;
@@ -1532,16 +1139,8 @@ Status SimServer::Impl::Run() {
   return Status::Ok();
 }
 
-bool SimServer::Impl::GrantShm(const GuidPrefix& client) {
-  if (!shm_offer_) return false;
-  if (ShmEpoch() != 0 && shm_owner_ == client) return true;
-  if (ShmEpoch() != 0) {
-    // One client at a time: the holder keeps it while it drives envs
-    // through it.
-    for (int i = 0; i < host_->num_envs(); ++i) {
-      if (shm_env_[i] && host_->owner(i).set && host_->owner(i).prefix == shm_owner_) return false;
-    }
-  }
+uint64_t SimServer::Impl::GrantChannel(const PeerId& client) {
+  if (!shm_offer_) return 0;
   // A fresh data segment per grant: the previous holder's rings are never
   // shared with the new one.
   shm::Spec spec = shm_spec_;
@@ -1551,7 +1150,7 @@ bool SimServer::Impl::GrantShm(const GuidPrefix& client) {
       shm::Segment::Create(shm_offer_->name() + "-" + std::to_string(spec.epoch), spec, &seg);
   if (!st.ok()) {
     spdlog::warn("shared-memory channel not granted: {}", st.ToString());
-    return false;
+    return 0;
   }
   if (shm_writer_) shm_writer_->Flush();  // the previous holder's last rows
   shm_writer_ = std::make_unique<shm::ObsWriter>(seg.get(), uint32_t(host_->layout().size));
@@ -1563,14 +1162,11 @@ bool SimServer::Impl::GrantShm(const GuidPrefix& client) {
   shm_cv_.notify_all();
   spdlog::info("shared-memory channel granted to {} (epoch {})", dds::PrefixToString(client),
                shm_last_epoch_);
-  return true;
+  return shm_last_epoch_;
 }
 
-void SimServer::Impl::RevokeShm(const char* why) {
-  spdlog::info("shared-memory channel grant {} ended: {}", ShmEpoch(), why);
-  for (int i = 0; i < host_->num_envs(); ++i) {
-    if (host_->owner(i).set && host_->owner(i).prefix == shm_owner_) shm_env_[i] = 0;
-  }
+void SimServer::Impl::RevokeChannel(const char* why) {
+  spdlog::info("shared-memory channel grant {} ended: {}", engine_->channel_epoch(), why);
   shm_writer_.reset();
   std::lock_guard<std::mutex> lock(shm_mu_);
   shm_.reset();
@@ -1621,14 +1217,8 @@ void SimServer::Impl::ShmLoop() {
           answer_ns = answer_ns == 0 ? gap : answer_ns + (gap - answer_ns) / 8;
         }
         for (uint32_t k = 0; k < h.count; ++k) {
-          ActionIn a;
-          a.env = e[k].env_id;
-          a.episode = e[k].episode_id;
-          a.step = e[k].step;
-          a.a.v_mps = e[k].v_mps;
-          a.a.w_radps = e[k].w_radps;
-          a.sender = owner;
-          got.push_back(a);
+          got.push_back(
+              Decode(e[k].env_id, e[k].episode_id, e[k].step, e[k].v_mps, e[k].w_radps, owner));
         }
       }
       seg->EndRead(shm::Dir::kUp);
@@ -1648,17 +1238,7 @@ void SimServer::Impl::ShmLoop() {
 }
 
 void SimServer::Impl::Shutdown() {
-  const int64_t now = dds::MonotonicNs();
-  CheckGates(now, true);
-  int ended = 0;
-  for (int i = 0; i < host_->num_envs(); ++i) {
-    const msg::EnvPhase ph = host_->phase(i);
-    if (ph != msg::PHASE_RUNNING && ph != msg::PHASE_PAUSED) continue;
-    PrepareOutput(i);
-    host_->Abort(i, &out_[i]);
-    Publish(i, out_[i], now);
-    ++ended;
-  }
+  const int ended = engine_->Shutdown();
   FlushBatch();
   FlushWorldBatch(true);
   PublishStatus(msg::SERVER_STOPPING);

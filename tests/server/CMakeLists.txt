@@ -25,6 +25,7 @@ function(navsafe_server_test name label timeout)
 endfunction()
 
 navsafe_server_test(env_host_test unit 60)
+navsafe_server_test(round_engine_test unit 60)
 navsafe_server_test(server_config_test unit 60)
 navsafe_server_test(shm_clean_test unit 60)
 navsafe_server_test(shm_channel_test unit 60)

@@ -14,8 +14,8 @@ namespace navsafe {
 namespace server {
 namespace {
 
-const dds::GuidPrefix kAlice = {1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12};
-const dds::GuidPrefix kBob = {9, 9, 9, 9, 9, 9, 9, 9, 9, 9, 9, 9};
+const PeerId kAlice = {1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12};
+const PeerId kBob = {9, 9, 9, 9, 9, 9, 9, 9, 9, 9, 9, 9};
 
 std::shared_ptr<Model> MakeModel(int max_steps = 512) {
   config::EnvConfig cfg;
@@ -34,7 +34,7 @@ HostOptions Options(int k) {
   return o;
 }
 
-Owner OwnerOf(const dds::GuidPrefix& p) {
+Owner OwnerOf(const PeerId& p) {
   Owner o;
   o.set = true;
   o.prefix = p;
@@ -188,7 +188,7 @@ TEST_F(EnvHostTest, ClassifiesActions) {
 }
 
 TEST_F(EnvHostTest, IdleEnvTakesNoActions) {
-  const dds::GuidPrefix nobody{};
+  const PeerId nobody{};
   EXPECT_EQ(host_->Offer(1, 0, 0, Action(), nobody), ActionVerdict::kMalformed);
   EXPECT_EQ(host_->phase(1), msg::PHASE_IDLE);
 }

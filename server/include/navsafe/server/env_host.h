@@ -14,6 +14,7 @@
 // slot and the immutable Model).
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <memory>
 #include <string>
@@ -21,11 +22,14 @@
 
 #include "navsafe/common/env.h"
 #include "navsafe/common/scenario.h"
-#include "navsafe/idl/dds_setup.h"
 #include "navsafe/msg/protocol.h"
 
 namespace navsafe {
 namespace server {
+
+// A peer's identity as its transport gives it (over DDS: the GUID prefix
+// of its participant, the same type as PeerId).
+using PeerId = std::array<uint8_t, 12>;
 
 enum class ActionVerdict {
   kAccepted,
@@ -104,7 +108,7 @@ struct EnvOutput {
 // Who drives an env: the participant that reset/resumed it.
 struct Owner {
   bool set = false;
-  dds::GuidPrefix prefix{};
+  PeerId prefix{};
   std::string client_id;
 };
 
@@ -175,7 +179,7 @@ class EnvHost {
   // accepted lockstep action becomes the env's pending action, an accepted
   // real-time action its latest command. Counts every verdict.
   ActionVerdict Offer(int i, uint64_t episode_id, uint32_t step, const Action& a,
-                      const dds::GuidPrefix& sender);
+                      const PeerId& sender);
   // Lockstep timeout: counts it (host and episode).
   void CountTimeout(int i);
   // Real time: age of the latest command [s] measured by the caller.

@@ -1,11 +1,18 @@
-// SimServer: navsafe-server's whole process logic — K envs (an EnvHost)
-// behind the DDS topics of docs/protocol.md, in lockstep or real-time mode.
+// SimServer: navsafe-server's process — the DDS adapter around a
+// RoundEngine (round_engine.h), which owns the K envs and the round logic.
+// The adapter owns the DDS entities, decodes samples of the per-env topics,
+// the batch topics and the shared-memory channel into the engine's
+// ActionIn / ControlRequest, answers controls (with retries), publishes what
+// the engine hands it and the server status; lockstep or real-time mode.
 //
-// Threads: DDS listener callbacks only copy samples into an inbox and wake
-// the control thread (the one calling Run()); the control thread handles
-// controls, classifies actions, decides timeouts, steps the ready envs on a
-// StepPool and publishes. Stop() is thread-safe (call it from a signal
-// thread); everything else belongs to the thread that calls Run().
+// Threads: DDS listener callbacks decode samples into an inbox. A lockstep
+// action's listener then runs the round itself when no other round runs
+// (an inline round, under the round mutex: a thread wake-up saved per
+// round); otherwise, and for controls, participant news and real-time ticks,
+// the control thread (the one calling Run()) runs it. Rounds never overlap.
+// The shared-memory channel has its own thread that takes action batches.
+// Stop() is thread-safe (call it from a signal thread); everything else
+// belongs to the thread that calls Run().
 #pragma once
 
 #include <memory>
