@@ -51,6 +51,7 @@ find_package(Threads REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(yaml-cpp REQUIRED)
+include(cmake/navsafe_protobuf.cmake)
 
 add_subdirectory(common)
 if(NAVSAFE_BUILD_AGENT)

@@ -5,20 +5,12 @@
 # agent.proto imports navsafe/config.proto (from common/); generated into the
 # build tree like common's protos.
 set(NAVSAFE_AGENT_PROTO_DIR ${CMAKE_CURRENT_SOURCE_DIR}/proto)
-set(NAVSAFE_AGENT_PROTO_OUT ${CMAKE_CURRENT_BINARY_DIR}/gen)
-file(MAKE_DIRECTORY ${NAVSAFE_AGENT_PROTO_OUT}/navsafe)
-add_custom_command(
-  OUTPUT ${NAVSAFE_AGENT_PROTO_OUT}/navsafe/agent.pb.cc ${NAVSAFE_AGENT_PROTO_OUT}/navsafe/agent.pb.h
-  COMMAND protobuf::protoc --cpp_out=${NAVSAFE_AGENT_PROTO_OUT} -I${NAVSAFE_AGENT_PROTO_DIR}
-          -I${PROJECT_SOURCE_DIR}/common/proto ${NAVSAFE_AGENT_PROTO_DIR}/navsafe/agent.proto
-  DEPENDS ${NAVSAFE_AGENT_PROTO_DIR}/navsafe/agent.proto
-          ${PROJECT_SOURCE_DIR}/common/proto/navsafe/config.proto protobuf::protoc
-  COMMENT "protoc agent.proto")
-
-add_library(navsafe_agent_proto STATIC ${NAVSAFE_AGENT_PROTO_OUT}/navsafe/agent.pb.cc)
-target_include_directories(navsafe_agent_proto PUBLIC ${NAVSAFE_AGENT_PROTO_OUT})
-target_link_libraries(navsafe_agent_proto PUBLIC navsafe::proto)
-set_target_properties(navsafe_agent_proto PROPERTIES POSITION_INDEPENDENT_CODE ON)
+navsafe_protobuf_library(navsafe_agent_proto
+  PROTO_DIR ${NAVSAFE_AGENT_PROTO_DIR}
+  PROTOS ${NAVSAFE_AGENT_PROTO_DIR}/navsafe/agent.proto
+  IMPORT_DIRS ${PROJECT_SOURCE_DIR}/common/proto
+  DEPENDS ${PROJECT_SOURCE_DIR}/common/proto/navsafe/config.proto
+  LINK navsafe::proto)
 
 add_library(navsafe_agent STATIC
   src/agent_config.cpp
@@ -54,16 +46,13 @@ target_compile_options(navsafe-agent PRIVATE ${NAVSAFE_WARNINGS})
 # the one under which server/ builds it (target names resolve at generate
 # time).
 if(NAVSAFE_BUILD_DDS AND EXISTS ${PROJECT_SOURCE_DIR}/server/client/CMakeLists.txt)
-  add_custom_command(
-    OUTPUT ${NAVSAFE_AGENT_PROTO_OUT}/navsafe/distributed.pb.cc
-           ${NAVSAFE_AGENT_PROTO_OUT}/navsafe/distributed.pb.h
-    COMMAND protobuf::protoc --cpp_out=${NAVSAFE_AGENT_PROTO_OUT} -I${NAVSAFE_AGENT_PROTO_DIR}
-            -I${PROJECT_SOURCE_DIR}/common/proto ${NAVSAFE_AGENT_PROTO_DIR}/navsafe/distributed.proto
-    DEPENDS ${NAVSAFE_AGENT_PROTO_DIR}/navsafe/distributed.proto
-            ${NAVSAFE_AGENT_PROTO_DIR}/navsafe/agent.proto protobuf::protoc
-    COMMENT "protoc distributed.proto")
-  add_library(navsafe_agent_dist_proto STATIC ${NAVSAFE_AGENT_PROTO_OUT}/navsafe/distributed.pb.cc)
-  target_link_libraries(navsafe_agent_dist_proto PUBLIC navsafe_agent_proto)
+  navsafe_protobuf_library(navsafe_agent_dist_proto
+    PROTO_DIR ${NAVSAFE_AGENT_PROTO_DIR}
+    PROTOS ${NAVSAFE_AGENT_PROTO_DIR}/navsafe/distributed.proto
+    IMPORT_DIRS ${PROJECT_SOURCE_DIR}/common/proto
+    DEPENDS ${NAVSAFE_AGENT_PROTO_DIR}/navsafe/agent.proto
+            ${PROJECT_SOURCE_DIR}/common/proto/navsafe/config.proto
+    LINK navsafe_agent_proto)
 
   add_library(navsafe_agent_dds STATIC
     src/dds_backend.cpp

@@ -2,28 +2,12 @@
 
 # Generated protobuf code lives in the build tree.
 set(NAVSAFE_PROTO_DIR ${CMAKE_CURRENT_SOURCE_DIR}/proto)
-set(NAVSAFE_PROTOS
-  ${NAVSAFE_PROTO_DIR}/navsafe/config.proto
-  ${NAVSAFE_PROTO_DIR}/navsafe/scenario.proto
-  ${NAVSAFE_PROTO_DIR}/navsafe/record.proto)
-set(PROTO_OUT ${CMAKE_CURRENT_BINARY_DIR}/gen)
-file(MAKE_DIRECTORY ${PROTO_OUT}/navsafe)
-set(PROTO_SRCS "")
-foreach(p ${NAVSAFE_PROTOS})
-  get_filename_component(n ${p} NAME_WE)
-  list(APPEND PROTO_SRCS ${PROTO_OUT}/navsafe/${n}.pb.cc)
-  add_custom_command(
-    OUTPUT ${PROTO_OUT}/navsafe/${n}.pb.cc ${PROTO_OUT}/navsafe/${n}.pb.h
-    COMMAND protobuf::protoc --cpp_out=${PROTO_OUT} -I${NAVSAFE_PROTO_DIR} ${p}
-    DEPENDS ${p} protobuf::protoc
-    COMMENT "protoc ${n}.proto")
-endforeach()
-
-add_library(navsafe_proto STATIC ${PROTO_SRCS})
+navsafe_protobuf_library(navsafe_proto
+  PROTO_DIR ${NAVSAFE_PROTO_DIR}
+  PROTOS ${NAVSAFE_PROTO_DIR}/navsafe/config.proto
+         ${NAVSAFE_PROTO_DIR}/navsafe/scenario.proto
+         ${NAVSAFE_PROTO_DIR}/navsafe/record.proto)
 add_library(navsafe::proto ALIAS navsafe_proto)
-target_include_directories(navsafe_proto PUBLIC ${PROTO_OUT})
-target_link_libraries(navsafe_proto PUBLIC protobuf::libprotobuf)
-set_target_properties(navsafe_proto PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
 add_library(navsafe_common STATIC
   src/status.cpp

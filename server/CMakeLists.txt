@@ -4,19 +4,9 @@
 # planner driving a robot through the topics alone.
 
 # server.proto (ServerConfig) generated into the build tree.
-set(NAVSAFE_SERVER_PROTO_DIR ${CMAKE_CURRENT_SOURCE_DIR}/proto)
-set(NAVSAFE_SERVER_PROTO_OUT ${CMAKE_CURRENT_BINARY_DIR}/gen)
-file(MAKE_DIRECTORY ${NAVSAFE_SERVER_PROTO_OUT}/navsafe)
-add_custom_command(
-  OUTPUT ${NAVSAFE_SERVER_PROTO_OUT}/navsafe/server.pb.cc ${NAVSAFE_SERVER_PROTO_OUT}/navsafe/server.pb.h
-  COMMAND protobuf::protoc --cpp_out=${NAVSAFE_SERVER_PROTO_OUT} -I${NAVSAFE_SERVER_PROTO_DIR}
-          ${NAVSAFE_SERVER_PROTO_DIR}/navsafe/server.proto
-  DEPENDS ${NAVSAFE_SERVER_PROTO_DIR}/navsafe/server.proto protobuf::protoc
-  COMMENT "protoc server.proto")
-add_library(navsafe_server_proto STATIC ${NAVSAFE_SERVER_PROTO_OUT}/navsafe/server.pb.cc)
-target_include_directories(navsafe_server_proto PUBLIC ${NAVSAFE_SERVER_PROTO_OUT})
-target_link_libraries(navsafe_server_proto PUBLIC protobuf::libprotobuf)
-set_target_properties(navsafe_server_proto PROPERTIES POSITION_INDEPENDENT_CODE ON)
+navsafe_protobuf_library(navsafe_server_proto
+  PROTO_DIR ${CMAKE_CURRENT_SOURCE_DIR}/proto
+  PROTOS ${CMAKE_CURRENT_SOURCE_DIR}/proto/navsafe/server.proto)
 
 add_library(navsafe_server STATIC
   src/env_host.cpp
