@@ -12,6 +12,7 @@ add_library(navsafe::proto ALIAS navsafe_proto)
 add_library(navsafe_common STATIC
   src/status.cpp
   src/file_io.cpp
+  src/env_fingerprint.cpp
   src/rng.cpp
   src/model.cpp
   src/static_world.cpp

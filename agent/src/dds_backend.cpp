@@ -11,6 +11,7 @@
 #include <thread>
 
 #include "navsafe/client/client.h"
+#include "navsafe/common/env_fingerprint.h"
 #include "navsafe/common/observation.h"
 
 namespace navsafe {
@@ -34,8 +35,6 @@ RewardTerms ToTerms(const msg::RewardTerms& r) {
   return t;
 }
 
-bool Same(double a, double b) { return std::fabs(a - b) <= 1e-9 * std::max(1.0, std::fabs(a)); }
-
 // `st` with `prefix` in front of its message (same code).
 Status WithContext(const Status& st, const std::string& prefix) {
   const std::string m = prefix + st.message();
@@ -57,56 +56,16 @@ Status WithContext(const Status& st, const std::string& prefix) {
   }
 }
 
-std::string Num(double v) {
-  char b[32];
-  std::snprintf(b, sizeof(b), "%.9g", v);
-  return b;
-}
-
-// Why server `si` cannot serve the learner's env (empty: it can).
-std::string Incompatible(const client::ServerInfo& si, const Model& m, const ObsLayout& L) {
-  const msg::ServerStatus& s = si.status;
-  const config::EnvConfig& c = m.cfg;
-  if (s.mode() != msg::MODE_LOCKSTEP) return "is not in lockstep mode";
-  const std::string profile = s.profile().c_str();
-  if (profile != c.profile()) {
-    return "runs profile '" + profile + "', the learner's env config is '" + c.profile() + "'";
-  }
-  if (!Same(s.dt_s(), c.world().dt_s())) {
-    return "has dt " + Num(s.dt_s()) + " s, the learner " + Num(c.world().dt_s()) + " s";
-  }
-  if (int64_t(s.max_steps()) != int64_t(c.world().max_steps())) {
-    return "has max_steps " + std::to_string(s.max_steps()) + ", the learner " +
-           std::to_string(c.world().max_steps());
-  }
-  if (s.observation_zone_model() != int32_t(c.observation().zone_model())) {
-    return "observes zone model " + std::to_string(s.observation_zone_model()) +
-           " (observation.zone_model), the learner " +
-           std::to_string(int(c.observation().zone_model())) +
-           ": start it with the learner's env (navsafe-agent env-config)";
-  }
-  if (s.reward_variant() != int32_t(c.reward().variant())) {
-    return "computes reward variant " + std::to_string(s.reward_variant()) +
-           " (reward.variant), the learner " + std::to_string(int(c.reward().variant())) +
-           ": start it with the learner's env (navsafe-agent env-config)";
-  }
-  const config::RobotConfig& r = c.robot();
-  if (!Same(s.v_min_mps(), r.v_min_mps()) || !Same(s.v_max_mps(), r.v_max_mps()) ||
-      !Same(s.w_min_radps(), r.w_min_radps()) || !Same(s.w_max_radps(), r.w_max_radps())) {
-    return "has the action box v [" + Num(s.v_min_mps()) + ", " + Num(s.v_max_mps()) + "] w [" +
-           Num(s.w_min_radps()) + ", " + Num(s.w_max_radps()) + "], the learner v [" +
-           Num(r.v_min_mps()) + ", " + Num(r.v_max_mps()) + "] w [" + Num(r.w_min_radps()) + ", " +
-           Num(r.w_max_radps()) + "]";
-  }
-  const ObsLayout& S = si.layout;
-  if (S.size != L.size || S.num_beams != L.num_beams || S.max_humans != L.max_humans ||
-      S.class_capacity != L.class_capacity || S.human_dim != L.human_dim ||
-      S.scan_offset != L.scan_offset || S.humans_offset != L.humans_offset ||
-      S.mask_offset != L.mask_offset || S.robot_offset != L.robot_offset) {
-    return "has observations of " + std::to_string(S.size) + " floats (" +
-           std::to_string(S.num_beams) + " beams, " + std::to_string(S.max_humans) +
-           " human slots), the learner " + std::to_string(L.size) + " (" +
-           std::to_string(L.num_beams) + ", " + std::to_string(L.max_humans) + ")";
+// Why server `si` cannot serve the learner's env (empty: it can): another
+// mode, or another env config (ServerStatus.env_fingerprint; the fields
+// that differ come from Client::CheckEnvConfig where an error is reported).
+std::string Incompatible(const client::ServerInfo& si, const Model& m) {
+  if (si.status.mode() != msg::MODE_LOCKSTEP) return "is not in lockstep mode";
+  if (si.status.env_fingerprint() != EnvFingerprint(m.cfg)) {
+    return "plays another env config than the learner's (fingerprint " +
+           FingerprintToString(si.status.env_fingerprint()) + ", the learner's " +
+           FingerprintToString(EnvFingerprint(m.cfg)) +
+           "): start it with the learner's env (navsafe-agent env-config)";
   }
   return "";
 }
@@ -415,7 +374,7 @@ class DdsBackend::Impl {
     std::set<std::string> used;
     for (const Group& o : groups) used.insert(o.server_id);
     for (const client::ServerInfo& si : disco->Servers()) {
-      if (used.count(si.server_id) != 0 || !Incompatible(si, *model, layout).empty()) continue;
+      if (used.count(si.server_id) != 0 || !Incompatible(si, *model).empty()) continue;
       std::vector<int> envs;
       for (int e = 0; e < int(si.status.num_envs()) && int(envs.size()) < g.n(); ++e) {
         if (InShare(e)) envs.push_back(e);
@@ -497,8 +456,18 @@ Status DdsBackend::Create(const DdsBackendOptions& opt, std::shared_ptr<const Mo
     for (int s = 0; s < opt.num_servers && s < int(all.size()); ++s) chosen.push_back(all[s]);
   }
   for (const client::ServerInfo& si : chosen) {
-    const std::string why = Incompatible(si, *model, m->layout);
-    if (!why.empty()) return Status::InvalidArgument("server '" + si.server_id + "' " + why);
+    const std::string why = Incompatible(si, *model);
+    if (why.empty()) continue;
+    if (si.status.mode() == msg::MODE_LOCKSTEP) {
+      // Name the fields that differ (the server's config, fetched).
+      Status st = m->disco->CheckEnvConfig(si, model->cfg, opt.control_timeout_s);
+      if (!st.ok()) {
+        return Status::InvalidArgument(st.message() +
+                                       "; start it with the learner's env (navsafe-agent "
+                                       "env-config)");
+      }
+    }
+    return Status::InvalidArgument("server '" + si.server_id + "' " + why);
   }
 
   // Which envs: the share of each server, spread evenly when limited.

@@ -13,6 +13,7 @@
 #include "navsafe/agent/parallel.h"
 #include "navsafe/agent/policy.h"
 #include "navsafe/client/client.h"
+#include "navsafe/common/model.h"
 #include "navsafe/common/rng.h"
 
 namespace navsafe {
@@ -99,8 +100,18 @@ Status RunPolicyOverDds(const pb::Checkpoint& ckpt, const DdsRunOptions& opt, Dd
   const ActionBox box = ActionBoxFrom(ckpt.env().robot());
   std::vector<client::EnvRef> refs;
   std::map<std::string, bool> auto_reset;
+  // The policy's env, as a server would play it (BuildModel fills the class
+  // table and the curriculum), for the fingerprint comparison.
+  Model policy_env;
+  const Status built = BuildModel(ckpt.env(), "the checkpoint's env", &policy_env);
   for (const client::ServerInfo& si : servers) {
     const msg::ServerStatus& s = si.status;
+    // Another env than the policy's is allowed (a policy may be run where it
+    // was not trained) but never silent: the fields that differ are logged.
+    if (built.ok()) {
+      const Status fit = c->CheckEnvConfig(si, policy_env.cfg, opt.discovery_timeout_s);
+      if (!fit.ok()) spdlog::warn("run: {}; the policy runs there as it is", fit.message());
+    }
     if (s.v_min_mps() != box.v_min_mps || s.v_max_mps() != box.v_max_mps ||
         s.w_min_radps() != box.w_min_radps || s.w_max_radps() != box.w_max_radps) {
       spdlog::warn(

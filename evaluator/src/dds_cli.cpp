@@ -24,6 +24,7 @@
 
 #include "navsafe/client/client.h"
 #include "navsafe/common/cli_app.h"
+#include "navsafe/common/env_fingerprint.h"
 #include "navsafe/common/file_io.h"
 #include "navsafe/common/model.h"
 #include "navsafe/common/progress.h"
@@ -46,6 +47,10 @@ struct Common {
   DdsSourceOptions src;
   AggregateConfig agg;
   std::string config;  // EnvConfig profile: own zones, walls
+  // The env config the evaluator judges with (--config or a server's) and
+  // its fingerprint (0: none).
+  config::EnvConfig own_env;
+  uint64_t own_fingerprint = 0;
   std::string out_dir = ".";
   std::string persist;  // episodes JSONL
   bool monitor = true;
@@ -136,10 +141,7 @@ void AddCommon(CLI::App* app, Common* c) {
   cli::AddDouble(app, "--duration", &c->duration_s, 0, 1e9, "Seconds to run (0: until stopped)");
 }
 
-Status ApplyProfile(Common* c) {
-  if (c->config.empty()) return Status::Ok();
-  Model m;
-  NAVSAFE_RETURN_IF_ERROR(LoadModel(c->config, &m));
+Status ApplyModel(const Model& m, Common* c) {
   for (const PedClass& pc : m.classes)
     c->src.class_static_zone_m.emplace_back(pc.name, pc.static_zone_m);
   c->src.zones = ZoneParamsFromModel(m);
@@ -148,6 +150,94 @@ Status ApplyProfile(Common* c) {
   c->src.walls = world->segments();
   if (c->agg.profile.empty()) c->agg.profile = m.cfg.profile();
   return Status::Ok();
+}
+
+// A control-only client (it attaches to nothing) in the evaluator's domain.
+Status ControlClient(const Common& c, std::unique_ptr<client::Client>* out) {
+  client::ClientOptions co;
+  co.dds = c.src.dds;
+  co.apply_environment = c.src.apply_environment;
+  co.client_id = "navsafe-eval-" + std::to_string(dds::RandomU64() % 1000000);
+  return client::Client::Create(co, out);
+}
+
+// The env profile of --config (none given: TakeEnvFromServer later).
+Status ApplyProfile(Common* c) {
+  if (c->config.empty()) return Status::Ok();
+  Model m;
+  NAVSAFE_RETURN_IF_ERROR(LoadModel(c->config, &m));
+  c->own_fingerprint = EnvFingerprint(m.cfg);
+  c->own_env = m.cfg;
+  return ApplyModel(m, c);
+}
+
+// `live` without --config: the env config of the first live server (the
+// first --server when listed), fetched once the session runs (so that no
+// episode start is missed while it comes), gives the own zones and walls of
+// the episodes that start from then on (the live page's too). Returns true once done or given up;
+// false while no server is there yet.
+bool TakeEnvFromServer(Common* c, DdsSource* src, std::unique_ptr<client::Client>* ctl) {
+  if (!c->config.empty()) return true;
+  std::string id;
+  for (const DdsServerView& v : src->Servers()) {
+    if (!v.alive) continue;
+    if (!c->src.servers.empty() && v.server_id != c->src.servers[0]) continue;
+    id = v.server_id;
+    break;
+  }
+  if (id.empty()) return false;
+  Status st = *ctl ? Status::Ok() : ControlClient(*c, ctl);
+  config::EnvConfig cfg;
+  if (st.ok()) st = (*ctl)->WaitForServer(id, 5.0);
+  if (st.ok()) st = (*ctl)->GetEnvConfig(id, 5.0, &cfg);
+  Model m;
+  if (st.ok()) st = BuildModel(cfg, "the env config of server '" + id + "'", &m);
+  Common taken = *c;
+  taken.src.class_static_zone_m.clear();
+  if (st.ok()) st = ApplyModel(m, &taken);
+  if (!st.ok()) {
+    spdlog::warn(
+        "no --config, and the env config of server '{}' is not usable ({}): no own "
+        "zones or walls",
+        id, st.ToString());
+    return true;
+  }
+  src->SetEnvProfile(taken.src.class_static_zone_m, taken.src.zones, taken.src.walls);
+  c->src.class_static_zone_m = taken.src.class_static_zone_m;
+  c->src.zones = taken.src.zones;
+  c->src.walls = taken.src.walls;
+  if (c->agg.profile.empty()) c->agg.profile = m.cfg.profile();
+  c->own_fingerprint = EnvFingerprint(m.cfg);
+  c->own_env = m.cfg;
+  spdlog::info(
+      "env config taken from server '{}' (profile '{}', fingerprint {}): own zones and "
+      "walls for the episodes that start from now on",
+      id, m.cfg.profile(), FingerprintToString(c->own_fingerprint));
+  return true;
+}
+
+// Servers that play another env than the evaluator's (own zones, walls):
+// logged once per server instance with the fields that differ.
+void CheckServerEnvs(const Common& c, const std::vector<DdsServerView>& seen,
+                     std::unique_ptr<client::Client>* ctl, std::set<uint64_t>* told) {
+  if (c.own_fingerprint == 0) return;
+  for (const DdsServerView& v : seen) {
+    if (!v.alive || v.env_fingerprint == c.own_fingerprint || told->count(v.instance)) continue;
+    told->insert(v.instance);
+    std::string why = "fingerprint " + FingerprintToString(v.env_fingerprint) + ", here " +
+                      FingerprintToString(c.own_fingerprint);
+    if (*ctl || ControlClient(c, ctl).ok()) {
+      client::ServerInfo si;
+      if ((*ctl)->WaitForServer(v.server_id, 5.0).ok() && (*ctl)->Server(v.server_id, &si)) {
+        Status st = (*ctl)->CheckEnvConfig(si, c.own_env, 5.0);
+        if (!st.ok()) why = st.message();
+      }
+    }
+    spdlog::error(
+        "server '{}' plays another env config than the evaluator's ({}): its own-zone "
+        "and geometry metrics are computed with the evaluator's",
+        v.server_id, why);
+  }
 }
 
 Status WriteOutputs(const std::string& dir, const std::vector<EpisodeResult>& eps,
@@ -232,9 +322,14 @@ int CmdLive(DdsCommands::Args* args, std::atomic<bool>* stop) {
   std::unique_ptr<Monitor>& mon = session.mon;
   std::unique_ptr<DdsSource>& src = session.src;
   const double t0 = DdsSource::Now();
+  std::unique_ptr<client::Client> env_ctl;
+  std::set<uint64_t> env_told;
+  bool env_known = false;
   while (!*stop) {
     std::this_thread::sleep_for(std::chrono::milliseconds(100));
     src->Poll();
+    if (!env_known) env_known = TakeEnvFromServer(&c, src.get(), &env_ctl);
+    CheckServerEnvs(c, src->Servers(), &env_ctl, &env_told);
     if (c.duration_s > 0 && DdsSource::Now() - t0 >= c.duration_s) break;
     if (max_episodes > 0 && ev.counters().episodes_finished >= max_episodes) break;
     if (!ev.persist_status().ok()) break;
@@ -546,9 +641,15 @@ int CmdBenchmark(DdsCommands::Args* args, std::atomic<bool>* stop) {
     return ", " + std::to_string(complete) + " complete" +
            (wrong ? ", " + std::to_string(wrong) + " of another set or human count" : "");
   };
+  // Without --config a benchmark judges without own zones or walls, as the
+  // servers' statuses give them (a config taken mid-run would judge the
+  // first episodes otherwise than the rest).
+  std::unique_ptr<client::Client> env_ctl;
+  std::set<uint64_t> env_told;
   while (!*stop) {
     std::this_thread::sleep_for(std::chrono::milliseconds(100));
     src->Poll();
+    CheckServerEnvs(c, src->Servers(), &env_ctl, &env_told);
     if (schedule) {
       schedule_free_envs();
       scheduled_results(&chosen, &complete, &wrong, &done);

@@ -49,6 +49,13 @@ class DdsSource::Impl {
   Impl(const DdsSourceOptions& opt, Evaluator* ev, MonitorState* mon)
       : opt_(opt), ev_(ev), mon_(mon), filter_(opt.servers.begin(), opt.servers.end()) {}
   ~Impl() { Close(); }
+  void SetEnvProfile(std::vector<std::pair<std::string, double>> class_static_zone_m,
+                     const ZoneParams& zones, std::vector<Segment> walls) {
+    std::lock_guard<std::mutex> l(mu_);
+    opt_.class_static_zone_m = std::move(class_static_zone_m);
+    opt_.zones = zones;
+    opt_.walls = std::move(walls);
+  }
 
   Status Init();
   void Close() {
@@ -286,6 +293,7 @@ void DdsSource::Impl::OnStatus(fdds::DataReader* r) {
     s.view.dt_s = st.dt_s();
     s.view.num_envs = st.num_envs();
     s.view.benchmark_set = st.benchmark_set();
+    s.view.env_fingerprint = st.env_fingerprint();
     s.view.class_names.clear();
     for (const auto& n : st.class_names()) s.view.class_names.push_back(n.c_str());
     s.robot_radius_m = st.robot_radius_m();
@@ -445,7 +453,10 @@ void DdsSource::Impl::OnEvent(fdds::DataReader* r) {
       ei.scenario = e.scenario().c_str();
       ei.goal = Vec2(e.goal_x_m(), e.goal_y_m());
       ei.first_step = 0;
-      ei.walls = opt_.walls;
+      {
+        std::lock_guard<std::mutex> l(mu_);
+        ei.walls = opt_.walls;
+      }
       ev_->OnEpisodeStart(k, ei, DdsSource::Now());
     } else {
       EpisodeEnd end;
@@ -521,6 +532,11 @@ Status DdsSource::Create(const DdsSourceOptions& opt, Evaluator* ev, MonitorStat
 }
 
 void DdsSource::Poll() { impl_->Poll(); }
+
+void DdsSource::SetEnvProfile(std::vector<std::pair<std::string, double>> class_static_zone_m,
+                              const ZoneParams& zones, std::vector<Segment> walls) {
+  impl_->SetEnvProfile(std::move(class_static_zone_m), zones, std::move(walls));
+}
 std::vector<DdsServerView> DdsSource::Servers() const { return impl_->Servers(); }
 DdsSourceStats DdsSource::stats() const { return impl_->stats(); }
 

@@ -361,8 +361,8 @@ def connect(
         'discovery'): None takes NAVSAFE_DOMAIN_ID / NAVSAFE_PARTITION /
         NAVSAFE_TRANSPORT, else navsafe's defaults.
     profile, variant, overlays: the env the servers must run (checked at
-        connect: profile, dt, episode limit, action box, observation
-        layout; start the servers with `navsafe-agent env-config`'s file).
+        connect: the servers' env fingerprint, the differing fields named;
+        start the servers with `navsafe-agent env-config`'s file).
     num_envs: 0 = every env of the servers; else that many, spread evenly.
     seed, seeding: 'backend' (default) seeds every episode from `seed` as
         make_vec(seed=seed, num_envs=N) does, whatever the servers;

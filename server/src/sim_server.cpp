@@ -19,6 +19,7 @@
 #include <fastdds/dds/subscriber/DataReaderListener.hpp>
 #include <fastdds/dds/subscriber/SampleInfo.hpp>
 
+#include "navsafe/common/env_fingerprint.h"
 #include "navsafe/common/model.h"
 #include "navsafe/idl/shm_lockstep.h"
 #include "navsafe/msg/protocolPubSubTypes.h"
@@ -37,6 +38,8 @@ constexpr int64_t kNsPerS = 1000000000;
 // Envs per shared-memory message of a round of all of a client's channel
 // envs.
 constexpr int kShmRowsPerFlush = 4;
+// ControlReply.env_config's bound (protocol.idl).
+constexpr size_t kMaxEnvConfigText = 32767;
 
 TimeoutPolicy ToEngine(server_config::TimeoutPolicy p) {
   switch (p) {
@@ -211,8 +214,9 @@ class SimServer::Impl : private RoundTransport {
   void HandleControl(const ControlIn& in);
   // shm_epoch: the channel grant made for this control (0: none), reported
   // even when part of a RESET failed (the envs that did reset use it).
+  // with_config: the reply carries the env config (CONTROL_GET_ENV_CONFIG).
   void Reply(const ControlIn& in, bool ok, const std::string& error,
-             const std::vector<uint32_t>& envs, uint64_t shm_epoch = 0);
+             const std::vector<uint32_t>& envs, uint64_t shm_epoch = 0, bool with_config = false);
   // Reply table: the entry of `key` (made, evicting the least recently used
   // one when the table is full), its instance, aging, a participant's
   // entries, and the one place replies are written.
@@ -255,6 +259,10 @@ class SimServer::Impl : private RoundTransport {
   uint64_t start_time_ns_ = 0;
   std::string data_partition_;
   std::string host_name_;
+  // The env config played: its fingerprint (ServerStatus) and canonical
+  // text (CONTROL_GET_ENV_CONFIG).
+  uint64_t env_fingerprint_ = 0;
+  std::string env_config_text_;
 
   // DDS entities (deleted with the participant).
   ParticipantWatcher participant_listener_{this};
@@ -512,6 +520,14 @@ Status SimServer::Impl::Init() {
     return Status::InvalidArgument(cfg_.env_config_path + ": observation of " +
                                    std::to_string(layout.size) + " floats exceeds the protocol's " +
                                    std::to_string(msg::BOUND_OBS_DIM));
+  }
+  env_fingerprint_ = EnvFingerprint(model_->cfg);
+  env_config_text_ = EnvConfigToText(model_->cfg);
+  if (env_config_text_.size() > kMaxEnvConfigText) {
+    spdlog::warn(
+        "env config text of {} bytes exceeds the reply's {}: CONTROL_GET_ENV_CONFIG "
+        "is refused (the fingerprint is still reported)",
+        env_config_text_.size(), kMaxEnvConfigText);
   }
   HostOptions ho;
   ho.num_envs = c.num_envs();
@@ -881,7 +897,8 @@ void SimServer::Impl::WriteReply(const msg::ControlReply& r) {
 }
 
 void SimServer::Impl::Reply(const ControlIn& in, bool ok, const std::string& error,
-                            const std::vector<uint32_t>& envs, uint64_t shm_epoch) {
+                            const std::vector<uint32_t>& envs, uint64_t shm_epoch,
+                            bool with_config) {
   const msg::Control& c = in.c;
   if (!ok) {
     ++controls_rejected_;
@@ -899,6 +916,12 @@ void SimServer::Impl::Reply(const ControlIn& in, bool ok, const std::string& err
   reply_sample_.error(error.substr(0, 255));
   reply_sample_.env_ids(envs);
   reply_sample_.shm_epoch(shm_epoch);
+  reply_sample_.env_fingerprint(with_config ? env_fingerprint_ : 0);
+  if (with_config) {
+    reply_sample_.env_config().assign(env_config_text_.begin(), env_config_text_.end());
+  } else {
+    reply_sample_.env_config().clear();
+  }
   ReplyEntry* e = ReplyEntryOf(ReplyKey{in.sender, c.client_id().c_str()}, dds::MonotonicNs());
   WriteReply(reply_sample_);
   spdlog::debug("reply to '{}' request {}: {}", c.client_id().c_str(), c.request_id(),
@@ -924,6 +947,15 @@ void SimServer::Impl::HandleControl(const ControlIn& in) {
     it->second.last_ns = dds::MonotonicNs();
     if (c.request_id() == it->second.request_id) WriteReply(it->second.reply);
     return;
+  }
+  if (c.command() == msg::CONTROL_GET_ENV_CONFIG) {
+    if (env_config_text_.size() > kMaxEnvConfigText) {
+      return Reply(in, false,
+                   "the env config's text (" + std::to_string(env_config_text_.size()) +
+                       " bytes) exceeds the reply's " + std::to_string(kMaxEnvConfigText),
+                   {});
+    }
+    return Reply(in, true, "", {}, 0, true);
   }
   ControlRequest r;
   r.command = c.command();
@@ -1060,6 +1092,7 @@ void SimServer::Impl::PublishStatus(msg::ServerState state) {
   }
   s.shm_segment(shm_offer_ ? shm_offer_->name() : std::string());
   s.boot_id(boot_id_);
+  s.env_fingerprint(env_fingerprint_);
   if (status_w_->write(&status_sample_, status_handle_) != ReturnCode_t::RETCODE_OK)
     WriteFailed("server status");
 }

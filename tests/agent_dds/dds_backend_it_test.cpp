@@ -210,11 +210,15 @@ TEST(DdsBackendTest, MismatchedServersAreRefused) {
     auto learner = std::make_shared<Model>(*LoadTestModel(env));
     learner->cfg.mutable_reward()->set_variant(config::REWARD_DYNAMIC);
     std::unique_ptr<DdsBackend> remote;
-    // Its status names its reward variant: refused before any step.
+    // Its env fingerprint differs: refused before any step, the differing
+    // fields named (the server's value first).
     Status st = DdsBackend::Create(Options(t2), learner, &remote);
     if (st.ok()) st = remote->Reset();
     EXPECT_FALSE(st.ok());
-    EXPECT_NE(st.message().find("reward variant"), std::string::npos) << st.message();
+    EXPECT_NE(st.message().find("reward.variant: REWARD_STATIC vs REWARD_DYNAMIC"),
+              std::string::npos)
+        << st.message();
+    EXPECT_NE(st.message().find("spawn_clearance_factor"), std::string::npos) << st.message();
     EXPECT_EQ(sz.Stop(5.0), 0);
   }
   EXPECT_EQ(srv.Stop(5.0), 0);

@@ -540,6 +540,12 @@ TEST(DdsEval, DeadServerLeavesItsEpisodeIncomplete) {
   EXPECT_NE(csv.find(",aborted,0,server 'evalit' lost,"), std::string::npos) << csv;
   // The aborted episode is neither a success nor a collision.
   EXPECT_EQ(a.success + a.collision + a.timeout + a.error, a.complete);
+  // No --config: the env config came from the server (its profile and
+  // fingerprint named in the log).
+  const std::string log = ev.ReadLog();
+  EXPECT_NE(log.find("env config taken from server 'evalit' (profile 'table1', fingerprint 0x"),
+            std::string::npos)
+      << log;
 }
 
 }  // namespace

@@ -31,6 +31,7 @@ navsafe_server_test(shm_clean_test unit 60)
 navsafe_server_test(shm_channel_test unit 60)
 navsafe_server_test(wire_decode_test unit 60)
 navsafe_server_test(lockstep_test integration 90)
+navsafe_server_test(env_config_test integration 60)
 navsafe_server_test(robustness_test integration 90)
 navsafe_server_test(realtime_test integration 90)
 if(NAVSAFE_BUILD_BENCH)  # the target is defined in bench/, after tests/

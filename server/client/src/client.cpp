@@ -18,6 +18,7 @@
 #include <fastdds/dds/subscriber/DataReaderListener.hpp>
 #include <fastdds/dds/subscriber/SampleInfo.hpp>
 
+#include "navsafe/common/env_fingerprint.h"
 #include "navsafe/idl/shm_lockstep.h"
 #include "navsafe/msg/protocolPubSubTypes.h"
 
@@ -1346,6 +1347,45 @@ Status Client::SendControl(const std::string& server_id, msg::Control c, double 
     if (!ok) return Status::Unavailable("control topic of '" + server_id + "' did not match");
   }
   return impl_->Control(l, std::move(c), deadline, reply);
+}
+
+Status Client::GetEnvConfig(const std::string& server_id, double timeout_s, config::EnvConfig* cfg,
+                            uint64_t* fingerprint) {
+  msg::Control c;
+  c.command(msg::CONTROL_GET_ENV_CONFIG);
+  msg::ControlReply r;
+  NAVSAFE_RETURN_IF_ERROR(SendControl(server_id, c, timeout_s, &r));
+  const std::string text(r.env_config().begin(), r.env_config().end());
+  config::EnvConfig got;
+  Status st = EnvConfigFromText(text, &got);
+  if (!st.ok()) {
+    return Status::Corrupt("server '" + server_id +
+                           "' sent an env config that does not parse: " + st.message());
+  }
+  if (fingerprint != nullptr) *fingerprint = r.env_fingerprint();
+  *cfg = std::move(got);
+  return Status::Ok();
+}
+
+Status Client::CheckEnvConfig(const ServerInfo& si, const config::EnvConfig& mine,
+                              double timeout_s) {
+  const uint64_t want = EnvFingerprint(mine);
+  const uint64_t have = si.status.env_fingerprint();
+  if (have == want) return Status::Ok();
+  const std::string head = "server '" + si.server_id + "' plays another env config (fingerprint " +
+                           FingerprintToString(have) + ", here " + FingerprintToString(want) + ")";
+  config::EnvConfig theirs;
+  Status st = GetEnvConfig(si.server_id, timeout_s, &theirs);
+  if (!st.ok()) return Status::InvalidArgument(head + "; its config: " + st.message());
+  const std::vector<std::string> d = EnvConfigDiff(theirs, mine);
+  if (d.empty()) {
+    // Same fields, another hash: a server built with another canonical form.
+    return Status::InvalidArgument(head + " although no field differs (another navsafe build?)");
+  }
+  std::string fields;
+  for (size_t k = 0; k < d.size() && k < 8; ++k) fields += (k ? "; " : "") + d[k];
+  if (d.size() > 8) fields += "; and " + std::to_string(d.size() - 8) + " more";
+  return Status::InvalidArgument(head + ": " + fields + " (server's value vs this side's)");
 }
 
 Status Client::Recover(double timeout_s) {

@@ -63,7 +63,8 @@ struct DdsServerView {
   double dt_s = 0.0;
   uint32_t num_envs = 0;
   std::vector<std::string> class_names;
-  int32_t benchmark_set = 0;  // ServerStatus.benchmark_set: 0 paper, 1 hard, 2 crossing
+  int32_t benchmark_set = 0;     // ServerStatus.benchmark_set: 0 paper, 1 hard, 2 crossing
+  uint64_t env_fingerprint = 0;  // ServerStatus.env_fingerprint (0: not reported)
 };
 
 struct DdsSourceStats {
@@ -92,6 +93,11 @@ class DdsSource {
   void Poll();
   // Servers seen so far.
   std::vector<DdsServerView> Servers() const;
+  // Replaces the options' own-zone table, zone parameters and walls (an env
+  // config that arrived after Create, e.g. the server's): episodes that
+  // start from now on are judged with them. Thread-safe.
+  void SetEnvProfile(std::vector<std::pair<std::string, double>> class_static_zone_m,
+                     const ZoneParams& zones, std::vector<Segment> walls);
   DdsSourceStats stats() const;
   // Seconds on the monotonic clock the evaluator is fed with.
   static double Now();

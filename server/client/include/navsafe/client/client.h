@@ -20,6 +20,7 @@
 #include "navsafe/common/observation.h"
 #include "navsafe/common/status.h"
 #include "navsafe/common/types.h"
+#include "navsafe/config.pb.h"
 #include "navsafe/idl/dds_setup.h"
 #include "navsafe/msg/protocol.h"
 
@@ -171,6 +172,16 @@ class Client {
   // Any command to one server; fills server_id, client_id and request_id.
   Status SendControl(const std::string& server_id, msg::Control c, double timeout_s,
                      msg::ControlReply* reply = nullptr);
+  // The env config `server_id` plays (CONTROL_GET_ENV_CONFIG: its canonical
+  // form, common/env_fingerprint.h) and its fingerprint. Errors name the
+  // server; a config that does not parse is kCorrupt.
+  Status GetEnvConfig(const std::string& server_id, double timeout_s, config::EnvConfig* cfg,
+                      uint64_t* fingerprint = nullptr);
+  // Whether server `si` plays `mine`: its ServerStatus.env_fingerprint
+  // against EnvFingerprint(mine). On a mismatch fetches the server's config
+  // and returns InvalidArgument naming the fields that differ ("world.dt_s:
+  // 0.2 on the server, 0.1 here"; at most 8, then how many more).
+  Status CheckEnvConfig(const ServerInfo& si, const config::EnvConfig& mine, double timeout_s);
 
   // Re-attaches the slots of servers that restarted (new instance) or came
   // back, resetting them with the attach spec; their results report an
