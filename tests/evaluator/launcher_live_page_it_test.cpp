@@ -303,7 +303,8 @@ TEST(LauncherLivePage, TheDemosPageDrawsWallsPeopleAndScan) {
   Child launcher("env " + dds + bin + "/tools/navsafe demo --watch --planner example --port " +
                      std::to_string(port) + " --out " + dir + "/out",
                  dir + "/launcher.log");
-  // The control: the same episodes, no --config.
+  // The control: the same episodes, no --config (the env config comes from
+  // the server).
   Child control("env " + dds + bin + "/evaluator/navsafe-eval live --priority normal --port " +
                     std::to_string(control_port) + " --out-dir " + dir + "/control",
                 dir + "/control.log");
@@ -329,9 +330,11 @@ TEST(LauncherLivePage, TheDemosPageDrawsWallsPeopleAndScan) {
   EXPECT_GE(d.classes, 2) << dir << "/demo.png";
   EXPECT_GT(d.people, 200) << dir << "/demo.png";
   EXPECT_GT(d.scan, 20) << dir << "/demo.png";
-  // The control shows people but not the walls: what the check tells apart.
+  // The control, without --config, takes the env config from the server
+  // (issue 26): people and the walls as well. Before, its page had no walls
+  // (under 400 px): what the wall count tells apart.
   EXPECT_GT(c.people, 100) << dir << "/control.png";
-  EXPECT_LT(c.wall, 400) << dir << "/control.png";
+  EXPECT_GT(c.wall, 1000) << dir << "/control.png";
 
   // Ctrl-C / SIGTERM ends the watch, leaving nothing running: exit 0.
   EXPECT_EQ(launcher.Stop(SIGTERM, 30.0), 0);
