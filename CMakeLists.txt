@@ -14,7 +14,7 @@ option(NAVSAFE_FUZZ "Build the libFuzzer targets of tests/fuzz (clang; scripts/f
 option(NAVSAFE_BUILD_TESTS "Build tests" ON)
 option(NAVSAFE_BUILD_BENCH "Build benchmarks" ON)
 option(NAVSAFE_BUILD_AGENT "Build the learner (agent/)" ON)
-option(NAVSAFE_BUILD_DDS "Build the DDS service (idl, server, client, evaluator)" ON)
+option(NAVSAFE_BUILD_DDS "Build the DDS service (idl, client, server, evaluator)" ON)
 # The ISA level is fixed (never -march=native) so that the determinism golden
 # hash holds on every machine of this kind; -ffp-contract=off for common/.
 set(NAVSAFE_ARCH "x86-64-v3" CACHE STRING "-march level for all targets")
@@ -61,6 +61,7 @@ if(NAVSAFE_BUILD_DDS)
   find_package(fastcdr REQUIRED)
   find_package(fastrtps REQUIRED)
   add_subdirectory(idl)
+  add_subdirectory(client)
   add_subdirectory(server)
   add_subdirectory(evaluator)
   add_subdirectory(tools)

@@ -45,7 +45,7 @@ target_compile_options(navsafe-agent PRIVATE ${NAVSAFE_WARNINGS})
 # `if(TARGET navsafe_client)` cannot see the client yet: the condition is
 # the one under which server/ builds it (target names resolve at generate
 # time).
-if(NAVSAFE_BUILD_DDS AND EXISTS ${PROJECT_SOURCE_DIR}/server/client/CMakeLists.txt)
+if(NAVSAFE_BUILD_DDS AND EXISTS ${PROJECT_SOURCE_DIR}/client/CMakeLists.txt)
   navsafe_protobuf_library(navsafe_agent_dist_proto
     PROTO_DIR ${NAVSAFE_AGENT_PROTO_DIR}
     PROTOS ${NAVSAFE_AGENT_PROTO_DIR}/navsafe/distributed.proto

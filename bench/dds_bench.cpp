@@ -45,11 +45,11 @@
 #include <fastdds/dds/subscriber/SampleInfo.hpp>
 
 #include "navsafe/client/client.h"
+#include "navsafe/common/child_process.h"
 #include "navsafe/common/cli.h"
 #include "navsafe/common/cli_app.h"
 #include "navsafe/common/vec_env.h"
 #include "navsafe/msg/protocolPubSubTypes.h"
-#include "navsafe/server/child_process.h"
 #include "navsafe/server/step_pool.h"
 
 namespace {

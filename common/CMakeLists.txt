@@ -9,9 +9,19 @@ navsafe_protobuf_library(navsafe_proto
          ${NAVSAFE_PROTO_DIR}/navsafe/record.proto)
 add_library(navsafe::proto ALIAS navsafe_proto)
 
-add_library(navsafe_common STATIC
+# navsafe::base — what every part may use without the simulation core:
+# Status, whole-file I/O (file_io.h) and the process helper
+# (child_process.h). No protobuf, no DDS.
+add_library(navsafe_base STATIC
   src/status.cpp
   src/file_io.cpp
+  src/child_process.cpp)
+add_library(navsafe::base ALIAS navsafe_base)
+target_include_directories(navsafe_base PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_compile_options(navsafe_base PRIVATE ${NAVSAFE_WARNINGS})
+set_target_properties(navsafe_base PROPERTIES POSITION_INDEPENDENT_CODE ON)
+
+add_library(navsafe_common STATIC
   src/env_fingerprint.cpp
   src/rng.cpp
   src/model.cpp
@@ -33,7 +43,7 @@ add_library(navsafe_common STATIC
 add_library(navsafe::common ALIAS navsafe_common)
 target_include_directories(navsafe_common PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 find_package(ZLIB REQUIRED)  # CRC-32 of record entries
-target_link_libraries(navsafe_common PUBLIC navsafe::proto box2d::box2d spdlog::spdlog
+target_link_libraries(navsafe_common PUBLIC navsafe::base navsafe::proto box2d::box2d spdlog::spdlog
                       PRIVATE yaml-cpp ZLIB::ZLIB)
 # The simulation core's own flags (also printed by --version).
 set(NAVSAFE_SIM_CORE_FLAGS -ffp-contract=off -O3)

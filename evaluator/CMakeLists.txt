@@ -34,13 +34,13 @@ target_link_libraries(navsafe-eval PRIVATE navsafe::evaluator navsafe::cli)
 target_compile_options(navsafe-eval PRIVATE ${NAVSAFE_WARNINGS})
 
 # The DDS adapter and the live / benchmark subcommands: only with the DDS
-# client library (navsafe::idl, navsafe::client for --schedule, navsafe::server's
-# ChildProcess).
+# client library (navsafe::idl, navsafe::client for --schedule and the env
+# config, navsafe::base's ChildProcess).
 if(TARGET navsafe_client AND TARGET navsafe_server)
   add_library(navsafe_evaluator_dds STATIC src/dds_source.cpp src/dds_cli.cpp)
   add_library(navsafe::evaluator_dds ALIAS navsafe_evaluator_dds)
   target_link_libraries(navsafe_evaluator_dds PUBLIC navsafe::evaluator navsafe::cli navsafe::idl
-                        PRIVATE navsafe::client navsafe::server spdlog::spdlog)
+                        PRIVATE navsafe::client navsafe::base spdlog::spdlog)
   target_compile_options(navsafe_evaluator_dds PRIVATE ${NAVSAFE_WARNINGS})
   target_link_libraries(navsafe-eval PRIVATE navsafe::evaluator_dds)
   target_compile_definitions(navsafe-eval PRIVATE NAVSAFE_EVAL_WITH_DDS=1)

@@ -31,7 +31,7 @@ add_library(navsafe_idl STATIC
 add_library(navsafe::idl ALIAS navsafe_idl)
 target_include_directories(navsafe_idl PUBLIC
   ${CMAKE_CURRENT_SOURCE_DIR}/include ${CMAKE_CURRENT_BINARY_DIR}/gen)
-target_link_libraries(navsafe_idl PUBLIC navsafe::common fastrtps fastcdr)
+target_link_libraries(navsafe_idl PUBLIC navsafe::base fastrtps fastcdr PRIVATE spdlog::spdlog)
 # Generated code is not ours to fix: warnings only for our own sources.
 set_source_files_properties(src/dds_setup.cpp src/shm_channel.cpp src/shm_lockstep.cpp PROPERTIES COMPILE_OPTIONS "${NAVSAFE_WARNINGS}")
 target_compile_definitions(navsafe_idl PUBLIC

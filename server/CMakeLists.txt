@@ -1,7 +1,7 @@
 # navsafe::server — navsafe-server: K envs of navsafe::common behind the DDS
-# topics of docs/protocol.md (lockstep and real-time). navsafe::client — the
-# client library (server/client/). navsafe-example-planner — an external
-# planner driving a robot through the topics alone.
+# topics of docs/protocol.md (lockstep and real-time): the round engine and
+# its DDS adapter. navsafe-example-planner — an external planner driving a
+# robot through the topics alone (with the client library, client/).
 
 # server.proto (ServerConfig) generated into the build tree.
 navsafe_protobuf_library(navsafe_server_proto
@@ -13,8 +13,7 @@ add_library(navsafe_server STATIC
   src/round_engine.cpp
   src/step_pool.cpp
   src/server_config.cpp
-  src/sim_server.cpp
-  src/child_process.cpp)
+  src/sim_server.cpp)
 add_library(navsafe::server ALIAS navsafe_server)
 target_include_directories(navsafe_server PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(navsafe_server PUBLIC navsafe::idl navsafe::common navsafe_server_proto
@@ -25,8 +24,7 @@ add_executable(navsafe-server tools/server_main.cpp)
 target_link_libraries(navsafe-server PRIVATE navsafe::server navsafe::cli)
 target_compile_options(navsafe-server PRIVATE ${NAVSAFE_WARNINGS})
 
-if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/client/CMakeLists.txt)
-  add_subdirectory(client)
+if(TARGET navsafe_client)
   add_executable(navsafe-example-planner planner/example_planner.cpp)
   target_link_libraries(navsafe-example-planner PRIVATE navsafe::client navsafe::cli)
   target_compile_options(navsafe-example-planner PRIVATE ${NAVSAFE_WARNINGS})

@@ -15,7 +15,7 @@ configure_file(launcher/navsafe_launcher_version.h.in
                ${CMAKE_CURRENT_BINARY_DIR}/gen/navsafe_launcher_version.h @ONLY)
 add_executable(navsafe launcher/navsafe.cpp)
 target_include_directories(navsafe PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/gen)
-target_link_libraries(navsafe PRIVATE navsafe::server CLI11::CLI11)
+target_link_libraries(navsafe PRIVATE navsafe::base CLI11::CLI11)
 target_compile_options(navsafe PRIVATE ${NAVSAFE_WARNINGS})
 
 # navsafe-bench-policy: Table I of a checkpoint, in process, judged by the

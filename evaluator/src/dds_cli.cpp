@@ -23,6 +23,7 @@
 #include <vector>
 
 #include "navsafe/client/client.h"
+#include "navsafe/common/child_process.h"
 #include "navsafe/common/cli_app.h"
 #include "navsafe/common/env_fingerprint.h"
 #include "navsafe/common/file_io.h"
@@ -35,7 +36,6 @@
 #include "navsafe/evaluator/monitor.h"
 #include "navsafe/evaluator/results_io.h"
 #include "navsafe/msg/protocol.h"
-#include "navsafe/server/child_process.h"
 
 namespace navsafe {
 namespace eval {

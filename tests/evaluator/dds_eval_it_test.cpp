@@ -18,10 +18,10 @@
 #include <thread>
 
 #include "eval_test_util.h"
+#include "navsafe/common/child_process.h"
 #include "navsafe/common/scenario.h"
 #include "navsafe/evaluator/json.h"
 #include "navsafe/evaluator/results_io.h"
-#include "navsafe/server/child_process.h"
 
 namespace navsafe {
 namespace eval {

@@ -14,7 +14,7 @@
 #include <string>
 #include <vector>
 
-#include "navsafe/server/child_process.h"
+#include "navsafe/common/child_process.h"
 
 namespace navsafe {
 namespace server {

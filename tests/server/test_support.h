@@ -16,7 +16,7 @@
 #include <thread>
 
 #include "navsafe/client/client.h"
-#include "navsafe/server/child_process.h"
+#include "navsafe/common/child_process.h"
 
 namespace navsafe {
 namespace testing {

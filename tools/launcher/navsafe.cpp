@@ -47,9 +47,9 @@
 
 #include <CLI/CLI.hpp>
 
+#include "navsafe/common/child_process.h"
 #include "navsafe/common/cli.h"
 #include "navsafe/common/file_io.h"
-#include "navsafe/server/child_process.h"
 #include "navsafe_launcher_version.h"
 
 namespace {

@@ -1,5 +1,5 @@
-// ChildProcess: starts a program (fork + exec) for tools, tests and
-// benchmarks that drive navsafe-server processes. The child's stdout and
+// ChildProcess (navsafe::base): starts a program (fork + exec) for tools,
+// tests and benchmarks that drive navsafe-server processes. The child's stdout and
 // stderr go to a log file; it is killed (SIGKILL) if the parent dies
 // (PR_SET_PDEATHSIG) and, unless Detach()ed, by the destructor. The death
 // signal follows the parent *thread*: a child started from a thread dies
@@ -17,7 +17,6 @@
 #include "navsafe/common/status.h"
 
 namespace navsafe {
-namespace server {
 
 class ChildProcess {
  public:
@@ -50,5 +49,9 @@ class ChildProcess {
   std::string log_;
 };
 
+// Its name before it moved to the base library (server/ then held it).
+namespace server {
+using navsafe::ChildProcess;
 }  // namespace server
+
 }  // namespace navsafe

@@ -1,4 +1,4 @@
-#include "navsafe/server/child_process.h"
+#include "navsafe/common/child_process.h"
 
 #include <fcntl.h>
 #include <signal.h>
@@ -16,7 +16,6 @@
 extern char** environ;
 
 namespace navsafe {
-namespace server {
 
 ChildProcess::~ChildProcess() { Kill(); }
 
@@ -143,5 +142,4 @@ std::string ChildProcess::ReadLog() const {
   return ss.str();
 }
 
-}  // namespace server
 }  // namespace navsafe

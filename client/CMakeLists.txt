@@ -1,5 +1,5 @@
-# navsafe::client — discover servers, attach to envs, step them in lockstep
-# (batched or per env), send control. Used by the learner's DDS backend, the
+# navsafe::client — the server's peer over the wire: discover servers,
+# attach to envs, step them in lockstep (batched or per env), send control. Used by the learner's DDS backend, the
 # evaluator, the example planner, the tests and the benchmark.
 add_library(navsafe_client STATIC src/client.cpp)
 add_library(navsafe::client ALIAS navsafe_client)
