@@ -2,32 +2,27 @@
 
 # Generated protobuf code lives in the build tree.
 set(NAVSAFE_PROTO_DIR ${CMAKE_CURRENT_SOURCE_DIR}/proto)
-set(NAVSAFE_PROTOS
-  ${NAVSAFE_PROTO_DIR}/navsafe/config.proto
-  ${NAVSAFE_PROTO_DIR}/navsafe/scenario.proto
-  ${NAVSAFE_PROTO_DIR}/navsafe/record.proto)
-set(PROTO_OUT ${CMAKE_CURRENT_BINARY_DIR}/gen)
-file(MAKE_DIRECTORY ${PROTO_OUT}/navsafe)
-set(PROTO_SRCS "")
-foreach(p ${NAVSAFE_PROTOS})
-  get_filename_component(n ${p} NAME_WE)
-  list(APPEND PROTO_SRCS ${PROTO_OUT}/navsafe/${n}.pb.cc)
-  add_custom_command(
-    OUTPUT ${PROTO_OUT}/navsafe/${n}.pb.cc ${PROTO_OUT}/navsafe/${n}.pb.h
-    COMMAND protobuf::protoc --cpp_out=${PROTO_OUT} -I${NAVSAFE_PROTO_DIR} ${p}
-    DEPENDS ${p} protobuf::protoc
-    COMMENT "protoc ${n}.proto")
-endforeach()
-
-add_library(navsafe_proto STATIC ${PROTO_SRCS})
+navsafe_protobuf_library(navsafe_proto
+  PROTO_DIR ${NAVSAFE_PROTO_DIR}
+  PROTOS ${NAVSAFE_PROTO_DIR}/navsafe/config.proto
+         ${NAVSAFE_PROTO_DIR}/navsafe/scenario.proto
+         ${NAVSAFE_PROTO_DIR}/navsafe/record.proto)
 add_library(navsafe::proto ALIAS navsafe_proto)
-target_include_directories(navsafe_proto PUBLIC ${PROTO_OUT})
-target_link_libraries(navsafe_proto PUBLIC protobuf::libprotobuf)
-set_target_properties(navsafe_proto PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
-add_library(navsafe_common STATIC
+# navsafe::base — what every part may use without the simulation core:
+# Status, whole-file I/O (file_io.h) and the process helper
+# (child_process.h). No protobuf, no DDS.
+add_library(navsafe_base STATIC
   src/status.cpp
   src/file_io.cpp
+  src/child_process.cpp)
+add_library(navsafe::base ALIAS navsafe_base)
+target_include_directories(navsafe_base PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_compile_options(navsafe_base PRIVATE ${NAVSAFE_WARNINGS})
+set_target_properties(navsafe_base PROPERTIES POSITION_INDEPENDENT_CODE ON)
+
+add_library(navsafe_common STATIC
+  src/env_fingerprint.cpp
   src/rng.cpp
   src/model.cpp
   src/static_world.cpp
@@ -49,7 +44,7 @@ add_library(navsafe_common STATIC
 add_library(navsafe::common ALIAS navsafe_common)
 target_include_directories(navsafe_common PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 find_package(ZLIB REQUIRED)  # CRC-32 of record entries
-target_link_libraries(navsafe_common PUBLIC navsafe::proto box2d::box2d spdlog::spdlog
+target_link_libraries(navsafe_common PUBLIC navsafe::base navsafe::proto box2d::box2d spdlog::spdlog
                       PRIVATE yaml-cpp ZLIB::ZLIB)
 # The simulation core's own flags (also printed by --version).
 set(NAVSAFE_SIM_CORE_FLAGS -ffp-contract=off -O3)
