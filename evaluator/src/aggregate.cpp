@@ -337,7 +337,8 @@ std::vector<SemanticExcess> PairedSemanticExcess(const std::vector<EpisodeResult
     if (with_shuffle) {
       e.shuffled_m = MeanEstimate(p.gaps[2]);
       e.removed_m = MeanEstimate(Differences(p.gaps[0], p.gaps[2]));
-      if (e.excess_m.value >= kMinExcessForShareM) e.removed_share = e.removed_m.value / e.excess_m.value;
+      if (e.excess_m.value >= kMinExcessForShareM)
+        e.removed_share = e.removed_m.value / e.excess_m.value;
     }
     out.push_back(std::move(e));
   }

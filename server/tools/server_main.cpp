@@ -18,8 +18,8 @@
 
 #include <spdlog/spdlog.h>
 
-#include "navsafe/common/cli_app.h"
 #include "navsafe/common/child_process.h"
+#include "navsafe/common/cli_app.h"
 #include "navsafe/server/server_config.h"
 #include "navsafe/server/sim_server.h"
 

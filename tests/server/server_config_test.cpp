@@ -97,8 +97,7 @@ TEST_F(ServerConfigTest, RejectsOutOfRangeFieldsByName) {
       {"client_quiet_s: 0", "client_quiet_s"},
       {"client_lost_grace_s: 100", "client_lost_grace_s"},
       {"ros2_bridge { enabled: true }", "ros2_bridge.enabled"},  // lockstep
-      {"mode: MODE_REALTIME ros2_bridge { enabled: true domain_id: 233 }",
-       "ros2_bridge.domain_id"},
+      {"mode: MODE_REALTIME ros2_bridge { enabled: true domain_id: 233 }", "ros2_bridge.domain_id"},
       {"mode: MODE_REALTIME ros2_bridge { enabled: true robot_prefix: \"robot/\" }",
        "ros2_bridge.robot_prefix"},
       {"mode: MODE_REALTIME ros2_bridge { enabled: true robot_prefix: \"0robot\" }",
