@@ -71,16 +71,18 @@ TEST(BenchPolicyCli, EnvOverlayEvaluatesTheCheckpointInAnotherWorld) {
             2);
   EXPECT_NE(err.find(dir + "/missing.pbtxt"), std::string::npos) << err;
 
-  // Another variant's env config laid over dz (raw's: base reward, static
-  // zones observed) leaves dz's reward and observation as they were: the
+  // Another variant's settings laid over dz (raw's: base reward, static
+  // zones observed) leave dz's reward and observation as they were: the
   // episodes are those of the plain run.
   std::string dz_plain, dz_over;
+  const std::string other = Write(dir + "/raw_variant.pbtxt",
+                                  "reward { variant: REWARD_BASE }\n"
+                                  "observation { zone_model: ZONE_STATIC }\n");
   ASSERT_EQ(BenchPolicy(dir, "--episodes 12 --out-dir " + dir + "/dz_plain", &err, "dz"), 0) << err;
-  ASSERT_EQ(BenchPolicy(dir,
-                        "--episodes 12 --env-overlay " + std::string(NAVSAFE_SOURCE_DIR) +
-                            "/policies/table1/raw.env_config.pbtxt --out-dir " + dir + "/dz_over",
-                        &err, "dz"),
-            0)
+  ASSERT_EQ(
+      BenchPolicy(dir, "--episodes 12 --env-overlay " + other + " --out-dir " + dir + "/dz_over",
+                  &err, "dz"),
+      0)
       << err;
   ASSERT_TRUE(ReadTextFile(dir + "/dz_plain/episodes.csv", &dz_plain).ok());
   ASSERT_TRUE(ReadTextFile(dir + "/dz_over/episodes.csv", &dz_over).ok());
@@ -299,8 +301,12 @@ TEST(BenchPolicyCli, BaselineGivesTheSemanticExcessOnTheSameSeeds) {
                         &err, "dz"),
             0)
       << err;
-  EXPECT_EQ(Column(Read(dir + "/dz/baseline/episodes.csv"), "seed"),
-            Column(Read(dir + "/dz/true/episodes.csv"), "seed"));
+  std::vector<std::string> base_seeds = Column(Read(dir + "/dz/baseline/episodes.csv"), "seed");
+  std::vector<std::string> true_seeds = Column(Read(dir + "/dz/true/episodes.csv"), "seed");
+  std::sort(base_seeds.begin(), base_seeds.end());  // rows come in the order episodes end
+  std::sort(true_seeds.begin(), true_seeds.end());
+  EXPECT_EQ(base_seeds.size(), 6u);
+  EXPECT_EQ(base_seeds, true_seeds);
   const std::string table = Read(dir + "/dz/table1.md");
   EXPECT_NE(table.find("**Semantic excess over the baseline** (trio, baseline raw"),
             std::string::npos)
