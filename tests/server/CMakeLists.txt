@@ -81,7 +81,7 @@ target_compile_definitions(security_it_test PRIVATE NAVSAFE_LAUNCHER_EXE="$<TARG
 add_dependencies(security_it_test navsafe)
 # The soak (scripts/soak.sh): its DDS helper (a heartbeat watcher and a
 # foreign participant's control flood), and a short run of it as a test:
-# 90 s, judged after 30 s of warm-up. The documented run is 30 minutes
+# 150 s, judged after 80 s of warm-up. The documented run is 30 minutes
 # (docs/deployment.md). Not in the sanitizer builds: ASan's quarantine and
 # TSan's shadow memory grow RSS by design, so flatness means nothing there.
 add_executable(navsafe_test_soak_peer ${CMAKE_CURRENT_SOURCE_DIR}/soak_peer_main.cpp)
@@ -90,10 +90,14 @@ target_compile_options(navsafe_test_soak_peer PRIVATE ${NAVSAFE_WARNINGS})
 target_compile_definitions(navsafe_test_soak_peer PRIVATE ${NAVSAFE_SERVER_TEST_DEFS})
 target_include_directories(navsafe_test_soak_peer PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 if(TARGET navsafe-eval AND NOT NAVSAFE_SANITIZE AND NOT NAVSAFE_TSAN)
+  # 150 s, judged after 80 s: on an idle machine the lockstep server fills
+  # its reply table, DDS histories and allocator arenas for about 70 s
+  # (26 -> 83 MB, then flat within 1 % to 240 s; 2026-12-22), and a 30 s
+  # warm-up judged that fill as growth.
   add_test(NAME soak_short
-           COMMAND env NAVSAFE_BUILD_DIR=${PROJECT_BINARY_DIR} NAVSAFE_SOAK_WARMUP=30
+           COMMAND env NAVSAFE_BUILD_DIR=${PROJECT_BINARY_DIR} NAVSAFE_SOAK_WARMUP=80
                    NAVSAFE_SOAK_PERIOD=3 NAVSAFE_SOAK_OUT=${CMAKE_CURRENT_BINARY_DIR}/soak_short
-                   bash ${PROJECT_SOURCE_DIR}/scripts/soak.sh 90)
+                   bash ${PROJECT_SOURCE_DIR}/scripts/soak.sh 150)
   set_tests_properties(soak_short PROPERTIES LABELS "integration;soak" TIMEOUT 300)
   add_dependencies(navsafe_test_soak_peer navsafe-server navsafe-example-planner navsafe-eval)
 endif()
